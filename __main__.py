@@ -1,0 +1,3 @@
+from ggopt.cli.main import main
+
+main()

@@ -1,0 +1,1 @@
+"""ggopt.cli: the thin click layer over the library (ggopt.core, ggopt.optimizers)."""

@@ -1,0 +1,25 @@
+"""Exit codes, decided in one place.
+
+0 success; 1 a result that fails what was asked of it (a batch expectation);
+2 a usage error (bad option, bad design, bad file); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import click
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(click.ClickException):
+    """A one-line usage error with exit code 2 (no usage banner)."""
+
+    exit_code = EXIT_USAGE
+
+
+def one_line(message: str) -> str:
+    """Fold a message to one line."""
+    return " ".join(str(message).split())

@@ -1,0 +1,184 @@
+"""``ggopt modes``, ``ggopt forced``, ``ggopt objectives`` and ``ggopt presets``."""
+
+from __future__ import annotations
+
+import click
+
+from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
+from ggopt.core import GROUPS, OBJECTIVES, evaluate
+from ggopt.core.evaluate import Evaluation
+
+from .options import design_options, start_label
+from .output import csv_text, design_line, dumps_json, fmt_num, format_option, table
+
+group_argument = click.argument("group", type=click.Choice(GROUPS), metavar="{" + "|".join(GROUPS) + "}")
+
+
+def _group_summary(ev: Evaluation) -> dict:
+    return {
+        g.group: {
+            "stable": bool(ev.stable(group=g.group)[0]),
+            "stability": ev.stability(group=g.group)[0],
+            "t_half_orbits": float(ev.t_half(group=g.group)[0]),
+        }
+        for g in ev.groups
+    }
+
+
+def modes_document(ev: Evaluation, preset: str, start: str | None, i: int = 0) -> dict:
+    """The JSON contract of ``ggopt modes`` for design ``i`` of an evaluation."""
+    modes = ev.modes(i)
+    ld = modes[0]
+    return {
+        "group": ev.group,
+        "preset": preset,
+        "start": start,
+        "design": ev.design(i),
+        "stable": bool(ev.stable()[i]),
+        "stability": ev.stability()[i],
+        "t_half_orbits": float(ev.t_half()[i]),
+        "period_orbits": ld.period_orbits,
+        "groups": _group_summary(ev),
+        "modes": [
+            {
+                "group": m.group,
+                "symmetry": m.symmetry,
+                "eigenvalue": m.eigenvalue,
+                "t_half_orbits": m.t_half_orbits,
+                "period_orbits": m.period_orbits,
+                "oscillatory": m.oscillatory,
+                "shape": m.shape,
+            }
+            for m in modes
+        ],
+    }
+
+
+def _header(command: str, r, ev: Evaluation) -> list[str]:
+    lines = [f"{command} {r.group}   preset {r.preset}" + (f"   start {start_label(r)}" if r.start else "")]
+    lines.append("design  " + design_line(r.design))
+    return lines
+
+
+@click.command()
+@group_argument
+@design_options
+@format_option()
+def modes(group, preset, start, sets, fmt):
+    """Characteristic modes of one design: eigenvalues, t_half, period and shapes.
+
+    Eigenvalues s are per radian of orbit angle; t_half = ln2/(2 pi sigma)
+    orbits to half amplitude; period = 1/Im s orbits. The least-damped mode
+    comes first. A design with a growing mode is reported as unstable
+    (t_half inf), not as an error.
+    """
+    r = resolve_design(group, preset, start, sets)
+    ev = evaluate(group, r.design, vectors=True)
+    doc = modes_document(ev, r.preset, start_label(r))
+    if fmt == "json":
+        click.echo(dumps_json(doc))
+        return
+    coords = [c for g in ev.groups for c in g.coords]
+    if fmt == "csv":
+        headers = ["group", "symmetry", "re", "im", "t_half_orbits", "period_orbits"]
+        headers += [f"shape_{c}_{part}" for c in coords for part in ("re", "im")]
+        rows = []
+        for m in ev.modes(0):
+            row = [m.group, m.symmetry, m.eigenvalue.real, m.eigenvalue.imag, m.t_half_orbits, m.period_orbits]
+            for c in coords:
+                z = m.shape.get(c) if m.shape else None
+                row += [None, None] if z is None else [z.real, z.imag]
+            rows.append(row)
+        click.echo(csv_text(headers, rows), nl=False)
+        return
+    lines = _header("modes", r, ev)
+    verdict = doc["stability"]
+    lines.append(f"stable  {'yes' if doc['stable'] else 'no (' + verdict + ')'}   "
+                 f"t_half {fmt_num(doc['t_half_orbits'])} orbits (least-damped mode)")
+    if len(ev.groups) > 1:
+        for g, s in doc["groups"].items():
+            lines.append(f"        {g}: {s['stability']}, t_half {fmt_num(s['t_half_orbits'])} orbits")
+    lines.append("")
+    headers = ["group", "symmetry", "Re s [1/rad]", "Im s [1/rad]", "t_half [orbits]", "period [orbits]"]
+    headers += [f"|{c}|" for c in coords]
+    rows = []
+    for m in ev.modes(0):
+        row = [m.group, m.symmetry, fmt_num(m.eigenvalue.real, 5), fmt_num(m.eigenvalue.imag, 5),
+               fmt_num(m.t_half_orbits), fmt_num(m.period_orbits)]
+        row += [fmt_num(abs(m.shape[c]), 3) if c in m.shape else "" for c in coords]
+        rows.append(row)
+    lines.append(table(headers, rows, right=[False, False] + [True] * (len(headers) - 2)))
+    click.echo("\n".join(lines))
+
+
+@click.command()
+@click.argument("group", type=click.Choice(["longitudinal", "three-axis"]), default="longitudinal",
+                metavar="[longitudinal|three-axis]")
+@design_options
+@format_option()
+def forced(group, preset, start, sets, fmt):
+    """Steady pitch oscillation forced by orbit eccentricity, per unit e.
+
+    theta = (amplitude) e sin(gamma + phase), gamma the orbit angle, with the
+    rods' relative pitch alpha, beta likewise. Amplitudes are rad per unit
+    eccentricity; the paper's best is about 2. No steady state exists when
+    pitch is not asymptotically stable: the amplitudes are then null.
+    """
+    r = resolve_design(group, preset, start, sets)
+    ev = evaluate(group, r.design)
+    resp = ev.forced
+    stable = bool(ev.stable(group="longitudinal")[0])
+    amp = {c: (float(a) if stable else None) for c, a in zip(resp.coords, resp.amplitude[0])}
+    ph = {c: (float(p) if stable else None) for c, p in zip(resp.coords, resp.phase_deg[0])}
+    doc = {"group": group, "preset": r.preset, "start": start_label(r), "design": r.design,
+           "stable": stable, "amplitude_over_e": amp, "phase_deg": ph}
+    if fmt == "json":
+        click.echo(dumps_json(doc))
+        return
+    rows = [[c, amp[c], ph[c]] for c in resp.coords]
+    if fmt == "csv":
+        click.echo(csv_text(["coordinate", "amplitude_over_e", "phase_deg"], rows), nl=False)
+        return
+    lines = _header("forced", r, ev)
+    if stable:
+        lines.append(f"forced pitch |theta0|/e = {fmt_num(amp['theta'])} rad per unit eccentricity")
+    else:
+        lines.append("pitch is not asymptotically stable: no steady forced oscillation")
+    lines.append("")
+    lines.append(table(["coordinate", "amplitude/e [rad]", "phase [deg]"],
+                       [[c, fmt_num(a), fmt_num(p, 2)] for c, a, p in rows], right=[False, True, True]))
+    click.echo("\n".join(lines))
+
+
+@click.command()
+@format_option(("table", "json"))
+def objectives(fmt):
+    """List the objectives, with their units, groups and meaning."""
+    rows = [[o.name, o.unit, o.sense, ",".join(o.groups), o.description] for o in OBJECTIVES.values()]
+    if fmt == "json":
+        click.echo(dumps_json([dict(zip(["name", "unit", "sense", "groups", "description"],
+                                        [r[0], r[1], r[2], list(o.groups), r[4]]))
+                               for r, o in zip(rows, OBJECTIVES.values())]))
+        return
+    click.echo(table(["name", "unit", "better", "groups", "meaning"], rows))
+
+
+@click.command()
+@format_option(("table", "json"))
+def presets(fmt):
+    """List the shipped presets and start points."""
+    ps = [load_preset(n) for n in preset_names()]
+    ss = [load_start(n) for n in start_names()]
+    if fmt == "json":
+        click.echo(dumps_json({
+            "presets": [{"name": p.name, "group": p.group, "description": p.description,
+                         "default_for": [g for g, d in DEFAULT_PRESETS.items() if d == p.name],
+                         "design": p.design} for p in ps],
+            "starts": [{"name": s.name, "reconstructed": s.reconstructed, "description": s.description,
+                        "design": s.design} for s in ss],
+        }))
+        return
+    click.echo(table(["preset", "description"], [[p.name, p.description] for p in ps]))
+    click.echo("")
+    click.echo(table(["start", "design", "description"],
+                     [[s.name, design_line(s.design), s.description] for s in ss]))

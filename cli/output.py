@@ -1,0 +1,86 @@
+"""Rendering for people (aligned tables) and scripts (JSON, CSV)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from typing import Any, Iterable, Sequence
+
+import click
+import numpy as np
+
+FORMATS = ("table", "json", "csv")
+
+
+def format_option(choices: Sequence[str] = FORMATS, default: str = "table"):
+    """The shared ``--format`` option."""
+    return click.option(
+        "--format", "fmt", type=click.Choice(list(choices), case_sensitive=False), default=default,
+        show_default=True, help="Output format: an aligned table for people, JSON or CSV for scripts.",
+    )
+
+
+def jsonable(obj: Any) -> Any:
+    """Convert numpy scalars/arrays, complex (as [re, im]) and inf/nan (as null)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [jsonable(float(obj.real)), jsonable(float(obj.imag))]
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def dumps_json(obj: Any) -> str:
+    """JSON text, full float precision, no NaN/Infinity tokens."""
+    return json.dumps(jsonable(obj), indent=2, allow_nan=False)
+
+
+def fmt_num(x: Any, digits: int = 4) -> str:
+    """A number for a table: fixed decimals, 'inf', or '-' for None."""
+    if x is None:
+        return "-"
+    x = float(x)
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.{digits}f}"
+
+
+def table(headers: Sequence[str], rows: Iterable[Sequence[str]], right: Sequence[bool] | None = None) -> str:
+    """An aligned plain-text table; numeric columns right-aligned."""
+    rows = [list(map(str, r)) for r in rows]
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(headers)]
+    right = right or [False] * len(headers)
+
+    def line(cells):
+        return "  ".join(c.rjust(w) if r else c.ljust(w) for c, w, r in zip(cells, widths, right)).rstrip()
+
+    return "\n".join([line(headers), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+def csv_text(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """CSV with full-precision floats (repr round-trips), empty for None."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(headers)
+    for r in rows:
+        w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for v in r])
+    return buf.getvalue()
+
+
+def design_line(design: dict[str, float]) -> str:
+    """``b_a=3  bp_a=2.5 ...`` with shortest round-trip numbers."""
+    return "  ".join(f"{k}={float(v)!r}" for k, v in design.items())

@@ -1,0 +1,219 @@
+"""Presets, start points and studies shipped with ggopt, and the TOML loader.
+
+The TOML files live beside this module and are installed with the package,
+so ``--start A`` works from any directory. A design is resolved in layers,
+later ones winning: the preset, then the start point, then ``--set`` pairs.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Iterable
+
+from ggopt.core.errors import ConfigError, DesignError
+from ggopt.core.params import GROUPS, KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
+
+__all__ = [
+    "Preset",
+    "Start",
+    "ResolvedDesign",
+    "DEFAULT_PRESETS",
+    "read_toml",
+    "preset_names",
+    "start_names",
+    "load_preset",
+    "load_start",
+    "parse_set",
+    "resolve_design",
+    "config_path",
+]
+
+#: Each group's preset when none is given.
+DEFAULT_PRESETS = {
+    "longitudinal": "etkin-longitudinal",
+    "lateral": "etkin-lateral",
+    "three-axis": "three-axis",
+}
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A complete spacecraft: every design key, plus its default group."""
+
+    name: str
+    description: str
+    group: str
+    design: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Start:
+    """A partial design laid over a preset."""
+
+    name: str
+    description: str
+    reconstructed: bool
+    design: dict[str, float]
+
+
+@dataclass(frozen=True)
+class ResolvedDesign:
+    """A validated design and where it came from."""
+
+    group: str
+    preset: str
+    start: str | None
+    design: dict[str, float]
+    start_reconstructed: bool = False
+    overrides: dict[str, float] = field(default_factory=dict)
+
+
+def config_path(*parts: str) -> Path:
+    """Path of a file shipped in ``ggopt/configs``."""
+    return Path(str(resources.files("ggopt.configs").joinpath(*parts)))
+
+
+def read_toml(path: str | Path) -> dict:
+    """Parse a TOML file; a syntax error becomes a ConfigError with its line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read {path}: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: TOML error: {exc}") from None
+
+
+def _names(folder: str) -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("ggopt.configs").joinpath(folder).iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def preset_names() -> list[str]:
+    """Names of the shipped presets."""
+    return _names("presets")
+
+
+def start_names() -> list[str]:
+    """Names of the shipped start points."""
+    return _names("starts")
+
+
+def _design_table(data: dict, source: str) -> dict[str, float]:
+    table = data.get("design", {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: [design] must be a table of key = number")
+    out = {}
+    for key, value in table.items():
+        if key not in PARAMS:
+            raise DesignError(f"{source}: unknown design key '{key}'{suggest(key, KEYS)}; valid: {', '.join(KEYS)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
+        out[key] = float(value)
+    return out
+
+
+def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(f"{source}: unknown key '{key}'{suggest(key, allowed)}; valid: {', '.join(allowed)}")
+
+
+def load_preset(name: str) -> Preset:
+    """Load a shipped preset by name."""
+    names = preset_names()
+    if name not in names:
+        raise ConfigError(f"unknown preset '{name}'{suggest(name, names)}; valid: {', '.join(names)}")
+    source = f"preset {name}"
+    data = read_toml(config_path("presets", f"{name}.toml"))
+    _check_top(data, ("description", "group", "design"), source)
+    design = _design_table(data, source)
+    missing = [k for k in KEYS if k not in design]
+    if missing:
+        raise ConfigError(f"{source}: [design] is missing {', '.join(missing)}")
+    return Preset(name, str(data.get("description", "")), check_group(data.get("group", "three-axis")), design)
+
+
+def load_start(name_or_path: str) -> Start:
+    """Load a start point: a shipped name (``A``) or a path to a TOML file.
+
+    The file holds an optional ``description`` and a ``[design]`` table of
+    any subset of the design keys.
+    """
+    path = Path(name_or_path)
+    names = start_names()
+    if name_or_path in names:
+        path, name = config_path("starts", f"{name_or_path}.toml"), name_or_path
+    elif path.suffix == ".toml" or path.exists():
+        name = str(path)
+    else:
+        raise ConfigError(
+            f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; "
+            f"valid: {', '.join(names)}, or a FILE.toml"
+        )
+    source = f"start {name}"
+    data = read_toml(path)
+    _check_top(data, ("description", "reconstructed", "design"), source)
+    return Start(name, str(data.get("description", "")), bool(data.get("reconstructed", False)),
+                 _design_table(data, source))
+
+
+def parse_set(text: str) -> tuple[str, float]:
+    """Parse one ``KEY=VALUE`` override into (key, float)."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key or not value:
+        raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. b_a=3.0")
+    check_keys([key])
+    try:
+        number = float(value)
+    except ValueError:
+        raise DesignError(f"{key} = '{value}' is not a number; valid: {PARAMS[key].range_text}") from None
+    if not math.isfinite(number):
+        raise DesignError(f"{key} = {value} is out of range; valid: {PARAMS[key].range_text}")
+    return key, number
+
+
+def resolve_design(
+    group: str,
+    preset: str | None = None,
+    start: str | None = None,
+    sets: Iterable[str | tuple[str, float]] = (),
+) -> ResolvedDesign:
+    """Lay a start point and overrides over a preset, and validate the result.
+
+    Parameters
+    ----------
+    group : str
+        One of :data:`ggopt.core.params.GROUPS`.
+    preset : str, optional
+        Defaults to the group's (:data:`DEFAULT_PRESETS`).
+    start : str, optional
+        A start point name or FILE.toml.
+    sets : iterable of ``"KEY=VALUE"`` or (key, value)
+        Overrides, applied last.
+    """
+    check_group(group)
+    p = load_preset(preset or DEFAULT_PRESETS[group])
+    design = dict(p.design)
+    s = load_start(start) if start else None
+    if s:
+        design.update(s.design)
+    overrides = {}
+    for item in sets:
+        key, value = parse_set(item) if isinstance(item, str) else (item[0], float(item[1]))
+        check_keys([key])
+        overrides[key] = value
+    design.update(overrides)
+    params, _ = as_batch(design)
+    validate(params)
+    return ResolvedDesign(group, p.name, s.name if s else None, design,
+                          bool(s and s.reconstructed), overrides)

@@ -1,0 +1,24 @@
+"""ggopt.core: the pure numeric core (no I/O, no printing, no CLI).
+
+The Etkin model (MODEL.md), the batched modal evaluator, the forced pitch
+response and the objective registry.
+"""
+
+from .errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveError
+from .evaluate import Evaluation, Mode, evaluate
+from .forced import ForcedResponse, forced_response
+from .modal import GroupModes, solve_modes, t_half_orbits, period_orbits
+from .model import inertias, lateral_system, longitudinal_system, systems
+from .objectives import OBJECTIVES, Objective, compute, default_objectives, get_objective, objectives_for
+from .params import GROUP_KEYS, GROUPS, KEYS, PARAMS, as_batch, check_group, validate
+from .system import Block, SecondOrderSystem
+
+__all__ = [
+    "ConfigError", "DesignError", "GGoptError", "GroupError", "ObjectiveError",
+    "Evaluation", "Mode", "evaluate", "ForcedResponse", "forced_response",
+    "GroupModes", "solve_modes", "t_half_orbits", "period_orbits",
+    "inertias", "lateral_system", "longitudinal_system", "systems",
+    "OBJECTIVES", "Objective", "compute", "default_objectives", "get_objective", "objectives_for",
+    "GROUP_KEYS", "GROUPS", "KEYS", "PARAMS", "as_batch", "check_group", "validate",
+    "Block", "SecondOrderSystem",
+]

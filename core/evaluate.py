@@ -1,0 +1,224 @@
+"""Evaluate N designs of a group: modes, stability, forced response.
+
+This is the library's main entry point::
+
+    from ggopt.core import evaluate
+    ev = evaluate("lateral", design)          # design: key -> scalar or (N,) array
+    ev.t_half()                               # (N,) orbits to half amplitude
+    ev.modes(0)                               # list of Mode, least damped first
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Mapping
+
+import numpy as np
+
+from .errors import DesignError
+from .forced import ForcedResponse, forced_response
+from .modal import MARGINAL_RTOL, GroupModes, period_orbits, solve_modes, t_half_orbits
+from .model import systems
+from .params import as_batch, check_group, validate
+from .system import SecondOrderSystem
+
+__all__ = ["Mode", "Evaluation", "evaluate"]
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One characteristic mode of one design (one per conjugate pair).
+
+    Attributes
+    ----------
+    group : str
+        ``"longitudinal"`` or ``"lateral"``.
+    symmetry : str
+        ``"antisymmetric"`` (rods move together, the body rotates),
+        ``"symmetric"`` (rods opposite, the body still), or ``"full"``.
+    eigenvalue : complex
+        s per radian of orbit angle, Im s >= 0.
+    t_half_orbits : float
+        Orbits to half amplitude; inf if undamped or growing.
+    period_orbits : float or None
+        1/Im s in orbits; None for an aperiodic (real) mode.
+    shape : dict of str to complex, or None
+        Amplitude of each coordinate, the largest scaled to 1.
+    """
+
+    group: str
+    symmetry: str
+    eigenvalue: complex
+    t_half_orbits: float
+    period_orbits: float | None
+    shape: dict[str, complex] | None
+
+    @property
+    def oscillatory(self) -> bool:
+        """True for a complex pair, False for an aperiodic (real) mode."""
+        return self.eigenvalue.imag > 0
+
+
+class Evaluation:
+    """The modal analysis of N designs of one group (batch-first).
+
+    Build it with :func:`evaluate`. Every method returns (N,) arrays;
+    ``group`` and ``symmetry`` arguments restrict the modes considered
+    (``None`` for all). A three-axis evaluation holds both groups.
+    """
+
+    def __init__(
+        self,
+        group: str,
+        params: dict[str, np.ndarray],
+        systems: tuple[SecondOrderSystem, ...],
+        modes: tuple[GroupModes, ...],
+    ):
+        self.group = group
+        self.params = params
+        self.systems = systems
+        self.groups = modes
+        self.n = len(next(iter(params.values())))
+
+    # -- selection ---------------------------------------------------------
+    def _blocks(self, group, symmetry):
+        found = [
+            b
+            for g in self.groups
+            for b in g.blocks
+            if (group is None or b.group == group) and (symmetry is None or b.symmetry == symmetry)
+        ]
+        if not found:
+            raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r} in this evaluation")
+        return found
+
+    def eigenvalues(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """Every root of the selected blocks, shape (N, n_roots), complex."""
+        return np.concatenate([b.eigenvalues for b in self._blocks(group, symmetry)], axis=1)
+
+    def least_damped(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """The root with the largest real part, shape (N,), complex, Im >= 0."""
+        s = self.eigenvalues(group, symmetry)
+        i = np.argmax(np.real(s), axis=1)
+        top = s[np.arange(self.n), i]  # of a conjugate pair, either; then Im >= 0
+        return np.real(top) + 1j * np.abs(np.imag(top))
+
+    def max_real(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """max Re s over the selected modes (per radian of orbit angle), shape (N,)."""
+        return np.max(np.real(self.eigenvalues(group, symmetry)), axis=1)
+
+    def _tolerance(self, group, symmetry) -> np.ndarray:
+        return MARGINAL_RTOL * np.max(np.abs(self.eigenvalues(group, symmetry)), axis=1)
+
+    def stability(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """``"stable"``, ``"marginal"`` or ``"unstable"`` per design (object array).
+
+        A real part within 1e-10 |s|max of zero counts as zero (rounding):
+        such a design is marginal, e.g. every undamped design with positive
+        definite K.
+        """
+        re = self.max_real(group, symmetry)
+        tol = self._tolerance(group, symmetry)
+        out = np.full(self.n, "stable", dtype=object)
+        out[re >= -tol] = "marginal"
+        out[re > tol] = "unstable"
+        return out
+
+    def stable(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """True where every selected mode decays (asymptotic stability), shape (N,)."""
+        return self.max_real(group, symmetry) < -self._tolerance(group, symmetry)
+
+    def t_half(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """Orbits to half amplitude of the least-damped mode; inf unless stable."""
+        th = t_half_orbits(self.least_damped(group, symmetry))
+        return np.where(self.stable(group, symmetry), th, np.inf)
+
+    def period(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
+        """Period (orbits) of the least-damped mode; inf where it is aperiodic."""
+        return period_orbits(self.least_damped(group, symmetry))
+
+    # -- forced response ---------------------------------------------------
+    @cached_property
+    def forced(self) -> ForcedResponse:
+        """Steady pitch response per unit eccentricity (longitudinal and three-axis)."""
+        for system in self.systems:
+            if system.forcing is not None:
+                return forced_response(system)
+        raise ValueError(f"the {self.group} group has no eccentricity forcing")
+
+    def forced_pitch(self) -> np.ndarray:
+        """|theta0|/e of the steady pitch oscillation; inf where pitch is not stable.
+
+        An unstable or undamped design has no steady state (MODEL.md section 3).
+        """
+        amp = self.forced.amplitude[:, 0]
+        return np.where(self.stable("longitudinal"), amp, np.inf)
+
+    # -- one design --------------------------------------------------------
+    def design(self, i: int = 0) -> dict[str, float]:
+        """Design ``i`` as a dict of every key to its value."""
+        return {k: float(v[i]) for k, v in self.params.items()}
+
+    def modes(self, i: int = 0) -> list[Mode]:
+        """The modes of design ``i``, one per conjugate pair, least damped first."""
+        out = []
+        for g in self.groups:
+            for b in g.blocks:
+                s = b.eigenvalues[i]
+                for j in np.flatnonzero(np.imag(s) >= 0):
+                    shape = None
+                    if b.shapes is not None:
+                        shape = dict(zip(g.coords, (complex(x) for x in b.shapes[i, j])))
+                    per = float(period_orbits(s[j]))
+                    out.append(
+                        Mode(
+                            b.group,
+                            b.symmetry,
+                            complex(s[j]),
+                            float(t_half_orbits(s[j])),
+                            None if not np.isfinite(per) else per,
+                            shape,
+                        )
+                    )
+        out.sort(key=lambda m: (-m.eigenvalue.real, -m.eigenvalue.imag))
+        return out
+
+
+def evaluate(
+    group: str, design: Mapping[str, object], *, vectors: bool = False, split: bool = True
+) -> Evaluation:
+    """Validate and evaluate N designs of one group.
+
+    Parameters
+    ----------
+    group : {"longitudinal", "lateral", "three-axis"}
+        Which equations; three-axis evaluates both groups of one spacecraft.
+    design : mapping of str to float or (N,) array
+        Every key of :data:`ggopt.core.params.KEYS`.
+    vectors : bool
+        Also compute mode shapes (for :meth:`Evaluation.modes`).
+    split : bool
+        Use the exact symmetric/antisymmetric split (MODEL.md section 6).
+
+    Returns
+    -------
+    Evaluation
+
+    Raises
+    ------
+    DesignError
+        For an unknown key or a value out of range. An unstable design is
+        not an error: it evaluates with ``stable`` False and t_half inf.
+    """
+    check_group(group)
+    params, _ = as_batch(design)
+    validate(params)
+    syss = systems(group, params)
+    with np.errstate(all="ignore"):
+        modes = tuple(solve_modes(s, vectors=vectors, split=split) for s in syss)
+    for g in modes:
+        for b in g.blocks:
+            if not np.all(np.isfinite(b.eigenvalues)):
+                raise DesignError("the eigenvalue solver did not converge for this design")
+    return Evaluation(group, params, syss, modes)
