@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import DesignError
 from .forced import ForcedResponse, forced_response
-from .modal import MARGINAL_RTOL, GroupModes, period_orbits, solve_modes, t_half_orbits
+from .modal import GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
 from .model import systems
 from .params import as_batch, check_group, validate
 from .system import SecondOrderSystem
@@ -108,26 +108,24 @@ class Evaluation:
         """max Re s over the selected modes (per radian of orbit angle), shape (N,)."""
         return np.max(np.real(self.eigenvalues(group, symmetry)), axis=1)
 
-    def _tolerance(self, group, symmetry) -> np.ndarray:
-        return MARGINAL_RTOL * np.max(np.abs(self.eigenvalues(group, symmetry)), axis=1)
-
     def stability(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """``"stable"``, ``"marginal"`` or ``"unstable"`` per design (object array).
 
-        A real part within 1e-10 |s|max of zero counts as zero (rounding):
-        such a design is marginal, e.g. every undamped design with positive
-        definite K.
+        A root within 1e-10 |s| + 1e-14 of the imaginary axis counts as on it
+        (rounding): a design whose least-damped root is there is marginal, e.g.
+        every undamped design with positive definite K.
         """
-        re = self.max_real(group, symmetry)
-        tol = self._tolerance(group, symmetry)
+        s = self.eigenvalues(group, symmetry)
+        re, tol = np.real(s), marginal_tolerance(s)
         out = np.full(self.n, "stable", dtype=object)
-        out[re >= -tol] = "marginal"
-        out[re > tol] = "unstable"
+        out[np.any(re >= -tol, axis=1)] = "marginal"
+        out[np.any(re > tol, axis=1)] = "unstable"
         return out
 
     def stable(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """True where every selected mode decays (asymptotic stability), shape (N,)."""
-        return self.max_real(group, symmetry) < -self._tolerance(group, symmetry)
+        s = self.eigenvalues(group, symmetry)
+        return np.all(np.real(s) < -marginal_tolerance(s), axis=1)
 
     def t_half(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Orbits to half amplitude of the least-damped mode; inf unless stable."""
@@ -186,7 +184,12 @@ class Evaluation:
 
 
 def evaluate(
-    group: str, design: Mapping[str, object], *, vectors: bool = False, split: bool = True
+    group: str,
+    design: Mapping[str, object],
+    *,
+    vectors: bool = False,
+    split: bool = True,
+    threads: int | None = None,
 ) -> Evaluation:
     """Validate and evaluate N designs of one group.
 
@@ -200,6 +203,9 @@ def evaluate(
         Also compute mode shapes (for :meth:`Evaluation.modes`).
     split : bool
         Use the exact symmetric/antisymmetric split (MODEL.md section 6).
+    threads : int, optional
+        Threads for the eigen solver on a large batch (default: every CPU
+        this process may use; 1 for none). Results do not depend on it.
 
     Returns
     -------
@@ -216,7 +222,7 @@ def evaluate(
     validate(params)
     syss = systems(group, params)
     with np.errstate(all="ignore"):
-        modes = tuple(solve_modes(s, vectors=vectors, split=split) for s in syss)
+        modes = tuple(solve_modes(s, vectors=vectors, split=split, threads=threads) for s in syss)
     for g in modes:
         for b in g.blocks:
             if not np.all(np.isfinite(b.eigenvalues)):

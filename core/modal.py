@@ -14,19 +14,24 @@ problem into 4x4 + closed form, halves the work and names every mode
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from .system import Block, SecondOrderSystem
 
-__all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "LN2"]
+__all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2"]
 
 LN2 = float(np.log(2.0))
 
-#: Real parts within this fraction of |s|max of zero count as zero: the
-#: eigen solver's own rounding (backward stable: about 1e-15 |S|).
+#: A root whose real part is within MARGINAL_RTOL |s| + MARGINAL_ATOL of zero
+#: counts as on the imaginary axis: the eigen solver's rounding of a
+#: conservative root is about 1e-16 |s|. Relative to each root, not to the
+#: largest, so that stiff designs (huge hinge damping) keep their slow modes.
 MARGINAL_RTOL = 1e-10
+MARGINAL_ATOL = 1e-14
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,11 @@ def t_half_orbits(s: np.ndarray) -> np.ndarray:
         return np.where(sigma > 0, LN2 / (2.0 * np.pi * np.where(sigma > 0, sigma, 1.0)), np.inf)
 
 
+def marginal_tolerance(s: np.ndarray) -> np.ndarray:
+    """Per-root tolerance under which |Re s| counts as zero (see MARGINAL_RTOL)."""
+    return MARGINAL_RTOL * np.abs(s) + MARGINAL_ATOL
+
+
 def period_orbits(s: np.ndarray) -> np.ndarray:
     """Period in orbits, ``1 / |Im s|`` (MODEL.md 1); infinite for a real root."""
     w = np.abs(np.imag(s))
@@ -100,14 +110,61 @@ def _quadratic_roots(m: np.ndarray, d: np.ndarray, k: np.ndarray) -> np.ndarray:
     return out
 
 
+def _inverse(M: np.ndarray) -> np.ndarray:
+    """Batched inverse of (N, n, n) symmetric positive definite inertia matrices.
+
+    n = 2 and 3 by the adjugate (cofactors), vectorized over N, which is
+    several times faster than LAPACK's per-matrix calls at this size; the
+    mass matrices are well conditioned, so the accuracy is the same.
+    """
+    n = M.shape[-1]
+    if n == 2:
+        a, b, c, d = M[:, 0, 0], M[:, 0, 1], M[:, 1, 0], M[:, 1, 1]
+        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
+        return adj / (a * d - b * c)[:, None, None]
+    if n == 3:
+        m = [[M[:, i, j] for j in range(3)] for i in range(3)]
+        cof = [[m[(i + 1) % 3][(j + 1) % 3] * m[(i + 2) % 3][(j + 2) % 3]
+                - m[(i + 1) % 3][(j + 2) % 3] * m[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
+        det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
+        adj = np.stack([np.stack([cof[j][i] for j in range(3)], -1) for i in range(3)], -2)
+        return adj / det[:, None, None]
+    return np.linalg.inv(M)
+
+
 def _state_matrices(M: np.ndarray, D: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Stacked first-order state matrices S, shape (N, 2n, 2n)."""
     n_designs, n, _ = M.shape
-    MinvKD = np.linalg.solve(M, np.concatenate([K, D], axis=2))
     S = np.zeros((n_designs, 2 * n, 2 * n))
     S[:, :n, n:] = np.eye(n)
-    S[:, n:, :] = -MinvKD
+    S[:, n:, :] = -(_inverse(M) @ np.concatenate([K, D], axis=2))
     return S
+
+
+#: Batches at least this large are split across threads (LAPACK releases the GIL).
+THREAD_MIN_BATCH = 8192
+
+
+def default_threads() -> int:
+    """The CPUs this process may use (the threads of a large batched eig)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _eig(S: np.ndarray, vectors: bool, threads: int | None):
+    """np.linalg.eig(vals) on a stack, in parallel chunks for a large batch."""
+    fn = np.linalg.eig if vectors else np.linalg.eigvals
+    threads = default_threads() if threads is None else max(1, int(threads))
+    if threads == 1 or S.shape[0] < THREAD_MIN_BATCH:
+        return fn(S)
+    chunks = np.array_split(S, threads)
+    with ThreadPoolExecutor(threads) as pool:
+        parts = list(pool.map(fn, chunks))
+    if vectors:
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    return np.concatenate(parts)
 
 
 def _normalize(shapes: np.ndarray) -> np.ndarray:
@@ -118,7 +175,7 @@ def _normalize(shapes: np.ndarray) -> np.ndarray:
 
 
 def _solve_block(
-    M: np.ndarray, D: np.ndarray, K: np.ndarray, T: np.ndarray, vectors: bool
+    M: np.ndarray, D: np.ndarray, K: np.ndarray, T: np.ndarray, vectors: bool, threads: int | None
 ) -> tuple[np.ndarray, np.ndarray | None]:
     n = M.shape[-1]
     if n == 1:
@@ -130,13 +187,15 @@ def _solve_block(
         return s, shapes
     S = _state_matrices(M, D, K)
     if not vectors:
-        return np.linalg.eigvals(S), None
-    s, v = np.linalg.eig(S)
+        return _eig(S, False, threads), None
+    s, v = _eig(S, True, threads)
     q = np.einsum("ij,njk->nki", T, v[:, :n, :])  # (N, 2n modes, n_full coords)
     return s, _normalize(q)
 
 
-def solve_modes(system: SecondOrderSystem, *, vectors: bool = False, split: bool = True) -> GroupModes:
+def solve_modes(
+    system: SecondOrderSystem, *, vectors: bool = False, split: bool = True, threads: int | None = None
+) -> GroupModes:
     """Eigenvalues (and mode shapes) of every design in a batch.
 
     Parameters
@@ -148,6 +207,9 @@ def solve_modes(system: SecondOrderSystem, *, vectors: bool = False, split: bool
     split : bool
         Use the system's exact symmetry split (default). With False, the full
         2n x 2n problem is solved; the spectra are the same.
+    threads : int, optional
+        Threads for a batch of at least THREAD_MIN_BATCH designs (default:
+        every CPU this process may use; 1 for none).
 
     Returns
     -------
@@ -160,6 +222,6 @@ def solve_modes(system: SecondOrderSystem, *, vectors: bool = False, split: bool
         pieces = [("full", system.M, system.D, system.K, np.eye(n_full))]
     blocks = []
     for symmetry, M, D, K, T in pieces:
-        s, shapes = _solve_block(M, D, K, T, vectors)
+        s, shapes = _solve_block(M, D, K, T, vectors, threads)
         blocks.append(BlockModes(system.group, symmetry, s, shapes))
     return GroupModes(system.group, system.coords, tuple(blocks))

@@ -142,7 +142,13 @@ def objectives_for(group: str) -> list[Objective]:
 
 
 def default_objectives(group: str) -> list[str]:
-    """A sweep's default columns: t_half, period, stable, and forced_pitch where it applies."""
+    """A sweep's default columns: t_half, period, stable, and forced_pitch where it applies.
+
+    Parameters
+    ----------
+    group : str
+        One of :data:`ggopt.core.params.GROUPS`.
+    """
     names = ["t_half", "period", "stable"]
     if "forced_pitch" in [o.name for o in objectives_for(group)]:
         names.append("forced_pitch")
@@ -150,5 +156,18 @@ def default_objectives(group: str) -> list[str]:
 
 
 def compute(ev: Evaluation, names: Iterable[str]) -> dict[str, np.ndarray]:
-    """Evaluate several objectives on one evaluation: name -> (N,) array."""
+    """Evaluate several objectives on one evaluation.
+
+    Parameters
+    ----------
+    ev : Evaluation
+        N designs of one group.
+    names : iterable of str
+        Objective names (case-insensitive), each applicable to ``ev.group``.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (N,)
+        Keyed by the canonical names.
+    """
     return {get_objective(n, ev.group).name: get_objective(n, ev.group)(ev) for n in names}

@@ -170,6 +170,11 @@ def as_batch(design: Mapping[str, object]) -> tuple[dict[str, np.ndarray], int]:
 def validate(params: Mapping[str, np.ndarray]) -> None:
     """Check every value of a batch against its valid range.
 
+    Parameters
+    ----------
+    params : mapping of str to ndarray, shape (N,)
+        Every design key, as returned by :func:`as_batch`.
+
     Raises
     ------
     DesignError

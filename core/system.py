@@ -73,6 +73,11 @@ class SecondOrderSystem:
         return self.M.shape[0]
 
     def block_matrices(self, block: Block) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The block's (M, D, K), each shape (N, n_block, n_block): T^T X T."""
+        """The block's (M, D, K), each shape (N, n_block, n_block): T^T X T.
+
+        Computed as one matrix product per matrix: vec(T^T X T) = vec(X) (T kron T).
+        """
         T = block.T
-        return tuple(np.einsum("ji,njk,kl->nil", T, X, T) for X in (self.M, self.D, self.K))
+        nb = T.shape[1]
+        L = np.kron(T, T)  # (n*n, nb*nb)
+        return tuple((X.reshape(X.shape[0], -1) @ L).reshape(-1, nb, nb) for X in (self.M, self.D, self.K))
