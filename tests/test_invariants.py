@@ -207,3 +207,17 @@ def test_properties_over_the_valid_domain(b_a, bp_a, gamma1, gamma2, i_hat, mu):
     assert (np.isfinite(th) and th > 0) == bool(ev.stable()[0])
     assert ev.max_real()[0] == pytest.approx(full.max_real()[0], abs=1e-8 * scale)
     assert set(KEYS) == set(ev.design(0))
+
+
+def test_the_evaluator_takes_any_second_order_system():
+    """The model/evaluator seam: a hand-built system with no split plugs into solve_modes.
+    Analytic: two uncoupled oscillators m q'' + c q' + k q = 0 have s = (-c +- sqrt(c^2 - 4mk)) / 2m."""
+    from ggopt.core import SecondOrderSystem
+
+    m, c, k = np.array([2.0, 1.0]), np.array([0.4, 3.0]), np.array([8.0, 1.0])
+    M = np.diag(m)[None]
+    sys = SecondOrderSystem("custom", ("x", "y"), M, np.diag(c)[None], np.diag(k)[None])
+    (block,) = solve_modes(sys, vectors=True).blocks
+    assert block.symmetry == "full"
+    expected = np.concatenate([np.roots([mi, ci, ki]) for mi, ci, ki in zip(m, c, k)])
+    assert np.sort_complex(block.eigenvalues[0]) == pytest.approx(np.sort_complex(expected), abs=1e-12)
