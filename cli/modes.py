@@ -8,7 +8,7 @@ from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names
 from ggopt.core import GROUPS, OBJECTIVES, evaluate
 from ggopt.core.evaluate import Evaluation
 
-from .options import design_options, start_label
+from .options import design_options
 from .output import csv_text, design_line, dumps_json, fmt_num, format_option, table
 
 group_argument = click.argument("group", type=click.Choice(GROUPS), metavar="{" + "|".join(GROUPS) + "}")
@@ -55,7 +55,7 @@ def modes_document(ev: Evaluation, preset: str, start: str | None, i: int = 0) -
 
 
 def _header(command: str, r, ev: Evaluation) -> list[str]:
-    lines = [f"{command} {r.group}   preset {r.preset}" + (f"   start {start_label(r)}" if r.start else "")]
+    lines = [f"{command} {r.group}   preset {r.preset}" + (f"   start {r.start_label}" if r.start else "")]
     lines.append("design  " + design_line(r.design))
     return lines
 
@@ -74,7 +74,7 @@ def modes(group, preset, start, sets, fmt):
     """
     r = resolve_design(group, preset, start, sets)
     ev = evaluate(group, r.design, vectors=True)
-    doc = modes_document(ev, r.preset, start_label(r))
+    doc = modes_document(ev, r.preset, r.start_label)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
@@ -130,7 +130,7 @@ def forced(group, preset, start, sets, fmt):
     stable = bool(ev.stable(group="longitudinal")[0])
     amp = {c: (float(a) if stable else None) for c, a in zip(resp.coords, resp.amplitude[0])}
     ph = {c: (float(p) if stable else None) for c, p in zip(resp.coords, resp.phase_deg[0])}
-    doc = {"group": group, "preset": r.preset, "start": start_label(r), "design": r.design,
+    doc = {"group": group, "preset": r.preset, "start": r.start_label, "design": r.design,
            "stable": stable, "amplitude_over_e": amp, "phase_deg": ph}
     if fmt == "json":
         click.echo(dumps_json(doc))

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import click
 
-from ggopt.configs import ResolvedDesign
-
 
 def design_options(f):
     """``--preset``, ``--start`` and repeatable ``--set KEY=VALUE``; flags win over files."""
@@ -23,10 +21,3 @@ def design_options(f):
         "(default: the group's own). See 'ggopt presets'.",
     )(f)
     return f
-
-
-def start_label(r: ResolvedDesign) -> str | None:
-    """The start's name, marked when it is reconstructed."""
-    if r.start is None:
-        return None
-    return f"{r.start} (reconstructed)" if r.start_reconstructed else r.start

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from typing import Any, Iterable, Sequence
 
 import click
 import numpy as np
+
+from ggopt.files import dumps_json, jsonable  # noqa: F401  (re-exported for the commands)
 
 FORMATS = ("table", "json", "csv")
 
@@ -20,31 +21,6 @@ def format_option(choices: Sequence[str] = FORMATS, default: str = "table"):
         "--format", "fmt", type=click.Choice(list(choices), case_sensitive=False), default=default,
         show_default=True, help="Output format: an aligned table for people, JSON or CSV for scripts.",
     )
-
-
-def jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays, complex (as [re, im]) and inf/nan (as null)."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (complex, np.complexfloating)):
-        return [jsonable(float(obj.real)), jsonable(float(obj.imag))]
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    return obj
-
-
-def dumps_json(obj: Any) -> str:
-    """JSON text, full float precision, no NaN/Infinity tokens."""
-    return json.dumps(jsonable(obj), indent=2, allow_nan=False)
 
 
 def fmt_num(x: Any, digits: int = 4) -> str:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Iterable
 
 from ggopt.core.errors import ConfigError, DesignError
-from ggopt.core.params import GROUPS, KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
+from ggopt.core.params import KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
 
 __all__ = [
     "Preset",
@@ -70,6 +70,13 @@ class ResolvedDesign:
     design: dict[str, float]
     start_reconstructed: bool = False
     overrides: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def start_label(self) -> str | None:
+        """The start point's name, marked "(reconstructed)" where it is (point A)."""
+        if self.start is None:
+            return None
+        return f"{self.start} (reconstructed)" if self.start_reconstructed else self.start
 
 
 def config_path(*parts: str) -> Path:

@@ -1,0 +1,109 @@
+"""Files a user asked for: written complete or not at all, and JSON that scripts can trust.
+
+Shared by the CLI, sweeps, optimizers, batch and reproduce (never by
+``ggopt.core``, which does no I/O).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+__all__ = ["jsonable", "dumps_json", "write_bytes_atomic", "write_text_atomic", "write_json", "ensure_dir"]
+
+
+def jsonable(obj: Any) -> Any:
+    """Plain JSON types: numpy to Python, complex as [re, im], Path as str, inf/nan as None."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [jsonable(float(obj.real)), jsonable(float(obj.imag))]
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def dumps_json(obj: Any) -> str:
+    """JSON text: full float precision (repr round-trips), no NaN/Infinity tokens."""
+    return json.dumps(jsonable(obj), indent=2, allow_nan=False)
+
+
+def write_bytes_atomic(path: str | Path, data: bytes | Callable[[Path], None]) -> Path:
+    """Write a file so that it appears complete or not at all.
+
+    The content goes to a unique temporary sibling, is fsynced, and replaces
+    ``path`` in one ``os.replace``; on any failure the temporary file is
+    removed and an existing ``path`` is left untouched.
+
+    Parameters
+    ----------
+    path : str or Path
+        The final file; its folder is created if missing.
+    data : bytes, or callable
+        The content, or a function that writes the content to the temporary
+        path it is given (e.g. ``lambda tmp: fig.savefig(tmp, format="png")``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = Path(name)
+    try:
+        if callable(data):
+            os.close(fd)
+            data(tmp)
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+        else:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """:func:`write_bytes_atomic` for UTF-8 text."""
+    return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_json(path: str | Path, doc: Any) -> Path:
+    """An atomic JSON file of ``doc`` (see :func:`dumps_json`)."""
+    return write_text_atomic(path, dumps_json(doc) + "\n")
+
+
+def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -> Path:
+    """Create the output folder ``out`` if needed; raise ``error`` with a one-line reason."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise error(f"{option} {out} is a file; valid: a folder (created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise error(f"{option} {out} cannot be created: {exc.strerror}") from None
+    return out
