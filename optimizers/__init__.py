@@ -1,0 +1,94 @@
+"""ggopt.optimizers: pluggable optimizers behind ``ggopt optimize``.
+
+The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
+
+    from ggopt.optimizers import Problem, minimize
+
+    problem = Problem("lateral", start="A")                 # validated once
+    result = minimize(problem, "steepest-descent", max_iter=12)
+    result.t_half, result.design, result.success, result.message
+    result.document()                                       # the JSON contract
+
+:class:`Problem` (``ggopt.optimizers.problem``)
+    ``Problem(group, *, start=None, preset=None, sets=(), objective="t_half",
+    constraints=(), free=None, bounds=None, ties=())``. The base design comes
+    from :func:`ggopt.configs.resolve_design`; free keys default to
+    :data:`DEFAULT_FREE` and must enter the group (``GROUP_KEYS``); bounds
+    default to :data:`DEFAULT_BOUNDS` (``{"b_a": (1, 10)}`` or ``["b_a=1:10"]``);
+    constraints are ``"NAME<=VALUE"``/``"NAME>=VALUE"`` on registry objectives;
+    ties ``"gamma1=gamma2"`` make the first key follow the second (same kind).
+    ``problem.evaluate(X)`` maps an (N, n) array of free values (physical
+    units, order ``problem.free``) to an :class:`Evaluated` batch: ``objective``
+    (registry value), ``surrogate`` (its continuous form), ``t_half``,
+    ``max_real``, ``constraint_values``, ``g`` (continuous constraint forms,
+    <= 0 feasible), ``violation``, ``feasible``. Optimizers minimize the
+    continuous forms listed in :mod:`ggopt.optimizers.problem`, never t_half
+    itself (infinite past the stability boundary).
+
+:func:`minimize`
+    ``minimize(problem, method="steepest-descent", *, max_evals=None,
+    max_iter=None, max_time=None, seed=None, history=None, callback=None,
+    options=None) -> OptimizeResult``. ``history`` is a path for history.csv
+    (written atomically at the end, also when interrupted); ``result.log``
+    holds the same rows in memory. Ctrl-C/SIGTERM
+    during a run stop it with the best point so far (``status`` 4).
+
+:class:`OptimizeResult`
+    A ``scipy.optimize.OptimizeResult`` with ``x``, ``fun``, ``success``,
+    ``status`` (:data:`STATUS`), ``message``, ``nfev``/``evaluations``,
+    ``nit``/``iterations``, ``njev``, ``elapsed`` (s), and the domain fields
+    ``group``, ``method``, ``objective``, ``free``, ``design`` (every key,
+    full precision), ``objective_value``, ``t_half`` (orbits), ``constraints``
+    (expr -> name, op, limit, value, satisfied), ``feasible``,
+    ``max_violation``, ``start``, ``history`` (path), ``path`` (per-iteration
+    records of steepest descent), ``seed``. ``document()`` is the JSON
+    contract: ``group``, ``method``, ``objective``, ``free``, ``start``
+    {``name``, ``design``, ``objective``, ``t_half_orbits``, ``constraints``},
+    ``best`` {``design``, ``objective`` (number), ``t_half_orbits``,
+    ``constraints``, ``feasible``, ``max_violation``}, ``success``,
+    ``status``, ``message``, ``evaluations``, ``iterations``, ``elapsed_s``,
+    ``seed``, ``history``, ``path``. ``success`` is True when the best point
+    is feasible and the run ended normally (converged, or a budget reached:
+    ``status`` 0-3 says which). An infeasible problem gives ``success``
+    False with the least-infeasible point.
+
+The method registry (:func:`get_method`, case-insensitive; :func:`method_names`)
+    ``steepest-descent``: the paper's, with analytic eigenvalue
+    sensitivities (left/right eigenvectors) and the min-norm element of the
+    convex hull of the active modes' gradients at crossings.
+    ``epigraph``: minimize t subject to Re s_i <= t per mode (NLopt LD_SLSQP
+    in a moving trust region; analytic mode gradients), exact at crossings.
+    ``nlopt:ALGORITHM``: any NLopt algorithm; gradients for LD_ by central
+    finite differences; constraints routed through AUGLAG where the
+    algorithm has none. ``global``: seeded Latin-hypercube multi-start,
+    screened by steepest descent and finished by epigraph (the recommended method). Each has declared
+    :class:`Capabilities` (bounds, constraints, gradient, scope, stochastic);
+    a request a method cannot serve is an error before any evaluation, as
+    is an unknown option. New methods subclass :class:`Algorithm` (template
+    method: implement ``solve(run, u0, b0)``) and use :func:`register`.
+"""
+
+from .base import METHODS, Algorithm, Capabilities, Method, Run, Stop, get_method, method_names, minimize, register
+from .problem import (
+    DEFAULT_BOUNDS,
+    DEFAULT_FREE,
+    FEASIBILITY_TOL,
+    KINDS,
+    Constraint,
+    Evaluated,
+    OptimizeError,
+    Problem,
+    parse_bounds,
+    parse_constraint,
+    parse_tie,
+)
+from .result import STATUS, History, OptimizeResult
+
+from . import steepest, nlopt_methods, global_, epigraph  # noqa: E402,F401  (register the methods)
+
+__all__ = [
+    "Problem", "Evaluated", "Constraint", "OptimizeError", "OptimizeResult", "STATUS", "History",
+    "minimize", "get_method", "method_names", "METHODS", "Method", "Capabilities", "Algorithm", "Run", "Stop",
+    "register", "DEFAULT_BOUNDS", "DEFAULT_FREE", "FEASIBILITY_TOL", "KINDS",
+    "parse_bounds", "parse_constraint", "parse_tie",
+]

@@ -1,0 +1,123 @@
+"""``ggopt optimize``: a thin click layer over :mod:`ggopt.optimizers`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ggopt.core import GROUPS, evaluate
+from ggopt.optimizers import Problem, method_names, minimize
+from ggopt.files import write_json
+
+from .errors import EXIT_INTERRUPTED, UsageError
+from .modes import modes_document
+from .output import dumps_json, fmt_num, table
+
+_METHODS_HELP = ", ".join(method_names())
+
+
+@click.command()
+@click.argument("group", type=click.Choice(GROUPS), metavar="{" + "|".join(GROUPS) + "}")
+@click.option("--start", required=True, metavar="NAME|FILE.toml",
+              help="The start point: A (reconstructed), paper-optimum, fig5, or a TOML file.")
+@click.option("--preset", metavar="NAME", help="The spacecraft (default: the group's own). See 'ggopt presets'.")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a design key of the start (repeatable).")
+@click.option("--method", default="steepest-descent", show_default=True, metavar="NAME",
+              help=f"Optimizer: {_METHODS_HELP} (e.g. nlopt:LN_COBYLA). Case-insensitive.")
+@click.option("--objective", default="t_half", show_default=True, metavar="NAME",
+              help="A registry objective (see 'ggopt objectives'); t_half is minimized through max Re s.")
+@click.option("--constraint", "constraints", multiple=True, metavar="EXPR",
+              help="NAME<=VALUE or NAME>=VALUE on a registry objective, e.g. forced_pitch<=2.5 (repeatable).")
+@click.option("--free", metavar="KEY,...",
+              help="Free keys (default: longitudinal b_a,gamma1; lateral b_a,bp_a,gamma2,i_hat; "
+                   "three-axis b_a,bp_a,gamma1,gamma2,i_hat).")
+@click.option("--bounds", "bounds", multiple=True, metavar="KEY=LO:HI",
+              help="Bounds of a free key (default b_a 1:10, bp_a 0:10, gamma1 0.01:3, gamma2 0.01:3, i_hat 0:1).")
+@click.option("--tie", "ties", multiple=True, metavar="KEY=KEY",
+              help="Make the first key follow the second, e.g. gamma1=gamma2 (one isotropic hinge damper).")
+@click.option("--max-evals", type=int, metavar="N", help="Stop after N design evaluations.")
+@click.option("--max-iter", type=int, metavar="N", help="Stop after N iterations (steepest descent: steps).")
+@click.option("--max-time", type=float, metavar="S", help="Stop after S seconds of wall time.")
+@click.option("--seed", type=int, metavar="N", help="Seed of every random number (stochastic methods).")
+@click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
+              help="Write DIR/history.csv (every evaluation) and DIR/result.json, atomically.")
+@click.option("--format", "fmt", type=click.Choice(["table", "json"], case_sensitive=False), default="table",
+              show_default=True, help="An aligned table for people, or JSON for scripts.")
+def optimize(group, start, preset, sets, method, objective, constraints, free, bounds, ties, max_evals,
+             max_iter, max_time, seed, out, fmt):
+    """Optimize a design from a start point: the least-damped mode's t_half by default.
+
+    The optimizers work on continuous forms (max Re s for t_half, which is
+    infinite past the stability boundary). Methods: steepest-descent (the
+    paper's, kink-aware), epigraph (one constraint per mode, SLSQP), global
+    (seeded Latin-hypercube multi-start with local polish, the recommended
+    one), nlopt:ALGORITHM (any NLopt algorithm).
+    Ctrl-C or SIGTERM stops with the best point so far (exit 130).
+
+    Default budgets without --max-evals/--max-iter: steepest-descent 100
+    iterations, epigraph 10000 evaluations, nlopt 2000 evaluations (5000
+    for a global algorithm), global 40000 evaluations. An infeasible problem is a result (success
+    false, the least-infeasible point), not an error.
+    """
+    free_keys = [k for k in free.split(",")] if free is not None else None
+    problem = Problem(group, start=start, preset=preset, sets=sets, objective=objective,
+                      constraints=constraints, free=free_keys, bounds=bounds or None, ties=ties)
+    if out is not None:
+        out_dir = Path(out)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise UsageError(f"--out {out}: exists and is not a directory")
+    history = Path(out) / "history.csv" if out is not None else None
+    result = minimize(problem, method, max_evals=max_evals, max_iter=max_iter, max_time=max_time, seed=seed,
+                      history=history)
+    doc = result.document()
+    if out is not None:
+        write_json(Path(out) / "result.json", doc)
+    if fmt == "json":
+        click.echo(dumps_json(doc))
+    else:
+        click.echo(_table(problem, result))
+    if result.status == 4:
+        return EXIT_INTERRUPTED
+    return 0
+
+
+def _modes_rows(group, design, label, k=3):
+    ev = evaluate(group, design, vectors=True)
+    doc = modes_document(ev, "", None)
+    rows = []
+    for m in doc["modes"][:k]:
+        s = m["eigenvalue"]
+        rows.append([label, m["group"], m["symmetry"], fmt_num(s.real, 5), fmt_num(s.imag, 5),
+                     fmt_num(m["t_half_orbits"]), fmt_num(m["period_orbits"])])
+    return rows
+
+
+def _table(problem: Problem, r) -> str:
+    st = r.start
+    lines = [f"optimize {r.group}   method {r.method}   objective {r.objective}   preset {problem.resolved.preset}"
+             + (f"   start {st['name']}" if st["name"] else "")]
+    lines.append(f"result   {'success' if r.success else 'FAILED'}: {r.message}")
+    lines.append(f"         {r.evaluations} evaluations, {r.iterations} iterations, {r.elapsed:.2f} s"
+                 + (f", seed {r.seed}" if r.seed is not None else ""))
+    if r.history:
+        lines.append(f"history  {r.history}")
+    lines.append("")
+    rows = []
+    for k in r.design:
+        mark = "*" if k in problem.free else ("=" + problem.ties[k] if k in problem.ties else "")
+        rows.append([k + (" " + mark if mark else ""), repr(st["design"][k]), repr(r.design[k])])
+    if r.objective != "t_half":
+        rows.append([f"{r.objective} (objective)", fmt_num(st["objective"]), fmt_num(r.objective_value)])
+    rows.append(["t_half [orbits]", fmt_num(st["t_half_orbits"]), fmt_num(r.t_half)])
+    for expr, c in r.constraints.items():
+        sc = st["constraints"][expr]
+        rows.append([expr, f"{fmt_num(sc['value'])} {'ok' if sc['satisfied'] else 'VIOLATED'}",
+                     f"{fmt_num(c['value'])} {'ok' if c['satisfied'] else 'VIOLATED'}"])
+    lines.append(table(["key (* free)", "start", "best"], rows, right=[False, True, True]))
+    lines.append("")
+    lines.append("least-damped modes")
+    mrows = _modes_rows(r.group, st["design"], "start") + _modes_rows(r.group, r.design, "best")
+    lines.append(table(["design", "group", "symmetry", "Re s [1/rad]", "Im s [1/rad]", "t_half [orbits]",
+                        "period [orbits]"], mrows, right=[False, False, False, True, True, True, True]))
+    return "\n".join(lines)

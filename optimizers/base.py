@@ -1,0 +1,424 @@
+"""The method registry, the algorithm base class and :func:`minimize`.
+
+An algorithm subclasses :class:`Algorithm` and implements
+:meth:`Algorithm.solve`; the base class (template method) checks the
+capabilities against the problem, runs it inside a :class:`Run` that counts
+evaluations, enforces the budgets, keeps the best point and the history,
+turns Ctrl-C/SIGTERM into a clean stop, and builds the
+:class:`~ggopt.optimizers.result.OptimizeResult`.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ggopt.core.params import suggest
+
+from .problem import FEASIBILITY_TOL, STABILITY_MARGIN, Evaluated, OptimizeError, Problem
+from .result import STATUS, History, OptimizeResult
+
+__all__ = ["Capabilities", "Method", "Algorithm", "Run", "Stop", "register", "get_method", "method_names",
+           "minimize", "METHODS"]
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a method can do.
+
+    Attributes
+    ----------
+    bounds : bool
+        Honors box bounds (every ggopt method does: points are clipped).
+    constraints : bool
+        Handles inequality constraints.
+    gradient : bool
+        Uses gradients (and how they are obtained is in the method's docs).
+    scope : {"local", "global"}
+    stochastic : bool
+        Uses random numbers (seeded by ``seed``).
+    objectives : str
+        ``"any"``, or ``"eigen"`` for max Re s objectives only (t_half family, decay_rate).
+    """
+
+    bounds: bool = True
+    constraints: bool = False
+    gradient: bool = False
+    scope: str = "local"
+    stochastic: bool = False
+    objectives: str = "any"
+
+
+class Stop(Exception):
+    """Raised inside a run to end it; ``status`` is a key of STATUS."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(message)
+        self.status = status
+        self.message = message
+
+
+class LocalStop(Exception):
+    """A sub-budget of a run (one local polish) is used up."""
+
+
+class Run:
+    """The state of one optimization run, shared by nested algorithms.
+
+    Algorithms call :meth:`evaluate` (scaled coordinates) and :meth:`iteration`.
+    """
+
+    def __init__(self, problem: Problem, method: str, *, max_evals=None, max_iter=None, max_time=None,
+                 callback=None, seed=None):
+        self.problem = problem
+        self.method = method
+        self.max_evals = max_evals
+        self.max_iter = max_iter
+        self.max_time = max_time
+        self.callback = callback
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.history = History([c.expr for c in problem.constraints])
+        self.nfev = 0
+        self.nit = 0
+        self.njev = 0
+        self.path: list[dict] = []
+        self.phase = method
+        self.t0 = time.perf_counter()
+        self.interrupted = False
+        self._limits: list[int] = []
+        self.best: Evaluated | None = None
+        self._best_key = None
+        self._local_key = None
+        self.local_best: Evaluated | None = None
+
+    # -- budgets -----------------------------------------------------------
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def check(self) -> None:
+        """Raise :class:`Stop` when interrupted or out of time."""
+        if self.interrupted:
+            raise Stop(4, "interrupted (Ctrl-C or SIGTERM): best point so far")
+        if self.max_time is not None and self.elapsed() >= self.max_time:
+            raise Stop(3, f"max_time {self.max_time:g} s reached")
+
+    def remaining(self) -> float:
+        """Evaluations left before the tightest budget (inf when unlimited)."""
+        r = float("inf") if self.max_evals is None else self.max_evals - self.nfev
+        for lim in self._limits:
+            r = min(r, lim - self.nfev)
+        return r
+
+    def push_limit(self, n: int) -> None:
+        """Open a sub-budget of ``n`` more evaluations (see :class:`LocalStop`)."""
+        self._limits.append(self.nfev + int(n))
+
+    def pop_limit(self) -> None:
+        self._limits.pop()
+
+    # -- evaluation --------------------------------------------------------
+    def merit(self, b: Evaluated) -> np.ndarray:
+        """Sort key per row: feasible rows by surrogate, then infeasible ones by violation."""
+        return np.where(b.feasible, b.surrogate, 1e300 + 0 * b.surrogate), b.violation
+
+    def evaluate(self, u: np.ndarray, *, phase: str | None = None) -> Evaluated:
+        """Evaluate scaled points ``u`` (N, n) in [0, 1]^n; counted, recorded, best tracked.
+
+        Never evaluates more than the budget allows: a batch that would cross
+        it is truncated, recorded, and then :class:`Stop` (or :class:`LocalStop`) is raised.
+        """
+        self.check()
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        left = self.remaining()
+        if left <= 0:
+            self._out_of_evals()
+        truncated = len(u) > left
+        if truncated:
+            u = u[: int(left)]
+        b = self.problem.evaluate(self.problem.from_unit(u))
+        self.history.add(phase or self.phase, self.nit, b)
+        self.nfev += len(b)
+        self._track(b)
+        if truncated:
+            self._out_of_evals()
+        return b
+
+    def _out_of_evals(self):
+        if self.max_evals is not None and self.nfev >= self.max_evals:
+            raise Stop(1, f"max_evals {self.max_evals} reached")
+        raise LocalStop()
+
+    def _track(self, b: Evaluated) -> None:
+        feas_key, viol = self.merit(b)
+        order = np.lexsort((viol, feas_key))
+        i = int(order[0])
+        key = (0 if b.feasible[i] else 1, float(b.surrogate[i]) if b.feasible[i] else float(b.violation[i]))
+        if self._best_key is None or key < self._best_key:
+            self._best_key = key
+            self.best = b.take(slice(i, i + 1))
+        if self._local_key is None or key < self._local_key:
+            self._local_key = key
+            self.local_best = b.take(slice(i, i + 1))
+
+    def mark(self) -> None:
+        """Start tracking a local best (``local_best``) from the next evaluation on."""
+        self._local_key = None
+        self.local_best = None
+
+    def iteration(self, record: dict | None = None) -> None:
+        """Count one iteration, record it in the path, call the callback; enforce max_iter."""
+        self.nit += 1
+        if record is not None:
+            record = {"iteration": self.nit, "evaluations": self.nfev, **record}
+            self.path.append(record)
+        if self.callback is not None:
+            try:
+                stop = self.callback(self.intermediate())
+            except StopIteration:
+                stop = True
+            if stop:
+                raise Stop(5, "stopped by the callback")
+        self.check()
+
+    def max_iter_reached(self) -> bool:
+        return self.max_iter is not None and self.nit >= self.max_iter
+
+    def intermediate(self) -> OptimizeResult:
+        """The best point so far (x, fun, design, nfev, nit)."""
+        b = self.best
+        return OptimizeResult(x=b.x[0].copy(), fun=float(b.surrogate[0]), nfev=self.nfev, nit=self.nit,
+                              design=self.problem.design(b.x[0]), objective_value=float(b.objective[0]),
+                              feasible=bool(b.feasible[0]))
+
+
+class Algorithm:
+    """Base class of every method (template method).
+
+    Subclasses set :attr:`capabilities`, :attr:`defaults` (their options and
+    default values) and implement :meth:`solve`. Unknown options are an error.
+    """
+
+    name = "base"
+    capabilities = Capabilities()
+    #: option name -> default value
+    defaults: dict = {}
+    #: default budgets when the caller gives none: (max_evals, max_iter)
+    default_budget: tuple = (None, None)
+
+    def __init__(self, **options):
+        for k in options:
+            if k not in self.defaults:
+                valid = ", ".join(self.defaults) or "none"
+                raise OptimizeError(f"unknown option '{k}' for method {self.name}{suggest(k, self.defaults)}; "
+                                    f"valid: {valid}")
+        self.options = {**self.defaults, **options}
+
+    def check(self, problem: Problem) -> None:
+        """Raise OptimizeError when the method cannot solve ``problem`` (before any evaluation)."""
+        cap = self.capabilities
+        if problem.n_constraints and not cap.constraints:
+            raise OptimizeError(
+                f"method {self.name} does not handle constraints; valid for constraints: global, "
+                "nlopt:LN_COBYLA, nlopt:GN_ISRES, or any nlopt algorithm (routed through AUGLAG)"
+            )
+        if cap.objectives == "eigen" and not problem.eigen_objective:
+            raise OptimizeError(
+                f"method {self.name} optimizes the damping of the least-damped mode only; objective "
+                f"'{problem.objective.name}' needs global or an nlopt method"
+            )
+        if cap.scope == "global" and not (np.all(np.isfinite(problem.lower)) and np.all(np.isfinite(problem.upper))):
+            raise OptimizeError(f"method {self.name} is global and needs finite bounds on every free key")
+
+    def solve(self, run: Run, u0: np.ndarray, b0: Evaluated) -> tuple[int, str]:
+        """Minimize from the scaled start ``u0`` (already evaluated: ``b0``); return (status, message).
+
+        Use ``run.evaluate`` for every evaluation and ``run.iteration`` per iteration.
+        Raising :class:`Stop` ends the run with the best point so far.
+        """
+        raise NotImplementedError
+
+    def minimize(self, problem: Problem, *, max_evals=None, max_iter=None, max_time=None, seed=None,
+                 history=None, callback=None) -> OptimizeResult:
+        """Run the method on ``problem``; see :func:`ggopt.optimizers.minimize`."""
+        self.check(problem)
+        _check_budget("max_evals", max_evals, int)
+        _check_budget("max_iter", max_iter, int)
+        _check_budget("max_time", max_time, float)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise OptimizeError(f"seed = {seed!r} is invalid; valid: an integer >= 0")
+        if seed is None and self.capabilities.stochastic:
+            seed = int(np.random.SeedSequence().generate_state(1)[0])
+        if max_evals is None and max_iter is None:
+            max_evals, max_iter = self.default_budget
+        run = Run(problem, self.name, max_evals=max_evals, max_iter=max_iter, max_time=max_time,
+                  callback=callback, seed=seed)
+        restore = _install_signals(run)
+        status, message = 0, "converged"
+        try:
+            try:
+                u0 = problem.to_unit(problem.x0)
+                b0 = run.evaluate(u0[None, :], phase="start")
+                status, message = self.solve(run, u0, b0)
+            except Stop as stop:
+                status, message = stop.status, stop.message
+            except LocalStop:  # pragma: no cover - a method forgot to catch its own sub-budget
+                status, message = 1, "evaluation budget used up"
+            except KeyboardInterrupt:
+                status, message = 4, "interrupted (Ctrl-C): best point so far"
+        finally:
+            restore()
+        return _result(run, problem, self.name, status, message, history)
+
+
+def _check_budget(name, value, kind):
+    if value is None:
+        return
+    bad = isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating))
+    if bad or not np.isfinite(value) or value <= 0 or (kind is int and int(value) != value):
+        valid = "an integer >= 1" if kind is int else "a number > 0 (seconds)"
+        raise OptimizeError(f"{name} = {value!r} is invalid; valid: {valid}")
+
+
+def _install_signals(run: Run) -> Callable[[], None]:
+    """SIGINT/SIGTERM set ``run.interrupted`` (a second SIGINT raises KeyboardInterrupt)."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def handler(signum, frame):
+        if run.interrupted and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        run.interrupted = True
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def restore():
+        for s, h in old.items():
+            signal.signal(s, h)
+
+    return restore
+
+
+def _constraints_doc(problem: Problem, b: Evaluated) -> dict:
+    out = {}
+    for j, c in enumerate(problem.constraints):
+        value = float(b.constraint_values[0, j])
+        literal = bool(c.satisfied_by(np.array(value))) or abs(value - c.limit) <= 1e-12 * max(1.0, abs(c.limit))
+        ok = bool(b.g[0, j] <= FEASIBILITY_TOL) and literal
+        if c.name == "forced_pitch" and c.op == "<=" and problem._implicit:
+            ok = ok and bool(b.g[0, -1] <= FEASIBILITY_TOL)  # no steady state unless pitch is stable
+        out[c.expr] = {"name": c.name, "op": c.op, "limit": c.limit, "value": value, "satisfied": ok}
+    if problem._implicit:
+        out[problem._implicit[0]] = {"name": "max_real_longitudinal", "op": "<=", "limit": -STABILITY_MARGIN,
+                                     "value": float(b.g[0, -1] - STABILITY_MARGIN), "satisfied": bool(b.g[0, -1] <= FEASIBILITY_TOL)}
+    return out
+
+
+def _result(run: Run, problem: Problem, method: str, status: int, message: str, history) -> OptimizeResult:
+    b = run.best
+    start = run.history._chunks[0][2] if run.history._chunks else None
+    feasible = bool(b.feasible[0])
+    if not feasible:
+        message = (f"no feasible point found ({message}); the least-infeasible point is returned, "
+                   f"max violation {float(b.violation[0]):.6g}")
+    hist_path = None
+    if history is not None:
+        hist_path = str(run.history.write(Path(history)))
+    res = OptimizeResult(
+        x=b.x[0].copy(), fun=float(b.surrogate[0]), success=feasible and status <= 3, status=status,
+        message=message, nfev=run.nfev, evaluations=run.nfev, nit=run.nit, iterations=run.nit, njev=run.njev,
+        elapsed=run.elapsed(), group=problem.group, method=method, objective=problem.objective.name,
+        free=problem.free, design=problem.design(b.x[0]), objective_value=float(b.objective[0]),
+        t_half=float(b.t_half[0]), constraints=_constraints_doc(problem, b), feasible=feasible,
+        max_violation=float(b.violation[0]), history=hist_path, path=run.path, seed=run.seed,
+        status_text=STATUS[status],
+        start={"name": problem.start_label, "design": problem.design(start.x[0]),
+               "objective": float(start.objective[0]), "t_half_orbits": float(start.t_half[0]),
+               "constraints": _constraints_doc(problem, start)} if start is not None else None,
+    )
+    object.__setattr__(res, "log", run.history)  # an attribute, not a key of the result dict
+    return res
+
+
+# -- registry -----------------------------------------------------------------
+@dataclass(frozen=True)
+class Method:
+    """A registered method: its name, capabilities, description and class."""
+
+    name: str
+    capabilities: Capabilities
+    description: str
+    factory: Callable[..., "Algorithm"]
+
+
+METHODS: dict[str, Method] = {}
+_PREFIXES: dict[str, Callable[[str], Method]] = {}
+
+
+def register(cls: type) -> type:
+    """Class decorator: register an :class:`Algorithm` subclass under ``cls.name``."""
+    METHODS[cls.name.lower()] = Method(cls.name, cls.capabilities, (cls.__doc__ or "").strip().splitlines()[0], cls)
+    return cls
+
+
+def register_prefix(prefix: str, resolver: Callable[[str], Method]) -> None:
+    """Register a family of methods named ``prefix:NAME`` (e.g. ``nlopt:LN_COBYLA``)."""
+    _PREFIXES[prefix.lower()] = resolver
+
+
+def method_names() -> list[str]:
+    """Registered method names, with the families as ``prefix:ALGORITHM``."""
+    return list(m.name for m in METHODS.values()) + [f"{p}:ALGORITHM" for p in _PREFIXES]
+
+
+def get_method(name: str) -> Method:
+    """Look a method up by name, case-insensitively (``nlopt:ln_cobyla`` works)."""
+    key = name.strip().lower()
+    if key in METHODS:
+        return METHODS[key]
+    prefix, sep, rest = key.partition(":")
+    if sep and prefix in _PREFIXES:
+        return _PREFIXES[prefix](name.strip().partition(":")[2])
+    raise OptimizeError(f"unknown method '{name}'{suggest(key, list(METHODS))}; valid: {', '.join(method_names())}")
+
+
+def minimize(problem: Problem, method: str = "steepest-descent", *, max_evals: int | None = None,
+             max_iter: int | None = None, max_time: float | None = None, seed: int | None = None,
+             history=None, callback=None, options: dict | None = None) -> OptimizeResult:
+    """Minimize ``problem`` with a registered method.
+
+    Parameters
+    ----------
+    problem : Problem
+    method : str
+        A name of :func:`method_names`, case-insensitive: ``steepest-descent``,
+        ``epigraph``, ``global``, or ``nlopt:ALGORITHM``.
+    max_evals, max_iter : int, optional
+        Budgets; the run stops at the first reached. With neither, the method's default.
+    max_time : float, optional
+        Seconds of wall time.
+    seed : int, optional
+        Seeds every random number (numpy default_rng, nlopt.srand). A stochastic
+        method without a seed draws one and reports it in ``result.seed``.
+    history : path, optional
+        Write every evaluation there as CSV (atomically) at the end, also when interrupted.
+    callback : callable, optional
+        ``callback(intermediate_result)`` after each iteration; returning True
+        (or raising StopIteration) stops the run.
+    options : dict, optional
+        Method options; unknown ones are an error.
+
+    Returns
+    -------
+    OptimizeResult
+    """
+    m = get_method(method)
+    algo = m.factory(**(options or {}))
+    return algo.minimize(problem, max_evals=max_evals, max_iter=max_iter, max_time=max_time, seed=seed,
+                         history=history, callback=callback)

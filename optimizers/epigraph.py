@@ -1,0 +1,162 @@
+"""``epigraph``: minimize t subject to Re s_i <= t for every mode (SLSQP in a trust region)."""
+
+from __future__ import annotations
+
+import nlopt
+import numpy as np
+
+from .base import Algorithm, Capabilities, LocalStop, Run, Stop, register
+from .problem import eigen_selector
+from .sensitivity import mode_gradients
+
+__all__ = ["Epigraph"]
+
+
+def _key(b):
+    """Merit of a one-row batch: feasible first by the continuous objective, then by violation."""
+    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
+
+
+@register
+class Epigraph(Algorithm):
+    """The epigraph form, one constraint per mode, solved by SLSQP in a moving trust region.
+
+    Variables are the scaled coordinates u and t: minimize t subject to
+    Re s_i(u) <= t for every mode i, and the user's constraints. Where modes
+    cross, max Re s is kinked but each Re s_i is smooth, so SLSQP (NLopt
+    LD_SLSQP) can converge onto the crossing. The mode constraints have
+    analytic gradients (eigenvalue sensitivities from left and right
+    eigenvectors); the user's constraints use central finite differences
+    (one batch of 2n evaluations, phase ``gradient``). Each SLSQP solve is
+    confined to a box of half-width ``radius`` (scaled units, 0.1) around
+    the current centre, which then moves to the best point found, until a
+    solve no longer improves it: this keeps the method in the start's basin.
+    An iteration is one objective call. Options: ``radius`` (0.1; None for
+    the whole box), ``xtol_rel`` (1e-10), ``ftol_abs`` (1e-14), ``max_moves`` (200).
+    """
+
+    name = "epigraph"
+    capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="local",
+                                stochastic=False, objectives="eigen")
+    defaults = {"radius": 0.1, "xtol_rel": 1e-10, "ftol_abs": 1e-14, "max_moves": 200}
+    default_budget = (10000, None)
+
+    def solve(self, run: Run, u0, b0, phase: str | None = None):
+        phase = phase or self.name
+        u, best = np.asarray(u0, dtype=float).copy(), b0
+        status, message = 0, "epigraph: converged"
+        for _ in range(int(self.options["max_moves"])):
+            status, message, b = self._solve_box(run, u, best, phase)
+            if b is None or _key(b) >= _key(best):
+                break
+            improved = _key(best)[0] != _key(b)[0] or abs(_key(b)[1] - _key(best)[1]) > 1e-13 * max(1.0, abs(_key(best)[1]))
+            best, u = b, run.problem.to_unit(b.x[0])
+            if not improved:
+                break
+        return status, message
+
+    def _solve_box(self, run: Run, u0, b0, phase):
+        """One SLSQP solve in the trust region around u0; returns (status, message, best batch row)."""
+        problem = run.problem
+        n, m = problem.n, problem.n_constraints
+        grp, sym = eigen_selector(problem.objective.name)
+        s0, _ = mode_gradients(problem, u0, grp, sym)
+        n_modes = len(s0)
+        pending: list = []
+        cache: dict = {}
+        found = [None]
+
+        def at(u):
+            key = u.tobytes()
+            if key not in cache:
+                b = run.evaluate(u[None, :], phase=phase)
+                if found[0] is None or _key(b) < _key(found[0]):
+                    found[0] = b
+                s, dS = mode_gradients(problem, u, grp, sym)
+                run.njev += 1
+                re, G = np.real(s), np.real(dS)
+                order = np.argsort(-re)[:n_modes]
+                Gc = None
+                if m:
+                    h = 1e-6
+                    P, width = [], []
+                    for j in range(n):
+                        up_, dn_ = u.copy(), u.copy()
+                        up_[j] = min(1.0, u[j] + h)
+                        dn_[j] = max(0.0, u[j] - h)
+                        P += [up_, dn_]
+                        width.append(up_[j] - dn_[j])
+                    bb = run.evaluate(np.array(P), phase="gradient")
+                    Gc = ((bb.g[0::2] - bb.g[1::2]) / np.array(width)[:, None]).T
+                cache.clear()
+                cache[key] = (b, re[order], G[order], Gc)
+            return cache[key]
+
+        def guard(fn):
+            def w(*args):
+                if pending:
+                    raise nlopt.ForcedStop()
+                try:
+                    return fn(*args)
+                except (Stop, LocalStop, KeyboardInterrupt) as exc:
+                    pending.append(exc)
+                    raise nlopt.ForcedStop() from None
+            return w
+
+        def fobj(z, grad):
+            if grad.size:
+                grad[:] = 0.0
+                grad[-1] = 1.0
+            run.iteration(None)
+            if run.max_iter_reached():
+                raise Stop(2, f"max_iter {run.max_iter} reached")
+            return float(z[-1])
+
+        def modes(result, z, grad):
+            _, re, G, _ = at(np.clip(z[:n], 0.0, 1.0))
+            k = len(re)
+            result[:k] = re - z[-1]
+            result[k:] = -1.0  # fewer modes than at the centre: inactive padding
+            if grad.size:
+                grad[:] = 0.0
+                grad[:k, :n] = G
+                grad[:k, -1] = -1.0
+
+        def user(result, z, grad):
+            b, _, _, Gc = at(np.clip(z[:n], 0.0, 1.0))
+            result[:] = b.g[0]
+            if grad.size:
+                grad[:] = 0.0
+                grad[:, :n] = Gc
+
+        opt = nlopt.opt(nlopt.LD_SLSQP, n + 1)
+        f0 = float(b0.surrogate[0])
+        radius = self.options["radius"]
+        lo, hi = np.zeros(n), np.ones(n)
+        if radius:
+            lo, hi = np.maximum(0.0, u0 - float(radius)), np.minimum(1.0, u0 + float(radius))
+        opt.set_lower_bounds(np.concatenate([lo, [f0 - 10.0]]))
+        opt.set_upper_bounds(np.concatenate([hi, [f0 + 10.0]]))
+        opt.set_xtol_rel(float(self.options["xtol_rel"]))
+        opt.set_ftol_abs(float(self.options["ftol_abs"]))
+        opt.set_min_objective(guard(fobj))
+        opt.add_inequality_mconstraint(guard(modes), np.full(n_modes, 1e-12))
+        if m:
+            opt.add_inequality_mconstraint(guard(user), np.full(m, 1e-12))
+        left = run.remaining()
+        if np.isfinite(left):
+            opt.set_maxeval(max(1, int(left)))
+        failure = None
+        try:
+            opt.optimize(np.concatenate([np.clip(u0, 0.0, 1.0), [f0]]))
+        except nlopt.RoundoffLimited:
+            failure = "roundoff limited"
+        except nlopt.ForcedStop:
+            failure = "forced stop"
+        except (nlopt.exception, ValueError, RuntimeError, SystemError) as exc:
+            failure = f"failure ({type(exc).__name__})"
+        if pending:
+            raise pending[0]
+        if failure == "roundoff limited" or failure is None:
+            return 0, "epigraph SLSQP: converged (no trust-region move improves)", found[0]
+        return 6, f"epigraph SLSQP: {failure}; best point seen", found[0]

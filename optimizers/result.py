@@ -1,0 +1,154 @@
+"""One result type for every method, the evaluation history and atomic output files."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+from scipy.optimize import OptimizeResult as _ScipyResult
+
+from ggopt.core.params import KEYS
+from ggopt.files import jsonable, write_text_atomic
+
+__all__ = ["OptimizeResult", "STATUS", "History"]
+
+#: status code -> meaning. ``success`` is True for 0-3 with a feasible best point.
+STATUS = {
+    0: "converged",
+    1: "max_evals reached",
+    2: "max_iter reached",
+    3: "max_time reached",
+    4: "interrupted",
+    5: "stopped by the callback",
+    6: "stopped by the algorithm (roundoff or failure)",
+}
+
+
+class OptimizeResult(_ScipyResult):
+    """The result of :func:`ggopt.optimizers.minimize`, a ``scipy.optimize.OptimizeResult``.
+
+    Attributes
+    ----------
+    x : ndarray (n,)
+        Best free-variable values (physical units), clipped to the bounds.
+    fun : float
+        The continuous form minimized at ``x`` (e.g. max Re s, 1/rad).
+    success : bool
+        The best point is feasible and the run ended normally (converged or used its budget).
+    status : int
+        A key of :data:`STATUS`.
+    message : str
+    nfev, evaluations : int
+        Designs evaluated (every row of the history).
+    nit, iterations : int
+        Iterations (steepest descent: steps; NLopt: objective calls; global: local iterations).
+    njev : int
+        Gradient evaluations (steepest descent: mode sensitivities; NLopt LD_: finite-difference batches).
+    elapsed : float
+        Wall time, seconds.
+    group, method, objective : str
+    free : tuple of str
+    design : dict of str to float
+        The best design, every key at full precision.
+    objective_value : float
+        The registry value of the objective at the best design (t_half: orbits, inf if unstable).
+    t_half : float
+        Orbits to half amplitude of the best design's least-damped mode.
+    constraints : dict
+        ``expr -> {"name", "op", "limit", "value", "satisfied"}`` at the best design.
+    feasible : bool
+    max_violation : float
+        Largest continuous constraint form (0 when feasible).
+    start : dict
+        ``{"name", "design", "objective", "t_half_orbits", "constraints"}`` of the start point.
+    history : str or None
+        Path of the written history.csv.
+    path : list of dict
+        One record per iteration (steepest descent; the global strategy's polishes).
+    seed : int or None
+        The seed used (drawn and reported when none was given to a stochastic method).
+    log : History
+        Every evaluation (an attribute, not a key): ``log.rows()``, ``log.csv_text()``.
+    """
+
+    def __repr__(self) -> str:
+        keys = ("method", "group", "objective", "success", "status", "message", "t_half", "objective_value",
+                "nfev", "nit", "elapsed", "design")
+        body = ",\n".join(f"    {k}={self.get(k)!r}" for k in keys if k in self)
+        return f"OptimizeResult(\n{body}\n)"
+
+    def document(self) -> dict:
+        """The JSON contract of ``ggopt optimize`` (plain Python types; inf/nan as None)."""
+        doc = {
+            "group": self.group,
+            "method": self.method,
+            "objective": self.objective,
+            "free": list(self.free),
+            "start": self.start,
+            "best": {
+                "design": self.design,
+                "objective": self.objective_value,
+                "t_half_orbits": self.t_half,
+                "constraints": self.constraints,
+                "feasible": self.feasible,
+                "max_violation": self.max_violation,
+            },
+            "success": self.success,
+            "status": self.status,
+            "message": self.message,
+            "evaluations": self.evaluations,
+            "iterations": self.iterations,
+            "elapsed_s": self.elapsed,
+            "seed": self.seed,
+            "history": self.history,
+            "path": self.path,
+        }
+        return jsonable(doc)
+
+
+class History:
+    """Every evaluation of a run, in order: the rows of history.csv.
+
+    Columns: eval (0-based id), phase, iteration, every design key, objective
+    (registry value), surrogate (continuous form), t_half_orbits, one column
+    per constraint (registry value), violation, feasible (0/1).
+    """
+
+    def __init__(self, constraint_names: list[str]):
+        self.constraint_names = list(constraint_names)
+        self.columns = (["eval", "phase", "iteration"] + list(KEYS)
+                        + ["objective", "surrogate", "t_half_orbits"]
+                        + self.constraint_names + ["violation", "feasible"])
+        self._chunks: list[tuple[str, int, Any]] = []
+        self.n = 0
+
+    def add(self, phase: str, iteration: int, batch) -> None:
+        """Record an :class:`~ggopt.optimizers.problem.Evaluated` batch."""
+        self._chunks.append((phase, iteration, batch))
+        self.n += len(batch)
+
+    def rows(self):
+        """Yield each row as a list (floats at full precision)."""
+        i = 0
+        for phase, it, b in self._chunks:
+            for r in range(len(b)):
+                yield ([i, phase, it] + [float(b.design[k][r]) for k in KEYS]
+                       + [float(b.objective[r]), float(b.surrogate[r]), float(b.t_half[r])]
+                       + [float(v) for v in b.constraint_values[r]]
+                       + [float(b.violation[r]), int(bool(b.feasible[r]))])
+                i += 1
+
+    def csv_text(self) -> str:
+        """The CSV text (repr floats round-trip; inf as 'inf')."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.columns)
+        for row in self.rows():
+            w.writerow([repr(v) if isinstance(v, float) else v for v in row])
+        return buf.getvalue()
+
+    def write(self, path: str | Path) -> Path:
+        """Write history.csv atomically."""
+        return write_text_atomic(path, self.csv_text())

@@ -1,0 +1,85 @@
+"""Eigenvalue sensitivities of the quadratic eigenproblem, per mode.
+
+For ``(M s^2 + D s + K) q = 0`` written as the first-order state matrix
+``S = [[0, I], [-M^-1 K, -M^-1 D]]`` with right eigenvectors V (columns) and
+left eigenvectors Y = V^-1 (rows, so that y_i v_i = 1), the derivative of a
+simple eigenvalue with respect to a parameter p is
+
+    ds_i/dp = y_i (dS/dp) v_i.
+
+dS/dp comes from the model's closed-form matrices by a central difference
+(the matrices are smooth rational functions of the design, so the error is
+about h^2 ~ 1e-12 relative); the eigenvalue derivative itself is analytic, so
+no mode matching between perturbed designs is needed, even where two modes'
+dampings cross. At a coalescence (a double root) y_i v_i -> 0 and the
+derivative grows without bound: this is the square-root branch point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ggopt.core.model import systems
+from ggopt.core.params import as_batch
+
+__all__ = ["mode_gradients", "state_matrices"]
+
+
+def state_matrices(M: np.ndarray, D: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Stacked first-order state matrices S, shape (N, 2n, 2n)."""
+    n_designs, n, _ = M.shape
+    MinvKD = np.linalg.solve(M, np.concatenate([K, D], axis=2))
+    S = np.zeros((n_designs, 2 * n, 2 * n))
+    S[:, :n, n:] = np.eye(n)
+    S[:, n:, :] = -MinvKD
+    return S
+
+
+def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: str | None = None,
+                   h: float = 1e-6):
+    """Eigenvalues of one design and the gradients of their real parts in scaled coordinates.
+
+    Parameters
+    ----------
+    problem : Problem
+    u : ndarray (n,)
+        The design in scaled coordinates (0 at each lower bound, 1 at the upper).
+    group, symmetry : str, optional
+        Restrict to these modes (as :meth:`Evaluation.max_real`).
+    h : float
+        Step of the central difference of the system matrices, scaled units.
+
+    Returns
+    -------
+    s : ndarray (m,), complex
+        One eigenvalue per mode (Im s >= 0; real roots each), per radian of orbit angle.
+    grad : ndarray (m, n), complex
+        ds / du, 1/rad per unit of scaled coordinate (the real part is d Re s / du).
+    """
+    n = problem.n
+    width = problem.upper - problem.lower
+    x = problem.from_unit(u)
+    X = np.repeat(x[None, :], 1 + 2 * n, axis=0)
+    for j in range(n):
+        X[1 + 2 * j, j] += h * width[j]
+        X[2 + 2 * j, j] -= h * width[j]
+    params, _ = as_batch(problem.designs(X))
+    s_all, g_all = [], []
+    for sys in systems(problem.group, params):
+        if group is not None and sys.group != group:
+            continue
+        blocks = [(b.symmetry, sys.block_matrices(b)) for b in sys.blocks] or [("full", (sys.M, sys.D, sys.K))]
+        for sym, (M, D, K) in blocks:
+            if symmetry is not None and sym != symmetry:
+                continue
+            S = state_matrices(M, D, K)
+            s, V = np.linalg.eig(S[0])
+            Y = np.linalg.inv(V)
+            dS = (S[1::2] - S[2::2]) / (2 * h)  # (n, 2nb, 2nb)
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
+            keep = np.imag(s) >= 0
+            s_all.append(s[keep])
+            g_all.append(ds[keep])
+    if not s_all:
+        raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
+    return np.concatenate(s_all), np.concatenate(g_all, axis=0)

@@ -1,0 +1,221 @@
+"""``steepest-descent``: the paper's method, made robust at mode crossings."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linprog, nnls
+
+from .base import Algorithm, Capabilities, Run, register
+from .problem import eigen_selector
+from .sensitivity import mode_gradients
+
+__all__ = ["SteepestDescent", "min_norm_hull"]
+
+
+def min_norm_hull(G: np.ndarray) -> np.ndarray:
+    """The minimum-norm element of the convex hull of the rows of ``G`` (m, n).
+
+    Solved as a nonnegative least-squares problem with the simplex equality
+    sum(lambda) = 1 appended as a heavily weighted row.
+    """
+    G = np.atleast_2d(G)
+    if len(G) == 1:
+        return G[0].copy()
+    rho = 1e4 * max(1.0, float(np.abs(G).max()))
+    A = np.vstack([G.T, rho * np.ones((1, len(G)))])
+    b = np.concatenate([np.zeros(G.shape[1]), [rho]])
+    lam, _ = nnls(A, b, maxiter=50 * len(G))
+    total = lam.sum()
+    lam = lam / total if total > 0 else np.full(len(G), 1.0 / len(G))
+    return lam @ G
+
+
+def _lp_direction(u, G, Gc, g, radius):
+    """A step d minimizing the largest linearized Re s (rows of G) within a box of ``radius``,
+    keeping the linearized constraints g + Gc d <= 0 and the bounds 0 <= u + d <= 1
+    (sequential linear programming; it slides along an active constraint instead of
+    zig-zagging off it). None when the LP has no solution."""
+    n = len(u)
+    c = np.zeros(n + 1)
+    c[-1] = 1.0
+    A = np.vstack([np.hstack([G, -np.ones((len(G), 1))]), np.hstack([Gc, np.zeros((len(Gc), 1))])])
+    b = np.concatenate([np.zeros(len(G)), -g])
+    bounds = [(max(-radius, -ui), min(radius, 1.0 - ui)) for ui in u] + [(None, None)]
+    try:
+        res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs")
+    except ValueError:
+        return None
+    if res.status != 0 or res.x[-1] >= 0:
+        return None
+    return res.x[:n]
+
+
+@register
+class SteepestDescent(Algorithm):
+    """The paper's steepest descent on the damping of the least-damped mode, kink-aware.
+
+    From the start, each iteration steps along the direction that most
+    decreases max Re s (most increases the damping of the least-damped mode)
+    in scaled coordinates (each free key mapped to [0, 1] over its bounds).
+    The gradients are analytic eigenvalue sensitivities (left and right
+    eigenvectors, :mod:`ggopt.optimizers.sensitivity`). Where several modes
+    are nearly as little damped as the least-damped one (a crossing or a
+    coalescence of roots), the step is along minus the minimum-norm element
+    of the convex hull of their gradients, which decreases all of them; for
+    robustness a few active-set widths (``active_tol``, fractions of
+    abs(max Re s)) are tried at once, each with a batched line search over
+    ``line_points`` step lengths halving from 4x the last accepted step. The
+    best point of that one batch is the step. One iteration is one accepted
+    step. Bounds are handled by clipping (the projected path).
+
+    Options: ``step`` (first step length, scaled units, 0.05), ``active_tol``
+    (tuple, (0, 0.01, 0.05, 0.2)), ``line_points`` (10), ``min_step`` (1e-9),
+    ``ftol`` (relative decrease that counts as progress, 1e-12).
+    """
+
+    name = "steepest-descent"
+    capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="local",
+                                stochastic=False, objectives="eigen")
+    defaults = {"step": 0.05, "active_tol": (0.0, 0.01, 0.05, 0.2), "line_points": 10, "min_step": 1e-9,
+                "ftol": 1e-12, "coalesce": 0.3}
+    default_budget = (None, 100)
+
+    def solve(self, run: Run, u0, b0, phase: str | None = None):
+        o = self.options
+        problem = run.problem
+        grp, sym = eigen_selector(problem.objective.name)
+        phase = phase or self.name
+        m = problem.n_constraints
+        u = np.asarray(u0, dtype=float).copy()
+        cur = b0
+        step = float(o["step"])
+        grads = None
+        k = int(o["line_points"])
+        while True:
+            if run.max_iter_reached():
+                return 2, f"max_iter {run.max_iter} reached"
+            f, viol, feasible = float(cur.surrogate[0]), float(cur.violation[0]), bool(cur.feasible[0])
+            if grads is None:
+                s, dS = mode_gradients(problem, u, grp, sym)
+                run.njev += 1
+                Gc = self._constraint_gradients(run, u, cur, phase) if m else None
+                grads = (s, dS, Gc)
+            s, dS, Gc = grads
+            dirs, actives = self._directions(u, s, dS, Gc, cur, step, feasible)
+            if not dirs:
+                return 0, "converged: the active modes' gradients admit no descent direction (stationary)"
+            steps = step * 2.0 ** np.arange(2, 2 - k, -1, dtype=float)
+            cand = np.clip(u[None, None, :] + steps[None, :, None] * np.array(dirs)[:, None, :], 0.0, 1.0)
+            cand = cand.reshape(-1, problem.n)
+            b = run.evaluate(cand, phase=phase)
+            tol = float(o["ftol"]) * max(1.0, abs(f))
+            if feasible:
+                ok = b.feasible & (b.surrogate < f - tol)
+            else:
+                ok = b.feasible | (b.violation < viol * (1 - 1e-9))
+            if ok.any():
+                idx = np.flatnonzero(ok)
+                if b.feasible[idx].any():
+                    idx = idx[b.feasible[idx]]
+                    i = int(idx[np.argmin(b.surrogate[idx])])
+                else:
+                    i = int(idx[np.argmin(b.violation[idx])])
+                moved = float(np.linalg.norm(cand[i] - u))
+                u = cand[i].copy()
+                cur = b.take(slice(i, i + 1))
+                step = max(min(steps[i % k], 0.5), 4 * float(o["min_step"]))
+                grads = None
+                x = problem.from_unit(u)
+                run.iteration({
+                    "design": dict(zip(problem.free, map(float, x))),
+                    "objective": float(cur.objective[0]),
+                    "t_half_orbits": float(cur.t_half[0]),
+                    "max_real": float(cur.surrogate[0]),
+                    "violation": float(cur.violation[0]),
+                    "step": moved,
+                    "active": actives[i // k],
+                })
+            else:
+                if steps[-1] < float(o["min_step"]):
+                    if not feasible:
+                        return 0, "stopped: no step decreases the constraint violation (locally infeasible)"
+                    return 0, "converged: no step along the descent directions decreases max Re s"
+                step = float(steps[-1]) / 2
+
+    def _constraint_gradients(self, run: Run, u, cur, phase):
+        """d g / d u of every continuous constraint form by central differences (one batch)."""
+        n, h = run.problem.n, 1e-6
+        P, width = [], []
+        for j in range(n):
+            up_, dn_ = u.copy(), u.copy()
+            up_[j] = min(1.0, u[j] + h)
+            dn_[j] = max(0.0, u[j] - h)
+            P += [up_, dn_]
+            width.append(up_[j] - dn_[j])
+        bb = run.evaluate(np.array(P), phase="gradient")
+        return ((bb.g[0::2] - bb.g[1::2]) / np.array(width)[:, None]).T  # (m, n)
+
+    def _directions(self, u, s, dS, Gc, cur, step, feasible):
+        """Candidate unit descent directions (several active-set widths), and their hull sizes."""
+        o = self.options
+        re, G = np.real(s), np.real(dS)
+        top = float(re.max())
+        scale = float(np.abs(G).max()) or 1.0
+        con = []
+        if Gc is not None:
+            g = cur.g[0]
+            norms = np.linalg.norm(Gc, axis=1)
+            if not feasible:
+                # phase 1: decrease every violated constraint
+                con_sets = [Gc[g > 0]]
+            else:
+                # a constraint is active when one step could violate it
+                near = g + 4 * step * norms >= 0
+                con_sets = [Gc[near & (g >= -1e-6)], Gc[near]]
+            for C in con_sets:
+                nC = np.linalg.norm(C, axis=1)
+                con.append(C[nC > 0] * (scale / nC[nC > 0])[:, None])
+        hulls, lp_dirs = [], []
+        if not feasible and con:
+            hulls = [con[0]] if len(con[0]) else []
+        else:
+            for tol in o["active_tol"]:
+                act = re >= top - float(tol) * abs(top) - 1e-14
+                base = [G[act]]
+                # a nearly real complex pair is close to coalescing (a double root): past it one of
+                # the two real roots rises steeply. Also keep (Im s)^2 from falling: its negated
+                # gradient joins the hull, scaled to the mode's own.
+                near = act & (np.imag(s) > 0) & (np.imag(s) < float(o["coalesce"]) * np.abs(re))
+                extra = []
+                for i in np.flatnonzero(near):
+                    gw = -2 * np.imag(s[i]) * np.imag(dS[i])
+                    nw = float(np.linalg.norm(gw))
+                    if nw > 0:
+                        extra.append(gw * float(np.linalg.norm(G[i])) / nw)
+                if extra:
+                    base.append(np.vstack([G[act]] + extra))
+                for H in base:
+                    hulls.append(H)
+                    for C in con:
+                        if len(C):
+                            hulls.append(np.vstack([H, C]))
+                if Gc is not None:
+                    d = _lp_direction(u, base[-1], Gc, cur.g[0], 4 * step)
+                    if d is not None:
+                        lp_dirs.append(d)
+        dirs, actives = [], []
+        for d in lp_dirs:
+            nd = float(np.linalg.norm(d))
+            if nd > 1e-13 and not any(np.allclose(d / nd, e) for e in dirs):
+                dirs.append(d / nd)
+                actives.append(-1)
+        for H in hulls:
+            d = -min_norm_hull(H)
+            # do not push against a bound the point already sits on
+            d[(u <= 0.0) & (d < 0)] = 0.0
+            d[(u >= 1.0) & (d > 0)] = 0.0
+            nd = float(np.linalg.norm(d))
+            if nd > 1e-13 and not any(np.allclose(d / nd, e) for e in dirs):
+                dirs.append(d / nd)
+                actives.append(len(H))
+        return dirs, actives

@@ -1,0 +1,304 @@
+"""Tests of ggopt.optimizers and ``ggopt optimize``.
+
+Known answers used here:
+- the symmetric pitch mode, MODEL.md section 6: (B2 - B3) s^2 + G1 s + 3 B1 = 0 with
+  G1 = gamma1 B_b decays fastest at critical damping, G1* = 2 sqrt(3 B1 (B2 - B3)), where
+  s = -sqrt(3 B1 / (B2 - B3)) (a double root); B1, B2, B3 from MODEL.md section 3;
+- MODEL.md section 7: start point A has t_half 0.4680; the paper reaches 0.28 after 12
+  steepest-descent iterations;
+- invariants: constraints hold at the result (checked by an independent evaluate()),
+  a seed reproduces a run, every evaluation is in the history.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from ggopt.cli.main import cli
+from ggopt.core import evaluate
+from ggopt.optimizers import OptimizeError, Problem, get_method, method_names, minimize
+from ggopt.optimizers.sensitivity import mode_gradients
+from ggopt.optimizers.steepest import min_norm_hull
+
+MU, B_B0 = 0.0025, 0.6  # etkin-longitudinal preset (MODEL.md section 5)
+
+
+def symmetric_optimum(b: float):
+    """(gamma1*, s*) of the symmetric pitch mode at critical damping (MODEL.md 3 and 6), a = 1."""
+    mp = 2 * MU * b
+    m = 1 + 2 * mp  # no yaw stabilizer in etkin-longitudinal
+    Bp = mp * b * b / 3
+    B1 = Bp + mp * b * (1 + b)
+    B2 = Bp + mp * b * b * (1 - mp / m)
+    B3 = (mp / m) * mp * b * b
+    G1 = 2 * math.sqrt(3 * B1 * (B2 - B3))
+    return G1 / B_B0, -math.sqrt(3 * B1 / (B2 - B3))
+
+
+GAMMA1_STAR, S_STAR = symmetric_optimum(5.0)
+
+
+def sym_problem(**kw):
+    return Problem("longitudinal", start="fig5", objective="t_half_symmetric", free=["gamma1"],
+                   bounds={"gamma1": (0.1, 10.0)}, **kw)
+
+
+def test_symmetric_optimum_inside_bounds():
+    # the known answer must be an interior point of the search box for the test to mean anything
+    assert 0.1 < GAMMA1_STAR < 10.0
+
+
+@pytest.mark.parametrize("method, kw, tol", [
+    ("steepest-descent", {"max_iter": 200}, 1e-6),
+    ("global", {"seed": 3, "max_evals": 1500}, 1e-6),
+    ("epigraph", {"max_evals": 400}, 1e-6),
+    ("nlopt:LN_BOBYQA", {"max_evals": 400}, 1e-4),
+    ("nlopt:LN_COBYLA", {"max_evals": 400}, 1e-4),
+    ("nlopt:LN_NELDERMEAD", {"max_evals": 400}, 1e-4),
+    ("nlopt:LN_SBPLX", {"max_evals": 400}, 1e-4),
+    ("nlopt:LD_MMA", {"max_evals": 600}, 1e-4),
+    # DIRECT divides the box into thirds and stops on its own criterion: coarser
+    ("nlopt:GN_DIRECT_L", {"max_evals": 600}, 1e-3),
+    ("nlopt:GN_CRS2_LM", {"seed": 1, "max_evals": 1500}, 1e-4),
+])
+def test_every_method_finds_critical_damping(method, kw, tol):
+    r = minimize(sym_problem(), method, **kw)
+    assert r.success, r.message
+    # max Re s is sqrt-shaped on the overdamped side, so Re s is the sharp measure:
+    # within tol (1/rad) of the double root's; gamma1 within 1 % of critical damping.
+    assert r.fun == pytest.approx(S_STAR, abs=tol)
+    assert r.design["gamma1"] == pytest.approx(GAMMA1_STAR, rel=1e-2)
+    assert r.objective_value == pytest.approx(math.log(2) / (2 * math.pi * -S_STAR), rel=1e-3)
+
+
+def test_steepest_descent_reaches_the_paper_from_A():
+    # MODEL.md 7: A evaluates to 0.4680; the paper reaches 0.28 after 12 iterations
+    r = minimize(Problem("lateral", start="A"), "steepest-descent", max_iter=12)
+    assert r.start["t_half_orbits"] == pytest.approx(0.4680, abs=5e-5)
+    assert r.iterations == 12 and len(r.path) == 12
+    assert r.t_half <= 0.28
+    th = [p["t_half_orbits"] for p in r.path]
+    assert all(b < a for a, b in zip(th, th[1:])), "each iteration is a descent step"
+    # the reported design evaluates independently to the reported t_half
+    assert evaluate("lateral", r.design).t_half()[0] == pytest.approx(r.t_half, rel=1e-12)
+
+
+def test_global_beats_the_paper_on_lateral():
+    r = minimize(Problem("lateral", start="A"), "global", seed=1, max_evals=1000)
+    assert r.success
+    assert r.t_half < 0.25  # clearly better than the paper's 0.28 (MODEL.md 7)
+
+
+def test_seed_reproduces_and_differs():
+    p = Problem("lateral", start="A")
+    a = minimize(p, "global", seed=7, max_evals=300)
+    b = minimize(p, "global", seed=7, max_evals=300)
+    c = minimize(p, "global", seed=8, max_evals=300)
+    assert a.design == b.design and a.nfev == b.nfev == 300
+    assert a.log.csv_text() == b.log.csv_text()
+    assert a.log.csv_text() != c.log.csv_text()
+    isres = [minimize(p, "nlopt:GN_ISRES", seed=5, max_evals=200).design for _ in range(2)]
+    assert isres[0] == isres[1]
+
+
+def test_unseeded_stochastic_run_reports_its_seed():
+    r = minimize(Problem("lateral", start="A"), "global", max_evals=100)
+    assert isinstance(r.seed, int)
+    again = minimize(Problem("lateral", start="A"), "global", max_evals=100, seed=r.seed)
+    assert again.design == r.design
+
+
+@pytest.mark.parametrize("method", ["nlopt:LN_COBYLA", "nlopt:LN_BOBYQA", "steepest-descent", "epigraph", "global"])
+def test_constraints_are_met_at_the_result(method):
+    p = Problem("longitudinal", start="fig5", constraints=["forced_pitch<=3.0"])
+    r = minimize(p, method, max_evals=1500, seed=2)
+    assert r.feasible and r.success, r.message
+    ev = evaluate("longitudinal", r.design)
+    assert ev.forced_pitch()[0] <= 3.0 + 1e-9  # independent check of the constraint
+    assert r.constraints["forced_pitch<=3"]["value"] == pytest.approx(ev.forced_pitch()[0], rel=1e-12)
+    assert ev.stable()[0]
+    if method == "nlopt:LN_BOBYQA":
+        assert "AUGLAG" in r.message  # BOBYQA has no constraints: routed
+
+
+def test_infeasible_problem_is_a_result():
+    # stable>=1 and stable<=0 contradict each other: no design satisfies both
+    p = Problem("longitudinal", start="fig5", constraints=["stable>=1", "stable<=0"])
+    r = minimize(p, "nlopt:LN_COBYLA", max_evals=100)
+    assert not r.success and not r.feasible
+    assert r.max_violation > 0 and "no feasible point" in r.message
+
+
+def test_tie_keeps_keys_equal():
+    p = Problem("three-axis", start="A", ties=["gamma1=gamma2"])
+    assert "gamma1" not in p.free and "gamma2" in p.free
+    r = minimize(p, "nlopt:LN_BOBYQA", max_evals=150)
+    assert r.design["gamma1"] == r.design["gamma2"]
+
+
+def test_sensitivities_match_finite_differences():
+    p = Problem("lateral", start="A")
+    u = p.to_unit(p.x0)
+    s, dS = mode_gradients(p, u)
+    i = int(np.argmax(s.real))
+    h = 1e-6
+    f = lambda v: p.evaluate(p.from_unit(v)[None, :]).max_real[0]
+    fd = np.array([(f(u + h * e) - f(u - h * e)) / (2 * h) for e in np.eye(p.n)])
+    assert np.allclose(dS[i].real, fd, rtol=1e-5, atol=1e-7)
+
+
+def test_min_norm_hull_closed_form():
+    # the min-norm point of the segment [(1,0), (0,1)] is (1/2, 1/2)
+    assert np.allclose(min_norm_hull(np.array([[1.0, 0.0], [0.0, 1.0]])), [0.5, 0.5], atol=1e-6)
+    # a segment through the origin's side: [(1,1), (1,-1)] -> (1, 0)
+    assert np.allclose(min_norm_hull(np.array([[1.0, 1.0], [1.0, -1.0]])), [1.0, 0.0], atol=1e-6)
+
+
+def test_registry_capabilities_and_case():
+    assert get_method("Steepest-Descent").name == "steepest-descent"
+    m = get_method("nlopt:ld_mma")
+    assert m.name == "nlopt:LD_MMA" and m.capabilities.gradient and m.capabilities.scope == "local"
+    g = get_method("nlopt:GN_ISRES").capabilities
+    assert g.scope == "global" and g.stochastic and g.constraints
+    assert get_method("global").capabilities.stochastic
+    assert "nlopt:ALGORITHM" in method_names()
+    with pytest.raises(OptimizeError, match="unknown option 'stepz'"):
+        minimize(Problem("lateral", start="A"), "steepest-descent", options={"stepz": 1})
+
+
+def test_budgets_are_exact():
+    p = Problem("lateral", start="A")
+    r = minimize(p, "global", seed=1, max_evals=123)
+    assert r.evaluations == 123 and r.status == 1
+    r = minimize(p, "nlopt:LD_MMA", max_evals=50)
+    assert r.evaluations <= 50
+
+
+def test_history_and_result_files(tmp_path):
+    out = tmp_path / "run"
+    res = CliRunner().invoke(cli, ["optimize", "longitudinal", "--start", "fig5", "--method", "nlopt:LN_COBYLA",
+                                   "--constraint", "forced_pitch<=3", "--max-evals", "80", "--out", str(out),
+                                   "--format", "json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    for key in ("group", "method", "start", "best", "success", "status", "message", "evaluations",
+                "iterations", "history"):
+        assert key in doc
+    assert set(doc["best"]) >= {"design", "objective", "t_half_orbits", "constraints"}
+    assert json.loads((out / "result.json").read_text()) == doc
+    rows = list(csv.DictReader((out / "history.csv").open()))
+    assert len(rows) == doc["evaluations"] == 80
+    assert [int(r["eval"]) for r in rows] == list(range(80))
+    assert {"phase", "b_a", "gamma1", "objective", "forced_pitch<=3", "feasible"} <= set(rows[0])
+    assert rows[0]["phase"] == "start"
+    # the best design is one of the recorded evaluations, at full precision
+    best = doc["best"]["design"]
+    assert any(float(r["b_a"]) == best["b_a"] and float(r["gamma1"]) == best["gamma1"] for r in rows)
+    assert sorted(p.name for p in out.iterdir()) == ["history.csv", "result.json"]  # no temp files left
+
+
+def test_sigterm_returns_best_so_far(tmp_path):
+    import os
+    import signal
+
+    def cb(res):
+        if res.nit == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    hist = tmp_path / "h.csv"
+    r = minimize(Problem("lateral", start="A"), "steepest-descent", max_iter=50, callback=cb, history=hist)
+    assert r.status == 4 and "interrupted" in r.message
+    assert r.iterations == 3 and r.t_half < 0.4680
+    assert sum(1 for _ in hist.open()) == r.evaluations + 1
+
+
+def test_table_output_shows_start_and_best():
+    res = CliRunner().invoke(cli, ["optimize", "lateral", "--start", "A", "--max-iter", "2"])
+    assert res.exit_code == 0, res.output
+    assert "start A (reconstructed)" in res.output and "least-damped modes" in res.output
+    assert "0.4680" in res.output  # the start's t_half, MODEL.md 7
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["lateral", "--start", "A", "--method", "newton"], "valid: steepest-descent, epigraph, global, nlopt:ALGORITHM"),
+    (["lateral", "--start", "A", "--method", "nlopt:LN_FOO"], "unknown NLopt algorithm"),
+    (["lateral", "--start", "A", "--bounds", "b_a=5:1"], "lo 5 > hi 1"),
+    (["lateral", "--start", "A", "--bounds", "b_a=1"], "expected KEY=LO:HI"),
+    (["lateral", "--start", "A", "--bounds", "b_a=0:4"], "valid: b_a > 0"),
+    (["lateral", "--start", "A", "--bounds", "b_a=3.5:9"], "outside its bounds 3.5:9"),
+    (["lateral", "--start", "A", "--objective", "t_halff"], "unknown objective 't_halff'"),
+    (["lateral", "--start", "A", "--objective", "forced_pitch"], "does not apply to the lateral group"),
+    (["lateral", "--start", "A", "--constraint", "t_half<0.3"], "malformed constraint"),
+    (["lateral", "--start", "A", "--constraint", "t_half<=abc"], "is not a number"),
+    (["lateral", "--start", "A", "--constraint", "t_half<=-1"], "must be > 0"),
+    (["lateral", "--start", "A", "--free", "b_a,gamma1"], "gamma1 does not enter the lateral equations"),
+    (["lateral", "--start", "A", "--free", "b_x"], "unknown design key 'b_x'"),
+    (["three-axis", "--start", "A", "--tie", "b_a=gamma1"], "b_a is a rod length (in a) but gamma1 is a hinge damping"),
+    (["lateral", "--start", "A", "--tie", "gamma2"], "malformed --tie"),
+    (["lateral", "--start", "A", "--max-evals", "0"], "max_evals = 0 is invalid"),
+    (["lateral", "--start", "A", "--seed", "-1"], "seed = -1 is invalid"),
+    (["lateral", "--start", "nowhere"], "unknown start point 'nowhere'"),
+    (["longitudinal", "--start", "fig5", "--objective", "forced_pitch"], "steepest-descent optimizes the damping"),
+    (["three-axis", "--start", "A", "--method", "nlopt:G_MLSL:GN_DIRECT"], "not a local NLopt algorithm"),
+])
+def test_bad_input_is_one_line_exit_2(args, needle):
+    res = CliRunner().invoke(cli, ["optimize", *args])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Error: "), res.output
+    assert needle in lines[0]
+    assert "Traceback" not in res.output
+
+
+def test_ctrl_c_on_the_command_line_exits_130_with_the_history(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "ggopt", "optimize", "lateral", "--start", "A", "--method",
+                             "global", "--seed", "1", "--max-evals", "10000000", "--max-time", "30",
+                             "--out", str(out), "--format", "json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["status"] == 4 and "interrupted" in doc["message"]
+    assert doc["best"]["t_half_orbits"] < 0.4680  # better than the start (MODEL.md 7)
+    rows = sum(1 for _ in (out / "history.csv").open()) - 1
+    assert rows == doc["evaluations"] > 0
+
+
+@pytest.mark.parametrize("constrained", [False, True])
+def test_every_nlopt_algorithm_returns_a_result(constrained):
+    # invariants for any algorithm: never an exception, never over budget, the best point is
+    # inside the bounds and no worse than the start (the start is the first evaluation)
+    from ggopt.optimizers.nlopt_methods import nlopt_algorithms
+
+    p = Problem("longitudinal", start="fig5", constraints=["forced_pitch<=4.5"] if constrained else [])
+    f0 = p.evaluate(p.x0[None, :]).surrogate[0]
+    for name in nlopt_algorithms():
+        r = minimize(p, "nlopt:" + name, max_evals=25, seed=0)
+        assert r.evaluations <= 25, name
+        assert np.all(r.x >= p.lower) and np.all(r.x <= p.upper), name
+        assert r.feasible, name  # fig5 satisfies forced_pitch 4.2115 <= 4.5 (MODEL.md 7)
+        assert r.fun <= f0, name
+
+
+def test_forced_pitch_constraint_is_not_met_where_pitch_is_unstable():
+    # A in three-axis: pitch diverges (the yaw stabilizers, MODEL.md 7), so no steady forced
+    # oscillation exists and forced_pitch<=2.5 cannot count as met, even though the raw
+    # particular solution is finite
+    p = Problem("three-axis", start="A", constraints=["forced_pitch<=2.5"])
+    r = minimize(p, "steepest-descent", max_iter=1)
+    c = r.start["constraints"]["forced_pitch<=2.5"]
+    assert c["value"] == math.inf and c["satisfied"] is False
