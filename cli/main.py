@@ -16,6 +16,10 @@ from .errors import EXIT_INTERRUPTED, EXIT_USAGE, one_line
 #: ggopt.cli adds itself here.
 COMMANDS = (
     ("ggopt.cli.modes", ("modes", "forced", "objectives", "presets")),
+    ("ggopt.cli.optimize", ("optimize",)),
+    ("ggopt.cli.sweep", ("sweep",)),
+    ("ggopt.cli.reproduce", ("reproduce",)),
+    ("ggopt.cli.batch", ("batch",)),
 )
 
 
