@@ -49,7 +49,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ggopt import __version__
-from ggopt.configs import read_toml, resolve_design
+from ggopt.configs import config_path, read_toml, resolve_design
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError
 from ggopt.core.objectives import compute, objectives_for
@@ -628,7 +628,7 @@ def parse_batch(data: Mapping, source: str = "batch", base_dir: str | Path = "."
 
 
 def load_batch(path: str | Path) -> Batch:
-    """Read and validate a batch file.
+    """Read and validate a batch file: a path, or the name of a shipped one (``ci``).
 
     Raises
     ------
@@ -637,6 +637,8 @@ def load_batch(path: str | Path) -> Batch:
         unknown key, a bad value: before any study runs.
     """
     path = Path(path)
+    if not path.exists() and path.suffix == "" and config_path(f"{path.name}.toml").is_file():
+        path = config_path(f"{path.name}.toml")  # a shipped batch by name: ``ggopt batch ci``
     data = read_toml(path)
     batch = parse_batch(data, str(path), path.parent)
     batch.path = path

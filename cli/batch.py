@@ -31,7 +31,7 @@ def _echo(r) -> None:
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path), metavar="FILE.toml")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path), metavar="FILE.toml|ci")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
               help="Output folder (default: out/<FILE stem>): summary.json, summary.csv, one folder per study.")
 def batch(file, out):
@@ -40,7 +40,8 @@ def batch(file, out):
     FILE.toml holds [[study]] tables: name, kind (modes, forced, sweep,
     optimize), group, preset, start, set, the kind's own keys (as the
     command's options), and expect = ["t_half <= 0.5", "stable == true"].
-    The whole file is validated before anything runs.
+    The whole file is validated before anything runs. 'ggopt batch ci' runs
+    the shipped quick check of the paper's headline numbers (configs/ci.toml).
 
     Kinds: modes writes modes.json; forced writes forced.json; sweep writes
     sweep.csv (or sweep.parquet); optimize writes result.json and history.csv.

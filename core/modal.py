@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .system import Block, SecondOrderSystem
+from .system import SecondOrderSystem
 
 __all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2"]
 

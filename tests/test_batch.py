@@ -56,6 +56,14 @@ def test_ci_batch_passes(ci):
     assert kinds == {"modes", "forced", "sweep", "optimize"}
 
 
+def test_shipped_batch_runs_by_name(tmp_path, monkeypatch):
+    """`ggopt batch ci` from any directory runs the shipped configs/ci.toml."""
+    monkeypatch.chdir(tmp_path)
+    r = run("ci", "--out", tmp_path / "o")
+    assert r.exit_code == 0, r.output
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["ok"] is True
+
+
 def test_ci_summary_content(ci):
     _, out = ci
     doc = json.loads((out / "summary.json").read_text())
