@@ -19,7 +19,13 @@ __all__ = ["jsonable", "dumps_json", "write_bytes_atomic", "write_text_atomic", 
 
 
 def jsonable(obj: Any) -> Any:
-    """Plain JSON types: numpy to Python, complex as [re, im], Path as str, inf/nan as None."""
+    """Plain JSON types: numpy to Python, complex as [re, im], Path as str, inf/nan as None.
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, tuples, numpy arrays and scalars.
+    """
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -41,7 +47,13 @@ def jsonable(obj: Any) -> Any:
 
 
 def dumps_json(obj: Any) -> str:
-    """JSON text: full float precision (repr round-trips), no NaN/Infinity tokens."""
+    """JSON text: full float precision (repr round-trips), no NaN/Infinity tokens.
+
+    Parameters
+    ----------
+    obj : object
+        Anything :func:`jsonable` converts.
+    """
     return json.dumps(jsonable(obj), indent=2, allow_nan=False)
 
 
@@ -88,17 +100,43 @@ def write_bytes_atomic(path: str | Path, data: bytes | Callable[[Path], None]) -
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:
-    """:func:`write_bytes_atomic` for UTF-8 text."""
+    """:func:`write_bytes_atomic` for UTF-8 text.
+
+    Parameters
+    ----------
+    path : str or Path
+        The final file.
+    text : str
+        Its content.
+    """
     return write_bytes_atomic(path, text.encode("utf-8"))
 
 
 def write_json(path: str | Path, doc: Any) -> Path:
-    """An atomic JSON file of ``doc`` (see :func:`dumps_json`)."""
+    """An atomic JSON file of ``doc`` (see :func:`dumps_json`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The final file.
+    doc : object
+        Anything :func:`jsonable` converts.
+    """
     return write_text_atomic(path, dumps_json(doc) + "\n")
 
 
 def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -> Path:
-    """Create the output folder ``out`` if needed; raise ``error`` with a one-line reason."""
+    """Create the output folder ``out`` if needed; raise ``error`` with a one-line reason.
+
+    Parameters
+    ----------
+    out : str or Path
+        The folder.
+    error : type of Exception
+        Raised (with a one-line message) when ``out`` is a file or cannot be made.
+    option : str
+        The option's name in the message.
+    """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise error(f"{option} {out} is a file; valid: a folder (created if missing)")

@@ -80,12 +80,24 @@ class ResolvedDesign:
 
 
 def config_path(*parts: str) -> Path:
-    """Path of a file shipped in ``ggopt/configs``."""
+    """Path of a file shipped in ``ggopt/configs``.
+
+    Parameters
+    ----------
+    *parts : str
+        Path components below ``ggopt/configs``, e.g. ``("starts", "A.toml")``.
+    """
     return Path(str(resources.files("ggopt.configs").joinpath(*parts)))
 
 
 def read_toml(path: str | Path) -> dict:
-    """Parse a TOML file; a syntax error becomes a ConfigError with its line."""
+    """Parse a TOML file; a syntax error becomes a ConfigError with its line.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to read.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -154,6 +166,11 @@ def load_start(name_or_path: str) -> Start:
 
     The file holds an optional ``description`` and a ``[design]`` table of
     any subset of the design keys.
+
+    Parameters
+    ----------
+    name_or_path : str
+        A shipped start point (``A``, ``paper-optimum``, ``fig5``) or a TOML file.
     """
     path = Path(name_or_path)
     names = start_names()
@@ -174,7 +191,13 @@ def load_start(name_or_path: str) -> Start:
 
 
 def parse_set(text: str) -> tuple[str, float]:
-    """Parse one ``KEY=VALUE`` override into (key, float)."""
+    """Parse one ``KEY=VALUE`` override into (key, float).
+
+    Parameters
+    ----------
+    text : str
+        The override as typed, e.g. ``"b_a=3.2"``.
+    """
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key or not value:
