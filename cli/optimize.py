@@ -36,6 +36,10 @@ _METHODS_HELP = ", ".join(method_names())
               help="Bounds of a free key (default b_a 1:10, bp_a 0:10, gamma1 0.01:3, gamma2 0.01:3, i_hat 0:1).")
 @click.option("--tie", "ties", multiple=True, metavar="KEY=KEY",
               help="Make the first key follow the second, e.g. gamma1=gamma2 (one isotropic hinge damper).")
+@click.option("--tolerance", "tolerance", multiple=True, metavar="REL|KEY=ABS",
+              help="Design to a manufacturing tolerance: REL puts every free key off by +-REL of its value "
+                   "(0.01: +-1 %), KEY=ABS gives one key an absolute half-width (overrides REL; repeatable). "
+                   "The worst case over the box (centre + corners) is optimized.")
 @click.option("--max-evals", type=int, metavar="N", help="Stop after N design evaluations.")
 @click.option("--max-iter", type=int, metavar="N", help="Stop after N iterations (steepest descent: steps).")
 @click.option("--max-time", type=float, metavar="S", help="Stop after S seconds of wall time.")
@@ -44,8 +48,8 @@ _METHODS_HELP = ", ".join(method_names())
               help="Write DIR/history.csv (every evaluation) and DIR/result.json, atomically.")
 @click.option("--format", "fmt", type=click.Choice(["table", "json"], case_sensitive=False), default="table",
               show_default=True, help="An aligned table for people, or JSON for scripts.")
-def optimize(group, start, preset, sets, method, objective, constraints, free, bounds, ties, max_evals,
-             max_iter, max_time, seed, out, fmt):
+def optimize(group, start, preset, sets, method, objective, constraints, free, bounds, ties, tolerance,
+             max_evals, max_iter, max_time, seed, out, fmt):
     """Optimize a design from a start point: the least-damped mode's t_half by default.
 
     The optimizers work on continuous forms (max Re s for t_half, which is
@@ -59,10 +63,17 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
     iterations, epigraph 10000 evaluations, nlopt 2000 evaluations (5000
     for a global algorithm), global 40000 evaluations. An infeasible problem is a result (success
     false, the least-infeasible point), not an error.
+
+    With --tolerance every design is judged by its worst case over the
+    tolerance box (2^n corners and the centre; a fixed subset for n > 6):
+    budgets count designs, each costing the box's points. The best design
+    is then re-checked on a denser set (a 5^n grid), reported as
+    worst_case_check: corners are a sampling, not a guarantee.
     """
     free_keys = [k for k in free.split(",")] if free is not None else None
     problem = Problem(group, start=start, preset=preset, sets=sets, objective=objective,
-                      constraints=constraints, free=free_keys, bounds=bounds or None, ties=ties)
+                      constraints=constraints, free=free_keys, bounds=bounds or None, ties=ties,
+                      tolerance=tolerance or None)
     if out is not None:
         out_dir = Path(out)
         if out_dir.exists() and not out_dir.is_dir():
@@ -102,6 +113,20 @@ def _table(problem: Problem, r) -> str:
                  + (f", seed {r.seed}" if r.seed is not None else ""))
     if r.history:
         lines.append(f"history  {r.history}")
+    wc = r.get("worst_case")
+    if wc:
+        tol = wc["tolerance"]
+        parts = ([f"+-{100 * tol['relative']:g} % of every free key"] if tol["relative"] else []) + [
+            f"{k} +-{v:g}" for k, v in tol["absolute"].items()]
+        if wc["points"] == 1:
+            lines.append("tolerance zero half-widths: the worst case is the nominal design")
+        else:
+            lines.append(f"tolerance {', '.join(parts)}: worst case over {wc['points']} points per design "
+                         f"({wc['sampling']})")
+        chk = wc["worst_case_check"]
+        lines.append(f"         check of the best: {chk['sampling']}: worst t_half {fmt_num(chk['t_half_orbits'])}"
+                     + (", worse than at the box points" if chk["exceeds_box_points"] else
+                        ", not worse than at the box points"))
     lines.append("")
     rows = []
     for k in r.design:
@@ -110,9 +135,16 @@ def _table(problem: Problem, r) -> str:
     if r.objective != "t_half":
         rows.append([f"{r.objective} (objective)", fmt_num(st["objective"]), fmt_num(r.objective_value)])
     rows.append(["t_half [orbits]", fmt_num(st["t_half_orbits"]), fmt_num(r.t_half)])
+    wc = r.get("worst_case")
+    if wc:
+        sw = st["worst_case"]
+        if r.objective != "t_half":
+            rows.append([f"{r.objective} worst case", fmt_num(sw["objective"]), fmt_num(wc["objective"])])
+        rows.append(["t_half worst case [orbits]", fmt_num(sw["t_half_orbits"]), fmt_num(wc["t_half_orbits"])])
     for expr, c in r.constraints.items():
         sc = st["constraints"][expr]
-        rows.append([expr, f"{fmt_num(sc['value'])} {'ok' if sc['satisfied'] else 'VIOLATED'}",
+        rows.append([expr + (" (worst case)" if wc else ""),
+                     f"{fmt_num(sc['value'])} {'ok' if sc['satisfied'] else 'VIOLATED'}",
                      f"{fmt_num(c['value'])} {'ok' if c['satisfied'] else 'VIOLATED'}"])
     lines.append(table(["key (* free)", "start", "best"], rows, right=[False, True, True]))
     lines.append("")

@@ -11,7 +11,7 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
 
 :class:`Problem` (``ggopt.optimizers.problem``)
     ``Problem(group, *, start=None, preset=None, sets=(), objective="t_half",
-    constraints=(), free=None, bounds=None, ties=())``. The base design comes
+    constraints=(), free=None, bounds=None, ties=(), tolerance=None)``. The base design comes
     from :func:`ggopt.configs.resolve_design`; free keys default to
     :data:`DEFAULT_FREE` and must enter the group (``GROUP_KEYS``); bounds
     default to :data:`DEFAULT_BOUNDS` (``{"b_a": (1, 10)}`` or ``["b_a=1:10"]``);
@@ -23,7 +23,13 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     ``max_real``, ``constraint_values``, ``g`` (continuous constraint forms,
     <= 0 feasible), ``violation``, ``feasible``. Optimizers minimize the
     continuous forms listed in :mod:`ggopt.optimizers.problem`, never t_half
-    itself (infinite past the stability boundary).
+    itself (infinite past the stability boundary). ``tolerance`` (``0.01``,
+    ``"gamma2=0.01"`` or a list of these) makes every objective and
+    constraint value the worst case over the tolerance box of each design
+    (centre + 2^n corners; :class:`Tolerance`, :func:`box_points`); then
+    ``Evaluated.nominal_objective`` and ``worst_t_half`` hold the nominal
+    objective and the worst t_half, and ``problem.worst_case_check(x)``
+    re-evaluates one design on a denser grid.
 
 :func:`minimize`
     ``minimize(problem, method="steepest-descent", *, max_evals=None,
@@ -41,11 +47,14 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     full precision), ``objective_value``, ``t_half`` (orbits), ``constraints``
     (expr -> name, op, limit, value, satisfied), ``feasible``,
     ``max_violation``, ``start``, ``history`` (path), ``path`` (per-iteration
-    records of steepest descent), ``seed``. ``document()`` is the JSON
+    records of steepest descent), ``seed``, ``worst_case`` (with a
+    tolerance; else None). ``document()`` is the JSON
     contract: ``group``, ``method``, ``objective``, ``free``, ``start``
     {``name``, ``design``, ``objective``, ``t_half_orbits``, ``constraints``},
     ``best`` {``design``, ``objective`` (number), ``t_half_orbits``,
-    ``constraints``, ``feasible``, ``max_violation``}, ``success``,
+    ``constraints``, ``feasible``, ``max_violation``, and with a tolerance
+    ``worst_case`` {``t_half_orbits``, ``objective``, ``tolerance``,
+    ``points``, ``sampling``, ``worst_case_check``}}, ``success``,
     ``status``, ``message``, ``evaluations``, ``iterations``, ``elapsed_s``,
     ``seed``, ``history``, ``path``. ``success`` is True when the best point
     is feasible and the run ended normally (converged, or a budget reached:
@@ -81,6 +90,9 @@ from .problem import (
     parse_bounds,
     parse_constraint,
     parse_tie,
+    parse_tolerance,
+    Tolerance,
+    box_points,
 )
 from .result import STATUS, History, OptimizeResult
 
@@ -90,5 +102,5 @@ __all__ = [
     "Problem", "Evaluated", "Constraint", "OptimizeError", "OptimizeResult", "STATUS", "History",
     "minimize", "get_method", "method_names", "METHODS", "Method", "Capabilities", "Algorithm", "Run", "Stop",
     "register", "DEFAULT_BOUNDS", "DEFAULT_FREE", "FEASIBILITY_TOL", "KINDS",
-    "parse_bounds", "parse_constraint", "parse_tie",
+    "parse_bounds", "parse_constraint", "parse_tie", "parse_tolerance", "Tolerance", "box_points",
 ]

@@ -84,7 +84,7 @@ class Run:
         self.callback = callback
         self.seed = seed
         self.rng = np.random.default_rng(seed)
-        self.history = History([c.expr for c in problem.constraints])
+        self.history = History([c.expr for c in problem.constraints], robust=problem.tolerance is not None)
         self.nfev = 0
         self.nit = 0
         self.njev = 0
@@ -194,7 +194,7 @@ class Run:
         """The best point so far (x, fun, design, nfev, nit)."""
         b = self.best
         return OptimizeResult(x=b.x[0].copy(), fun=float(b.surrogate[0]), nfev=self.nfev, nit=self.nit,
-                              design=self.problem.design(b.x[0]), objective_value=float(b.objective[0]),
+                              design=self.problem.design(b.x[0]), objective_value=float(b.nominal_objective[0]),
                               feasible=bool(b.feasible[0]))
 
 
@@ -330,17 +330,27 @@ def _result(run: Run, problem: Problem, method: str, status: int, message: str, 
     hist_path = None
     if history is not None:
         hist_path = str(run.history.write(Path(history)))
+    worst_case = start_worst = None
+    if problem.tolerance is not None:
+        worst_case = {"t_half_orbits": float(b.worst_t_half[0]), "objective": float(b.objective[0]),
+                      "tolerance": problem.tolerance.document(b.x), "points": problem.points,
+                      "sampling": problem.tolerance.sampling, "worst_case_check": problem.worst_case_check(b.x[0])}
+        if start is not None:
+            start_worst = {"t_half_orbits": float(start.worst_t_half[0]), "objective": float(start.objective[0]),
+                           "tolerance": problem.tolerance.document(start.x)}
     res = OptimizeResult(
         x=b.x[0].copy(), fun=float(b.surrogate[0]), success=feasible and status <= 3, status=status,
         message=message, nfev=run.nfev, evaluations=run.nfev, nit=run.nit, iterations=run.nit, njev=run.njev,
         elapsed=run.elapsed(), group=problem.group, method=method, objective=problem.objective.name,
-        free=problem.free, design=problem.design(b.x[0]), objective_value=float(b.objective[0]),
+        free=problem.free, design=problem.design(b.x[0]), objective_value=float(b.nominal_objective[0]),
         t_half=float(b.t_half[0]), constraints=_constraints_doc(problem, b), feasible=feasible,
         max_violation=float(b.violation[0]), history=hist_path, path=run.path, seed=run.seed,
         status_text=STATUS[status],
         start={"name": problem.start_label, "design": problem.design(start.x[0]),
-               "objective": float(start.objective[0]), "t_half_orbits": float(start.t_half[0]),
-               "constraints": _constraints_doc(problem, start)} if start is not None else None,
+               "objective": float(start.nominal_objective[0]), "t_half_orbits": float(start.t_half[0]),
+               "constraints": _constraints_doc(problem, start),
+               **({"worst_case": start_worst} if start_worst else {})} if start is not None else None,
+        worst_case=worst_case,
     )
     object.__setattr__(res, "log", run.history)  # an attribute, not a key of the result dict
     return res

@@ -31,7 +31,10 @@ class Epigraph(Algorithm):
     confined to a box of half-width ``radius`` (scaled units, 0.1) around
     the current centre, which then moves to the best point found, until a
     solve no longer improves it: this keeps the method in the start's basin.
-    An iteration is one objective call. Options: ``radius`` (0.1; None for
+    An iteration is one objective call. With a tolerance there is one
+    constraint per mode per point of the box (the modes of
+    :func:`~ggopt.optimizers.sensitivity.mode_gradients`), so t bounds the
+    worst case. Options: ``radius`` (0.1; None for
     the whole box), ``xtol_rel`` (1e-10), ``ftol_abs`` (1e-14), ``max_moves`` (200).
     """
 

@@ -27,10 +27,29 @@ symmetry):
 
 ``>=`` constraints are the same forms with the sign reversed. The registry
 value itself is what is reported (``objective``, ``constraints``).
+
+Designing to a tolerance (``Problem(..., tolerance=...)``): every free key
+may be off by a half-width, ``REL * abs(value)`` (relative) or an absolute
+``KEY=ABS`` (which overrides the relative one for that key). Each design is
+then evaluated at a set of perturbed designs (:func:`box_points`): the centre
+and the 2^n corners of the box of the n toleranced keys (n <= 6), or for
+n > 6 the centre, the 2n face centres and the distinct corners of a fixed
+64-point Latin hypercube (seed 0) -- deterministic. Tied keys follow their leader; perturbed
+values are clipped to the physical range of each key (``PARAMS``: i_hat >= 0,
+b_a > 0, ...; a body inertia at most the sum of the other two), not to the
+optimizer's bounds. The objective, its continuous
+form and every constraint (registry value and continuous form) are the
+worst over these points (one batch of N * points designs), so every method
+optimizes the worst case. The corners are a sampling, not a guarantee: the
+largest Re s over a box need not be at a corner (near a coalescence of
+roots it often is not), so :meth:`Problem.worst_case_check` re-evaluates the
+best design on a denser set (a 5-level grid, 5^n points, or 2000 seeded
+random points plus the box points when 5^n > 4096) and the result reports it.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -58,6 +77,9 @@ __all__ = [
     "parse_bounds",
     "parse_constraint",
     "parse_tie",
+    "parse_tolerance",
+    "Tolerance",
+    "box_points",
 ]
 
 
@@ -161,7 +183,19 @@ _CONSTRAINT_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=)\s*(\S+)\s*$
 
 
 def parse_constraint(text: str, group: str) -> Constraint:
-    """Parse ``NAME<=VALUE`` or ``NAME>=VALUE``; NAME from the objective registry."""
+    """Parse ``NAME<=VALUE`` or ``NAME>=VALUE``; NAME from the objective registry.
+
+    Parameters
+    ----------
+    text : str
+        The constraint, e.g. ``forced_pitch<=2.5`` (VALUE in the objective's unit).
+    group : str
+        The group it applies to (the objective must apply to it).
+
+    Returns
+    -------
+    Constraint
+    """
     m = _CONSTRAINT_RE.match(text)
     if not m:
         raise OptimizeError(
@@ -189,7 +223,17 @@ def _check_limit(c: Constraint, text: str) -> None:
 
 
 def parse_bounds(text: str) -> tuple[str, float, float]:
-    """Parse ``KEY=LO:HI`` into (key, lo, hi); checks lo < hi and the key's valid range."""
+    """Parse ``KEY=LO:HI`` into (key, lo, hi); checks lo < hi and the key's valid range.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``b_a=1:10`` (the key's normalized unit, MODEL.md 4).
+
+    Returns
+    -------
+    tuple of (str, float, float)
+    """
     key, sep, rng = text.partition("=")
     key, rng = key.strip(), rng.strip()
     lo_t, colon, hi_t = rng.partition(":")
@@ -214,7 +258,18 @@ def parse_bounds(text: str) -> tuple[str, float, float]:
 
 
 def parse_tie(text: str) -> tuple[str, str]:
-    """Parse ``FOLLOWER=LEADER`` (e.g. ``gamma1=gamma2``): the first key is set equal to the second."""
+    """Parse ``FOLLOWER=LEADER`` (e.g. ``gamma1=gamma2``): the first key is set equal to the second.
+
+    Parameters
+    ----------
+    text : str
+        Two design keys of the same kind (:data:`KINDS`), ``=`` between them.
+
+    Returns
+    -------
+    tuple of (str, str)
+        (follower, leader).
+    """
     a, sep, b = text.partition("=")
     a, b = a.strip(), b.strip()
     if not sep or not a or not b:
@@ -229,6 +284,153 @@ def parse_tie(text: str) -> tuple[str, str]:
             f"--tie '{text}': {a} is a {KINDS[a]} but {b} is a {KINDS[b]}; valid: keys of one kind, e.g. gamma1=gamma2"
         )
     return a, b
+
+
+_TOL_VALID = "valid: REL (0 <= REL < 1, e.g. 0.01 for +-1 %) or KEY=ABS (ABS >= 0, the half-width of one free key)"
+
+
+def parse_tolerance(spec) -> tuple[float | None, dict[str, float]]:
+    """Parse tolerances into (relative or None, {key: absolute half-width}).
+
+    Parameters
+    ----------
+    spec : float, str, mapping or iterable of those
+        A number or ``"REL"`` (every free key off by +-REL of its value),
+        ``"KEY=ABS"`` (an absolute half-width, in the key's unit), a mapping
+        ``{key: ABS}``, or a list of these. One relative value at most; a key once.
+    """
+    if spec is None:
+        return None, {}
+    if isinstance(spec, Mapping):
+        items = [f"{k}={v}" for k, v in spec.items()]
+    elif isinstance(spec, (str, int, float, np.number)):
+        items = [spec]
+    else:
+        items = list(spec)
+    rel: float | None = None
+    absolute: dict[str, float] = {}
+    for item in items:
+        text = repr(float(item)) if isinstance(item, (int, float, np.number)) else str(item)
+        key, sep, value = text.partition("=")
+        key, value = key.strip(), value.strip()
+        if not sep:
+            key, value = None, text.strip()
+        elif not key or not value:
+            raise OptimizeError(f"malformed --tolerance '{text}'; {_TOL_VALID}")
+        try:
+            x = float(value)
+        except ValueError:
+            raise OptimizeError(f"--tolerance '{text}': '{value}' is not a number; {_TOL_VALID}") from None
+        if key is None:
+            if not (math.isfinite(x) and 0 <= x < 1):
+                raise OptimizeError(f"--tolerance {text}: the relative tolerance must be >= 0 and < 1; "
+                                    "valid: 0 <= REL < 1, e.g. 0.01 for +-1 %")
+            if rel is not None:
+                raise OptimizeError(f"--tolerance {text}: a relative tolerance is already given ({rel:g}); "
+                                    "valid: one REL and any number of KEY=ABS")
+            rel = x
+        else:
+            if key not in PARAMS:
+                raise OptimizeError(f"--tolerance '{text}': unknown design key '{key}'{suggest(key, KEYS)}; "
+                                    f"valid: {', '.join(KEYS)}")
+            if not (math.isfinite(x) and x >= 0):
+                raise OptimizeError(f"--tolerance {text}: the half-width of {key} must be >= 0 and finite")
+            if key in absolute:
+                raise OptimizeError(f"--tolerance {text}: {key} is given twice; valid: one KEY=ABS per key")
+            absolute[key] = x
+    return rel, absolute
+
+
+#: Rounding allowance of :meth:`Problem.worst_case_check` (relative, and absolute on violations).
+CHECK_ROUNDING = 1e-9
+
+#: Up to this many toleranced keys, every corner of the box is evaluated.
+FULL_CORNERS = 6
+#: Above FULL_CORNERS, this many corners (a fixed Latin hypercube, seed 0) besides the face centres.
+SUBSET_CORNERS = 64
+
+
+def box_points(n: int) -> tuple[np.ndarray, str]:
+    """The perturbation pattern of an n-key tolerance box, in units of the half-widths.
+
+    Parameters
+    ----------
+    n : int
+        The number of toleranced keys (the box's dimensions), >= 0.
+
+    Returns
+    -------
+    Z : ndarray (p, n), entries in {-1, 0, 1}
+        Row 0 is the centre (zeros). For n <= :data:`FULL_CORNERS` the other
+        rows are the 2^n corners; above, the 2n face centres (+-1 on one key)
+        and the distinct corners nearest to a :data:`SUBSET_CORNERS`-point
+        Latin hypercube (``numpy.random.default_rng(0)``; before duplicates
+        are dropped every key is at -1 and +1 equally often), so the set is
+        deterministic.
+    sampling : str
+        Its description, e.g. ``"centre + 16 corners"``.
+    """
+    if n == 0:
+        return np.zeros((1, 0)), "centre only (no toleranced key)"
+    if n <= FULL_CORNERS:
+        corners = np.array(list(itertools.product((-1.0, 1.0), repeat=n)))
+        return np.vstack([np.zeros((1, n)), corners]), f"centre + {len(corners)} corners"
+    faces = np.vstack([np.eye(n), -np.eye(n)])
+    rng = np.random.default_rng(0)
+    k = SUBSET_CORNERS
+    u = (rng.random((k, n)) + np.arange(k)[:, None]) / k
+    for j in range(n):
+        u[:, j] = u[rng.permutation(k), j]
+    corners = np.unique(np.where(u < 0.5, -1.0, 1.0), axis=0)
+    return (np.vstack([np.zeros((1, n)), faces, corners]),
+            f"centre + {2 * n} face centres + {len(corners)} Latin-hypercube corners (seed 0)")
+
+
+@dataclass(frozen=True, eq=False)
+class Tolerance:
+    """A manufacturing tolerance box around each design.
+
+    Attributes
+    ----------
+    relative : float
+        Half-width as a fraction of each free key's value (0: none).
+    absolute : dict of str to float
+        Absolute half-widths (key's unit) of single keys; they override ``relative``.
+    keys : tuple of str
+        The free keys with a nonzero half-width (the box's dimensions).
+    columns : tuple of int
+        Their columns in the problem's free vector.
+    pattern : ndarray (p, len(keys))
+        :func:`box_points`: the centre first.
+    sampling : str
+    """
+
+    relative: float
+    absolute: dict
+    keys: tuple
+    columns: tuple
+    pattern: np.ndarray = field(repr=False)
+    sampling: str = ""
+
+    @property
+    def points(self) -> int:
+        """Perturbed designs per design (the centre included)."""
+        return len(self.pattern)
+
+    def half_widths(self, x: np.ndarray) -> np.ndarray:
+        """(N, len(keys)) half-widths at free values ``x`` (N, n), in the keys' units."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        h = np.empty((len(x), len(self.keys)))
+        for i, (k, j) in enumerate(zip(self.keys, self.columns)):
+            h[:, i] = self.absolute[k] if k in self.absolute else self.relative * np.abs(x[:, j])
+        return h
+
+    def document(self, x: np.ndarray | None = None) -> dict:
+        """``{"relative", "absolute", "half_widths" (at x, when given)}``."""
+        doc = {"relative": self.relative, "absolute": dict(self.absolute)}
+        if x is not None:
+            doc["half_widths"] = {k: float(v) for k, v in zip(self.keys, self.half_widths(x)[0])}
+        return doc
 
 
 @dataclass
@@ -258,7 +460,17 @@ class Evaluated:
     feasible : ndarray (N,) of bool
         violation <= FEASIBILITY_TOL.
     evaluation : Evaluation
-        The core evaluation of the batch.
+        The core evaluation of the batch (with a tolerance: of all N * points
+        perturbed designs, each design's points consecutive, its centre first).
+    nominal_objective : ndarray (N,)
+        The objective's registry value at the design itself (= ``objective``
+        without a tolerance).
+    worst_t_half : ndarray (N,)
+        The largest t_half over the tolerance box's points (= ``t_half`` without one).
+
+    With a tolerance, ``objective``, ``surrogate``, ``constraint_values``,
+    ``g``, ``violation`` and ``feasible`` are the worst case over the box's
+    points; ``design``, ``t_half`` and ``max_real`` are the nominal design's.
     """
 
     x: np.ndarray
@@ -272,6 +484,14 @@ class Evaluated:
     violation: np.ndarray
     feasible: np.ndarray
     evaluation: Evaluation | None = field(default=None, repr=False)
+    nominal_objective: np.ndarray | None = None
+    worst_t_half: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.nominal_objective is None:
+            self.nominal_objective = self.objective
+        if self.worst_t_half is None:
+            self.worst_t_half = self.t_half
 
     def __len__(self) -> int:
         return len(self.objective)
@@ -281,7 +501,7 @@ class Evaluated:
         return Evaluated(
             self.x[idx], {k: v[idx] for k, v in self.design.items()}, self.objective[idx], self.surrogate[idx],
             self.t_half[idx], self.max_real[idx], self.constraint_values[idx], self.g[idx],
-            self.violation[idx], self.feasible[idx], None,
+            self.violation[idx], self.feasible[idx], None, self.nominal_objective[idx], self.worst_t_half[idx],
         )
 
 
@@ -315,6 +535,12 @@ class Problem:
     ties : iterable of "A=B" or (A, B)
         Key A follows key B (same kind). A leaves the free set; its bounds
         are intersected with B's.
+    tolerance : float, str, mapping or iterable, optional
+        A manufacturing tolerance (:func:`parse_tolerance`): ``0.01`` puts
+        every free key off by +-1 % of its value, ``"gamma2=0.01"`` gives
+        one key an absolute half-width. Each design's objective and
+        constraints are then the worst case over the box's points (see the
+        module docstring); ``None`` (default) is the nominal problem.
 
     Raises
     ------
@@ -334,6 +560,7 @@ class Problem:
         free: Sequence[str] | None = None,
         bounds: Mapping[str, tuple[float, float]] | Iterable[str] | None = None,
         ties: Iterable[str | tuple[str, str]] = (),
+        tolerance=None,
     ):
         self.group = check_group(group)
         self.resolved: ResolvedDesign = resolve_design(group, preset, start, list(sets))
@@ -438,9 +665,26 @@ class Problem:
                     f"widen --bounds {k}=LO:HI or choose another start"
                 )
         self.x0 = x0
+        self.tolerance: Tolerance | None = self._tolerance(tolerance)
         self._implicit = ["pitch stable (implicit)"] if (
             obj.name == "forced_pitch" or any(c.name == "forced_pitch" and c.op == "<=" for c in self.constraints)
         ) else []
+
+    def _tolerance(self, spec) -> "Tolerance | None":
+        if spec is None:
+            return None
+        rel, absolute = parse_tolerance(spec)
+        valid = f"valid: the free keys {', '.join(self.free)}"
+        for k in absolute:
+            if k in self.ties:
+                raise OptimizeError(f"--tolerance {k}={absolute[k]:g}: {k} follows {self.ties[k]} (--tie); "
+                                    f"give the tolerance of {self.ties[k]}")
+            if k not in self.free:
+                raise OptimizeError(f"--tolerance {k}={absolute[k]:g}: {k} is not free; {valid}")
+        rel = rel or 0.0
+        cols = [j for j, k in enumerate(self.free) if absolute.get(k, rel) > 0]
+        pattern, sampling = box_points(len(cols))
+        return Tolerance(rel, absolute, tuple(self.free[j] for j in cols), tuple(cols), pattern, sampling)
 
     # -- coordinates -----------------------------------------------------
     @property
@@ -496,11 +740,133 @@ class Problem:
     def evaluate(self, x: np.ndarray) -> Evaluated:
         """Evaluate an (N, n) batch of free values (physical units; clipped to bounds).
 
+        With a tolerance, each design is the worst case over its box's points
+        (one batch of N * :attr:`points` designs).
+
         Returns
         -------
         Evaluated
         """
         x = np.clip(np.atleast_2d(np.asarray(x, dtype=float)), self.lower, self.upper)
+        if self.tolerance is None:
+            return self._evaluate(x)
+        p = self.tolerance.points
+        b = self._evaluate(self.perturb(x).reshape(-1, self.n))
+        return self._worst(x, b, p)
+
+    @property
+    def points(self) -> int:
+        """Designs evaluated per design: 1, or the tolerance box's points."""
+        return 1 if self.tolerance is None else self.tolerance.points
+
+    def perturb(self, x: np.ndarray, pattern: np.ndarray | None = None) -> np.ndarray:
+        """The perturbed designs of an (N, n) batch: shape (N, p, n), the centre first.
+
+        ``pattern`` (p, k) in [-1, 1] (default the tolerance's box points) is in
+        units of the half-widths of the k toleranced keys. Values are clipped to
+        each key's physical range (``PARAMS``; a body inertia to at most the sum
+        of the other two), not to the bounds.
+        """
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        tol = self.tolerance
+        if tol is None:
+            return x[:, None, :].copy()
+        Z = tol.pattern if pattern is None else np.asarray(pattern, dtype=float)
+        X = np.repeat(x[:, None, :], len(Z), axis=1)
+        if tol.keys:
+            cols = list(tol.columns)
+            X[:, :, cols] += tol.half_widths(x)[:, None, :] * Z[None, :, :]
+            for k, j in zip(tol.keys, cols):
+                prm = PARAMS[k]
+                lo = np.nextafter(prm.lo, np.inf) if prm.lo_open else prm.lo
+                X[:, :, j] = np.maximum(X[:, :, j], lo)
+            # principal moments of the body: each at most the sum of the other two (core validate)
+            body = ("A_b0", "B_b0", "C_b0")
+            for k in body:
+                if k in tol.keys:
+                    j = self.free.index(k)
+                    others = [X[:, :, self.free.index(o)] if o in self.free else self.base_design[o]
+                              for o in body if o != k]
+                    X[:, :, j] = np.minimum(X[:, :, j], others[0] + others[1])
+        return X
+
+    def _worst(self, x: np.ndarray, b: Evaluated, p: int) -> Evaluated:
+        """Reduce an evaluated (N * p) batch of perturbed designs to each design's worst case."""
+        N = len(x)
+
+        def r(a, how=np.max):
+            return how(np.asarray(a).reshape((N, p) + np.shape(a)[1:]), axis=1)
+
+        sense_max = self.objective.sense == "max"
+        cvals = np.empty((N, len(self.constraints)))
+        for j, c in enumerate(self.constraints):
+            cvals[:, j] = r(b.constraint_values[:, j], np.max if c.op == "<=" else np.min)
+        g = r(b.g)
+        violation = np.maximum(0.0, g.max(axis=1)) if g.shape[1] else np.zeros(N)
+        centre = slice(0, None, p)
+        return Evaluated(
+            x=x, design=self.designs(x), objective=r(b.objective, np.min if sense_max else np.max),
+            surrogate=r(b.surrogate), t_half=b.t_half[centre], max_real=b.max_real[centre],
+            constraint_values=cvals, g=g, violation=violation, feasible=violation <= FEASIBILITY_TOL,
+            evaluation=b.evaluation, nominal_objective=b.objective[centre], worst_t_half=r(b.t_half),
+        )
+
+    def worst_case_check(self, x: np.ndarray, *, levels: int = 5, max_grid: int = 4096, n_random: int = 2000,
+                         seed: int = 0) -> dict:
+        """Re-evaluate one design's tolerance box densely (the box points are only a sampling).
+
+        Parameters
+        ----------
+        x : ndarray (n,)
+            Free values (physical units).
+        levels : int
+            Grid levels per toleranced key (5: -1, -0.5, 0, 0.5, 1 half-widths).
+        max_grid : int
+            Largest grid; above it ``n_random`` uniform points (``default_rng(seed)``)
+            and the box points are used instead.
+
+        Returns
+        -------
+        dict
+            ``sampling`` (text), ``points``, ``t_half_orbits`` (worst t_half),
+            ``objective`` (worst registry value), ``max_violation`` (of the
+            continuous constraint forms), ``feasible`` (every point, up to
+            :data:`CHECK_ROUNDING`), and ``exceeds_box_points`` (True when the
+            dense set found a worse t_half, objective or violation than the box
+            points by more than :data:`CHECK_ROUNDING`, relative; the grid holds
+            the box points).
+        """
+        if self.tolerance is None:
+            raise OptimizeError("worst_case_check needs a problem with a tolerance")
+        k = len(self.tolerance.keys)
+        if k == 0:
+            Z, sampling = np.zeros((1, 0)), "the centre (no toleranced key)"
+        elif levels ** k <= max_grid:
+            Z = np.array(list(itertools.product(np.linspace(-1.0, 1.0, levels), repeat=k))).reshape(-1, k)
+            sampling = f"{levels}-level grid over the box ({levels}^{k} points)"
+        else:
+            Z = np.vstack([self.tolerance.pattern, np.random.default_rng(seed).uniform(-1.0, 1.0, (n_random, k))])
+            sampling = f"the box points + {n_random} uniform random points (seed {seed})"
+        x = np.clip(np.asarray(x, dtype=float).reshape(1, -1), self.lower, self.upper)
+        dense = self._worst(x, self._evaluate(self.perturb(x, Z)[0]), len(Z))
+        box = self.evaluate(x)
+        sense_max = self.objective.sense == "max"
+
+        def worse(a, b):  # a is worse than b beyond rounding
+            return bool(a > b + CHECK_ROUNDING * max(1.0, abs(b))) if np.isfinite(b) else False
+
+        worse_obj = (worse(-dense.objective[0], -box.objective[0]) if sense_max
+                     else worse(dense.objective[0], box.objective[0]))
+        return {
+            "sampling": sampling, "points": len(Z), "t_half_orbits": float(dense.worst_t_half[0]),
+            "objective": float(dense.objective[0]), "max_violation": float(dense.violation[0]),
+            "feasible": bool(dense.violation[0] <= CHECK_ROUNDING),
+            "exceeds_box_points": bool(worse(dense.worst_t_half[0], box.worst_t_half[0]) or worse_obj
+                                       or dense.violation[0] > box.violation[0] + CHECK_ROUNDING),
+        }
+
+    def _evaluate(self, x: np.ndarray) -> Evaluated:
+        """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
         d = self.designs(x)
         ev = evaluate(self.group, d)
         with np.errstate(all="ignore"):

@@ -53,16 +53,24 @@ class OptimizeResult(_ScipyResult):
     design : dict of str to float
         The best design, every key at full precision.
     objective_value : float
-        The registry value of the objective at the best design (t_half: orbits, inf if unstable).
+        The registry value of the objective at the best design (t_half: orbits, inf if unstable);
+        the nominal value, also with a tolerance.
     t_half : float
-        Orbits to half amplitude of the best design's least-damped mode.
+        Orbits to half amplitude of the best design's least-damped mode (nominal).
     constraints : dict
-        ``expr -> {"name", "op", "limit", "value", "satisfied"}`` at the best design.
+        ``expr -> {"name", "op", "limit", "value", "satisfied"}`` at the best design (with a
+        tolerance: the worst case over the box, which is what ``feasible`` is judged on).
+    worst_case : dict or None
+        With a tolerance: ``t_half_orbits`` and ``objective`` (the worst over the box's points),
+        ``tolerance`` (``relative``, ``absolute``, ``half_widths`` at the best design),
+        ``points`` (per design), ``sampling``, and ``worst_case_check`` (the denser
+        re-evaluation of :meth:`Problem.worst_case_check`). None without a tolerance.
     feasible : bool
     max_violation : float
         Largest continuous constraint form (0 when feasible).
     start : dict
-        ``{"name", "design", "objective", "t_half_orbits", "constraints"}`` of the start point.
+        ``{"name", "design", "objective", "t_half_orbits", "constraints"}`` of the start point,
+        with a tolerance also ``worst_case`` {``t_half_orbits``, ``objective``, ``tolerance``}.
     history : str or None
         Path of the written history.csv.
     path : list of dict
@@ -94,6 +102,7 @@ class OptimizeResult(_ScipyResult):
                 "constraints": self.constraints,
                 "feasible": self.feasible,
                 "max_violation": self.max_violation,
+                **({"worst_case": self.worst_case} if self.get("worst_case") else {}),
             },
             "success": self.success,
             "status": self.status,
@@ -114,12 +123,19 @@ class History:
     Columns: eval (0-based id), phase, iteration, every design key, objective
     (registry value), surrogate (continuous form), t_half_orbits, one column
     per constraint (registry value), violation, feasible (0/1).
+
+    With a tolerance (``robust``), objective, surrogate, the constraint
+    columns, violation and feasible are the worst case over the box (what
+    the optimizer sees); t_half_orbits stays the nominal design's, and two
+    columns follow it: worst_t_half_orbits and nominal_objective.
     """
 
-    def __init__(self, constraint_names: list[str]):
+    def __init__(self, constraint_names: list[str], robust: bool = False):
         self.constraint_names = list(constraint_names)
+        self.robust = robust
         self.columns = (["eval", "phase", "iteration"] + list(KEYS)
                         + ["objective", "surrogate", "t_half_orbits"]
+                        + (["worst_t_half_orbits", "nominal_objective"] if robust else [])
                         + self.constraint_names + ["violation", "feasible"])
         self._chunks: list[tuple[str, int, Any]] = []
         self.n = 0
@@ -136,6 +152,7 @@ class History:
             for r in range(len(b)):
                 yield ([i, phase, it] + [float(b.design[k][r]) for k in KEYS]
                        + [float(b.objective[r]), float(b.surrogate[r]), float(b.t_half[r])]
+                       + ([float(b.worst_t_half[r]), float(b.nominal_objective[r])] if self.robust else [])
                        + [float(v) for v in b.constraint_values[r]]
                        + [float(b.violation[r]), int(bool(b.feasible[r]))])
                 i += 1

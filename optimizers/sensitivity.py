@@ -39,6 +39,13 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
                    h: float = 1e-6):
     """Eigenvalues of one design and the gradients of their real parts in scaled coordinates.
 
+    With a tolerance (``problem.tolerance``) the modes of every perturbed
+    design of the box (:meth:`Problem.perturb`) are returned, point after
+    point (the centre first), each differentiated with respect to the
+    *centre* design: the finite-difference stencil is perturbed as a whole,
+    so the chain rule through a relative half-width and the physical
+    clipping are included.
+
     Parameters
     ----------
     problem : Problem
@@ -52,7 +59,8 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     Returns
     -------
     s : ndarray (m,), complex
-        One eigenvalue per mode (Im s >= 0; real roots each), per radian of orbit angle.
+        One eigenvalue per mode (Im s >= 0; real roots each), per radian of
+        orbit angle; with a tolerance, the modes of all the box's points.
     grad : ndarray (m, n), complex
         ds / du, 1/rad per unit of scaled coordinate (the real part is d Re s / du).
     """
@@ -63,7 +71,9 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     for j in range(n):
         X[1 + 2 * j, j] += h * width[j]
         X[2 + 2 * j, j] -= h * width[j]
-    params, _ = as_batch(problem.designs(X))
+    P = problem.perturb(X)  # (1 + 2n, p, n)
+    p = P.shape[1]
+    params, _ = as_batch(problem.designs(P.transpose(1, 0, 2).reshape(-1, n)))  # point-major
     s_all, g_all = [], []
     for sys in systems(problem.group, params):
         if group is not None and sys.group != group:
@@ -73,13 +83,15 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
             if symmetry is not None and sym != symmetry:
                 continue
             S = state_matrices(M, D, K)
-            s, V = np.linalg.eig(S[0])
-            Y = np.linalg.inv(V)
-            dS = (S[1::2] - S[2::2]) / (2 * h)  # (n, 2nb, 2nb)
-            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
-            keep = np.imag(s) >= 0
-            s_all.append(s[keep])
-            g_all.append(ds[keep])
+            S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
+            for i in range(p):
+                s, V = np.linalg.eig(S[i, 0])
+                Y = np.linalg.inv(V)
+                dS = (S[i, 1::2] - S[i, 2::2]) / (2 * h)  # (n, 2nb, 2nb)
+                ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
+                keep = np.imag(s) >= 0
+                s_all.append(s[keep])
+                g_all.append(ds[keep])
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)

@@ -66,7 +66,11 @@ class SteepestDescent(Algorithm):
     abs(max Re s)) are tried at once, each with a batched line search over
     ``line_points`` step lengths halving from 4x the last accepted step. The
     best point of that one batch is the step. One iteration is one accepted
-    step. Bounds are handled by clipping (the projected path).
+    step. Bounds are handled by clipping (the projected path). With a
+    tolerance the modes are those of every point of the box
+    (:func:`~ggopt.optimizers.sensitivity.mode_gradients`), so the active set
+    is the near-active modes over all perturbed designs and the hull is over
+    their gradients: the step decreases the worst case.
 
     Options: ``step`` (first step length, scaled units, 0.05), ``active_tol``
     (tuple, (0, 0.01, 0.05, 0.2)), ``line_points`` (10), ``min_step`` (1e-9),
@@ -130,6 +134,7 @@ class SteepestDescent(Algorithm):
                     "design": dict(zip(problem.free, map(float, x))),
                     "objective": float(cur.objective[0]),
                     "t_half_orbits": float(cur.t_half[0]),
+                    **({"worst_t_half_orbits": float(cur.worst_t_half[0])} if problem.tolerance else {}),
                     "max_real": float(cur.surrogate[0]),
                     "violation": float(cur.violation[0]),
                     "step": moved,
