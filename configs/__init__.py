@@ -28,6 +28,7 @@ __all__ = [
     "load_preset",
     "load_start",
     "parse_set",
+    "check_unique_sets",
     "resolve_design",
     "config_path",
 ]
@@ -103,8 +104,12 @@ def read_toml(path: str | Path) -> dict:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read {path}: {exc}") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path} is a directory; valid: a TOML file") from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"cannot read {path}: not UTF-8 text; valid: a TOML file") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -114,6 +119,14 @@ def read_toml(path: str | Path) -> dict:
 def _names(folder: str) -> list[str]:
     return sorted(p.name[:-5] for p in resources.files("ggopt.configs").joinpath(folder).iterdir()
                   if p.name.endswith(".toml"))
+
+
+def _shipped(name: str, names: list[str]) -> str | None:
+    """The shipped name ``name`` stands for, matched case-insensitively (``a`` is ``A``)."""
+    if name in names:
+        return name
+    near = [n for n in names if n.lower() == name.lower()]
+    return near[0] if len(near) == 1 else None
 
 
 def preset_names() -> list[str]:
@@ -136,6 +149,8 @@ def _design_table(data: dict, source: str) -> dict[str, float]:
             raise DesignError(f"{source}: unknown design key '{key}'{suggest(key, KEYS)}; valid: {', '.join(KEYS)}")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
+        if not math.isfinite(value):
+            raise DesignError(f"{source}: {key} = {value!r} is out of range; valid: {PARAMS[key].range_text}")
         out[key] = float(value)
     return out
 
@@ -147,10 +162,17 @@ def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:
 
 
 def load_preset(name: str) -> Preset:
-    """Load a shipped preset by name."""
+    """Load a shipped preset by name (case-insensitive).
+
+    Parameters
+    ----------
+    name : str
+        ``etkin-longitudinal``, ``etkin-lateral`` or ``three-axis``.
+    """
     names = preset_names()
-    if name not in names:
+    if _shipped(name, names) is None:
         raise ConfigError(f"unknown preset '{name}'{suggest(name, names)}; valid: {', '.join(names)}")
+    name = _shipped(name, names)
     source = f"preset {name}"
     data = read_toml(config_path("presets", f"{name}.toml"))
     _check_top(data, ("description", "group", "design"), source)
@@ -174,20 +196,48 @@ def load_start(name_or_path: str) -> Start:
     """
     path = Path(name_or_path)
     names = start_names()
-    if name_or_path in names:
-        path, name = config_path("starts", f"{name_or_path}.toml"), name_or_path
-    elif path.suffix == ".toml" or path.exists():
-        name = str(path)
+    valid = f"valid: {', '.join(names)}, or a FILE.toml"
+    if not str(name_or_path).strip():
+        raise ConfigError(f"--start is empty ('{name_or_path}'); {valid}")
+    if path.is_dir():
+        raise ConfigError(f"--start {name_or_path} is a directory; {valid}")
+    if path.is_file():
+        name = str(path)  # an existing file wins over a shipped name
+    elif _shipped(name_or_path, names):
+        name = _shipped(name_or_path, names)
+        path = config_path("starts", f"{name}.toml")
+    elif path.suffix == ".toml":
+        raise ConfigError(f"--start {name_or_path}: file not found; {valid}")
     else:
-        raise ConfigError(
-            f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; "
-            f"valid: {', '.join(names)}, or a FILE.toml"
-        )
+        raise ConfigError(f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; {valid}")
     source = f"start {name}"
     data = read_toml(path)
     _check_top(data, ("description", "reconstructed", "design"), source)
     return Start(name, str(data.get("description", "")), bool(data.get("reconstructed", False)),
                  _design_table(data, source))
+
+
+def check_unique_sets(items: Iterable, where: str = "--set") -> None:
+    """Refuse a design key set twice in one list of overrides (a mistake, not an override).
+
+    Parameters
+    ----------
+    items : iterable of "KEY=VALUE" or (key, value)
+    where : str
+        Where the list comes from, for the message (``--set``, ``study fig10.toml: set``).
+
+    Raises
+    ------
+    DesignError
+        ``--set b_a is given twice (b_a=3 and b_a=4); valid: each key at most once``.
+    """
+    seen: dict[str, str] = {}
+    for item in items:
+        text = item.strip() if isinstance(item, str) else f"{item[0]}={item[1]!r}"
+        key = text.partition("=")[0].strip()
+        if key in PARAMS and key in seen:
+            raise DesignError(f"{where} {key} is given twice ({seen[key]} and {text}); valid: each key at most once")
+        seen.setdefault(key, text)
 
 
 def parse_set(text: str) -> tuple[str, float]:
@@ -229,12 +279,14 @@ def resolve_design(
     start : str, optional
         A start point name or FILE.toml.
     sets : iterable of ``"KEY=VALUE"`` or (key, value)
-        Overrides, applied last.
+        Overrides, applied last, in order (a later one for the same key wins;
+        callers that take a list from one person check it with
+        :func:`check_unique_sets`).
     """
     check_group(group)
     p = load_preset(preset or DEFAULT_PRESETS[group])
     design = dict(p.design)
-    s = load_start(start) if start else None
+    s = load_start(start) if start is not None else None
     if s:
         design.update(s.design)
     overrides = {}

@@ -20,7 +20,7 @@ from .errors import DesignError
 from .forced import ForcedResponse, forced_response
 from .modal import GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
 from .model import systems
-from .params import as_batch, check_group, validate
+from .params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
 from .system import SecondOrderSystem
 
 __all__ = ["Mode", "Evaluation", "evaluate"]
@@ -169,12 +169,13 @@ class Evaluation:
                     if b.shapes is not None:
                         shape = dict(zip(g.coords, (complex(x) for x in b.shapes[i, j])))
                     per = float(period_orbits(s[j]))
+                    on_axis = abs(s[j].real) <= marginal_tolerance(s[j])  # rounding of an undamped root
                     out.append(
                         Mode(
                             b.group,
                             b.symmetry,
                             complex(s[j]),
-                            float(t_half_orbits(s[j])),
+                            np.inf if on_axis else float(t_half_orbits(s[j])),
                             None if not np.isfinite(per) else per,
                             shape,
                         )
@@ -190,6 +191,7 @@ def evaluate(
     vectors: bool = False,
     split: bool = True,
     threads: int | None = None,
+    index_offset: int = 0,
 ) -> Evaluation:
     """Validate and evaluate N designs of one group.
 
@@ -206,6 +208,9 @@ def evaluate(
     threads : int, optional
         Threads for the eigen solver on a large batch (default: every CPU
         this process may use; 1 for none). Results do not depend on it.
+    index_offset : int
+        Index of the first design in error messages' ``(design i)``, e.g. a
+        sweep chunk's first row.
 
     Returns
     -------
@@ -214,17 +219,47 @@ def evaluate(
     Raises
     ------
     DesignError
-        For an unknown key or a value out of range. An unstable design is
-        not an error: it evaluates with ``stable`` False and t_half inf.
+        For an unknown key or a value out of range, or a design whose values
+        are each in range but so extreme that the model's terms overflow
+        float64 (b_a = 1e200). An unstable design is not an error: it
+        evaluates with ``stable`` False and t_half inf.
     """
     check_group(group)
-    params, _ = as_batch(design)
+    params, n = as_batch(design)
     validate(params)
-    syss = systems(group, params)
     with np.errstate(all="ignore"):
-        modes = tuple(solve_modes(s, vectors=vectors, split=split, threads=threads) for s in syss)
-    for g in modes:
-        for b in g.blocks:
-            if not np.all(np.isfinite(b.eigenvalues)):
-                raise DesignError("the eigenvalue solver did not converge for this design")
+        syss = systems(group, params)
+        bad = np.zeros(n, dtype=bool)
+        for s in syss:
+            for a in (s.M, s.D, s.K):
+                bad |= ~np.isfinite(a).reshape(n, -1).all(axis=1)
+        if not bad.any():
+            try:
+                modes = tuple(solve_modes(s, vectors=vectors, split=split, threads=threads) for s in syss)
+            except np.linalg.LinAlgError:
+                modes = None
+                bad[:] = True  # a singular or non-convergent batch: name its most extreme design
+            else:
+                for g in modes:
+                    for b in g.blocks:
+                        bad |= ~np.isfinite(b.eigenvalues).all(axis=1)
+    if bad.any():
+        raise _unevaluable(group, params, bad, n, index_offset)
     return Evaluation(group, params, syss, modes)
+
+
+def _unevaluable(group, params, bad, n, index_offset) -> DesignError:
+    """The error for designs the model cannot evaluate in float64: the most extreme key of the first."""
+    rows = np.flatnonzero(bad)
+
+    def magnitude(i, k):  # distance from the model's natural scale of 1 (0 counts as 1)
+        v = abs(float(params[k][i]))
+        return abs(np.log10(v)) if v else 0.0
+
+    i = int(max(rows, key=lambda r: max(magnitude(r, k) for k in GROUP_KEYS[group])))
+    key = max(GROUP_KEYS[group], key=lambda k: magnitude(i, k))
+    where = f" (design {i + index_offset})" if n > 1 or index_offset else ""
+    return DesignError(
+        f"{key} = {float(params[key][i])!r}{where} cannot be evaluated: the model's terms overflow or vanish in float64; "
+        f"valid: {PARAMS[key].range_text}, of a size for which the model stays finite"
+    )

@@ -221,3 +221,25 @@ def test_the_evaluator_takes_any_second_order_system():
     assert block.symmetry == "full"
     expected = np.concatenate([np.roots([mi, ci, ki]) for mi, ci, ki in zip(m, c, k)])
     assert np.sort_complex(block.eigenvalues[0]) == pytest.approx(np.sort_complex(expected), abs=1e-12)
+
+
+def test_extreme_designs_are_design_errors_not_linalg_errors():
+    """Values each in range but beyond float64 (b_a 1e200 overflows the rod inertias; b_a 1e-300
+    makes the rods massless and M singular) are a DesignError naming the key and the design."""
+    from ggopt.core import DesignError
+
+    d = design("etkin-lateral", b_a=np.array([3.0, 1e200, 2.0]))
+    with pytest.raises(DesignError, match=r"^b_a = 1e\+200 \(design 12\) cannot be evaluated"):
+        evaluate("lateral", d, index_offset=11)
+    with pytest.raises(DesignError, match=r"^b_a = 1e-300 cannot be evaluated"):
+        evaluate("three-axis", design("three-axis", b_a=1e-300))
+
+
+def test_an_undamped_mode_has_infinite_t_half_in_the_mode_list():
+    """Zero damping: every mode's root is on the imaginary axis up to rounding, so each mode's
+    t_half is inf (not 1/rounding), as the design's is."""
+    ev = evaluate("lateral", design("etkin-lateral", gamma2=0.0, i_hat=0.0), vectors=True)
+    assert ev.stability()[0] in ("marginal", "unstable")
+    lon = evaluate("longitudinal", design("etkin-longitudinal", gamma1=0.0), vectors=True)
+    assert lon.stability()[0] == "marginal"
+    assert all(m.t_half_orbits == np.inf for m in lon.modes(0))
