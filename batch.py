@@ -50,8 +50,8 @@ import numpy as np
 
 from ggopt import __version__
 from ggopt.configs import config_path, read_toml, resolve_design
-from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError
+from ggopt.core import evaluate
 from ggopt.core.objectives import compute, objectives_for
 from ggopt.core.params import GROUPS, KEYS, check_group, suggest
 from ggopt.files import ensure_dir, write_json, write_text_atomic
@@ -157,6 +157,13 @@ def _value(text: str, where: str) -> float | bool | str:
 
 def parse_expectation(text: str, where: str = "expect") -> Expectation:
     """Parse ``"FIELD OP VALUE [+- TOL]"`` (the field is checked later, per kind).
+
+    Parameters
+    ----------
+    text : str
+        The expectation, e.g. ``"t_half == 0.468 +- 0.001"``.
+    where : str
+        Where it comes from, for the error message (``"study 'x': expect"``).
 
     Raises
     ------
@@ -344,11 +351,15 @@ def _sweep_fields(study: "Study", prepared) -> set[str]:
 
 
 def _sweep_run(study: "Study", prepared, folder: Path):
-    from ggopt.sweep import run_sweep
+    from ggopt.sweep import SweepStateError, discard_state, run_sweep
 
     spec, fmt = prepared
     path = folder / f"sweep.{fmt}"
-    result = run_sweep(spec, path)
+    try:  # the study's folder is the batch's own: continue a killed run's sweep, or start it over
+        result = run_sweep(spec, path, resume=True)
+    except SweepStateError:
+        discard_state(path)
+        result = run_sweep(spec, path)
     wanted = {e.field for e in study.expectations if "(" in e.field}
     canon = {c.lower(): c for c in spec.columns}
     columns = sorted({canon[f[f.index("(") + 1:-1]] for f in wanted})
@@ -440,11 +451,16 @@ def _optimize_fields(study: "Study", prepared) -> set[str]:
 
 def _optimize_run(study: "Study", prepared, folder: Path):
     from ggopt.optimizers import minimize
+    from ggopt.optimizers.result import STATUS
 
     problem, method, budget = prepared
     history = folder / "history.csv"
     result = minimize(problem, method, history=history, **budget)
     path = write_json(folder / "result.json", result.document())
+    if STATUS.get(int(result.status)) == "interrupted":
+        # The optimizer turns Ctrl-C into "best point so far"; in a batch (a CI gate) an interrupted
+        # study must not pass as a normal one: stop the batch (exit 130), its files are complete.
+        raise KeyboardInterrupt
     measured = _measure_design(study.group, result.design)
     measured.update({"objective": result.objective_value, "t_half_orbits": result.t_half,
                      "success": bool(result.success), "status": int(result.status),
@@ -480,7 +496,7 @@ def get_kind(name: str) -> Kind:
 # Parsing and validating a whole file
 # ---------------------------------------------------------------------------
 
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+_NAME = re.compile(r"^[^\W_][\w.-]*$")  # letters of any script, digits, . _ -; a letter or digit first
 
 
 @dataclass
@@ -543,7 +559,9 @@ def _sets(value: Any, where: str) -> list[tuple[str, float]]:
         return out
     if isinstance(value, list) and all(isinstance(x, str) for x in value):
         from ggopt.configs import parse_set
+        from ggopt.configs import check_unique_sets
 
+        check_unique_sets(value, f"{where}: set")
         return [parse_set(x) for x in value]
     raise BatchError(f"{where}: 'set' must be a table {{ key = number }} or a list of \"KEY=VALUE\"")
 
@@ -565,8 +583,8 @@ def _study(index: int, table: Any, base_dir: Path, source: str) -> Study:
         raise BatchError(f"{where}: each [[study]] must be a table")
     name = _text(table, "name", where, required=True)
     if not _NAME.match(name):
-        raise BatchError(f"{where}: name '{name}' is not valid; valid: letters, digits, '.', '_', '-' "
-                         "(it names the output folder)")
+        raise BatchError(f"{where}: name '{name}' is not valid; valid: letters, digits, '.', '_', '-', "
+                         "starting with a letter or digit (it names the output folder)")
     if name.lower() in ("summary.json", "summary.csv"):
         raise BatchError(f"{where}: name '{name}' is reserved for the batch's own summary; choose another")
     where = f"{source}: study '{name}'"
@@ -609,7 +627,22 @@ def _study(index: int, table: Any, base_dir: Path, source: str) -> Study:
 
 
 def parse_batch(data: Mapping, source: str = "batch", base_dir: str | Path = ".") -> Batch:
-    """Validate a parsed batch table (every study) and return the :class:`Batch`."""
+    """Validate a parsed batch table (every study) and return the :class:`Batch`.
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed TOML: ``description`` and a list of ``study`` tables.
+    source : str
+        The file's name, for error messages.
+    base_dir : str or Path
+        The folder that relative paths in the studies (a sweep's ``list``) are relative to.
+
+    Raises
+    ------
+    BatchError
+        An unknown key by name, a bad value, a duplicate study name.
+    """
     for key in data:
         if key not in ("description", "study"):
             raise BatchError(f"{source}: unknown top-level key '{key}'{suggest(key, ('description', 'study'))}; "
@@ -637,8 +670,12 @@ def load_batch(path: str | Path) -> Batch:
         unknown key, a bad value: before any study runs.
     """
     path = Path(path)
-    if not path.exists() and path.suffix == "" and config_path(f"{path.name}.toml").is_file():
+    if not path.is_file() and path.suffix == "" and config_path(f"{path.name}.toml").is_file():
         path = config_path(f"{path.name}.toml")  # a shipped batch by name: ``ggopt batch ci``
+    elif path.is_dir():
+        raise BatchError(f"batch file '{path}' is a directory; valid: a FILE.toml, or a shipped name (ci)")
+    elif not path.exists():
+        raise BatchError(f"batch file not found: {path}; valid: a FILE.toml, or a shipped name (ci)")
     data = read_toml(path)
     batch = parse_batch(data, str(path), path.parent)
     batch.path = path

@@ -133,7 +133,8 @@ def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -
     out : str or Path
         The folder.
     error : type of Exception
-        Raised (with a one-line message) when ``out`` is a file or cannot be made.
+        Raised (with a one-line message) when ``out`` is a file, cannot be
+        made, or cannot be written to.
     option : str
         The option's name in the message.
     """
@@ -144,4 +145,10 @@ def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise error(f"{option} {out} cannot be created: {exc.strerror}") from None
+    try:  # before any work: a read-only folder would only fail at the first file
+        fd, probe = tempfile.mkstemp(prefix=".ggopt-write-test.", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise error(f"{option} {out} is not writable: {exc.strerror}; valid: a folder you can write to") from None
     return out

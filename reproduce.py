@@ -222,6 +222,11 @@ def fig5_data(grids: Grids) -> dict[str, np.ndarray]:
 
     Returns columns ``b_a, gamma1, t_half_antisymmetric, t_half_symmetric``,
     one row per (b_a, gamma1), gamma1 fastest.
+
+    Parameters
+    ----------
+    grids : Grids
+        The sampling: ``FULL``, or ``QUICK`` for --quick.
     """
     base = _design("longitudinal")
     b, g = np.meshgrid(np.asarray(grids.b_a), grids.gamma1, indexing="ij")
@@ -239,6 +244,11 @@ def fig6_data(grids: Grids) -> dict[str, np.ndarray]:
 
     Returns columns ``b_a, gamma1, period_antisymmetric, t_half_antisymmetric,
     theta_over_alpha``; the period is inf where that mode is aperiodic.
+
+    Parameters
+    ----------
+    grids : Grids
+        The sampling: ``FULL``, or ``QUICK`` for --quick.
     """
     base = _design("longitudinal")
     b, g = np.meshgrid(np.asarray(grids.b_a), grids.gamma1, indexing="ij")
@@ -261,6 +271,11 @@ def fig7_data(grids: Grids) -> dict[str, np.ndarray]:
 
     Returns columns ``b_a, gamma1, forced_pitch, period_antisymmetric``
     (inf forced pitch where pitch is not asymptotically stable).
+
+    Parameters
+    ----------
+    grids : Grids
+        The sampling: ``FULL``, or ``QUICK`` for --quick.
     """
     base = _design("longitudinal")
     b, g = np.meshgrid(np.asarray(grids.b_a), grids.gamma1, indexing="ij")
@@ -278,6 +293,11 @@ def fig89_data(grids: Grids) -> dict[str, np.ndarray]:
 
     Returns columns ``b_a, bp_a, gamma2`` and, for each of ``antisymmetric``
     and ``symmetric``, ``period_*`` and ``t_half_*``.
+
+    Parameters
+    ----------
+    grids : Grids
+        The sampling: ``FULL``, or ``QUICK`` for --quick.
     """
     base = _design("lateral")
     cases = np.asarray(grids.lateral_cases, dtype=float)
@@ -298,6 +318,11 @@ def fig10_data(grids: Grids) -> dict[str, np.ndarray]:
 
     b_a 3, bp_a 2.5, gamma2 0.73. Returns columns ``i_hat, t_half, period,
     stable`` (t_half inf where unstable).
+
+    Parameters
+    ----------
+    grids : Grids
+        The sampling: ``FULL``, or ``QUICK`` for --quick.
     """
     base = _design("lateral", **_LATERAL)
     ev = evaluate("lateral", _with(base, i_hat=grids.i_hat))
@@ -387,6 +412,11 @@ def headline() -> dict[str, float]:
 
 def figure_facts(d5: dict, d7: dict, d89: dict) -> dict:
     """Facts the discussion quotes from the figures' data (grid values, not refined).
+
+    Parameters
+    ----------
+    d5, d7, d89 : dict
+        The columns of :func:`fig5_data`, :func:`fig7_data` and :func:`fig89_data`.
 
     Returns
     -------
@@ -522,7 +552,15 @@ def _diff(computed: float, paper: float) -> str:
 
 
 def report_rows(h: dict[str, float], opt: OptimizationPath) -> list[ReportRow]:
-    """The report's table: every number the paper quotes against the model's."""
+    """The report's table: every number the paper quotes against the model's.
+
+    Parameters
+    ----------
+    h : dict
+        The headline numbers computed from the model.
+    opt : OptimizationPath
+        The steepest descent from A and the global optimum.
+    """
     P = {k: v[0] for k, v in PAPER.items()}
     W = {k: v[1] for k, v in PAPER.items()}
     rows = [
@@ -592,14 +630,36 @@ def report_rows(h: dict[str, float], opt: OptimizationPath) -> list[ReportRow]:
 
 
 def spread(design: Mapping, k: int = 3) -> float:
-    """Relative spread of Re s over the ``k`` least-damped lateral modes (pairs): 0 where they coalesce."""
+    """Relative spread of Re s over the ``k`` least-damped lateral modes (pairs): 0 where they coalesce.
+
+    Parameters
+    ----------
+    design : mapping
+        A full lateral design (every key).
+    k : int
+        How many least-damped modes (one per pair) to compare.
+    """
     re = [m.eigenvalue.real for m in evaluate("lateral", dict(design)).modes(0)[:k]]
     return float((max(re) - min(re)) / abs(max(re)))
 
 
 def report_markdown(rows: list[ReportRow], h: dict[str, float], opt: OptimizationPath,
                     quick: bool, elapsed: float) -> str:
-    """The text of ``report.md``: the table and a short discussion of each difference."""
+    """The text of ``report.md``: the table and a short discussion of each difference.
+
+    Parameters
+    ----------
+    rows : list of ReportRow
+        From :func:`report_rows`.
+    h : dict
+        The headline numbers.
+    opt : OptimizationPath
+        The optimization, for its discussion.
+    quick : bool
+        Whether the coarse grids were used (said in the report).
+    elapsed : float
+        Seconds the run took.
+    """
     esc = lambda s: s.replace("|", "\\|")
     lines = [
         "# ggopt reproduce: Etkin's results against the model",
@@ -722,7 +782,17 @@ def _broken(x: np.ndarray, y: np.ndarray, jump: float) -> tuple[np.ndarray, np.n
 
 
 def plot_fig4(design: dict, modes, path: Path) -> Path:
-    """The longitudinal mode shapes drawn as the body and rods displaced."""
+    """The longitudinal mode shapes drawn as the body and rods displaced.
+
+    Parameters
+    ----------
+    design : dict
+        The design drawn (its b_a sets the rods' length).
+    modes : list of Mode
+        Its longitudinal modes, with shapes; one panel each.
+    path : Path
+        The PNG to write (atomically).
+    """
     from matplotlib.lines import Line2D
 
     fig = _figure(3.4 * len(modes) + 0.6, 8.0)
@@ -770,7 +840,15 @@ def _by_b(data: dict, key: str = "b_a"):
 
 
 def plot_fig5(data: dict, path: Path) -> Path:
-    """t_half of the least-damped longitudinal modes against gamma1."""
+    """t_half of the least-damped longitudinal modes against gamma1.
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`fig5_data`.
+    path : Path
+        The PNG to write (atomically).
+    """
     fig = _figure(8.5, 5.5)
     ax = fig.subplots()
     for i, b, sel in _by_b(data):
@@ -792,7 +870,17 @@ def plot_fig5(data: dict, path: Path) -> Path:
 
 
 def plot_fig6(data: dict, h: dict, path: Path) -> Path:
-    """Period of the least-damped antisymmetric mode, with |theta0/alpha0| annotated."""
+    """Period of the least-damped antisymmetric mode, with |theta0/alpha0| annotated.
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`fig6_data`.
+    h : dict
+        The headline numbers (the jump is marked).
+    path : Path
+        The PNG to write (atomically).
+    """
     fig = _figure(8.5, 5.5)
     ax = fig.subplots()
     for i, b, sel in _by_b(data):
@@ -876,7 +964,13 @@ def rigid_resonance(lo: float = 1.0, hi: float = 10.0) -> float | None:
 
 
 def fig7b_data(grids: Grids) -> dict[str, np.ndarray]:
-    """Forced pitch |theta0|/e against b_a for a few gamma1 (the resonances of Fig. 7)."""
+    """Forced pitch |theta0|/e against b_a for a few gamma1 (the resonances of Fig. 7).
+
+    Parameters
+    ----------
+    grids : Grids
+        The sampling: ``FULL``, or ``QUICK`` for --quick.
+    """
     base = _design("longitudinal")
     b = np.linspace(1.5, 10.0, len(grids.gamma1))
     g1 = np.array([0.05, 0.1, 0.4, 1.0])
@@ -886,7 +980,21 @@ def fig7b_data(grids: Grids) -> dict[str, np.ndarray]:
 
 
 def plot_fig7(data: dict, data_b: dict, res: list[float], rigid: float | None, path: Path) -> Path:
-    """Forced pitch amplitude against gamma1, and against b/a with the resonances marked."""
+    """Forced pitch amplitude against gamma1, and against b/a with the resonances marked.
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`fig7_data` (against gamma1).
+    data_b : dict
+        From :func:`fig7b_data` (against b_a).
+    res : list of float
+        The b_a where an antisymmetric mode has a period of one orbit (:func:`resonances`).
+    rigid : float or None
+        The rods-locked resonance b_a (3 B4/B = 1), if in range.
+    path : Path
+        The PNG to write (atomically).
+    """
     fig = _figure(13, 5.8)
     ax, bx = fig.subplots(1, 2, width_ratios=(1.15, 1))
     for i, b, sel in _by_b(data):
@@ -949,7 +1057,17 @@ def _plot_lateral(data: dict, what: str, ylabel: str, title: str, path: Path, lo
 
 
 def plot_fig8(data: dict, h: dict, path: Path) -> Path:
-    """Period of the least-damped lateral modes against gamma2."""
+    """Period of the least-damped lateral modes against gamma2.
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`fig89_data`.
+    h : dict
+        The headline numbers.
+    path : Path
+        The PNG to write (atomically).
+    """
     ax, fig = _plot_lateral(data, "period", "period of the least-damped mode [orbits]",
                             "Fig. 8: period of the least-damped lateral modes", path, False)
     ax.axhspan(1.5, 2.0, color="0.85", alpha=0.5, zorder=0)
@@ -959,7 +1077,17 @@ def plot_fig8(data: dict, h: dict, path: Path) -> Path:
 
 
 def plot_fig9(data: dict, h: dict, path: Path) -> Path:
-    """t_half of the least-damped lateral modes against gamma2."""
+    """t_half of the least-damped lateral modes against gamma2.
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`fig89_data`.
+    h : dict
+        The headline numbers (the best design is marked).
+    path : Path
+        The PNG to write (atomically).
+    """
     ax, fig = _plot_lateral(data, "t_half", "t_half of the least-damped mode [orbits]",
                             "Fig. 9: orbits to half amplitude, least-damped lateral modes", path, True)
     ax.plot([h["lateral_best_gamma2"]], [h["lateral_best_t_half"]], "k*", ms=12,
@@ -969,7 +1097,17 @@ def plot_fig9(data: dict, h: dict, path: Path) -> Path:
 
 
 def plot_fig10(data: dict, h: dict, path: Path) -> Path:
-    """The coupler's effect on t_half and the period, with A marked as reconstructed."""
+    """The coupler's effect on t_half and the period, with A marked as reconstructed.
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`fig10_data`.
+    h : dict
+        The headline numbers (point A is marked).
+    path : Path
+        The PNG to write (atomically).
+    """
     fig = _figure(8.5, 6.5)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     i = data["i_hat"]

@@ -51,7 +51,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from ggopt import __version__
-from ggopt.configs import ResolvedDesign, config_path, read_toml, resolve_design
+from ggopt.configs import ResolvedDesign, check_unique_sets, config_path, read_toml, resolve_design
 from ggopt.core.errors import GGoptError
 from ggopt.core.evaluate import evaluate
 from ggopt.core.objectives import compute, default_objectives, get_objective
@@ -59,6 +59,8 @@ from ggopt.core.params import GROUP_KEYS, GROUPS, KEYS, PARAMS, check_group, che
 
 __all__ = [
     "SweepError",
+    "SweepStateError",
+    "discard_state",
     "GridAxis",
     "Grid",
     "DesignList",
@@ -78,6 +80,9 @@ __all__ = [
 #: Designs per chunk when none is given (about 20 MB of working memory).
 DEFAULT_CHUNK_SIZE = 16384
 
+#: The most designs a sweep can index (row numbers are int64).
+MAX_DESIGNS = 2**63 - 1
+
 #: The keys a study file may hold.
 STUDY_KEYS = ("description", "group", "preset", "start", "set", "grid", "list", "random", "seed",
               "bounds", "objectives")
@@ -88,6 +93,10 @@ _FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 class SweepError(GGoptError, ValueError):
     """A sweep spec, study file, design list or partial sweep state is invalid."""
+
+
+class SweepStateError(SweepError):
+    """An interrupted sweep's state cannot be resumed (other versions, spec or chunk size; corrupt)."""
 
 
 # --------------------------------------------------------------------------
@@ -163,6 +172,25 @@ class GridAxis:
         """The axis values, shape (num,)."""
         return np.linspace(self.start, self.stop, self.num)
 
+    def take(self, j: np.ndarray) -> np.ndarray:
+        """``values()[j]`` without building the whole axis (NUM may be huge).
+
+        The same floating-point operations as ``numpy.linspace``, so the values
+        are bit-identical to it.
+        """
+        jf = np.asarray(j, dtype=np.int64).astype(float)
+        delta = np.float64(self.stop) - np.float64(self.start)
+        if self.num > 1:
+            div = self.num - 1
+            step = delta / div
+            y = (jf / div) * delta if step == 0 else jf * step
+        else:
+            y = jf * delta
+        y = y + self.start
+        if self.num > 1:
+            y[np.asarray(j) == self.num - 1] = self.stop
+        return y
+
     @classmethod
     def parse(cls, text: str) -> "GridAxis":
         """Parse ``KEY=START:STOP:NUM``."""
@@ -208,6 +236,9 @@ class Grid:
             if a.key in seen:
                 raise SweepError(f"--grid key '{a.key}' is given twice")
             seen.add(a.key)
+        if self.n > MAX_DESIGNS:
+            raise SweepError(f"the grid {' x '.join(str(a.num) for a in self.axes)} has {self.n:.3g} designs; "
+                             f"valid: at most {MAX_DESIGNS} (2**63 - 1)")
 
     @classmethod
     def parse(cls, texts: Sequence[str]) -> "Grid":
@@ -234,7 +265,7 @@ class Grid:
     def columns(self, lo: int, hi: int) -> dict[str, np.ndarray]:
         """Values of the swept keys for rows ``lo <= i < hi``."""
         idx = np.unravel_index(np.arange(lo, hi, dtype=np.int64), self.shape)
-        return {a.key: a.values()[j] for a, j in zip(self.axes, idx)}
+        return {a.key: a.take(j) for a, j in zip(self.axes, idx)}
 
     def describe(self) -> dict:
         return {"kind": "grid", "axes": [[a.key, a.start, a.stop, a.num] for a in self.axes]}
@@ -406,6 +437,8 @@ class LatinHypercube:
         object.__setattr__(self, "bounds", tuple((str(k), float(lo), float(hi)) for k, lo, hi in self.bounds))
         if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 1:
             raise SweepError(f"--random N = {self.n!r} must be an integer >= 1")
+        if self.n > MAX_DESIGNS:
+            raise SweepError(f"--random N = {self.n!r} is too large; valid: 1 to {MAX_DESIGNS} (2**63 - 1)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**64:
             raise SweepError(f"--seed {self.seed!r} must be an integer in [0, 2**64)")
         if not self.bounds:
@@ -651,8 +684,19 @@ def study_names() -> list[str]:
 def load_study(name_or_path: str | os.PathLike, **overrides) -> SweepSpec:
     """Load a study: a shipped name (``fig10``) or a path to a TOML file.
 
-    ``overrides`` replace keys of the study table before it is validated
-    (``preset``, ``start``, ``objectives``; ``set`` is appended to the study's).
+    Parameters
+    ----------
+    name_or_path : str or path
+        A name of :func:`study_names`, or a TOML file (a ``list`` in it is
+        relative to the file's folder).
+    **overrides
+        Replace keys of the study table before it is validated (``preset``,
+        ``start``, ``objectives``; ``set`` is appended to the study's).
+        None or empty values are ignored.
+
+    Returns
+    -------
+    SweepSpec
     """
     names = study_names()
     text = str(name_or_path)
@@ -660,9 +704,14 @@ def load_study(name_or_path: str | os.PathLike, **overrides) -> SweepSpec:
         path = config_path("studies", f"{text}.toml")
     else:
         path = Path(text)
+        if path.is_dir():
+            raise SweepError(f"--study '{text}' is a directory; valid: {', '.join(names)}, or a FILE.toml")
         if path.suffix != ".toml" and not path.exists():
             raise SweepError(f"unknown study '{text}'{suggest(text, names)}; valid: {', '.join(names)}, or a FILE.toml")
     data = dict(read_toml(path))
+    own = data.get("set", [])
+    if isinstance(own, list) and all(isinstance(x, str) for x in own):
+        check_unique_sets(own, f"study {path.name}: set")
     for key, value in overrides.items():
         if value is None or value == () or value == []:
             continue
@@ -678,8 +727,8 @@ def load_study(name_or_path: str | os.PathLike, **overrides) -> SweepSpec:
 # evaluation
 # --------------------------------------------------------------------------
 
-def evaluate_designs(group: str, design_columns: Mapping[str, object], objectives: Sequence[str] | None = None
-                     ) -> dict[str, np.ndarray]:
+def evaluate_designs(group: str, design_columns: Mapping[str, object], objectives: Sequence[str] | None = None,
+                     *, row_offset: int = 0) -> dict[str, np.ndarray]:
     """Evaluate N designs to output columns.
 
     Parameters
@@ -689,6 +738,8 @@ def evaluate_designs(group: str, design_columns: Mapping[str, object], objective
         Every design key.
     objectives : sequence of str, optional
         Registry names; default the group's default objectives.
+    row_offset : int
+        The first design's row in the sweep (for error messages).
 
     Returns
     -------
@@ -696,7 +747,7 @@ def evaluate_designs(group: str, design_columns: Mapping[str, object], objective
         Every key of KEYS (in order), then each objective (float; ``stable``
         is 0/1, t_half inf for unstable designs).
     """
-    ev = evaluate(group, design_columns)
+    ev = evaluate(group, design_columns, index_offset=row_offset)
     names = list(objectives) if objectives else default_objectives(group)
     values = compute(ev, names)
     out = {k: np.ascontiguousarray(ev.params[k], dtype=float) for k in KEYS}
@@ -743,17 +794,30 @@ class SweepResult:
 
 
 def output_format(path: str | os.PathLike) -> str:
-    """``"csv"`` or ``"parquet"`` from the file's suffix."""
-    suffix = Path(path).suffix.lower()
-    if suffix not in _FORMATS:
-        raise SweepError(f"output '{path}' must end in .csv, .parquet or .pq")
-    return _FORMATS[suffix]
+    """``"csv"`` or ``"parquet"`` from the file's suffix.
+
+    Parameters
+    ----------
+    path : str or path
+        The output file: ``.csv``, ``.parquet`` or ``.pq`` (any case).
+    """
+    name = Path(path).name.lower()
+    for suffix, fmt in _FORMATS.items():
+        if name.endswith(suffix):  # also a bare ".csv", which has no suffix for pathlib
+            return fmt
+    raise SweepError(f"output '{path}' must end in .csv, .parquet or .pq")
 
 
 def state_paths(out_path: str | os.PathLike) -> tuple[Path, Path]:
     """(part file, state journal) beside ``out_path``."""
     out = Path(out_path)
     return out.with_name(out.name + ".sweep-part"), out.with_name(out.name + ".sweep-state")
+
+
+def discard_state(out_path: str | os.PathLike) -> None:
+    """Delete an interrupted sweep's part file and journal beside ``out_path`` (to start over)."""
+    for p in state_paths(out_path):
+        p.unlink(missing_ok=True)
 
 
 def _fsync_dir(path: Path) -> None:
@@ -821,8 +885,8 @@ def _read_state(state: Path) -> tuple[dict, list[dict], int]:
         if not isinstance(header, dict) or header.get("ggopt_sweep_state") != _STATE_FORMAT:
             raise ValueError
     except ValueError:
-        raise SweepError(f"corrupt sweep state {state}: unreadable header; delete it and its "
-                         f"{state.name.replace('.sweep-state', '.sweep-part')} to start over") from None
+        raise SweepStateError(f"corrupt sweep state {state}: unreadable header; delete it and its "
+                              f"{state.name.replace('.sweep-state', '.sweep-part')} to start over") from None
     chunks, valid = [], len(lines[0]) + 1
     body = lines[1:]
     for j, line in enumerate(body):
@@ -839,8 +903,8 @@ def _read_state(state: Path) -> tuple[dict, list[dict], int]:
         except ValueError:
             ok = False
         if not ok:
-            raise SweepError(f"corrupt sweep state {state}: bad journal line {j + 2}; delete it and its "
-                             "part file to start over")
+            raise SweepStateError(f"corrupt sweep state {state}: bad journal line {j + 2}; delete it and its "
+                                  "part file to start over")
         chunks.append(rec)
         valid += len(line) + 1
     return header, chunks, valid
@@ -899,7 +963,8 @@ def run_sweep(
     Raises
     ------
     SweepError
-        A refused resume, a corrupt state, a busy output, a bad path.
+        A busy output, a bad path; :class:`SweepStateError` (a SweepError)
+        for a refused resume or a corrupt state.
     """
     t0 = time.perf_counter()
     out = Path(out_path)
@@ -910,7 +975,8 @@ def run_sweep(
     if out.is_dir():
         raise SweepError(f"output '{out}' is a directory")
     if not out.parent.is_dir():
-        raise SweepError(f"output directory '{out.parent}' does not exist")
+        why = "is not a directory" if out.parent.exists() else "does not exist"
+        raise SweepError(f"output directory '{out.parent}' {why}")
     part, state = state_paths(out)
     n = spec.n_designs
     header = {"ggopt_sweep_state": _STATE_FORMAT, "version": __version__, "libraries": _libraries(),
@@ -937,23 +1003,23 @@ def run_sweep(
         if state.exists():
             old, chunks, valid = _read_state(state)
             if old.get("version") != __version__:
-                raise SweepError(f"cannot resume '{out}': its partial sweep was made by ggopt "
-                                 f"{old.get('version')}, this is ggopt {__version__}; delete {state.name} and "
-                                 f"{part.name} to start over")
+                raise SweepStateError(f"cannot resume '{out}': its partial sweep was made by ggopt "
+                                      f"{old.get('version')}, this is ggopt {__version__}; delete {state.name} and "
+                                      f"{part.name} to start over")
             if old.get("libraries") != header["libraries"]:
-                raise SweepError(f"cannot resume '{out}': its partial sweep was made with "
-                                 f"{_names(old.get('libraries'))}, this run has {_names(header['libraries'])} "
-                                 f"(the bytes could differ); delete {state.name} and {part.name} to start over")
+                raise SweepStateError(f"cannot resume '{out}': its partial sweep was made with "
+                                      f"{_names(old.get('libraries'))}, this run has {_names(header['libraries'])} "
+                                      f"(the bytes could differ); delete {state.name} and {part.name} to start over")
             if old.get("spec_sha256") != header["spec_sha256"] or old.get("spec") != header["spec"]:
-                raise SweepError(f"cannot resume '{out}': the sweep spec differs from the interrupted run's "
-                                 f"({_difference(old.get('spec') or {}, header['spec'])}); rerun it unchanged, "
-                                 f"or delete {state.name} and {part.name} to start over")
+                raise SweepStateError(f"cannot resume '{out}': the sweep spec differs from the interrupted run's "
+                                      f"({_difference(old.get('spec') or {}, header['spec'])}); rerun it unchanged, "
+                                      f"or delete {state.name} and {part.name} to start over")
             if old.get("format") != fmt or old.get("n_designs") != n:
-                raise SweepError(f"cannot resume '{out}': the state's format/size differ; delete {state.name} "
-                                 f"and {part.name} to start over")
+                raise SweepStateError(f"cannot resume '{out}': the state's format/size differ; delete {state.name} "
+                                      f"and {part.name} to start over")
             if chunk_size is not None and chunk_size != old.get("chunk_size"):
-                raise SweepError(f"cannot resume '{out}': --chunk-size {chunk_size} differs from the interrupted "
-                                 f"run's {old.get('chunk_size')} (it changes the output bytes)")
+                raise SweepStateError(f"cannot resume '{out}': --chunk-size {chunk_size} differs from the interrupted "
+                                      f"run's {old.get('chunk_size')} (it changes the output bytes)")
             chunk_size = int(old["chunk_size"])
             # The state of a CSV sweep that died after its final rename: verify the output instead.
             data_path = part
@@ -965,8 +1031,9 @@ def run_sweep(
                     f.seek(c["start"])
                     blob = f.read(c["end"] - c["start"])
                     if len(blob) != c["end"] - c["start"] or hashlib.sha256(blob).hexdigest() != c["sha256"]:
-                        raise SweepError(f"corrupt sweep state for '{out}': chunk {c['chunk']} of {data_path.name} "
-                                         f"fails its checksum; delete {state.name} and {part.name} to start over")
+                        raise SweepStateError(f"corrupt sweep state for '{out}': chunk {c['chunk']} of "
+                                              f"{data_path.name} fails its checksum; delete {state.name} and "
+                                              f"{part.name} to start over")
             if data_path == out:
                 os.close(fd)
                 fd = -1
@@ -1007,7 +1074,17 @@ def run_sweep(
             lo = resumed
             while lo < n:
                 hi = min(n, lo + chunk_size)
-                cols = evaluate_designs(spec.group, spec.design_columns(lo, hi), spec.objective_names)
+                try:
+                    cols = evaluate_designs(spec.group, spec.design_columns(lo, hi), spec.objective_names,
+                                            row_offset=lo)
+                except GGoptError as exc:
+                    # Deterministic: a rerun fails the same way, and a fixed spec cannot resume
+                    # this state, so keeping it would only block the next run.
+                    os.close(sfd)
+                    sfd = -1
+                    state.unlink(missing_ok=True)
+                    part.unlink(missing_ok=True)
+                    raise type(exc)(f"{exc} (no output written)") from None
                 blob = _chunk_bytes(fmt, cols, first=(lo == 0))
                 view = memoryview(blob)
                 while view:
@@ -1021,7 +1098,8 @@ def run_sweep(
                 if progress:
                     progress(lo, n)
         finally:
-            os.close(sfd)
+            if sfd >= 0:
+                os.close(sfd)
         # finish: the output appears complete, by one rename
         if fmt == "csv":
             os.replace(part, out)

@@ -31,7 +31,7 @@ def _echo(r) -> None:
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path), metavar="FILE.toml|ci")
+@click.argument("file", type=click.Path(path_type=Path), metavar="FILE.toml|ci")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
               help="Output folder (default: out/<FILE stem>): summary.json, summary.csv, one folder per study.")
 def batch(file, out):
@@ -50,7 +50,8 @@ def batch(file, out):
     a tolerance, "t_half == 0.468 +- 0.001".
 
     Exit 0 when every expectation holds, 1 when any fails (or a study cannot
-    run), 2 for an invalid file.
+    run), 2 for an invalid file or an unwritable DIR, 130 when interrupted. A
+    sweep study killed mid-way continues on the next run into the same DIR.
     """
     b = load_batch(file)
     out = out or Path("out") / file.stem

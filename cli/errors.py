@@ -1,7 +1,9 @@
 """Exit codes, decided in one place.
 
 0 success; 1 a result that fails what was asked of it (a batch expectation);
-2 a usage error (bad option, bad design, bad file); 130 interrupted.
+2 a usage error (bad option, bad design, bad file); 70 an internal error (a
+bug: one line, never a traceback); 130 interrupted; 141 stdout closed by its
+reader (``ggopt ... | head``), as a shell reports a process killed by SIGPIPE.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ import click
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
 
 
 class UsageError(click.ClickException):

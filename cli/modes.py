@@ -6,12 +6,14 @@ import click
 
 from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
 from ggopt.core import GROUPS, OBJECTIVES, evaluate
+from ggopt.core.params import KEYS
 from ggopt.core.evaluate import Evaluation
 
 from .options import design_options
 from .output import csv_text, design_line, dumps_json, fmt_num, format_option, table
 
-group_argument = click.argument("group", type=click.Choice(GROUPS), metavar="{" + "|".join(GROUPS) + "}")
+group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
+                                metavar="{" + "|".join(GROUPS) + "}")
 
 
 def _group_summary(ev: Evaluation) -> dict:
@@ -60,7 +62,7 @@ def _header(command: str, r, ev: Evaluation) -> list[str]:
     return lines
 
 
-@click.command()
+@click.command(short_help="Eigenvalues, t_half, period and shapes of one design's modes.")
 @group_argument
 @design_options
 @format_option()
@@ -111,9 +113,9 @@ def modes(group, preset, start, sets, fmt):
     click.echo("\n".join(lines))
 
 
-@click.command()
-@click.argument("group", type=click.Choice(["longitudinal", "three-axis"]), default="longitudinal",
-                metavar="[longitudinal|three-axis]")
+@click.command(short_help="Steady pitch forced by orbit eccentricity, per unit e.")
+@click.argument("group", type=click.Choice(["longitudinal", "three-axis"], case_sensitive=False),
+                default="longitudinal", metavar="[longitudinal|three-axis]")
 @design_options
 @format_option()
 def forced(group, preset, start, sets, fmt):
@@ -151,10 +153,13 @@ def forced(group, preset, start, sets, fmt):
 
 
 @click.command()
-@format_option(("table", "json"))
+@format_option()
 def objectives(fmt):
     """List the objectives, with their units, groups and meaning."""
     rows = [[o.name, o.unit, o.sense, ",".join(o.groups), o.description] for o in OBJECTIVES.values()]
+    if fmt == "csv":
+        click.echo(csv_text(["name", "unit", "sense", "groups", "description"], rows), nl=False)
+        return
     if fmt == "json":
         click.echo(dumps_json([dict(zip(["name", "unit", "sense", "groups", "description"],
                                         [r[0], r[1], r[2], list(o.groups), r[4]]))
@@ -164,11 +169,17 @@ def objectives(fmt):
 
 
 @click.command()
-@format_option(("table", "json"))
+@format_option()
 def presets(fmt):
-    """List the shipped presets and start points."""
+    """List the shipped presets and start points (design keys in the units of --set)."""
     ps = [load_preset(n) for n in preset_names()]
     ss = [load_start(n) for n in start_names()]
+    if fmt == "csv":  # one row each; a start point leaves the keys it does not set empty
+        rows = [["preset", p.name, p.group, "", p.description] + [p.design.get(k) for k in KEYS] for p in ps]
+        rows += [["start", s.name, "", str(s.reconstructed).lower(), s.description]
+                 + [s.design.get(k) for k in KEYS] for s in ss]
+        click.echo(csv_text(["type", "name", "group", "reconstructed", "description", *KEYS], rows), nl=False)
+        return
     if fmt == "json":
         click.echo(dumps_json({
             "presets": [{"name": p.name, "group": p.group, "description": p.description,

@@ -8,21 +8,23 @@ import click
 
 from ggopt.core import GROUPS, evaluate
 from ggopt.optimizers import Problem, method_names, minimize
-from ggopt.files import write_json
+from ggopt.files import ensure_dir, write_json
 
 from .errors import EXIT_INTERRUPTED, UsageError
 from .modes import modes_document
+from .options import unique_sets
 from .output import dumps_json, fmt_num, table
 
 _METHODS_HELP = ", ".join(method_names())
 
 
 @click.command()
-@click.argument("group", type=click.Choice(GROUPS), metavar="{" + "|".join(GROUPS) + "}")
+@click.argument("group", type=click.Choice(GROUPS, case_sensitive=False), metavar="{" + "|".join(GROUPS) + "}")
 @click.option("--start", required=True, metavar="NAME|FILE.toml",
               help="The start point: A (reconstructed), paper-optimum, fig5, or a TOML file.")
 @click.option("--preset", metavar="NAME", help="The spacecraft (default: the group's own). See 'ggopt presets'.")
-@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a design key of the start (repeatable).")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets,
+              help="Override a design key of the start (repeatable, each key once).")
 @click.option("--method", default="steepest-descent", show_default=True, metavar="NAME",
               help=f"Optimizer: {_METHODS_HELP} (e.g. nlopt:LN_COBYLA). Case-insensitive.")
 @click.option("--objective", default="t_half", show_default=True, metavar="NAME",
@@ -40,10 +42,10 @@ _METHODS_HELP = ", ".join(method_names())
               help="Design to a manufacturing tolerance: REL puts every free key off by +-REL of its value "
                    "(0.01: +-1 %), KEY=ABS gives one key an absolute half-width (overrides REL; repeatable). "
                    "The worst case over the box (centre + corners) is optimized.")
-@click.option("--max-evals", type=int, metavar="N", help="Stop after N design evaluations.")
-@click.option("--max-iter", type=int, metavar="N", help="Stop after N iterations (steepest descent: steps).")
-@click.option("--max-time", type=float, metavar="S", help="Stop after S seconds of wall time.")
-@click.option("--seed", type=int, metavar="N", help="Seed of every random number (stochastic methods).")
+@click.option("--max-evals", type=click.IntRange(min=1), metavar="N", help="Stop after N design evaluations.")
+@click.option("--max-iter", type=click.IntRange(min=1), metavar="N", help="Stop after N iterations (steepest descent: steps).")
+@click.option("--max-time", type=click.FloatRange(min=0, min_open=True), metavar="S", help="Stop after S seconds of wall time.")
+@click.option("--seed", type=click.IntRange(min=0), metavar="N", help="Seed of every random number (stochastic methods).")
 @click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
               help="Write DIR/history.csv (every evaluation) and DIR/result.json, atomically.")
 @click.option("--format", "fmt", type=click.Choice(["table", "json"], case_sensitive=False), default="table",
@@ -75,9 +77,7 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
                       constraints=constraints, free=free_keys, bounds=bounds or None, ties=ties,
                       tolerance=tolerance or None)
     if out is not None:
-        out_dir = Path(out)
-        if out_dir.exists() and not out_dir.is_dir():
-            raise UsageError(f"--out {out}: exists and is not a directory")
+        ensure_dir(out, UsageError)  # before the run: a read-only folder fails now, not after it
     history = Path(out) / "history.csv" if out is not None else None
     result = minimize(problem, method, max_evals=max_evals, max_iter=max_iter, max_time=max_time, seed=seed,
                       history=history)

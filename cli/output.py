@@ -19,12 +19,18 @@ def format_option(choices: Sequence[str] = FORMATS, default: str = "table"):
     """The shared ``--format`` option."""
     return click.option(
         "--format", "fmt", type=click.Choice(list(choices), case_sensitive=False), default=default,
-        show_default=True, help="Output format: an aligned table for people, JSON or CSV for scripts.",
+        show_default=True, help=_format_help(choices),
     )
 
 
+def _format_help(choices: Sequence[str]) -> str:
+    machine = [c.upper() for c in choices if c != "table"]
+    return "Output format: an aligned table for people" + (
+        f", {' or '.join(machine)} for scripts." if machine else ".")
+
+
 def fmt_num(x: Any, digits: int = 4) -> str:
-    """A number for a table: fixed decimals, 'inf', or '-' for None."""
+    """A number for a table: fixed decimals (exponent form from 1e6 on), 'inf', or '-' for None."""
     if x is None:
         return "-"
     x = float(x)
@@ -32,6 +38,8 @@ def fmt_num(x: Any, digits: int = 4) -> str:
         return "nan"
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
+    if abs(x) >= 1e6:  # a near-marginal mode's t_half, an extreme design: keep the column readable
+        return f"{x:.{digits}e}"
     return f"{x:.{digits}f}"
 
 

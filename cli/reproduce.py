@@ -7,7 +7,7 @@ import click
 from ggopt.reproduce import reproduce as run_reproduce
 
 
-@click.command()
+@click.command(short_help="Reproduce the paper's Figs. 4-10, the optimization and a report.")
 @click.option("--out", "out", default="reproduce", show_default=True, metavar="DIR",
               help="Folder for the figures, their CSV data and report.md (created if missing).")
 @click.option("--quick", is_flag=True, help="Coarse grids and a small global-search budget (for tests).")

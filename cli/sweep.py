@@ -36,26 +36,28 @@ class _Progress:
             self.t0, self.done0, self.last = time.perf_counter(), done, done
             self.bar.update(done)
             return
-        self.bar.update(done - self.last)
-        self.last = done
+        step, self.last = done - self.last, done  # the rate shown counts this chunk
+        self.bar.update(step)
 
     def close(self):
         if self.bar is not None:
             self.bar.__exit__(None, None, None)
 
 
-@click.command()
-@click.argument("group", required=False, type=click.Choice(GROUPS), metavar="[" + "|".join(GROUPS) + "]")
+@click.command(short_help="Many designs, one row each, to CSV or Parquet (resumable).")
+@click.argument("group", required=False, type=click.Choice(GROUPS, case_sensitive=False),
+                metavar="[" + "|".join(GROUPS) + "]")
 @design_options
 @click.option("--grid", "grids", multiple=True, metavar="KEY=START:STOP:NUM",
               help="A grid axis, numpy.linspace(START, STOP, NUM) (repeatable): a full factorial "
-              "in which the LAST --grid varies fastest.")
+              "in which the LAST --grid varies fastest. START and STOP are in the key's unit "
+              "(see --set).")
 @click.option("--list", "list_file", metavar="FILE.csv",
               help="Designs as CSV rows; the header names design keys, the rest come from the base design.")
 @click.option("--random", "n_random", type=int, metavar="N",
               help="N designs of a Latin hypercube in the --bounds box (needs --seed).")
 @click.option("--seed", type=int, metavar="S", help="Seed of --random (the same seed, the same designs).")
-@click.option("--bounds", multiple=True, metavar="KEY=LO:HI", help="A --random axis, LO < HI (repeatable).")
+@click.option("--bounds", multiple=True, metavar="KEY=LO:HI", help="A --random axis, LO < HI, in the key's unit (repeatable).")
 @click.option("--study", metavar="NAME|FILE.toml",
               help="A TOML study holding the whole spec (shipped: fig5 ... fig10). --preset/--start/"
               "--objective replace the study's, --set adds to it.")
@@ -108,12 +110,27 @@ def sweep(group, preset, start, sets, grids, list_file, n_random, seed, bounds, 
         spec = SweepSpec(group, sampling, preset, start, tuple(sets), tuple(objectives) or None)
 
     bar = _Progress() if (not quiet and sys.stderr.isatty()) else None
+    done = [0, spec.n_designs]
+
+    def progress(rows: int, total: int) -> None:
+        done[:] = [rows, total]
+        if bar is not None:
+            bar(rows, total)
+
     try:
-        result = run_sweep(spec, output, resume=resume, chunk_size=chunk_size, progress=bar)
+        result = run_sweep(spec, output, resume=resume, chunk_size=chunk_size, progress=progress)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        click.echo(f"\ninterrupted: {done[0]} of {done[1]} designs are kept beside {output}; "
+                   "rerun the same command with --resume to continue", err=True)
+        raise
     finally:
         if bar is not None:
             bar.close()
     if not quiet:
         note = f", resumed after {result.resumed_rows}" if result.resumed_rows else ""
-        click.echo(f"wrote {result.rows} designs x {len(spec.columns)} columns to {result.path} "
+        designs = "design" if result.rows == 1 else "designs"
+        click.echo(f"wrote {result.rows} {designs} x {len(spec.columns)} columns to {result.path} "
                    f"({result.format}{note}; {result.elapsed:.2f} s)")
