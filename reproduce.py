@@ -117,7 +117,7 @@ FULL = Grids(
     gamma2=np.linspace(0.05, 3.0, 400),
     lateral_cases=_LATERAL_CASES,
     i_hat=np.linspace(0.0, 0.3, 301),
-    global_evals=12000,
+    global_evals=40000,  # the global method's own default budget, as ``ggopt optimize --method global``
 )
 
 #: Coarse grids for ``ggopt reproduce --quick`` (the test suite).
