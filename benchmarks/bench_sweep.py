@@ -43,10 +43,7 @@ def naive_rate(spec, n_sample: int) -> float:
     """Designs/s of the naive per-design loop, on n_sample designs spread over the sweep."""
     import numpy as np
 
-    try:
-        from bench_core import naive_lateral
-    except ImportError:  # pragma: no cover - bench_core is the lead's; keep a copy of its loop
-        naive_lateral = _naive_lateral
+    from bench_core import naive_lateral
     idx = np.linspace(0, spec.n_designs - 1, n_sample).astype(np.int64)
     cols = {k: np.empty(n_sample) for k in spec.design_columns(0, 1)}
     for j, i in enumerate(idx):
@@ -55,25 +52,6 @@ def naive_rate(spec, n_sample: int) -> float:
     t0 = time.perf_counter()
     naive_lateral(cols)
     return n_sample / (time.perf_counter() - t0)
-
-
-def _naive_lateral(params):
-    import numpy as np
-    import scipy.linalg
-
-    from ggopt.core import inertias, lateral_system
-
-    n = len(params["b_a"])
-    out = np.empty(n)
-    for i in range(n):
-        p = {k: v[i:i + 1] for k, v in params.items()}
-        sys_ = lateral_system(p, inertias(p))
-        M, D, K = sys_.M[0], sys_.D[0], sys_.K[0]
-        Minv = np.linalg.inv(M)
-        S = np.block([[np.zeros((4, 4)), np.eye(4)], [-Minv @ K, -Minv @ D]])
-        re = scipy.linalg.eigvals(S).real.max()
-        out[i] = np.log(2) / (2 * np.pi * -re) if re < 0 else np.inf
-    return out
 
 
 def child(fmt: str, n: int, outdir: str, naive_n: int, chunk: int | None) -> None:

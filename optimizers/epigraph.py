@@ -7,7 +7,7 @@ import numpy as np
 
 from .base import Algorithm, Capabilities, LocalStop, Run, Stop, register
 from .problem import eigen_selector
-from .sensitivity import mode_gradients
+from .sensitivity import constraint_gradients, mode_gradients
 
 __all__ = ["Epigraph"]
 
@@ -81,16 +81,7 @@ class Epigraph(Algorithm):
                 order = np.argsort(-re)[:n_modes]
                 Gc = None
                 if m:
-                    h = 1e-6
-                    P, width = [], []
-                    for j in range(n):
-                        up_, dn_ = u.copy(), u.copy()
-                        up_[j] = min(1.0, u[j] + h)
-                        dn_[j] = max(0.0, u[j] - h)
-                        P += [up_, dn_]
-                        width.append(up_[j] - dn_[j])
-                    bb = run.evaluate(np.array(P), phase="gradient")
-                    Gc = ((bb.g[0::2] - bb.g[1::2]) / np.array(width)[:, None]).T
+                    Gc = constraint_gradients(run, u)
                 cache.clear()
                 cache[key] = (b, re[order], G[order], Gc)
             return cache[key]

@@ -95,3 +95,30 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+
+
+def constraint_gradients(run, u: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """d g / d u of every continuous constraint form, by central differences in one batch.
+
+    Parameters
+    ----------
+    run : ggopt.optimizers.base.Run
+        The run whose problem and history the 2n evaluations go to (phase ``gradient``).
+    u : ndarray, shape (n,)
+        The point, in scaled coordinates [0, 1]; steps are clipped to the box.
+    h : float
+        The half step.
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+    """
+    P, width = [], []
+    for j in range(run.problem.n):
+        up, dn = u.copy(), u.copy()
+        up[j] = min(1.0, u[j] + h)
+        dn[j] = max(0.0, u[j] - h)
+        P += [up, dn]
+        width.append(up[j] - dn[j])
+    bb = run.evaluate(np.array(P), phase="gradient")
+    return ((bb.g[0::2] - bb.g[1::2]) / np.array(width)[:, None]).T

@@ -7,7 +7,7 @@ from scipy.optimize import linprog, nnls
 
 from .base import Algorithm, Capabilities, Run, register
 from .problem import eigen_selector
-from .sensitivity import mode_gradients
+from .sensitivity import constraint_gradients, mode_gradients
 
 __all__ = ["SteepestDescent", "min_norm_hull"]
 
@@ -102,7 +102,7 @@ class SteepestDescent(Algorithm):
             if grads is None:
                 s, dS = mode_gradients(problem, u, grp, sym)
                 run.njev += 1
-                Gc = self._constraint_gradients(run, u, cur, phase) if m else None
+                Gc = constraint_gradients(run, u) if m else None
                 grads = (s, dS, Gc)
             s, dS, Gc = grads
             dirs, actives = self._directions(u, s, dS, Gc, cur, step, feasible)
@@ -146,19 +146,6 @@ class SteepestDescent(Algorithm):
                         return 0, "stopped: no step decreases the constraint violation (locally infeasible)"
                     return 0, "converged: no step along the descent directions decreases max Re s"
                 step = float(steps[-1]) / 2
-
-    def _constraint_gradients(self, run: Run, u, cur, phase):
-        """d g / d u of every continuous constraint form by central differences (one batch)."""
-        n, h = run.problem.n, 1e-6
-        P, width = [], []
-        for j in range(n):
-            up_, dn_ = u.copy(), u.copy()
-            up_[j] = min(1.0, u[j] + h)
-            dn_[j] = max(0.0, u[j] - h)
-            P += [up_, dn_]
-            width.append(up_[j] - dn_[j])
-        bb = run.evaluate(np.array(P), phase="gradient")
-        return ((bb.g[0::2] - bb.g[1::2]) / np.array(width)[:, None]).T  # (m, n)
 
     def _directions(self, u, s, dS, Gc, cur, step, feasible):
         """Candidate unit descent directions (several active-set widths), and their hull sizes."""
