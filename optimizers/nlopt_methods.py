@@ -23,11 +23,11 @@ import functools
 
 import nlopt
 import numpy as np
-
 from ggopt.core.params import suggest
 
 from .base import Algorithm, Capabilities, LocalStop, Method, Run, Stop, register_prefix
 from .problem import OptimizeError
+from .sensitivity import central_differences
 
 __all__ = ["NLoptAlgorithm", "nlopt_algorithms", "nlopt_capabilities"]
 
@@ -160,18 +160,9 @@ class NLoptAlgorithm(Algorithm):
                 b = hit[0] if hit is not None else run.evaluate(u[None, :], phase=phase)
                 jac = None
                 if need_grad:
-                    h = 1e-6
-                    P, steps = [], []
-                    for j in range(n):
-                        up_, dn_ = u.copy(), u.copy()
-                        up_[j] = min(1.0, u[j] + h)
-                        dn_[j] = max(0.0, u[j] - h)
-                        P += [up_, dn_]
-                        steps.append(up_[j] - dn_[j])
-                    bb = run.evaluate(np.array(P), phase="gradient")
+                    jac = central_differences(  # (n, 1+m)
+                        run, u, lambda bb: np.column_stack([bb.surrogate, bb.g]) if m else bb.surrogate)
                     run.njev += 1
-                    vals = np.column_stack([bb.surrogate, bb.g]) if m else bb.surrogate[:, None]
-                    jac = (vals[0::2] - vals[1::2]) / np.array(steps)[:, None]  # (n, 1+m)
                 cache.clear()
                 cache[key] = hit = (b, jac)
             return hit

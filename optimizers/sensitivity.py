@@ -97,8 +97,8 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
 
 
-def constraint_gradients(run, u: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    """d g / d u of every continuous constraint form, by central differences in one batch.
+def central_differences(run, u: np.ndarray, values, h: float = 1e-6) -> np.ndarray:
+    """Derivatives d values / d u by central differences, all 2n points in one batch.
 
     Parameters
     ----------
@@ -106,12 +106,14 @@ def constraint_gradients(run, u: np.ndarray, h: float = 1e-6) -> np.ndarray:
         The run whose problem and history the 2n evaluations go to (phase ``gradient``).
     u : ndarray, shape (n,)
         The point, in scaled coordinates [0, 1]; steps are clipped to the box.
+    values : callable
+        Evaluated batch -> (2n, k) or (2n,) array of the quantities to differentiate.
     h : float
         The half step.
 
     Returns
     -------
-    ndarray, shape (m, n)
+    ndarray, shape (n, k)
     """
     P, width = [], []
     for j in range(run.problem.n):
@@ -120,5 +122,18 @@ def constraint_gradients(run, u: np.ndarray, h: float = 1e-6) -> np.ndarray:
         dn[j] = max(0.0, u[j] - h)
         P += [up, dn]
         width.append(up[j] - dn[j])
-    bb = run.evaluate(np.array(P), phase="gradient")
-    return ((bb.g[0::2] - bb.g[1::2]) / np.array(width)[:, None]).T
+    v = np.asarray(values(run.evaluate(np.array(P), phase="gradient")), dtype=float)
+    v = v.reshape(len(P), -1)
+    return (v[0::2] - v[1::2]) / np.array(width)[:, None]
+
+
+def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
+    """d g / d u of every continuous constraint form, shape (m, n) (see :func:`central_differences`).
+
+    Parameters
+    ----------
+    run : ggopt.optimizers.base.Run
+    u : ndarray, shape (n,)
+        The point, in scaled coordinates.
+    """
+    return central_differences(run, u, lambda bb: bb.g).T
