@@ -122,10 +122,10 @@ def test_a_sweep_too_large_to_index_is_refused(tmp_path):
     assert os.listdir(tmp_path) == []
 
 
-def test_summary_line_says_design_for_one():
-    with CliRunner().isolated_filesystem():
-        r = run("sweep", "lateral", "--grid", "b_a=3:3:1", "-o", "one.csv")
-        assert r.exit_code == 0 and r.stdout.startswith("wrote 1 design x 12 columns to one.csv (csv; ")
+def test_summary_line_says_design_for_one(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = run("sweep", "lateral", "--grid", "b_a=3:3:1", "-o", "one.csv")
+    assert r.exit_code == 0 and r.stdout.startswith("wrote 1 design x 12 columns to one.csv (csv; ")
 
 
 # -- batch in a CI workspace -----------------------------------------------------
