@@ -168,7 +168,7 @@ def objectives(fmt):
     click.echo(table(["name", "unit", "better", "groups", "meaning"], rows))
 
 
-@click.command()
+@click.command(short_help="List the shipped presets and start points.")
 @format_option()
 def presets(fmt):
     """List the shipped presets and start points (design keys in the units of --set)."""
