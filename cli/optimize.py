@@ -18,7 +18,7 @@ from .output import dumps_json, fmt_num, table
 _METHODS_HELP = ", ".join(method_names())
 
 
-@click.command(short_help="The best design within bounds and constraints, from a start point.")
+@click.command(short_help="The best design within bounds and constraints.")
 @click.argument("group", type=click.Choice(GROUPS, case_sensitive=False), metavar="{" + "|".join(GROUPS) + "}")
 @click.option("--start", required=True, metavar="NAME|FILE.toml",
               help="The start point: A (reconstructed), paper-optimum, fig5, or a TOML file.")
