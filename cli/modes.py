@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
@@ -117,8 +119,11 @@ def modes(group, preset, start, sets, fmt):
 @click.argument("group", type=click.Choice(["longitudinal", "three-axis"], case_sensitive=False),
                 default="longitudinal", metavar="[longitudinal|three-axis]")
 @design_options
+@click.option("--eccentricity", "-e", "ecc", type=click.FloatRange(0, 1, max_open=True), metavar="E",
+              help="Also give the amplitudes in degrees for this orbit eccentricity (first order in e, "
+              "so for e << 1; e.g. 0.012 for 100 miles between apogee and perigee of a low orbit).")
 @format_option()
-def forced(group, preset, start, sets, fmt):
+def forced(group, preset, start, sets, ecc, fmt):
     """Steady pitch oscillation forced by orbit eccentricity, per unit e.
 
     theta = (amplitude) e sin(gamma + phase), gamma the orbit angle, with the
@@ -134,21 +139,29 @@ def forced(group, preset, start, sets, fmt):
     ph = {c: (float(p) if stable else None) for c, p in zip(resp.coords, resp.phase_deg[0])}
     doc = {"group": group, "preset": r.preset, "start": r.start_label, "design": r.design,
            "stable": stable, "amplitude_over_e": amp, "phase_deg": ph}
+    deg = None
+    if ecc is not None:  # theta0 = (theta0/e) e, small angles
+        deg = {c: (None if a is None else math.degrees(a * ecc)) for c, a in amp.items()}
+        doc.update(eccentricity=ecc, amplitude_deg=deg)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
-    rows = [[c, amp[c], ph[c]] for c in resp.coords]
+    rows = [[c, amp[c], ph[c]] + ([deg[c]] if deg else []) for c in resp.coords]
     if fmt == "csv":
-        click.echo(csv_text(["coordinate", "amplitude_over_e", "phase_deg"], rows), nl=False)
+        click.echo(csv_text(["coordinate", "amplitude_over_e", "phase_deg"] + (["amplitude_deg"] if deg else []),
+                            rows), nl=False)
         return
     lines = _header("forced", r, ev)
     if stable:
         lines.append(f"forced pitch |theta0|/e = {fmt_num(amp['theta'])} rad per unit eccentricity")
+        if deg:
+            lines.append(f"at e = {ecc:g}: theta0 = {fmt_num(amp['theta'] * ecc)} rad = {fmt_num(deg['theta'], 3)} deg")
     else:
         lines.append("pitch is not asymptotically stable: no steady forced oscillation")
     lines.append("")
-    lines.append(table(["coordinate", "amplitude/e [rad]", "phase [deg]"],
-                       [[c, fmt_num(a), fmt_num(p, 2)] for c, a, p in rows], right=[False, True, True]))
+    headers = ["coordinate", "amplitude/e [rad]", "phase [deg]"] + ([f"amplitude at e={ecc:g} [deg]"] if deg else [])
+    lines.append(table(headers, [[r_[0], fmt_num(r_[1]), fmt_num(r_[2], 2)] + [fmt_num(x, 3) for x in r_[3:]]
+                                 for r_ in rows], right=[False] + [True] * (len(headers) - 1)))
     click.echo("\n".join(lines))
 
 

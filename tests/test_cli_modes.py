@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -168,3 +169,16 @@ def test_toml_error_gives_the_line(tmp_path):
     assert r.exit_code == 2 and "unknown design key 'bpa' (did you mean 'bp_a'?)" in r.stderr
     r = run("modes", "lateral", "--start", str(tmp_path / "missing.toml"))
     assert r.exit_code == 2 and "file not found" in r.stderr
+
+
+def test_forced_in_degrees_for_an_eccentricity():
+    """The paper's example: e = 0.012 (100 miles apogee to perigee, low orbit) and theta0 = 2e =
+    0.024 rad = 1.37 deg; MODEL.md row 7 gives 2.0058 e at b_a 7, gamma1 1.0, i.e. 1.3791 deg."""
+    doc = ok_json("forced", "--set", "b_a=7", "--set", "gamma1=1.0", "-e", "0.012")
+    assert doc["eccentricity"] == 0.012
+    assert doc["amplitude_deg"]["theta"] == pytest.approx(np.degrees(2.0058 * 0.012), abs=1e-4)
+    assert doc["amplitude_deg"]["theta"] == pytest.approx(1.37, abs=0.01)
+    r = run("forced", "--set", "b_a=7", "--set", "gamma1=1.0", "--eccentricity", "0.012")
+    assert "at e = 0.012: theta0 = 0.0241 rad = 1.379 deg" in r.stdout
+    bad = run("forced", "-e", "1.2")
+    assert bad.exit_code == 2 and bad.stderr.startswith("Error: Invalid value for '--eccentricity'")
