@@ -51,7 +51,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from ggopt import __version__
-from ggopt.configs import ResolvedDesign, check_unique_sets, config_path, read_toml, resolve_design
+from ggopt.configs import ResolvedDesign, check_unique_sets, config_path, parse_finite, read_toml, resolve_design
 from ggopt.core.errors import GGoptError
 from ggopt.core.evaluate import evaluate
 from ggopt.core.objectives import compute, default_objectives, get_objective
@@ -104,13 +104,7 @@ class SweepStateError(SweepError):
 # --------------------------------------------------------------------------
 
 def _number(text: str, what: str, key: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise SweepError(f"{what}: {key} value '{text}' is not a number") from None
-    if not math.isfinite(x):
-        raise SweepError(f"{what}: {key} value '{text}' must be finite")
-    return x
+    return parse_finite(text, f"{what}: {key} value", SweepError)
 
 
 def _check_value(key: str, value: float, what: str) -> None:

@@ -28,6 +28,7 @@ __all__ = [
     "load_preset",
     "load_start",
     "parse_set",
+    "parse_finite",
     "check_unique_sets",
     "resolve_design",
     "config_path",
@@ -238,6 +239,27 @@ def check_unique_sets(items: Iterable, where: str = "--set") -> None:
         if key in PARAMS and key in seen:
             raise DesignError(f"{where} {key} is given twice ({seen[key]} and {text}); valid: each key at most once")
         seen.setdefault(key, text)
+
+
+def parse_finite(text: str, label: str, error: type[Exception] = ConfigError) -> float:
+    """Parse a finite number typed by a user, or raise ``error`` naming it.
+
+    Parameters
+    ----------
+    text : str
+        The number as typed.
+    label : str
+        What it is, the start of the message (``"--bounds 'b_a=1:x':"``).
+    error : type of Exception
+        Raised as ``error("<label> '<text>' is not a number")`` or ``... must be finite``.
+    """
+    try:
+        x = float(text)
+    except ValueError:
+        raise error(f"{label} '{text}' is not a number") from None
+    if not math.isfinite(x):
+        raise error(f"{label} '{text}' must be finite")
+    return x
 
 
 def parse_set(text: str) -> tuple[str, float]:

@@ -57,7 +57,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ggopt.configs import ResolvedDesign, resolve_design
+from ggopt.configs import ResolvedDesign, parse_finite, resolve_design
 from ggopt.core.errors import GGoptError
 from ggopt.core.evaluate import Evaluation, evaluate
 from ggopt.core.modal import LN2
@@ -142,13 +142,7 @@ def eigen_selector(name: str) -> tuple[str | None, str | None]:
 
 
 def _number(text: str, what: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise OptimizeError(f"{what}: '{text}' is not a number") from None
-    if not math.isfinite(x):
-        raise OptimizeError(f"{what}: '{text}' must be finite")
-    return x
+    return parse_finite(text, f"{what}:", OptimizeError)
 
 
 @dataclass(frozen=True)
