@@ -93,3 +93,15 @@ class FiniteFloat(click.ParamType):
         if low or high:
             self.fail(f"{value} is out of range; valid: {self.range_text()}", param, ctx)
         return x + 0.0  # -0.0 -> 0.0
+
+
+def scheduler_option(f):
+    """The shared ``--scheduler local|ADDRESS``: where independent tasks run (docs/scale.md).
+    Without it, in this process and without Dask."""
+    f = click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
+                     help="Worker processes of a --scheduler local cluster (default: one per core).")(f)
+    return click.option(
+        "--scheduler", metavar="local|ADDRESS", default=None,
+        help="Run the independent tasks on Dask: 'local' starts a LocalCluster on this machine, an address "
+        "(tcp://HOST:8786) uses a running cluster. Default: in this process, without Dask. "
+        "Needs pip install \"ggopt[dask]\".")(f)

@@ -1,0 +1,286 @@
+"""Where independent tasks run: in this process, or on a Dask cluster.
+
+One small seam for every parallel layer above the core (sweep chunks,
+multi-start starts, Pareto points, yield batches). A task is a pure function
+of picklable arguments; the same function gives the same result wherever it
+runs, so a run on a cluster is identical to the in-process run (and a
+journal of finished tasks, :class:`TaskJournal`, lets an interrupted run
+resume to the same result). docs/scale.md.
+
+- ``scheduler=None`` (the default): in this process, in order, no Dask.
+- ``"local"``: a ``dask.distributed.LocalCluster`` on this machine (one
+  single-threaded worker process per core, or ``workers``).
+- ``"tcp://HOST:PORT"`` (or ``tls://``, ``ucx://``, ``inproc://``): an
+  existing Dask scheduler.
+
+Dask is an optional extra (``pip install "ggopt[dask]"``) and is imported
+only when a scheduler is asked for.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from ggopt.core.errors import GGoptError
+
+__all__ = ["SchedulerError", "Executor", "InProcess", "DaskExecutor", "get_executor", "ordered",
+           "TaskJournal", "task_key"]
+
+_PROTOCOLS = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
+
+
+class SchedulerError(GGoptError, ValueError):
+    """A scheduler that cannot be used: a malformed address, Dask missing, no cluster answering."""
+
+
+def check_scheduler(scheduler: str | None) -> str | None:
+    """Validate a scheduler name; returns it (``None`` for in-process). Raises SchedulerError."""
+    if scheduler is None or scheduler in ("", "none", "in-process"):
+        return None
+    s = str(scheduler).strip()
+    if s == "local" or s.startswith(_PROTOCOLS):
+        return s
+    raise SchedulerError(f"scheduler '{scheduler}': expected 'local' or a Dask scheduler address "
+                         "such as tcp://HOST:8786")
+
+
+class Executor:
+    """Runs ``fn(item)`` for every item; subclasses say where.
+
+    Attributes
+    ----------
+    workers : int
+        How many tasks run at once (1 in-process).
+    address : str or None
+        The scheduler's address (None in-process).
+    """
+
+    workers = 1
+    address: str | None = None
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any], *, name: str = "task",
+                      window: int | None = None) -> Iterator[tuple[int, Any]]:
+        """Yield ``(index, fn(item))`` as tasks finish (in-process: in order).
+
+        At most ``window`` tasks (default ``2 * workers``) are submitted and
+        not yet collected, so results stream back and are never all held
+        at once. An exception in a task is raised here.
+        """
+        raise NotImplementedError
+
+    def map(self, fn, items, *, name: str = "task", window: int | None = None) -> Iterator[Any]:
+        """Yield ``fn(item)`` in the order of ``items`` (a reorder buffer of at most ``window``)."""
+        return ordered(self.map_unordered(fn, items, name=name, window=window))
+
+    def close(self) -> None:
+        """Release the cluster (a LocalCluster this executor started is shut down)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class InProcess(Executor):
+    """Every task in this process, one after the other, in order."""
+
+    def map_unordered(self, fn, items, *, name: str = "task", window: int | None = None):
+        for i, item in enumerate(items):
+            yield i, fn(item)
+
+
+class DaskExecutor(Executor):
+    """Tasks on a ``dask.distributed`` cluster, submitted as pure tasks (identical tasks are computed once).
+
+    Parameters
+    ----------
+    scheduler : str
+        ``"local"`` or a scheduler address.
+    workers : int, optional
+        Worker processes of a ``"local"`` cluster (default: the number of cores).
+    """
+
+    def __init__(self, scheduler: str, workers: int | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # the optional extra
+            raise SchedulerError(f"scheduler '{scheduler}' needs Dask: pip install \"ggopt[dask]\" ({exc})") from None
+        self._cluster = None
+        try:
+            if scheduler == "local":
+                n = int(workers or os.cpu_count() or 1)
+                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                             dashboard_address=None, silence_logs=40)
+                self._client = Client(self._cluster)
+            else:
+                self._client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            raise SchedulerError(f"scheduler '{scheduler}': cannot connect ({exc})") from None
+        self.address = self._client.scheduler.address
+        info = self._client.scheduler_info()
+        self.workers = max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
+
+    @property
+    def client(self):
+        """The ``distributed.Client``."""
+        return self._client
+
+    def map_unordered(self, fn, items, *, name: str = "task", window: int | None = None):
+        from dask.base import tokenize
+        from distributed import as_completed
+
+        window = int(window or 2 * self.workers)
+        it = iter(enumerate(items))
+        index: dict = {}
+
+        def submit():
+            try:
+                i, item = next(it)
+            except StopIteration:
+                return None
+            fut = self._client.submit(fn, item, key=f"{name}-{tokenize(fn, item)}", pure=True)
+            index[fut.key] = index.get(fut.key, []) + [i]
+            return fut
+
+        first = [f for f in (submit() for _ in range(window)) if f is not None]
+        if not first:
+            return
+        queue = as_completed(first)
+        for fut in queue:
+            result = fut.result()
+            for i in index.pop(fut.key, []):
+                yield i, result
+            del fut
+            nxt = submit()
+            if nxt is not None:
+                queue.add(nxt)
+
+    def close(self) -> None:
+        client, cluster = getattr(self, "_client", None), self._cluster
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+        self._client = self._cluster = None
+
+
+def get_executor(scheduler: str | None = None, workers: int | None = None) -> Executor:
+    """The executor for ``scheduler`` (None: :class:`InProcess`). Use it as a context manager."""
+    s = check_scheduler(scheduler)
+    return InProcess() if s is None else DaskExecutor(s, workers)
+
+
+def ordered(pairs: Iterable[tuple[int, Any]]) -> Iterator[Any]:
+    """Put ``(index, value)`` pairs, indices 0..n-1 in any order, back in index order."""
+    pending: dict[int, Any] = {}
+    nxt = 0
+    for i, value in pairs:
+        pending[i] = value
+        while nxt in pending:
+            yield pending.pop(nxt)
+            nxt += 1
+
+
+def task_key(*parts: Any) -> str:
+    """A stable key for a task from JSON-able parts (the same inputs give the same key on any machine)."""
+    text = json.dumps(parts, sort_keys=True, default=repr, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+class TaskJournal:
+    """Finished tasks of a run, kept in a folder so that ``--resume`` never recomputes one.
+
+    Each result is pickled to ``<key>.pkl`` atomically (written to a temporary
+    name, fsynced, renamed); ``run.json`` holds the run's identity (the
+    inputs' digest), and a resume with different inputs is refused.
+
+    Parameters
+    ----------
+    folder : path
+        Created if missing.
+    identity : dict
+        What defines the run (method, options, seed, design...); JSON-able.
+    resume : bool
+        Continue a journal with the same identity. Without it, a folder with
+        a journal of a different run is refused; one of the same run is
+        started afresh (its finished tasks are kept only with ``resume``).
+    """
+
+    def __init__(self, folder: str | os.PathLike, identity: dict, *, resume: bool = False):
+        self.folder = Path(folder) / ".tasks"
+        self.digest = task_key(identity)
+        head = self.folder / "run.json"
+        if head.exists():
+            old = json.loads(head.read_text())
+            if old.get("digest") != self.digest:
+                raise SchedulerError(f"out '{folder}' holds the tasks of a different run; "
+                                     "use another folder or delete it")
+            if not resume:
+                for p in self.folder.glob("*.pkl"):
+                    p.unlink()
+        elif resume:
+            raise SchedulerError(f"resume: no interrupted run in '{folder}'")
+        self.folder.mkdir(parents=True, exist_ok=True)
+        if not head.exists():
+            _atomic_write(head, json.dumps({"digest": self.digest, "identity": identity}, sort_keys=True,
+                                           default=repr).encode())
+
+    def _path(self, key: str) -> Path:
+        return self.folder / f"{key}.pkl"
+
+    def done(self, key: str) -> bool:
+        """Whether the task ``key`` finished in this run or an earlier one."""
+        return self._path(key).exists()
+
+    def load(self, key: str) -> Any:
+        """The result of a finished task."""
+        with open(self._path(key), "rb") as fh:
+            return pickle.load(fh)
+
+    def record(self, key: str, result: Any) -> None:
+        """Keep a finished task's result (atomically)."""
+        _atomic_write(self._path(key), pickle.dumps(result, protocol=4))
+
+    def run(self, executor: Executor, fn: Callable[[Any], Any], items: list, keys: list[str], *,
+            name: str = "task", on_result: Callable[[int, Any], None] | None = None) -> list:
+        """``[fn(item) for item in items]``: finished tasks loaded, the others run on ``executor``
+        and recorded as each finishes; ``on_result(index, result)`` is called for every one."""
+        out: list = [None] * len(items)
+        todo = []
+        for i, key in enumerate(keys):
+            if self.done(key):
+                out[i] = self.load(key)
+                if on_result is not None:
+                    on_result(i, out[i])
+            else:
+                todo.append(i)
+        for j, result in executor.map_unordered(fn, [items[i] for i in todo], name=name):
+            i = todo[j]
+            self.record(keys[i], result)
+            out[i] = result
+            if on_result is not None:
+                on_result(i, result)
+        return out
+
+    def clear(self) -> None:
+        """Remove the journal (after the run's outputs are written)."""
+        for p in self.folder.glob("*"):
+            p.unlink()
+        self.folder.rmdir()
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
