@@ -37,6 +37,7 @@ nav:
       - Pareto fronts and yield: pareto.md
       - The global search: optimize-global.md
       - Solar radiation pressure: solar.md
+      - Scale-out on Dask: scale.md
   - Conventions: conventions.md
   - Interface: interface.md
   - The model: model.md
