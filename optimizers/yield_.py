@@ -24,12 +24,14 @@ from scipy.stats import norm, qmc
 
 from ggopt.configs import resolve_design
 from ggopt.core import evaluate
-from ggopt.core.objectives import compute
+from ggopt.core.objectives import compute, get_objective
 from ggopt.core.params import KEYS, PARAMS, suggest
 
-from .problem import Constraint, OptimizeError
+from .executor import Executor, InProcess, get_executor
+from .problem import Constraint, OptimizeError, StabilityConstraint
 
-__all__ = ["YieldResult", "design_yield", "wilson_interval"]
+__all__ = ["BATCH", "SpreadSpec", "YieldResult", "design_yield", "evaluate_batch", "evaluate_samples",
+           "sample_designs", "spread_spec", "standard_samples", "wilson_interval", "yield_at"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -97,10 +99,243 @@ class YieldResult:
                 "seed": self.seed}
 
 
+#: Samples per task: the batches are the same in this process and on a cluster, so the results are too.
+BATCH = 1024
+
+
+@dataclass(frozen=True)
+class SpreadSpec:
+    """The toleranced keys and how each spreads: a fraction of abs(value) or an absolute spread.
+
+    Attributes
+    ----------
+    relative, absolute : dict
+        key -> fraction of abs(value), key -> spread in the key's unit (absolute wins).
+    distribution : {"normal", "uniform"}
+    """
+
+    relative: dict
+    absolute: dict
+    distribution: str
+
+    def at(self, design: Mapping[str, float]) -> dict:
+        """key -> absolute spread at ``design`` (every toleranced key, zeros included)."""
+        out = {k: v * abs(float(design[k])) for k, v in self.relative.items() if k not in self.absolute}
+        out.update(self.absolute)
+        return out
+
+    def keys(self) -> list[str]:
+        """The keys that are sampled (a nonzero relative or absolute spread), in a fixed order."""
+        return [k for k in KEYS if self.absolute.get(k, self.relative.get(k, 0.0)) > 0]
+
+
+def spread_spec(relative: Mapping[str, float] | None, absolute: Mapping[str, float] | None,
+                distribution: str) -> SpreadSpec:
+    """Validate the spreads (known keys, finite, >= 0) and the distribution.
+
+    Parameters
+    ----------
+    relative, absolute : mapping, optional
+        As :func:`design_yield`.
+    distribution : {"normal", "uniform"}
+
+    Returns
+    -------
+    SpreadSpec
+    """
+    if distribution not in ("normal", "uniform"):
+        raise OptimizeError(f"distribution = {distribution!r} is invalid; valid: normal, uniform")
+    checked = []
+    for src in (relative or {}, absolute or {}):
+        out = {}
+        for k, v in src.items():
+            if k not in KEYS:
+                raise OptimizeError(f"unknown design key '{k}'{suggest(k, KEYS)}; valid: {', '.join(KEYS)}")
+            if not (np.isfinite(v) and v >= 0):
+                raise OptimizeError(f"spread of {k} = {v!r} is invalid; valid: a finite number >= 0")
+            out[k] = float(v)
+        checked.append(out)
+    return SpreadSpec(checked[0], checked[1], distribution)
+
+
+def check_samples(samples, what: str = "samples") -> int:
+    """``samples`` as an int >= 1, else an OptimizeError naming ``what``."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise OptimizeError(f"{what} = {samples!r} is invalid; valid: an integer >= 1")
+    return int(samples)
+
+
+def standard_samples(d: int, n: int, seed: int, distribution: str) -> np.ndarray:
+    """(n, d) standardized perturbations: scrambled Sobol points, through the inverse normal CDF
+    (``normal``: standard deviation 1) or mapped to [-1, 1] (``uniform``: half-width 1).
+
+    Parameters
+    ----------
+    d, n : int
+        Toleranced keys and samples.
+    seed : int
+        Seed of the scrambling (:class:`scipy.stats.qmc.Sobol`).
+    distribution : {"normal", "uniform"}
+    """
+    if d == 0:
+        return np.zeros((n, 0))
+    u = qmc.Sobol(d=d, scramble=True, seed=seed).random(n)
+    return norm.ppf(np.clip(u, 1e-12, 1 - 1e-12)) if distribution == "normal" else 2.0 * u - 1.0
+
+
+def sample_designs(design: Mapping[str, float], spreads: Mapping[str, float], keys: Sequence[str],
+                   z: np.ndarray) -> tuple[dict, np.ndarray]:
+    """The sampled designs about ``design`` and which of them are physical.
+
+    Parameters
+    ----------
+    design : mapping
+        The nominal design (every key).
+    spreads : mapping
+        key -> absolute spread.
+    keys : sequence of str
+        The sampled keys, the columns of ``z``.
+    z : ndarray (n, len(keys))
+        Standardized perturbations (:func:`standard_samples`).
+
+    Returns
+    -------
+    designs : dict of str to ndarray (n,)
+    physical : ndarray of bool (n,)
+        Every sampled key inside its physical range (``PARAMS``).
+    """
+    n = len(z)
+    designs = {k: np.full(n, float(v)) for k, v in design.items()}
+    physical = np.ones(n, dtype=bool)
+    for j, k in enumerate(keys):
+        designs[k] = float(design[k]) + spreads[k] * z[:, j]
+        physical &= np.asarray(PARAMS[k].ok(designs[k]), dtype=bool)
+    return designs, physical
+
+
+def evaluate_batch(task: tuple) -> tuple[dict, np.ndarray]:
+    """One task: evaluate a batch of physical designs (a pure function of its argument).
+
+    Parameters
+    ----------
+    task : tuple
+        ``(group, designs, names, forms)``: designs a dict of (b,) arrays,
+        names the registry objectives to compute, forms a tuple of continuous
+        forms, each ``("constraint", name, op, limit)``, ``("stable", group)``
+        (``max Re s + STABILITY_MARGIN``) or ``("surrogate", name)``.
+
+    Returns
+    -------
+    values : dict of str to ndarray (b,)
+    forms : ndarray (b, len(forms))
+    """
+    group, designs, names, forms = task
+    ev = evaluate(group, designs)
+    with np.errstate(all="ignore"):
+        values = compute(ev, names)
+        out = np.empty((len(next(iter(designs.values()))), len(forms)))
+        for j, f in enumerate(forms):
+            if f[0] == "constraint":
+                out[:, j] = get_objective(f[1], group).constraint(ev, f[2], f[3])
+            elif f[0] == "stable":
+                out[:, j] = StabilityConstraint(f[1]).form(ev)
+            else:
+                out[:, j] = get_objective(f[1], group).surrogate(ev)
+    return values, out
+
+
+def evaluate_samples(group: str, designs: Mapping[str, np.ndarray], physical: np.ndarray, names: Sequence[str],
+                     forms: Sequence[tuple] = (), executor: Executor | None = None,
+                     batch: int = BATCH) -> tuple[dict, np.ndarray]:
+    """Registry values and continuous forms of the physical samples, in batches of ``batch`` (tasks).
+
+    Parameters
+    ----------
+    group : str
+    designs : mapping of str to ndarray (n,)
+    physical : ndarray of bool (n,)
+        Unphysical samples are not evaluated: their values are nan, their forms +inf.
+    names, forms
+        As :func:`evaluate_batch`.
+    executor : Executor, optional
+        Where the batches run (default: in this process).
+    batch : int
+        Physical samples per task.
+
+    Returns
+    -------
+    values : dict of str to ndarray (n,)
+    forms : ndarray (n, len(forms))
+    """
+    n = len(physical)
+    names = tuple(get_objective(nm, group).name for nm in names)
+    values = {nm: np.full(n, np.nan) for nm in names}
+    out = np.full((n, len(forms)), np.inf)
+    idx = np.flatnonzero(physical)
+    chunks = [idx[i:i + batch] for i in range(0, len(idx), batch)]
+    tasks = [(group, {k: v[c] for k, v in designs.items()}, names, tuple(forms)) for c in chunks]
+    ex = executor or InProcess()
+    for c, (vals, f) in zip(chunks, ex.map(evaluate_batch, tasks, name="yield-batch")):
+        for nm in names:
+            values[nm][c] = vals[nm]
+        out[c] = f
+    return values, out
+
+
+def yield_at(group: str, design: Mapping[str, float], spec: SpreadSpec, requirements: Sequence[Constraint],
+             samples: int, seed: int, *, names: Sequence[str] = (), executor: Executor | None = None,
+             batch: int = BATCH) -> tuple[YieldResult, dict]:
+    """The yield of one design (every key given) and the sampled registry values.
+
+    Parameters
+    ----------
+    group : str
+    design : mapping
+        The nominal design, every key.
+    spec : SpreadSpec
+    requirements : sequence of Constraint
+        May be empty (then every physical sample passes).
+    samples, seed : int
+    names : sequence of str
+        Further objectives to sample (t_half and the requirements' always are).
+    executor : Executor, optional
+    batch : int
+
+    Returns
+    -------
+    (YieldResult, dict of str to ndarray (samples,))
+        The values are nan for unphysical samples.
+    """
+    keys = spec.keys()
+    spreads = spec.at(design)
+    z = standard_samples(len(keys), samples, seed, spec.distribution)
+    designs, physical = sample_designs(design, spreads, keys, z)
+    wanted = sorted({get_objective(nm, group).name for nm in [c.name for c in requirements] + ["t_half", *names]})
+    values, _ = evaluate_samples(group, designs, physical, wanted, executor=executor, batch=batch)
+    ok = physical.copy()
+    per = {}
+    for c in requirements:
+        meets = physical & np.asarray(c.satisfied_by(values[get_objective(c.name, group).name]), dtype=bool)
+        per[c.expr] = float(meets.mean())
+        ok &= meets
+    passed = int(ok.sum())
+    quant = {}
+    for nm in wanted:
+        v = values[nm][physical]
+        with np.errstate(invalid="ignore"):
+            quant[nm] = {q: float(np.quantile(v, f)) if len(v) else float("nan")
+                         for q, f in (("5%", 0.05), ("50%", 0.5), ("95%", 0.95))}
+    res = YieldResult(yield_=passed / samples, interval=wilson_interval(passed, samples), samples=samples,
+                      passed=passed, per_requirement=per, quantiles=quant, nominal=dict(design),
+                      spreads={k: spreads[k] for k in spreads}, distribution=spec.distribution, seed=int(seed))
+    return res, values
+
+
 def design_yield(group: str, requirements: Sequence[Constraint], *, start: str | None = "A",
                  preset: str | None = None, sets=(), relative: Mapping[str, float] | None = None,
                  absolute: Mapping[str, float] | None = None, samples: int = 4096, seed: int = 0,
-                 distribution: str = "normal") -> YieldResult:
+                 distribution: str = "normal", scheduler: str | None = None, workers: int | None = None,
+                 batch: int = BATCH) -> YieldResult:
     """The yield of a design under manufacturing spreads (module docs).
 
     Parameters
@@ -119,57 +354,23 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     seed : int
         Seed of the scrambling.
     distribution : {"normal", "uniform"}
+    scheduler, workers
+        Where the sample batches run (:func:`ggopt.optimizers.executor.get_executor`):
+        None in this process, ``"local"`` a Dask LocalCluster of ``workers``
+        processes, or a scheduler address. The result is the same.
+    batch : int
+        Samples per task.
 
     Returns
     -------
     YieldResult
     """
-    if distribution not in ("normal", "uniform"):
-        raise OptimizeError(f"distribution = {distribution!r} is invalid; valid: normal, uniform")
-    if isinstance(samples, bool) or int(samples) != samples or samples < 1:
-        raise OptimizeError(f"samples = {samples!r} is invalid; valid: an integer >= 1")
+    spec = spread_spec(relative, absolute, distribution)
+    n = check_samples(samples)
+    batch = check_samples(batch, "batch")
     if not requirements:
         raise OptimizeError("requirements = [] is invalid; valid: at least one NAME<=VALUE or NAME>=VALUE")
     nominal = dict(resolve_design(group, preset, start, list(sets)).design)
-    spreads: dict[str, float] = {}
-    for src, rel in ((relative or {}, True), (absolute or {}, False)):
-        for k, v in src.items():
-            if k not in KEYS:
-                raise OptimizeError(f"unknown design key '{k}'{suggest(k, KEYS)}; valid: {', '.join(KEYS)}")
-            if not (np.isfinite(v) and v >= 0):
-                raise OptimizeError(f"spread of {k} = {v!r} is invalid; valid: a finite number >= 0")
-            spreads[k] = float(v) * abs(nominal[k]) if rel else float(v)
-    keys = [k for k in spreads if spreads[k] > 0]
-    n = int(samples)
-    if keys:
-        u = qmc.Sobol(d=len(keys), scramble=True, seed=seed).random(n)
-        z = norm.ppf(np.clip(u, 1e-12, 1 - 1e-12)) if distribution == "normal" else 2.0 * u - 1.0
-    designs = {k: np.full(n, float(v)) for k, v in nominal.items()}
-    for j, k in enumerate(keys):
-        designs[k] = nominal[k] + spreads[k] * z[:, j]
-    physical = np.ones(n, dtype=bool)
-    for k in keys:
-        physical &= np.asarray(PARAMS[k].ok(designs[k]), dtype=bool)
-    names = sorted({c.name for c in requirements} | {"t_half"})
-    values = {nm: np.full(n, np.nan) for nm in names}
-    if physical.any():
-        ev = evaluate(group, {k: v[physical] for k, v in designs.items()})
-        got = compute(ev, names)
-        for nm in names:
-            values[nm][physical] = got[nm]
-    ok = physical.copy()
-    per = {}
-    for c in requirements:
-        meets = physical & np.asarray(c.satisfied_by(values[c.name]), dtype=bool)
-        per[c.expr] = float(meets.mean())
-        ok &= meets
-    passed = int(ok.sum())
-    quant = {}
-    for nm in names:
-        v = values[nm][physical]
-        with np.errstate(invalid="ignore"):
-            quant[nm] = {q: float(np.quantile(v, f)) if len(v) else float("nan")
-                         for q, f in (("5%", 0.05), ("50%", 0.5), ("95%", 0.95))}
-    return YieldResult(yield_=passed / n, interval=wilson_interval(passed, n), samples=n, passed=passed,
-                       per_requirement=per, quantiles=quant, nominal=nominal, spreads=spreads,
-                       distribution=distribution, seed=int(seed))
+    with get_executor(scheduler, workers) as ex:
+        res, _ = yield_at(group, nominal, spec, requirements, n, seed, executor=ex, batch=batch)
+    return res
