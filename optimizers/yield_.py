@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.stats import norm, qmc
 
-from ggopt.configs import resolve_design
+from ggopt.configs import parse_set, resolve_design
 from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 from ggopt.core.params import KEYS, PARAMS, suggest
@@ -31,7 +31,7 @@ from .executor import Executor, InProcess, get_executor
 from .problem import Constraint, OptimizeError, StabilityConstraint
 
 __all__ = ["BATCH", "SpreadSpec", "YieldResult", "design_yield", "evaluate_batch", "evaluate_samples",
-           "sample_designs", "spread_spec", "standard_samples", "wilson_interval", "yield_at"]
+           "sample_designs", "set_pairs", "spread_spec", "standard_samples", "wilson_interval", "yield_at"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -156,6 +156,12 @@ def spread_spec(relative: Mapping[str, float] | None, absolute: Mapping[str, flo
             out[k] = float(v)
         checked.append(out)
     return SpreadSpec(checked[0], checked[1], distribution)
+
+
+def set_pairs(sets) -> list[tuple[str, float]]:
+    """``sets`` (a mapping, (key, value) pairs or ``"KEY=VALUE"`` texts) as (key, value) pairs."""
+    items = sets.items() if isinstance(sets, Mapping) else (sets or ())
+    return [parse_set(t) if isinstance(t, str) else (t[0], t[1]) for t in items]
 
 
 def check_samples(samples, what: str = "samples") -> int:
@@ -344,7 +350,8 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     requirements : sequence of Constraint
         Each a registry objective, ``<=`` or ``>=``, and a limit in its unit.
     start, preset, sets
-        The nominal design, as :func:`ggopt.configs.resolve_design`.
+        The nominal design, as :func:`ggopt.configs.resolve_design` (``sets`` a mapping,
+        (key, value) pairs or ``"KEY=VALUE"`` texts).
     relative : mapping, optional
         key -> spread as a fraction of abs(nominal) (0.01: 1 %).
     absolute : mapping, optional
@@ -370,7 +377,7 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     batch = check_samples(batch, "batch")
     if not requirements:
         raise OptimizeError("requirements = [] is invalid; valid: at least one NAME<=VALUE or NAME>=VALUE")
-    nominal = dict(resolve_design(group, preset, start, list(sets)).design)
+    nominal = dict(resolve_design(group, preset, start, set_pairs(sets)).design)
     with get_executor(scheduler, workers) as ex:
         res, _ = yield_at(group, nominal, spec, requirements, n, seed, executor=ex, batch=batch)
     return res

@@ -55,6 +55,7 @@ from .problem import Constraint, OptimizeError, Problem
 from .yield_ import (BATCH, SpreadSpec, YieldResult, evaluate_samples, sample_designs,
                      spread_spec, standard_samples, yield_at)
 from .yield_ import check_samples as _count
+from .yield_ import set_pairs
 
 __all__ = ["YieldOptimum", "optimize_yield", "order_statistic", "SMOOTHING", "SIMPLEX_EDGE", "XATOL"]
 
@@ -281,7 +282,7 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
     quantile : (str, float), optional
         ``("t_half", 0.9)``: minimize the 0.9-quantile of t_half instead of maximizing the yield.
     start, preset, sets
-        The start design (paper keys only).
+        The start design (paper keys only), as :func:`~ggopt.optimizers.yield_.design_yield`.
     relative, absolute, distribution
         The spreads, as :func:`~ggopt.optimizers.yield_.design_yield`.
     free, bounds
@@ -307,8 +308,9 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
     batch = _count(batch, "batch")
     if not (isinstance(smoothing, (int, float)) and math.isfinite(smoothing) and smoothing > 0):
         raise OptimizeError(f"smoothing = {smoothing!r} is invalid; valid: a number > 0")
-    resolve_design(group, preset, start, list(sets))  # paper keys only (refuses descriptions, as design_yield)
-    problem = Problem(group, start=start, preset=preset, sets=sets, free=free, bounds=bounds)
+    pairs = set_pairs(sets)
+    resolve_design(group, preset, start, pairs)  # paper keys only (refuses descriptions, as design_yield)
+    problem = Problem(group, start=start, preset=preset, sets=pairs, free=free, bounds=bounds)
     reqs = tuple(requirements)
     target = _target(quantile, reqs, problem.group)
     budget = _count(200 * problem.n if max_evals is None else max_evals, "max_evals")
