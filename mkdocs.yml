@@ -34,7 +34,8 @@ nav:
       # Pages other branches add (uncomment when merged):
       - Spacecraft descriptions: spacecraft.md
       - Simulation and Floquet stability: simulate.md
-      - Pareto fronts and yield: pareto.md
+      - Pareto fronts: pareto.md
+      - Yield: yield.md
       - The global search: optimize-global.md
       - Solar radiation pressure: solar.md
       - Scale-out on Dask: scale.md

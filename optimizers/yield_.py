@@ -227,7 +227,7 @@ def evaluate_batch(task: tuple) -> tuple[dict, np.ndarray]:
     task : tuple
         ``(group, designs, names, forms)``: designs a dict of (b,) arrays,
         names the registry objectives to compute, forms a tuple of continuous
-        forms, each ``("constraint", name, op, limit)``, ``("stable", group)``
+        forms, each ``("constraint", name, op, limit)``, ``("implicit", group)``
         (``max Re s + STABILITY_MARGIN``) or ``("surrogate", name)``.
 
     Returns
@@ -243,7 +243,7 @@ def evaluate_batch(task: tuple) -> tuple[dict, np.ndarray]:
         for j, f in enumerate(forms):
             if f[0] == "constraint":
                 out[:, j] = get_objective(f[1], group).constraint(ev, f[2], f[3])
-            elif f[0] == "stable":
+            elif f[0] == "implicit":
                 out[:, j] = StabilityConstraint(f[1]).form(ev)
             else:
                 out[:, j] = get_objective(f[1], group).surrogate(ev)

@@ -162,7 +162,7 @@ class _Candidates:
         group = self.problem.group
         forms = [("constraint", get_objective(c.name, group).name, c.op, c.limit) for c in self.requirements]
         stable = {get_objective(c.name, group).requires_stable for c in self.requirements if c.op == "<="}
-        forms += [("stable", g) for g in sorted(s for s in stable if s)]
+        forms += [("implicit", g) for g in sorted(s for s in stable if s)]
         if self.quantile is not None:
             obj = get_objective(self.quantile[0], group)
             forms = [("surrogate", obj.name)] if obj.eigen else []
