@@ -5,7 +5,7 @@ spread is the standard deviation) or uniformly (the spread is the half-width),
 relative (a fraction of abs(nominal)) or absolute (in the key's normalized unit,
 docs/model.md section 4). The samples are a scrambled Sobol sequence
 (:class:`scipy.stats.qmc.Sobol`, seeded), mapped through the inverse normal CDF
-for the normal case, and evaluated in one batch (:func:`ggopt.core.evaluate`
+for the normal case, and evaluated in batches of :data:`BATCH` (:func:`ggopt.core.evaluate`
 and the objective registry). A sample meets the requirements when every
 ``NAME<=V`` / ``NAME>=V`` holds literally. A sample outside a key's physical
 range (for example a negative rod length) is counted as failing. The yield's
