@@ -328,13 +328,20 @@ def yield_at(group: str, design: Mapping[str, float], spec: SpreadSpec, requirem
     quant = {}
     for nm in wanted:
         v = values[nm][physical]
-        with np.errstate(invalid="ignore"):
-            quant[nm] = {q: float(np.quantile(v, f)) if len(v) else float("nan")
-                         for q, f in (("5%", 0.05), ("50%", 0.5), ("95%", 0.95))}
+        with np.errstate(invalid="ignore"):  # between two infinite values (unstable samples) it is +inf, not nan
+            quant[nm] = {q: _quantile(v, f) for q, f in (("5%", 0.05), ("50%", 0.5), ("95%", 0.95))}
     res = YieldResult(yield_=passed / samples, interval=wilson_interval(passed, samples), samples=samples,
                       passed=passed, per_requirement=per, quantiles=quant, nominal=dict(design),
                       spreads={k: spreads[k] for k in spreads}, distribution=spec.distribution, seed=int(seed))
     return res, values
+
+
+def _quantile(v: np.ndarray, f: float) -> float:
+    """np.quantile (linear), +inf where it interpolates between two +inf values."""
+    if not len(v):
+        return float("nan")
+    x = float(np.quantile(v, f))
+    return math.inf if math.isnan(x) and not np.isnan(v).any() else x
 
 
 def design_yield(group: str, requirements: Sequence[Constraint], *, start: str | None = "A",

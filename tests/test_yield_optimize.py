@@ -46,6 +46,13 @@ def test_order_statistic_definition():
     assert order_statistic(np.array([1.0, np.nan]), 1.0) == math.inf
 
 
+def test_quantiles_of_unstable_samples_are_infinite():
+    """Three-axis point A is unstable (docs/pareto.md: t_half infinite), so is every nearby sample:
+    every quantile of t_half is +inf (not nan) and the yield is 0."""
+    r = design_yield("three-axis", [parse_constraint("t_half<=5")], start="A", relative={"b_a": 1e-4}, samples=64)
+    assert r.yield_ == 0.0 and all(v == math.inf for v in r.quantiles["t_half"].values())
+
+
 def test_maximized_uniform_yield_matches_the_analytic_one():
     """gamma2 uniform +-h about c; t_half<=V holds on one interval [x1, x2] of gamma2 (root-finding),
     narrower than 2h, so the yield |[c-h, c+h] n [x1, x2]| / 2h is at most (x2 - x1) / 2h, reached
