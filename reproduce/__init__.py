@@ -81,7 +81,7 @@ def _optimization_csv(opt: OptimizationPath) -> str:
 
 def reproduce(out: str | Path = "reproduce", quick: bool = False, *, seed: int = 0,
               progress: Callable[[str], None] | None = None) -> ReproduceResult:
-    """Compute and write Figs. 4-10, ``optimization.png`` and ``report.md``.
+    """Compute and write Figs. 4-10, ``optimization.png``, Section IV's ``solar_trim.png`` and ``report.md``.
 
     Parameters
     ----------
@@ -118,6 +118,25 @@ def _provenance(seed: int, quick: bool) -> str:
     return ("\n\n## Reproducibility\n\nMade by ggopt " + str(v["ggopt"]) + " with Python " + str(v["python"])
             + ", numpy " + str(v["numpy"]) + ", scipy " + str(v["scipy"]) + ", nlopt " + str(v["nlopt"])
             + f"; global-search seed {seed}" + (" (--quick grids)" if quick else "") + ".\n")
+
+
+def _solar(out: Path, emit, quick: bool, h: dict) -> tuple[list, str]:
+    """Section IV (docs/solar.md section 9): solar_trim.png and .csv, solar_sensitivity.csv; its rows and text.
+
+    Adds the trims (deg) and the 20 deg altitude (km) to the headline numbers ``h``.
+    """
+    from .solar import (headroom, plot_solar, sensitivity_csv, sensitivity_data, solar_csv, solar_markdown,
+                        solar_rows, solar_trim_data)
+
+    d = solar_trim_data(quick)
+    emit(plot_solar(d, out / "solar_trim.png"))
+    emit(write_text_atomic(out / "solar_trim.csv", solar_csv(d)))
+    cases = sensitivity_data()
+    emit(write_text_atomic(out / "solar_sensitivity.csv", sensitivity_csv(cases)))
+    factor = headroom()
+    h.update({"solar_trim_low_deg": d.low_deg, "solar_trim_geo_deg": d.geo_deg, "solar_trim_worst_low_deg":
+              d.worst_low_deg, "solar_reach_20_km": d.reach_km, "solar_headroom": factor})
+    return solar_rows(d), solar_markdown(d, cases, factor)
 
 
 def _reproduce(out: Path, final: Path, quick: bool, seed: int, progress, t0: float) -> ReproduceResult:
@@ -172,11 +191,12 @@ def _reproduce(out: Path, final: Path, quick: bool, seed: int, progress, t0: flo
     emit(plot_optimization(opt, h, out / "optimization.png"))
     emit(write_text_atomic(out / "optimization.csv", _optimization_csv(opt)))
 
+    solar_rows_, solar_text = _solar(out, emit, quick, h)
     h.update(figure_facts(d5, d7, d89))
-    rows = report_rows(h, opt)
+    rows = report_rows(h, opt) + solar_rows_
     elapsed = time.perf_counter() - t0
     emit(write_text_atomic(out / "report.md", report_markdown(rows, h, opt, quick, elapsed).rstrip("\n")
-                           + _provenance(seed, quick)))
+                           + "\n" + solar_text.rstrip("\n") + _provenance(seed, quick)))
     return ReproduceResult(final, files, rows, h, opt, time.perf_counter() - t0)
 
 

@@ -91,6 +91,9 @@ PAPER = {
     "coupler": ((1.35, 0.5), '"t_1/2 is reduced by it from 1.35 to less than 0.5" (Fig. 10)'),
     "optimum": (0.28, '"after 12 iterations: 0.28, Gamma2 0.637, b/a 3.32, b\'/a 3.09, I 0.218"'),
     "abstract": (0.3, '"damping to half-amplitude in times of the order of 0.3 orbit is possible in either system"'),
+    # Section IV (Fig. 11): the rods' trim angle under sunlight (docs/solar.md section 9), in deg.
+    "solar_low": (20.0, "Section IV: the trim angle is under 20 degrees below about 4000 miles (6,437 km)"),
+    "solar_geo": (80.0, "Section IV: the trim angle is near 80 degrees at synchronous altitude (35,786 km)"),
 }
 
 # The designs the paper names (Figs. 5-6; 8-10; the optimum: configs/starts).

@@ -31,7 +31,7 @@ from ggopt.configs.files import write_bytes_atomic, write_text_atomic
 #: Wall time of the module's one reproduce run, s (measured around the CLI call).
 WALL: dict[str, float] = {}
 
-FIGURES = ["fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "optimization", "stability_chart"]
+FIGURES = ["fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "optimization", "stability_chart", "solar_trim"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -233,3 +233,84 @@ def test_report_records_versions_and_seed(out):
                  f"scipy {md.version('scipy')}", f"nlopt {md.version('nlopt')}", "global-search seed 0"):
         assert text in tail, text
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # the staging folder is gone
+
+
+# -- Section IV: the typical rod's trim (docs/solar.md section 9) ------------------------------------------------
+
+def _typical_rod():
+    from ggopt.configs.solar import parse_physical
+    from ggopt.configs.spacecraft import load_spacecraft
+    from ggopt.core.multibody import nonlinear_equations
+    from ggopt.core.solar import SolarEquations
+
+    sc = load_spacecraft("typical-rod")
+    ph = parse_physical(sc)
+    return sc, ph, SolarEquations(nonlinear_equations(sc), ph)
+
+
+def test_solar_rows_are_the_core_trim(out):
+    """The Section IV rows against core.solar.trim / worst_trim called here (the same model: to 1e-9 deg), the
+    report's table showing them, and each row's verdict following from its numbers and the paper's 20 and 80 deg."""
+    from ggopt.core.solar import solar_params, trim, worst_trim
+
+    sc, ph, eqs = _typical_rod()
+    p = solar_params(sc.defaults, ph, [6437.0, 35786.0], shadow=False)
+    low, geo = np.degrees(trim(eqs, p).angle)
+    _, worst = worst_trim(eqs, solar_params(sc.defaults, ph, [6437.0], shadow=False))
+    table = report_table(out / "report.md")
+    rows = {q: c for q, c in table.items() if q.startswith("typical rod:")}
+    assert len(rows) == 4, list(table)
+    by = {k: next(c for q, c in rows.items() if word in q) for k, word in
+          (("low", "largest trim from 500"), ("reach", "reaches 20"), ("worst", "worst of 24"), ("geo", "synchronous"))}
+    assert float(by["low"][1].split()[0]) == pytest.approx(low, abs=5e-3)  # shown to 2 decimals
+    assert by["low"][0] == "under 20" and by["low"][2] == ("holds" if low < 20.0 else "does not hold")
+    assert float(by["geo"][1]) == pytest.approx(geo, abs=5e-3)
+    assert by["geo"][0] == "near 80" and by["geo"][2].startswith(f"{geo - 80.0:+.4f}")
+    assert float(by["worst"][1]) == pytest.approx(np.degrees(worst[0]), abs=5e-3)
+    # The 20 deg altitude: the trim there is 20 deg (its definition), to the root's tolerance.
+    reach = float(by["reach"][1].replace(",", ""))
+    at = np.degrees(trim(eqs, solar_params(sc.defaults, ph, [reach], shadow=False)).angle[0])
+    assert at == pytest.approx(20.0, abs=0.01)  # the shown km is rounded to 1 km: about 0.004 deg
+
+
+def test_solar_library_values_match_core_trim():
+    """The data function itself (the library side of ggopt reproduce), to 1e-9 deg of core.solar.trim."""
+    from ggopt.core.solar import solar_params, trim
+    from ggopt.reproduce.solar import solar_trim_data
+
+    d = solar_trim_data(quick=True)
+    sc, ph, eqs = _typical_rod()
+    ref = np.degrees(trim(eqs, solar_params(sc.defaults, ph, [6437.0, 35786.0], shadow=False)).angle)
+    np.testing.assert_allclose([d.low_deg, d.geo_deg], ref, rtol=0, atol=1e-9)
+    assert np.all(np.diff(d.across_deg) > 0)  # the trim grows with altitude (eps grows as r^3, Eq. (5.1))
+    # The headroom on d / (mu L): the radiation strength times it (Eq. (5.1)) puts the trim at 6,437 km at 20 deg.
+    from ggopt.core.solar import EPS_KEY
+    from ggopt.reproduce.solar import headroom
+
+    f = headroom()
+    p = solar_params(sc.defaults, ph, [6437.0], shadow=False)
+    p[EPS_KEY] = p[EPS_KEY] * f
+    assert np.degrees(trim(eqs, p).angle[0]) == pytest.approx(20.0, abs=1e-3)
+
+
+def test_solar_sensitivity_csv(out):
+    """solar_sensitivity.csv: the trim depends on the rod only through d / (mu L) and the optics (docs/solar.md
+    section 9, from Eq. (5.1)): a diameter change at the same wall changes nothing, halving the wall is halving the
+    rods, and a larger d / (mu L) means a larger trim; the shipped row is the trim itself."""
+    with open(out / "solar_sensitivity.csv") as fh:
+        rows = {r["change"]: r for r in csv.DictReader(fh)}
+    cols = ["trim_500_km_deg", "trim_6437_km_deg", "trim_35786_km_deg"]
+    val = lambda name: np.array([float(rows[name][c]) for c in cols])
+    base = val("as shipped")
+    for name in ("diameter halved (6.35 mm), same wall", "diameter doubled (25.4 mm), same wall"):
+        np.testing.assert_allclose(val(name), base, rtol=1e-7)
+    np.testing.assert_allclose(val("wall (so mass per length) halved"), val("rods halved (15.25 m), spacecraft scaled"),
+                               rtol=1e-7)
+    assert np.all(val("wall (so mass per length) halved") > base) and np.all(val("wall (so mass per length) doubled") < base)
+    # The closed form Eq. (4.4) scales tan(delta) by the d / (mu L) factor: exact for the shipped row.
+    np.testing.assert_allclose(float(rows["as shipped"]["closed_form_6437_km_deg"]), base[1], rtol=1e-12)
+    from ggopt.core.solar import solar_params, trim
+
+    sc, ph, eqs = _typical_rod()
+    ref = np.degrees(trim(eqs, solar_params(sc.defaults, ph, [500.0, 6437.0, 35786.0], shadow=False)).angle)
+    np.testing.assert_allclose(base, ref, rtol=0, atol=1e-9)
