@@ -19,31 +19,13 @@ from ggopt.core import GROUPS
 from ggopt.core.simulate import METHODS, MODELS, design_params, run as run_simulation
 
 from .errors import EXIT_FAILED, UsageError
-from .options import design_options
+from .options import FiniteFloat, design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
 
 group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
                                 metavar="{" + "|".join(GROUPS) + "}")
 
 _VALUE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)('|_rate)?\s*=\s*([^\s]+?)\s*(deg|rad)?\s*$")
-
-
-def _finite_positive(ctx, param, value):
-    if value is not None and not (math.isfinite(value) and value > 0):
-        raise UsageError(f"--{param.name.replace('_', '-')} {value!r} is out of range; valid: a finite number > 0")
-    return value
-
-
-def _finite(ctx, param, value):
-    if value is not None and not math.isfinite(value):
-        raise UsageError(f"--{param.name} {value!r} is out of range; valid: a finite number")
-    return value
-
-
-def _rtol(ctx, param, value):
-    if not (math.isfinite(value) and 1e-14 <= value <= 1e-2):
-        raise UsageError(f"--rtol {value!r} is out of range; valid: 1e-14 to 1e-2")
-    return value
 
 
 def parse_initial(items) -> dict[str, float]:
@@ -105,12 +87,12 @@ class _progress:
 @click.command(short_help="The nonlinear motion in an exact elliptic orbit, against the linear theory.")
 @group_argument
 @design_options
-@click.option("--orbits", type=float, default=5.0, show_default=True, callback=_finite_positive, metavar="N",
+@click.option("--orbits", type=FiniteFloat(0, lo_open=True, metavar="N"), default=5.0, show_default=True, metavar="N",
               help="Length of the run in orbits.")
-@click.option("--eccentricity", "-e", "ecc", type=click.FloatRange(0, 1, max_open=True), default=0.0,
+@click.option("--eccentricity", "-e", "ecc", type=FiniteFloat(0, 1, hi_open=True, metavar="E"), default=0.0,
               show_default=True, metavar="E", help="Orbit eccentricity, 0 <= E < 1 (the exact Keplerian orbit).")
 @click.option("--mode", type=int, metavar="K", help="Start on the K-th linear mode, least damped first (default 1).")
-@click.option("--amplitude", type=float, callback=_finite, metavar="DEG",
+@click.option("--amplitude", type=FiniteFloat(metavar="DEG"), metavar="DEG",
               help="The mode's largest angle at the start, degrees (default 1).")
 @click.option("--initial", multiple=True, metavar="NAME=VALUE[deg|rad]",
               help="Start from named angles (theta=10deg) and rates (theta'=0.5deg, per rad of orbit angle); "
@@ -118,7 +100,8 @@ class _progress:
 @click.option("--steady", is_flag=True, help="Start on the forced periodic motion (for E > 0).")
 @click.option("--method", type=click.Choice(METHODS), default="DOP853", show_default=True,
               help="solve_ivp's integrator; Radau for stiff dampers.")
-@click.option("--rtol", type=float, default=1e-10, show_default=True, callback=_rtol, help="Relative tolerance.")
+@click.option("--rtol", type=FiniteFloat(1e-14, 1e-2, metavar="RTOL"), default=1e-10, show_default=True, metavar="RTOL",
+              help="Relative tolerance.")
 @click.option("--model", type=click.Choice(MODELS), default="nonlinear", show_default=True,
               help="nonlinear: the multibody equations of the spacecraft; rigid: hinges locked; "
               "linear: the paper's equations.")
@@ -283,13 +266,13 @@ def plot_simulation(res, path: Path) -> Path:
 @click.command(short_help="Linear against nonlinear at a small amplitude and a small e (exit 1 on disagreement).")
 @group_argument
 @design_options
-@click.option("--amplitude", type=float, default=1.0, show_default=True, callback=_finite_positive, metavar="DEG",
+@click.option("--amplitude", type=FiniteFloat(0, lo_open=True, metavar="DEG"), default=1.0, show_default=True, metavar="DEG",
               help="Start of the free decay: the least-damped mode at this many degrees.")
-@click.option("--eccentricity", "-e", "ecc", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+@click.option("--eccentricity", "-e", "ecc", type=FiniteFloat(0, 1, lo_open=True, hi_open=True, metavar="E"),
               default=0.01, show_default=True, metavar="E", help="Eccentricity of the forced-pitch check.")
-@click.option("--orbits", type=float, default=3.0, show_default=True, callback=_finite_positive, metavar="N",
+@click.option("--orbits", type=FiniteFloat(0, lo_open=True, metavar="N"), default=3.0, show_default=True, metavar="N",
               help="Length of the free decay.")
-@click.option("--tolerance", type=float, default=0.01, show_default=True, callback=_finite_positive, metavar="REL",
+@click.option("--tolerance", type=FiniteFloat(0, lo_open=True, metavar="REL"), default=0.01, show_default=True, metavar="REL",
               help="Largest relative difference accepted.")
 @format_option(("table", "json"))
 def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
