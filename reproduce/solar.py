@@ -86,14 +86,15 @@ def solar_trim_data(quick: bool = False) -> SolarTrim:
     ----------
     quick : bool
         A coarse grid (16 altitudes, the worst sun at 500 km and LOW_KM only) for ``--quick``;
-        else 40 altitudes and the worst sun at 8 altitudes from 500 to 35,786 km and LOW_KM.
+        else 40 altitudes and the worst sun at 7 altitudes from 500 to 20,000 km and LOW_KM (a
+        direction that blows the rods over costs seconds: the continuation shrinks its step).
     """
     r, ph = _spacecraft()
     eqs = _equations(r, ph)
     grid = np.geomspace(500.0, 40_000.0, 16 if quick else 40)
     h = np.unique(np.concatenate([grid, [LOW_KM, GEO_KM]]))
     across = _across(eqs, r.design, ph, h)
-    wh = np.array([500.0, LOW_KM]) if quick else np.unique(np.concatenate([np.geomspace(500.0, GEO_KM, 8), [LOW_KM]]))
+    wh = np.array([500.0, LOW_KM]) if quick else np.unique(np.concatenate([np.geomspace(500.0, 20_000.0, 7), [LOW_KM]]))
     _, worst = worst_trim(eqs, solar_params(r.design, ph, wh, shadow=False))
     target = PAPER["solar_low"][0]
     f = lambda logh: float(_across(eqs, r.design, ph, [math.exp(logh)])[0]) - target
@@ -280,7 +281,10 @@ def solar_markdown(d: SolarTrim, cases: list[SensitivityCase], factor: float) ->
              f"{d.reach_km - LOW_KM:,.0f} km to spare, and \"near 80\" at synchronous altitude is "
              f"{d.geo_deg - 80.0:+.2f} deg from 80. With the worst of 24 in-plane sun directions the trim at "
              f"{LOW_KM:,.0f} km is {d.worst_low_deg:.2f} deg"
-             + (f"; from {blown.min():,.0f} km (grid) up some direction blows the rods over." if blown.size else "."),
+             + (f"; at {blown.min():,.0f} km some direction blows the rods over (not yet at "
+                f"{np.max(d.worst_altitude_km[d.worst_altitude_km < blown.min()], initial=0.0):,.0f} km, the grid's "
+                "altitude below)."
+                if blown.size else "."),
              "",
              "**Sensitivity to the rod's data** (solar_sensitivity.csv). For a fixed design the trim depends on the "
              "rod only through d / (mu L) and its optics: the radiation strength is P d / (m_b omega_0^2) "

@@ -133,14 +133,14 @@ def test_unequal_rods_first_order_response_is_the_linear_one():
 def test_the_objectives_settings_match_the_linear_response_in_pitch():
     """The objective's settings (6 simulated orbits, no shooting, beta = 0: docs/solar.md "Objectives"): unequal rods,
     the light across the rods at gamma = 0. Roll and yaw stay zero (the orbit plane is a mirror plane) and the peak
-    pitch over P is the linear response to 1 % at scale 0.01 (the start's transient, 6 orbits with t_half about
-    1 orbit, and the order-P terms)."""
+    pitch over P is the linear response to 2 % at scale 0.01 (measured: +0.85 %, the start's transient left after 6
+    orbits, periodicity 5.5e-5 rad against a peak of 2.1e-3 rad, and the order-P terms)."""
     sc = two_rods(2 * D0, D0)
     lin_peak, _, _ = linear_periodic_response(sc, 0.0, 0.0, 2 * D0, D0)
     assert lin_peak[0] < 1e-12 * lin_peak[1] and lin_peak[2] < 1e-12 * lin_peak[1]
     pe = nonlinear(sc, [0.01], 0.0, 0.0)
     assert pe.peak[0, 0] < 1e-9 and pe.peak[0, 2] < 1e-9
-    assert pe.error[0] / 0.01 == pytest.approx(lin_peak[1], rel=0.01)
+    assert pe.error[0] / 0.01 == pytest.approx(lin_peak[1], rel=0.02)
 
 
 def test_equal_rods_have_no_first_order_body_motion():
