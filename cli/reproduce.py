@@ -20,10 +20,11 @@ _FIELDS = ("key", "quantity", "paper", "computed", "difference")
 def reproduce(out, quick, seed, fmt):
     """Reproduce the paper's Figs. 4-10, the optimization and a report.
 
-    Writes fig4.png ... fig10.png and optimization.png, each with its data as
-    CSV beside it, and report.md: every number the paper quotes against the
-    model's value, with the difference discussed, and the versions and seed
-    that made it. Times are in orbits. Point A is reconstructed (the paper
+    Writes fig4.png ... fig10.png, optimization.png and solar_trim.png (Section
+    IV: the typical rod's trim against altitude), each with its data as CSV
+    beside it, solar_sensitivity.csv (that trim against the rod's data), and
+    report.md: every number the paper quotes against the model's value, with
+    the difference discussed, and the versions and seed that made it. Times are in orbits. Point A is reconstructed (the paper
     does not print it). Ctrl-C or SIGTERM stops with no file changed (exit
     130 or 143).
     """

@@ -1,4 +1,4 @@
-"""Reproduce the paper's results: Figs. 4-10, the optimization and a report.
+"""Reproduce the paper's results: Figs. 4-10, the optimization, Section IV's trim and a report.
 
 Every number here is computed from the model (:mod:`ggopt.core`), never typed
 in; the only literals are the paper's own quoted values (:data:`PAPER`), the
@@ -33,6 +33,7 @@ import numpy as np
 
 from .data import FREE, FULL, Grids, OptimizationPath, PAPER, QUICK, ReproduceError, _columns_csv, _csv, fig10_data, fig4_modes, fig5_data, fig6_data, fig7_data, fig89_data, figure_facts, headline, optimization_data
 from .report import ReportRow, report_markdown, report_rows, spread
+from .solar import SensitivityCase, SolarTrim, headroom, plot_solar, sensitivity_data, solar_rows, solar_trim_data
 from .figures import fig7b_data, plot_fig10, plot_fig4, plot_fig5, plot_fig6, plot_fig7, plot_fig8, plot_fig9, plot_optimization, resonances, rigid_resonance
 
 
@@ -125,8 +126,7 @@ def _solar(out: Path, emit, quick: bool, h: dict) -> tuple[list, str]:
 
     Adds the trims (deg) and the 20 deg altitude (km) to the headline numbers ``h``.
     """
-    from .solar import (headroom, plot_solar, sensitivity_csv, sensitivity_data, solar_csv, solar_markdown,
-                        solar_rows, solar_trim_data)
+    from .solar import sensitivity_csv, solar_csv, solar_markdown
 
     d = solar_trim_data(quick)
     emit(plot_solar(d, out / "solar_trim.png"))
@@ -232,5 +232,12 @@ __all__ = [
     "plot_fig9",
     "plot_fig10",
     "plot_optimization",
+    "SolarTrim",
+    "SensitivityCase",
+    "solar_trim_data",
+    "sensitivity_data",
+    "headroom",
+    "solar_rows",
+    "plot_solar",
     "reproduce",
 ]
