@@ -161,3 +161,58 @@ def test_zero_pressure_zero_error_and_halving_quarters_it_on_equal_rods():
     pe = nonlinear(sc, [0.02, 0.01], 0.0, 0.0)
     assert pe.error[1] > 0
     assert pe.error[0] / pe.error[1] == pytest.approx(4.0, rel=0.01)
+
+
+def second_order_response(sc, beta, lambda0, harmonics=64):
+    """Peak |phi|, |theta|, |psi| of the first- and second-order periodic responses, per s and per s^2.
+
+    x = s x1 + s^2 x2 + O(s^3) for the radiation scaled by s. Order s: L[x1] = Q(gamma, 0), L the linear model's
+    operator M q'' + (D + G) q' + K q. Order s^2: L[x2] = dQ/dq(gamma, 0) x1 - R2(x1), R2 the quadratic part of the
+    mechanical equations M(q) q'' - F(q, q') (central differences about q = 0, which leave only the even terms).
+    Q and the mechanical equations are the code's (SolarEquations, NonlinearEquations); the expansion and harmonic
+    balance replace its trim, simulation, shooting and peak search."""
+    ph = parse_physical(sc)
+    base = nonlinear_equations(sc)
+    eqs = SolarEquations(base, ph)
+    H = harmonics
+    d = {k: np.full(H, v) for k, v in sc.defaults.items()}
+    lin = linearize(sc, {k: np.atleast_1d(v) for k, v in sc.defaults.items()})
+    M, D, G, K = lin.M[0], lin.D[0], lin.G[0], lin.K[0]
+    g = 2.0 * math.pi * np.arange(H) / H
+    p = solar_params(d, ph, np.full(H, ALTITUDE), beta=beta, lambda0=lambda0, shadow=False)
+    k = np.arange(H // 2 + 1)
+    weight = np.where((k == 0) | (k == H // 2), 1.0, 2.0)
+
+    def solve(F):
+        C = np.fft.rfft(F, axis=0) / H
+        return np.stack([np.linalg.solve(K - j * j * M + 1j * j * (D + G), C[j]) for j in k])
+
+    def series(X, at, order=0):  # the periodic function and its derivatives in gamma
+        return np.real(np.exp(1j * np.outer(at, k)) @ (weight[:, None] * (1j * k[:, None]) ** order * X))
+
+    X1 = solve(eqs.radiation_forces(g, np.zeros((H, lin.M.shape[1])), p))
+    q1, v1, a1 = (series(X1, g, o) for o in (0, 1, 2))
+    h = 1e-3 / np.abs(q1).max()  # 1e-3 rad: the differences' truncation 1e-6, rounding 1e-10 (relative)
+
+    def mech(sign):
+        q, v, a = sign * h * q1, sign * h * v1, sign * h * a1
+        return np.einsum("nij,nj->ni", base.mass_matrix(q, d), a) - base.forces(g, q, v, d)
+
+    R2 = (mech(1.0) + mech(-1.0)) / (2.0 * h * h)
+    dQ = (eqs.radiation_forces(g, h * q1, p) - eqs.radiation_forces(g, -h * q1, p)) / (2.0 * h)
+    X2 = solve(dQ - R2)
+    at = np.linspace(0.0, 2.0 * math.pi, SAMPLES + 1)
+    return np.abs(series(X1, at)[:, :3]).max(axis=0), np.abs(series(X2, at)[:, :3]).max(axis=0)
+
+
+def test_equal_rods_second_order_response_is_the_perturbation_one():
+    """Equal rods, the sun in general position (beta 0.3, lam0 0.8, so the light never runs along a rod and the
+    forcing is smooth): the first-order body motion is zero and the shot periodic motion over P^2 is the
+    second-order perturbation's, to 0.1 % at scale 0.01 in roll, pitch and yaw (measured: 2e-5 or less)."""
+    sc = two_rods(D0, D0)
+    first, second = second_order_response(sc, 0.3, 0.8)
+    assert np.all(second > 0) and np.max(first) < 1e-12 * np.max(second)
+    scales = np.array([0.02, 0.01])
+    pe = nonlinear(sc, scales, 0.3, 0.8, orbits=2, shoot=2)
+    assert pe.periodicity.max() < 1e-10
+    np.testing.assert_allclose(pe.peak / (scales[:, None] ** 2 * second), 1.0, rtol=1e-3)
