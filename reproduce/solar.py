@@ -323,8 +323,8 @@ def plot_solar(d: SolarTrim, path: Path) -> Path:
     ax = fig.subplots()
     ax.plot(d.altitude_km, d.across_deg, color=COLORS[0], lw=2, label="light across the undeflected rods")
     ok = np.isfinite(d.worst_deg)
-    ax.plot(d.worst_altitude_km[ok], d.worst_deg[ok], color=COLORS[1], ls="--", marker="s", ms=5,
-            label="worst of 24 in-plane sun directions")
+    ax.plot(d.worst_altitude_km[ok], d.worst_deg[ok], color=COLORS[1], ls="--" if ok.sum() >= 4 else "none",
+            marker="s", ms=5, label="worst of 24 in-plane sun directions")  # no line across a coarse (--quick) grid
     if (~ok).any():
         ax.plot(d.worst_altitude_km[~ok], np.full((~ok).sum(), 90.0), "x", color=COLORS[1], ms=9, mew=2,
                 label="worst sun: blown over (no equilibrium)")
