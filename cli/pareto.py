@@ -10,12 +10,12 @@ import click
 from ggopt.configs import resolve_design
 from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, write_text_atomic
 from ggopt.core import evaluate
-from ggopt.core.errors import GGoptError
+from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
 from ggopt.optimizers.pareto import pareto_front
 
 from .errors import UsageError
-from .options import unique_sets
+from .options import scheduler_option, unique_sets
 from .output import dumps_json, fmt_num, table
 
 #: The paper's named designs marked on the plot, where they apply to the group and are stable.
@@ -44,28 +44,39 @@ _MARKED = ("A", "paper-optimum", "fig5")
 @click.option("--anchor-evals", type=click.IntRange(min=10), default=20000, show_default=True, metavar="N",
               help="Evaluation budget of each single-objective optimum.")
 @click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
-              help="Write DIR/front.csv, front.parquet, front.json and front.png, atomically.")
+              help="Write DIR/front.csv, front.parquet, front.json and front.png, atomically; finished points "
+              "are kept in DIR/.tasks until then (a checkpoint for --resume).")
+@click.option("--resume", is_flag=True,
+              help="Continue the interrupted run in --out DIR (the same arguments): finished points are not solved again.")
+@scheduler_option
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv"], case_sensitive=False), default="table",
               show_default=True, help="An aligned table, JSON or CSV on stdout.")
 def pareto(group, objectives, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
-           anchor_evals, out, fmt):
+           anchor_evals, out, resume, scheduler, workers, fmt):
     """The non-dominated front of two objectives by augmented epsilon-constraint.
 
     Each point is a design optimized for F1 with F2 held at a level (warm
     started from the neighbouring point), improved in F2 with F1 held,
     and then verified afresh. Every design is stable (stable>=1). The
     hypervolume is against the stated reference point (1.1 x the worst of
-    each objective on the front). See docs/pareto.md.
+    each objective on the front). The anchors and levels are independent
+    tasks (--scheduler runs them on Dask); see docs/pareto.md.
     """
     names = [s.strip() for s in objectives.split(",")]
     if len(names) != 2:
         raise UsageError(f"--objectives '{objectives}' is invalid; valid: two names, e.g. t_half,forced_pitch")
+    if resume and out is None:
+        raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
     if out is not None:
         ensure_dir(out, UsageError)
-    free_keys = free.split(",") if free is not None else None
-    front = pareto_front(group, objectives=names, points=points, start=start, preset=preset, sets=sets,
-                         constraints=constraints, free=free_keys, bounds=bounds or None, seed=seed,
-                         evals_per_point=evals_per_point, anchor_evals=anchor_evals)
+    try:
+        front = _solve(group, names, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
+                       anchor_evals, out, resume, scheduler, workers)
+    except KeyboardInterrupt as exc:
+        if out is None:
+            raise
+        raise Interrupted(getattr(exc, "signum", 2), f"the finished points are kept in {out}; run the same "
+                          "command with --resume to continue") from None
     import pandas as pd
 
     df = pd.DataFrame(front.rows())
@@ -76,6 +87,8 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
         write_bytes_atomic(d / "front.parquet", lambda tmp: df.to_parquet(tmp, index=False))
         write_json(d / "front.json", doc)
         _plot(front, group, preset, d / "front.png")
+        if front.journal is not None:  # every output written: the checkpoint is no longer needed
+            front.journal.clear()
     if fmt == "json":
         click.echo(dumps_json(doc))
     elif fmt == "csv":
@@ -93,8 +106,26 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     return 0
 
 
-def _plot(front, group, preset, path: Path) -> Path:
-    """The front, the single-objective optima and the paper's designs, on matplotlib's Agg canvas."""
+def _solve(group, names, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
+           anchor_evals, out, resume, scheduler, workers):
+    """The front, its tasks journaled in OUT/.tasks when --out is given (options parsed, one-line errors)."""
+    from ggopt.optimizers.text import parse_bounds, parse_constraint, parse_free
+
+    bnds = {}
+    for text in bounds:
+        key, lo, hi = parse_bounds(text, "--bounds")
+        bnds[key] = (lo, hi)
+    return pareto_front(group, objectives=names, points=points, start=start, preset=preset, sets=sets,
+                        constraints=[parse_constraint(c, "--constraint") for c in constraints],
+                        free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
+                        seed=seed, evals_per_point=evals_per_point, anchor_evals=anchor_evals,
+                        scheduler=scheduler, workers=workers, checkpoint=out, resume=resume)
+
+
+def _plot(front, group, preset, path: Path, compare=None) -> Path:
+    """The front, the single-objective optima and the paper's designs, on matplotlib's Agg canvas;
+    ``compare`` = (label, F (N, 2)) adds another front (the benchmark's NSGA-II), its hypervolume
+    against the same reference in the title."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -105,6 +136,17 @@ def _plot(front, group, preset, path: Path) -> Path:
     x = [p.values[0] for p in front.points]
     y = [p.values[1] for p in front.points]
     ax.plot(x, y, "o-", color="tab:blue", label="front (verified designs)")
+    title = f"hypervolume {front.hypervolume:.4g}"
+    if compare is not None:
+        import numpy as np
+
+        from ggopt.optimizers.pareto import hypervolume_2d
+
+        label, other = compare[0], np.asarray(compare[1]).reshape(-1, 2)
+        other = other[np.all(other < np.asarray(front.reference), axis=1)]  # the points that count
+        other = other[np.argsort(other[:, 0])]
+        ax.plot(other[:, 0], other[:, 1], "x", color="tab:gray", label=label)
+        title = f"hypervolume {front.hypervolume:.4g} (NSGA-II {hypervolume_2d(other, front.reference):.4g})"
     for p in front.points:
         if p.kind == "anchor":
             ax.plot(*p.values, "*", ms=14, color="tab:red")
@@ -122,7 +164,7 @@ def _plot(front, group, preset, path: Path) -> Path:
         ax.set_xscale("log")  # one end of the front can be nearly undamped: thousands of orbits
     ax.set_xlabel(f1 + (" [orbits]" if f1.startswith("t_half") else ""))
     ax.set_ylabel(f2 + (" [abs(theta0)/e]" if f2 == "forced_pitch" else ""))
-    ax.set_title(f"{group}: hypervolume {front.hypervolume:.4g} vs reference "
+    ax.set_title(f"{group}: {title} vs reference "
                  f"({front.reference[0]:.3g}, {front.reference[1]:.3g})", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)

@@ -3,27 +3,44 @@
 The paper's design question is a trade-off it never drew: fast damping (small
 t_half, docs/model.md section 1) against small forced pitch (abs(theta0)/e,
 docs/model.md section 3), with the whole design stable. :func:`pareto_front`
-computes it as follows:
+computes it as follows (docs/pareto.md):
 
 1. The anchors: the minimum of each objective alone (``anchor_method``,
    default ``global``), each with the user's constraints and ``stable>=1``
    (every mode damped), then made lexicographic: each improved in the other
    objective with its own held (F2's optimum within 1e-3 of F2, F1's within
-   1e-6 of F1).
-2. Epsilon levels: ``points - 2`` values of the second objective evenly
-   between its values at the two anchors. From the first objective's anchor
-   towards the second's, each level solves ``min f1 s.t. f2 <= eps`` (plus
-   the user's constraints) with ``method`` (default ``global``, whose first
-   start is the neighbouring point's design: a warm start; a local method
-   such as ``epigraph`` is faster but, on three-axis, found only the first
-   of five levels feasible, 2.99 orbits where global finds 1.20).
-3. Augmentation (lexicographic): each point is then improved in f2 with f1
-   held, ``min f2 s.t. f1 <= f1* (1 + 1e-6)``, so a weakly dominated point
-   (one whose epsilon constraint is slack) moves to the front.
-4. Every point is evaluated afresh (:func:`ggopt.core.evaluate` and the
+   1e-6 of F1). The two anchors are two independent tasks.
+2. First round of epsilon levels: ``ceil((points - 2) / 2)`` values of the
+   second objective evenly between its values at the two anchors. Each
+   level solves ``min f1 s.t. f2 <= eps`` (plus the user's constraints) with
+   ``method`` (default ``global``: a seeded multi-start whose first start is
+   the given design, each basin polished by the epigraph form and the
+   minimax polish, exact at coalescing roots), started from the second
+   objective's anchor (which meets every level).
+3. Adaptive rounds of at most ``batch`` levels, until ``points - 2`` levels
+   are solved: the gaps of the front so far with the largest hypervolume
+   contribution (the rectangle between two neighbouring points, clipped at
+   the reference) are bisected at the middle of their second objective,
+   each warm-started from the gap's end that meets the new level. The
+   points go where the front is steep (on three-axis t_half rises from 6 to
+   1500 orbits as forced pitch falls from 1.51 to 1.28), where evenly
+   spaced levels left one wide step.
+4. Augmentation (lexicographic): each level's design is then improved in f2
+   with f1 held, ``min f2 s.t. f1 <= f1* (1 + 1e-6)``, so a weakly dominated
+   point (one whose epsilon constraint is slack) moves to the front.
+5. Every point is evaluated afresh (:func:`ggopt.core.evaluate` and the
    objective registry, no optimizer state); infeasible and dominated points
    are dropped, and the hypervolume of the rest is computed exactly (2-D)
    against a reference point, stated in the result.
+
+Every anchor and level is a task, a top-level pure function
+(:func:`solve_anchor`, :func:`solve_level`) of the problem's data, the
+level, the start design and the seed, run through
+:mod:`ggopt.optimizers.executor` (in this process or on Dask). Which levels
+a round holds depends only on earlier rounds' results, never on the number
+of workers or on the order in which tasks finish, so a run gives the same
+front wherever its tasks ran, and a journal of finished tasks
+(``checkpoint``) lets an interrupted run resume to the same front.
 
 Both objectives are minimized (a registry objective with ``sense == "max"``
 is not accepted here).
@@ -40,9 +57,11 @@ from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 
 from .base import minimize
+from .executor import TaskJournal, get_executor, task_key
 from .problem import Constraint, OptimizeError, Problem
 
-__all__ = ["ParetoPoint", "ParetoFront", "pareto_front", "hypervolume_2d", "nondominated", "best_at"]
+__all__ = ["ParetoPoint", "ParetoFront", "pareto_front", "hypervolume_2d", "nondominated", "best_at", "solve_anchor",
+           "solve_level"]
 
 
 @dataclass(frozen=True)
@@ -92,7 +111,11 @@ class ParetoFront:
         The free keys.
     levels : list of dict
         Per epsilon level: ``epsilon``, ``feasible`` (did the level's solve find a feasible
-        design), ``evaluations``. An infeasible level adds no point.
+        design), ``evaluations``, ``round`` (0: the evenly spaced levels, then the adaptive
+        rounds). An infeasible level adds no point.
+    journal : TaskJournal or None
+        The journal of the run's finished tasks (with ``checkpoint``); clear it once the
+        outputs are written. Not part of :meth:`document`.
     """
 
     group: str
@@ -104,6 +127,7 @@ class ParetoFront:
     dropped: int = 0
     free: tuple = field(default_factory=tuple)
     levels: list = field(default_factory=list)
+    journal: object = field(default=None, repr=False, compare=False)
 
     def rows(self) -> list[dict]:
         """One flat dict per point: the objectives, t_half, kind, epsilon and every design key."""
@@ -171,6 +195,10 @@ def hypervolume_2d(F: np.ndarray, reference: Sequence[float]) -> float:
 #: Every mode damped (the registry's ``stable`` objective, docs/model.md section 1).
 STABLE = Constraint("stable", ">=", 1.0)
 
+#: Relative slack of the lexicographic steps: F1 held within 1e-6 (the augmentation, F1's anchor),
+#: F2 within 1e-3 at F2's anchor.
+HOLD_F1, HOLD_F2 = 1e-6, 1e-3
+
 
 def _values(group: str, design: dict, names) -> tuple[float, float, float]:
     ev = evaluate(group, design)
@@ -185,10 +213,182 @@ def _paper_only(group: str, preset) -> None:
     resolve_design(group, preset)  # descriptions=False: refused with one line, as before
 
 
+def _as_constraint(c) -> tuple:
+    """A constraint (text ``NAME<=VALUE``, a Constraint or a (name, op, limit) triple) as a plain triple."""
+    if isinstance(c, str):
+        from .text import parse_constraint
+
+        c = parse_constraint(c, "constraint")
+    if isinstance(c, Constraint):
+        return (c.name, c.op, float(c.limit))
+    return tuple(c)
+
+
+def _as_bounds(bounds):
+    """Bounds (a mapping, (key, (lo, hi)) pairs, or text ``KEY=LO:HI``) as sorted (key, (lo, hi)) pairs."""
+    if bounds is None:
+        return None
+    if isinstance(bounds, dict):
+        bounds = list(bounds.items())
+    out = []
+    for b in bounds:
+        if isinstance(b, str):
+            from .text import parse_bounds
+
+            key, lo, hi = parse_bounds(b, "bounds")
+            b = (key, (lo, hi))
+        out.append(b)
+    return out
+
+
+def _spec(group, names, start, preset, sets, constraints, free, bounds) -> dict:
+    """The problem's data as plain values (picklable, JSON-able, the same on every worker), checked once."""
+    spec = {"group": group, "names": list(names), "start": start, "preset": preset,
+            "sets": [(str(k), float(v)) for k, v in (sets.items() if isinstance(sets, dict) else sets)],
+            "constraints": [_as_constraint(c) for c in constraints],
+            "free": None if free is None else list(free), "bounds": _as_bounds(bounds)}
+    p = _problem(spec, names[0], [])  # every error (a key, a bound, a constraint) here, as one line
+    spec["constraints"] = [(c.name, c.op, float(c.limit)) for c in p.constraints]
+    spec["free_keys"] = list(p.free)
+    return spec
+
+
+def _problem(spec: dict, objective: str, extra, design=None) -> Problem:
+    """The problem of ``objective`` under the user's constraints plus ``extra``, started at ``design``."""
+    sets = list(spec["sets"])
+    if design is not None:
+        sets += [(k, float(design[k])) for k in spec.get("free_keys", ())]
+    cons = [Constraint(*c) for c in spec["constraints"]] + list(extra)
+    return Problem(spec["group"], start=spec["start"], preset=spec["preset"], sets=sets, objective=objective,
+                   constraints=cons, free=spec["free"], bounds=spec["bounds"])
+
+
+def _solve(problem: Problem, method: str, seed: int, budget: int):
+    """One run of ``method``; an interrupted run raises KeyboardInterrupt (a partial result is never kept)."""
+    r = minimize(problem, method, seed=seed, max_evals=int(budget))
+    if r.status == 4:
+        raise KeyboardInterrupt
+    return r
+
+
+def _lexicographic(spec, which: int, design: dict, method: str, seed: int, budget: int) -> tuple[dict, int]:
+    """Objective ``1 - which`` improved with objective ``which`` held; returns the better design and the cost."""
+    names = spec["names"]
+    held = _values(spec["group"], design, names)[which]
+    if which == 0:  # F1 held within 1e-6, F2 improved (COBYLA, a fifth of the budget)
+        cons, goal, meth, n = [STABLE, Constraint(names[0], "<=", held * (1 + HOLD_F1))], names[1], \
+            "nlopt:LN_COBYLA", max(20, budget // 5)
+    else:  # F2 held within 1e-3, F1 improved
+        cons, goal, meth, n = [STABLE, Constraint(names[1], "<=", held * (1 + HOLD_F2))], names[0], method, budget
+    r = _solve(_problem(spec, goal, cons, design), meth, seed, n)
+    other = 1 - which
+    if r.feasible and _values(spec["group"], r.design, names)[other] < _values(spec["group"], design, names)[other]:
+        return dict(r.design), int(r.nfev)
+    return dict(design), int(r.nfev)
+
+
+def solve_anchor(item: tuple) -> dict:
+    """One anchor of the front, a pure task: the minimum of one objective alone, made lexicographic.
+
+    Parameters
+    ----------
+    item : tuple
+        ``(spec, which, seed, budgets)``: the problem's data (``_spec``), 0 for the first objective's
+        anchor or 1 for the second's, the seed, and ``(anchor_method, anchor_evals, method,
+        evals_per_point)``.
+
+    Returns
+    -------
+    dict
+        ``design`` (every key) and ``nfev`` (evaluations of both runs).
+    """
+    spec, which, seed, (anchor_method, anchor_evals, method, evals) = item
+    r = _solve(_problem(spec, spec["names"][which], [STABLE]), anchor_method, seed, anchor_evals)
+    design, n = _lexicographic(spec, which, r.design, method, seed, evals)
+    return {"design": design, "nfev": int(r.nfev) + n}
+
+
+def solve_level(item: tuple) -> dict:
+    """One epsilon level, a pure task: ``min f1 s.t. f2 <= level`` from ``start``, then augmented.
+
+    Parameters
+    ----------
+    item : tuple
+        ``(spec, level, start, seed, method, evals)``: the problem's data, the level of the
+        second objective, the start design (a neighbouring point's), the seed, the method and
+        the level's budget (the augmentation gets a fifth of it).
+
+    Returns
+    -------
+    dict
+        ``epsilon``, ``feasible``, ``design`` (None when infeasible) and ``nfev``.
+    """
+    spec, level, start, seed, method, evals = item
+    names = spec["names"]
+    r = _solve(_problem(spec, names[0], [Constraint(names[1], "<=", float(level))], start), method, seed, evals)
+    out = {"epsilon": float(level), "feasible": bool(r.feasible), "design": None, "nfev": int(r.nfev)}
+    if r.feasible:
+        out["design"], n = _lexicographic(spec, 0, r.design, method, seed, evals)
+        out["nfev"] += n
+    return out
+
+
+def _run(executor, journal, fn, items: list, name: str) -> list:
+    """``[fn(item) for item in items]`` on ``executor``, through ``journal`` when there is one."""
+    if journal is None:
+        return list(executor.map(fn, items, name=name))
+    keys = [task_key(name, journal.digest, item) for item in items]
+    return journal.run(executor, fn, items, keys, name=name)
+
+
+def _current(group, names, designs: list, reference) -> list[tuple]:
+    """The verified, non-dominated ``(f1, f2, design)`` of ``designs``, by f1 (the gaps' ends)."""
+    pts = []
+    for d in designs:
+        v1, v2, th = _values(group, d, names)
+        if np.isfinite(v1) and np.isfinite(v2) and np.isfinite(th):
+            pts.append((v1, v2, d))
+    if not pts:
+        return []
+    keep = nondominated(np.array([p[:2] for p in pts]))
+    return sorted([p for p, k in zip(pts, keep) if k], key=lambda p: p[0])
+
+
+def _gaps(front: list, reference, tried: list, k: int) -> list[tuple[float, dict]]:
+    """``k`` new levels for the gaps of the front, as (level, warm start: the gap's end meeting it).
+
+    Each gap (neighbours a, b) has the area ``A`` of the rectangle between them, clipped at the
+    reference: what a new point in it can add at most. The levels go one at a time to the gap
+    of largest ``A / (m + 1)`` (m: levels it already got this round; m levels split it into m + 1
+    even steps of f2, each leaving about ``A / (m + 1)``). A gap whose middle was tried is closed
+    (the level gave no new point); a level that was tried is not given again.
+    """
+    r1, r2 = reference
+
+    def was_tried(level):
+        return any(abs(level - t) <= 1e-9 * max(1.0, abs(t)) for t in tried)
+
+    gaps = []
+    for (a1, a2, _), (b1, b2, db) in zip(front[:-1], front[1:]):
+        area = max(0.0, min(b1, r1) - a1) * max(0.0, min(a2, r2) - b2)
+        if area > 0 and not was_tried(0.5 * (a2 + b2)):
+            gaps.append([area, a2, b2, db, 0])
+    for _ in range(int(k)):
+        if not gaps:
+            break
+        max(gaps, key=lambda g: g[0] / (g[4] + 1))[4] += 1  # first of equal ones: by f1
+    out = []
+    for area, a2, b2, db, m in gaps:
+        out += [(float(a2 - j * (a2 - b2) / (m + 1)), db) for j in range(1, m + 1)]
+    return [(lv, d) for lv, d in out if not was_tried(lv)]
+
+
 def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"), points: int = 9,
                  start: str = "A", preset: str | None = None, sets=(), constraints=(), free=None, bounds=None,
                  seed: int = 0, method: str = "global", evals_per_point: int = 4000,
-                 anchor_method: str = "global", anchor_evals: int = 20000, reference=None) -> ParetoFront:
+                 anchor_method: str = "global", anchor_evals: int = 20000, reference=None, batch: int = 4,
+                 scheduler: str | None = None, workers: int | None = None, checkpoint=None,
+                 resume: bool = False, on_task=None) -> ParetoFront:
     """The non-dominated front of two objectives by augmented epsilon-constraint (module docs).
 
     Parameters
@@ -198,11 +398,12 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     objectives : (str, str)
         Registry objectives, both minimized; the first is optimized under levels of the second.
     points : int
-        Points of the front before filtering (the two anchors included), >= 2.
+        Designs solved (the two anchors and ``points - 2`` levels), >= 2.
     start, preset, sets, constraints, free, bounds
-        As :class:`~ggopt.optimizers.problem.Problem`.
+        As :class:`~ggopt.optimizers.problem.Problem` (constraints and bounds may also be text,
+        ``NAME<=VALUE`` and ``KEY=LO:HI``).
     seed : int
-        Seed of the anchors' global search.
+        Seed of every task (anchors and levels).
     method : str
         Method of the epsilon levels (``global``; ``epigraph`` needs a max Re s first objective).
     evals_per_point : int
@@ -211,6 +412,17 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
         Method and budget of the two anchors.
     reference : (float, float), optional
         Hypervolume reference; default 1.1 x the worst value of each objective over the front.
+    batch : int
+        Levels per adaptive round (the round's tasks run at once; the front depends on it, not on
+        the workers).
+    scheduler, workers
+        Where the tasks run (:func:`ggopt.optimizers.executor.get_executor`; None: this process).
+    checkpoint : path, optional
+        A folder for the journal of finished tasks (:class:`~ggopt.optimizers.executor.TaskJournal`).
+    resume : bool
+        Continue the interrupted run journaled in ``checkpoint``.
+    on_task : callable, optional
+        Called as ``on_task(kind, result)`` for every finished task (``"anchor"`` or ``"level"``).
 
     Returns
     -------
@@ -218,54 +430,57 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     """
     _paper_only(group, preset)
     names = _front_objectives(group, objectives, points)
-    user = list(constraints)
-    base = dict(start=start, preset=preset, free=free, bounds=bounds)
-    nfev = 0
+    if isinstance(batch, bool) or int(batch) != batch or batch < 1:
+        raise OptimizeError(f"batch = {batch!r} is invalid; valid: an integer >= 1")
+    spec = _spec(group, names, start, preset, sets, constraints, free, bounds)
+    budgets = (anchor_method, int(anchor_evals), method, int(evals_per_point))
+    identity = {"kind": "pareto", "spec": spec, "points": int(points), "seed": int(seed), "budgets": budgets,
+                "batch": int(batch), "reference": None if reference is None else [float(x) for x in reference]}
+    journal = None if checkpoint is None else TaskJournal(checkpoint, identity, resume=resume)
+    with get_executor(scheduler, workers) as ex:
+        front = _front(spec, ex, journal, int(points), int(seed), budgets, reference, int(batch), on_task)
+    front.journal = journal
+    return front
 
-    def problem(objective, cons, design=None):
-        s = list(sets) + ([(k, float(design[k])) for k in Problem(group, sets=sets, **base).free]
-                          if design is not None else [])
-        return Problem(group, sets=s, objective=objective, constraints=cons, **base)
 
-    raw = []
-    a1 = minimize(problem(names[0], user + [STABLE]), anchor_method, seed=seed, max_evals=anchor_evals)
-    a2 = minimize(problem(names[1], user + [STABLE]), anchor_method, seed=seed, max_evals=anchor_evals)
-    nfev += a1.nfev + a2.nfev
-    # lexicographic anchors: F2's optimum improved in F1 with F2 held (within 1e-3), and F1's
-    # optimum improved in F2 with F1 held, so neither end of the front is weakly dominated
-    d1, d2 = a1.design, a2.design
-    f2_at_a2 = _values(group, d2, names)[1]
-    lex2 = minimize(problem(names[0], user + [STABLE, Constraint(names[1], "<=", f2_at_a2 * (1 + 1e-3))], d2),
-                    method, seed=seed, max_evals=int(evals_per_point))
-    nfev += lex2.nfev
-    if lex2.feasible and _values(group, lex2.design, names)[0] < _values(group, d2, names)[0]:
-        d2 = lex2.design
-    f1_at_a1 = _values(group, d1, names)[0]
-    lex1 = minimize(problem(names[1], user + [STABLE, Constraint(names[0], "<=", f1_at_a1 * (1 + 1e-6))], d1),
-                    "nlopt:LN_COBYLA", seed=seed, max_evals=max(20, int(evals_per_point) // 5))
-    nfev += lex1.nfev
-    if lex1.feasible and _values(group, lex1.design, names)[1] < _values(group, d1, names)[1]:
-        d1 = lex1.design
-    free_keys = problem(names[0], user).free
-    lo_v, hi_v = _values(group, d2, names)[1], _values(group, d1, names)[1]
-    raw.append((d1, None, "anchor"))
-    design = d1
-    levels = []
-    for eps in np.linspace(hi_v, lo_v, int(points))[1:-1]:
-        r = minimize(problem(names[0], user + [Constraint(names[1], "<=", float(eps))], design), method,
-                     seed=seed, max_evals=int(evals_per_point))
-        nfev += r.nfev
-        levels.append({"epsilon": float(eps), "feasible": bool(r.feasible), "evaluations": int(r.nfev)})
-        if r.feasible:
-            f1 = _values(group, r.design, names)[0]
-            aug = minimize(problem(names[1], user + [STABLE, Constraint(names[0], "<=", f1 * (1 + 1e-6))], r.design),
-                           "nlopt:LN_COBYLA", seed=seed, max_evals=max(20, int(evals_per_point) // 5))
-            nfev += aug.nfev
-            best = aug.design if aug.feasible else r.design
-            raw.append((best, float(eps), "epsilon"))
-            design = best
-    raw.append((d2, None, "anchor"))
-    return _assemble(group, names, raw, reference, nfev, free_keys, levels)
+def _front(spec, ex, journal, points, seed, budgets, reference, batch, on_task) -> ParetoFront:
+    """The rounds of tasks: the anchors, the evenly spaced levels, then the adaptive rounds."""
+    group, names = spec["group"], tuple(spec["names"])
+    note = on_task or (lambda kind, result: None)
+    anchors = _run(ex, journal, solve_anchor, [(spec, w, seed, budgets) for w in (0, 1)], "pareto-anchor")
+    for a in anchors:
+        note("anchor", a)
+    d1, d2 = anchors[0]["design"], anchors[1]["design"]
+    nfev = sum(a["nfev"] for a in anchors)
+    hi_v, lo_v = _values(group, d1, names)[1], _values(group, d2, names)[1]
+    ref = reference
+    if ref is None:  # the default reference is known once the anchors are: 1.1 x their worst
+        ends = np.array([_values(group, d, names)[:2] for d in (d1, d2)])
+        ref = tuple(float(1.1 * np.nanmax(np.where(np.isfinite(ends[:, j]), ends[:, j], np.nan)))
+                    if np.isfinite(ends[:, j]).any() else np.inf for j in range(2))
+    n_levels = points - 2
+    first = int(np.ceil(n_levels / 2))
+    todo = [(float(e), d2) for e in np.linspace(hi_v, lo_v, first + 2)[1:-1]] if first else []
+    levels: list = []
+    rnd = 0
+    while todo:
+        items = [(spec, lv, start, seed, budgets[2], budgets[3]) for lv, start in todo]
+        for res in _run(ex, journal, solve_level, items, "pareto-level"):
+            note("level", res)
+            levels.append(dict(res, round=rnd))
+            nfev += res["nfev"]
+        rnd += 1
+        left = n_levels - len(levels)
+        if left <= 0:
+            break
+        found = [d1, d2] + [lv["design"] for lv in levels if lv["design"] is not None]
+        todo = _gaps(_current(group, names, found, ref), ref, [lv["epsilon"] for lv in levels], min(batch, left))
+    raw = [(d1, None, "anchor")] + [(lv["design"], lv["epsilon"], "epsilon")
+                                    for lv in sorted(levels, key=lambda lv: -lv["epsilon"])
+                                    if lv["design"] is not None] + [(d2, None, "anchor")]
+    summary = [{"epsilon": lv["epsilon"], "feasible": lv["feasible"], "evaluations": lv["nfev"],
+                "round": lv["round"]} for lv in levels]
+    return _assemble(group, names, raw, reference, nfev, spec["free_keys"], summary)
 
 
 def _front_objectives(group: str, objectives, points) -> tuple[str, str]:
