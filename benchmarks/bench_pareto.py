@@ -96,6 +96,9 @@ def main(argv=None) -> None:
     inside = first[np.all(first < ref, axis=1)]
     print(f"NSGA-II (seed {seeds[0]}) inside the reference: "
           + ", ".join(f"({x:.4g}, {y:.4g})" for x, y in inside[np.argsort(inside[:, 0])]))
+    free = [g for g in inside if not np.any(np.all(F <= g, axis=1))]  # not weakly dominated by ggopt's front
+    print(f"of these, {len(free)} not dominated by ggopt's front"
+          + (f", t_half {min(g[0] for g in free):.4g} to {max(g[0] for g in free):.4g}" if free else ""))
     if a.png:
         from pathlib import Path
 
