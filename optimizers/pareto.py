@@ -333,12 +333,17 @@ def solve_level(item: tuple) -> dict:
     return out
 
 
-def _run(executor, journal, fn, items: list, name: str) -> list:
-    """``[fn(item) for item in items]`` on ``executor``, through ``journal`` when there is one."""
+def _run(executor, journal, fn, items: list, name: str, note) -> list:
+    """``[fn(item) for item in items]`` on ``executor``, through ``journal`` when there is one;
+    ``note(result)`` as each task finishes (streamed back as completed)."""
     if journal is None:
-        return list(executor.map(fn, items, name=name))
+        out: list = [None] * len(items)
+        for i, result in executor.map_unordered(fn, items, name=name):
+            out[i] = result
+            note(result)
+        return out
     keys = [task_key(name, journal.digest, item) for item in items]
-    return journal.run(executor, fn, items, keys, name=name)
+    return journal.run(executor, fn, items, keys, name=name, on_result=lambda i, result: note(result))
 
 
 def _current(group, names, designs: list, reference) -> list[tuple]:
@@ -422,7 +427,8 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     resume : bool
         Continue the interrupted run journaled in ``checkpoint``.
     on_task : callable, optional
-        Called as ``on_task(kind, result)`` for every finished task (``"anchor"`` or ``"level"``).
+        Called as ``on_task(kind, result)`` as each task finishes (``"anchor"`` or ``"level"``; a
+        resumed run calls it for the journaled tasks too), e.g. for progress.
 
     Returns
     -------
@@ -447,9 +453,8 @@ def _front(spec, ex, journal, points, seed, budgets, reference, batch, on_task) 
     """The rounds of tasks: the anchors, the evenly spaced levels, then the adaptive rounds."""
     group, names = spec["group"], tuple(spec["names"])
     note = on_task or (lambda kind, result: None)
-    anchors = _run(ex, journal, solve_anchor, [(spec, w, seed, budgets) for w in (0, 1)], "pareto-anchor")
-    for a in anchors:
-        note("anchor", a)
+    anchors = _run(ex, journal, solve_anchor, [(spec, w, seed, budgets) for w in (0, 1)], "pareto-anchor",
+                   lambda result: note("anchor", result))
     d1, d2 = anchors[0]["design"], anchors[1]["design"]
     nfev = sum(a["nfev"] for a in anchors)
     hi_v, lo_v = _values(group, d1, names)[1], _values(group, d2, names)[1]
@@ -465,8 +470,7 @@ def _front(spec, ex, journal, points, seed, budgets, reference, batch, on_task) 
     rnd = 0
     while todo:
         items = [(spec, lv, start, seed, budgets[2], budgets[3]) for lv, start in todo]
-        for res in _run(ex, journal, solve_level, items, "pareto-level"):
-            note("level", res)
+        for res in _run(ex, journal, solve_level, items, "pareto-level", lambda result: note("level", result)):
             levels.append(dict(res, round=rnd))
             nfev += res["nfev"]
         rnd += 1

@@ -22,7 +22,10 @@ def _same(a, b) -> None:
 
 @pytest.fixture(scope="module")
 def uninterrupted():
-    return pareto_front("longitudinal", **SMALL)
+    seen = []
+    front = pareto_front("longitudinal", **SMALL, on_task=lambda kind, result: seen.append(kind))
+    front.tasks_seen = seen
+    return front
 
 
 def test_gaps_get_levels_by_their_hypervolume_contribution():
@@ -45,6 +48,7 @@ def test_adaptive_rounds_fill_the_front(uninterrupted):
     f = uninterrupted
     # points - 2 = 3 levels: ceil(3/2) = 2 evenly spaced (round 0), then one adaptive round of batch 1
     assert [lv["round"] for lv in f.levels] == [0, 0, 1]
+    assert f.tasks_seen == ["anchor", "anchor", "level", "level", "level"]  # on_task: each task as it finished
     F = np.array([p.values for p in f.points])
     assert pareto.nondominated(F).all() and np.all(np.diff(F[:, 1]) < 0)  # invariant: a non-dominated trade-off
     for p in f.points:
