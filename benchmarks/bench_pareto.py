@@ -8,7 +8,7 @@ design evaluations as ggopt's front used; its designs must be stable (constraint
 max Re s + 1e-6 <= 0, docs/model.md section 1). Needs the ``bench`` extra
 (``pip install "ggopt[bench]"``). No timed assertion.
 
-Run: ``python benchmarks/bench_pareto.py [--group longitudinal|three-axis] [--points 9]
+Run: ``python benchmarks/bench_pareto.py [--group longitudinal|three-axis] [--points 41]
 [--seed 0] [--anchor-evals N] [--evals-per-point N] [--batch 4] [--nsga-seeds 0,1,2] [--png FILE]``.
 """
 
@@ -53,10 +53,10 @@ def _args(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--group", default="longitudinal")
     ap.add_argument("--start", default=None)
-    ap.add_argument("--points", type=int, default=9)
+    ap.add_argument("--points", type=int, default=41)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--anchor-evals", type=int, default=20000)
-    ap.add_argument("--evals-per-point", type=int, default=4000)
+    ap.add_argument("--anchor-evals", type=int, default=10000)
+    ap.add_argument("--evals-per-point", type=int, default=1000)
     ap.add_argument("--batch", type=int, default=4, help="levels per adaptive round")
     ap.add_argument("--nsga-seeds", default=None, help="NSGA-II seeds, comma-separated (default: --seed)")
     ap.add_argument("--png", help="also draw ggopt's front beside NSGA-II's (first seed) to this PNG")

@@ -388,10 +388,10 @@ def _gaps(front: list, reference, tried: list, k: int) -> list[tuple[float, dict
     return [(lv, d) for lv, d in out if not was_tried(lv)]
 
 
-def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"), points: int = 9,
+def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"), points: int = 41,
                  start: str = "A", preset: str | None = None, sets=(), constraints=(), free=None, bounds=None,
-                 seed: int = 0, method: str = "global", evals_per_point: int = 4000,
-                 anchor_method: str = "global", anchor_evals: int = 20000, reference=None, batch: int = 4,
+                 seed: int = 0, method: str = "global", evals_per_point: int = 1000,
+                 anchor_method: str = "global", anchor_evals: int = 10000, reference=None, batch: int = 4,
                  scheduler: str | None = None, workers: int | None = None, checkpoint=None,
                  resume: bool = False, on_task=None) -> ParetoFront:
     """The non-dominated front of two objectives by augmented epsilon-constraint (module docs).

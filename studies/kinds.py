@@ -303,7 +303,7 @@ def _pareto_prepare(study: "Study"):
           "constraints": _strings(t.get("constraint"), "constraint"),
           "free": _strings(t.get("free"), "free", ",") or None, "bounds": _strings(t.get("bounds"), "bounds") or None,
           "seed": seed}
-    for key, default in (("points", 9), ("evals_per_point", 4000), ("anchor_evals", 20000)):
+    for key, default in (("points", 41), ("evals_per_point", 1000), ("anchor_evals", 10000)):
         kw[key] = _count(t, key, 2) or default
     return kw, (None if at is None else float(at))
 
