@@ -86,11 +86,21 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
     assert not (tmp_path / ".tasks").exists()
 
 
-def test_a_resume_with_other_arguments_is_refused(tmp_path):
+def test_a_resume_with_other_arguments_is_refused(tmp_path, monkeypatch):
     from ggopt.optimizers.executor import SchedulerError
 
     with pytest.raises(SchedulerError, match="resume"):
         pareto_front("longitudinal", **SMALL, checkpoint=tmp_path, resume=True)  # nothing to resume
+
+    def interrupted(item):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pareto, "solve_anchor", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        pareto_front("longitudinal", **SMALL, checkpoint=tmp_path)  # a journal of this run, no task finished
+    other = dict(SMALL, seed=SMALL["seed"] + 1)
+    with pytest.raises(SchedulerError, match="different run"):  # another seed is another front
+        pareto_front("longitudinal", **other, checkpoint=tmp_path, resume=True)
 
 
 def test_a_local_cluster_gives_the_same_front(uninterrupted):
