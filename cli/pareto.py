@@ -115,11 +115,30 @@ def _solve(group, names, start, preset, sets, constraints, free, bounds, points,
     for text in bounds:
         key, lo, hi = parse_bounds(text, "--bounds")
         bnds[key] = (lo, hi)
+    from .progress import Ticker
+
+    ticker, done = Ticker("pareto"), {"anchor": 0, "level": 0}
+
+    def on_task(kind, result):  # progress on a terminal only (docs/interface.md, "Progress")
+        done[kind] = done.get(kind, 0) + 1
+        ticker.update(f"{done['anchor']} of 2 anchors, {done['level']} of about {points} levels solved")
+
+    try:
+        return _front(group, names, start, preset, sets, constraints, free, bnds, points, seed, evals_per_point,
+                      anchor_evals, out, resume, scheduler, workers, on_task)
+    finally:
+        ticker.close()
+
+
+def _front(group, names, start, preset, sets, constraints, free, bnds, points, seed, evals_per_point,
+           anchor_evals, out, resume, scheduler, workers, on_task):
+    from ggopt.optimizers.text import parse_constraint, parse_free
+
     return pareto_front(group, objectives=names, points=points, start=start, preset=preset, sets=sets,
                         constraints=[parse_constraint(c, "--constraint") for c in constraints],
                         free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
                         seed=seed, evals_per_point=evals_per_point, anchor_evals=anchor_evals,
-                        scheduler=scheduler, workers=workers, checkpoint=out, resume=resume)
+                        scheduler=scheduler, workers=workers, checkpoint=out, resume=resume, on_task=on_task)
 
 
 def _plot(front, group, preset, path: Path, compare=None) -> Path:
