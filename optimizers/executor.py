@@ -32,6 +32,9 @@ from ggopt.core.errors import GGoptError
 __all__ = ["SchedulerError", "Executor", "InProcess", "DaskExecutor", "get_executor", "ordered",
            "TaskJournal", "task_key"]
 
+#: Seconds ``Client`` waits for a scheduler address to answer before a SchedulerError.
+CONNECT_TIMEOUT = 10.0
+
 _PROTOCOLS = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
 
 
@@ -105,14 +108,18 @@ class DaskExecutor(Executor):
         ``"local"`` or a scheduler address.
     workers : int, optional
         Worker processes of a ``"local"`` cluster (default: the number of cores).
+    timeout : float, optional
+        Seconds to wait for an address to answer (default :data:`CONNECT_TIMEOUT`).
     """
 
-    def __init__(self, scheduler: str, workers: int | None = None):
+    def __init__(self, scheduler: str, workers: int | None = None, timeout: float | None = None):
         try:
             from distributed import Client, LocalCluster
         except ImportError as exc:  # the optional extra
             raise SchedulerError(f"scheduler '{scheduler}' needs Dask: pip install \"ggopt[dask]\" ({exc})") from None
         self._cluster = None
+        if workers is not None and (isinstance(workers, bool) or not hasattr(workers, "__index__") or workers < 1):
+            raise SchedulerError(f"workers {workers!r}: valid: an integer >= 1")
         try:
             if scheduler == "local":
                 n = int(workers or os.cpu_count() or 1)
@@ -120,13 +127,14 @@ class DaskExecutor(Executor):
                                              dashboard_address=None, silence_logs=40)
                 self._client = Client(self._cluster)
             else:
-                self._client = Client(scheduler, timeout=10)
-        except (OSError, TimeoutError) as exc:
+                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
+        except (OSError, TimeoutError, ValueError) as exc:  # nothing listening, a malformed host or port
             self.close()
-            raise SchedulerError(f"scheduler '{scheduler}': cannot connect ({exc})") from None
+            why = " ".join(str(exc).split()) or type(exc).__name__  # one line
+            raise SchedulerError(f"scheduler '{scheduler}': cannot connect ({why}); valid: 'local' or the "
+                                 "address of a running Dask scheduler, tcp://HOST:PORT") from None
         self.address = self._client.scheduler.address
-        info = self._client.scheduler_info()
-        self.workers = max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
+        self.workers = max(1, sum(int(n) for n in self._client.nthreads().values()))
 
     @property
     def client(self):
@@ -134,34 +142,61 @@ class DaskExecutor(Executor):
         return self._client
 
     def map_unordered(self, fn, items, *, name: str = "task", window: int | None = None):
+        return self._stream(fn, items, name, window, in_order=False)
+
+    def map(self, fn, items, *, name: str = "task", window: int | None = None):
+        return self._stream(fn, items, name, window, in_order=True)
+
+    def _stream(self, fn, items, name: str, window: int | None, in_order: bool):
+        """Submit at most ``window`` items ahead of the last one handed out; yield as they finish.
+
+        In order (``map``), the window also bounds the reorder buffer: item i is
+        submitted only once item i - window has been yielded, so a slow task
+        (or one resubmitted after a lost worker) stalls submission instead of
+        letting finished results pile up. Identical items (the same key) are
+        computed once while in flight.
+        """
         from dask.base import tokenize
         from distributed import as_completed
 
-        window = int(window or 2 * self.workers)
+        window = max(1, int(window or 2 * self.workers))
         it = iter(enumerate(items))
-        index: dict = {}
+        flying: dict = {}  # key -> (future, [indices])
+        done: dict[int, Any] = {}  # in order: finished results not yet yielded
+        queue = as_completed()
+        state = {"submitted": 0, "emitted": 0, "exhausted": False}
 
-        def submit():
-            try:
-                i, item = next(it)
-            except StopIteration:
-                return None
-            fut = self._client.submit(fn, item, key=f"{name}-{tokenize(fn, item)}", pure=True)
-            index[fut.key] = index.get(fut.key, []) + [i]
-            return fut
+        def fill():
+            while not state["exhausted"] and state["submitted"] - state["emitted"] < window:
+                nxt = next(it, None)
+                if nxt is None:
+                    state["exhausted"] = True
+                    return
+                i, item = nxt
+                key = f"{name}-{tokenize(fn, item)}"
+                if key in flying:
+                    flying[key][1].append(i)
+                else:
+                    fut = self._client.submit(fn, item, key=key, pure=True)
+                    flying[key] = (fut, [i])
+                    queue.add(fut)
+                state["submitted"] += 1
 
-        first = [f for f in (submit() for _ in range(window)) if f is not None]
-        if not first:
-            return
-        queue = as_completed(first)
+        fill()
         for fut in queue:
-            result = fut.result()
-            for i in index.pop(fut.key, []):
-                yield i, result
+            result = fut.result()  # a task's exception is raised here
+            _, indices = flying.pop(fut.key)
             del fut
-            nxt = submit()
-            if nxt is not None:
-                queue.add(nxt)
+            for i in indices:
+                if in_order:
+                    done[i] = result
+                else:
+                    state["emitted"] += 1
+                    yield i, result
+            while in_order and state["emitted"] in done:
+                state["emitted"] += 1
+                yield done.pop(state["emitted"] - 1)
+            fill()
 
     def close(self) -> None:
         client, cluster = getattr(self, "_client", None), self._cluster
