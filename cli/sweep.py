@@ -17,7 +17,7 @@ from ggopt.studies import DesignList, Grid, LatinHypercube, SweepSpec, load_stud
 
 from .completion import complete_key_value, complete_objective, complete_study
 from .errors import UsageError
-from .options import design_options, out_option, seed_option, yes_option
+from .options import design_options, out_option, scheduler_option, seed_option, yes_option
 from .output import csv_text, format_option
 from .progress import human_bytes, human_seconds
 from .units import echo_conversions
@@ -132,11 +132,12 @@ def _check_size(spec: SweepSpec, fmt: str, yes: bool, quiet: bool) -> dict | Non
               help="Continue an interrupted sweep into OUT after verifying its state (version, spec, checksums).")
 @click.option("--chunk-size", type=click.IntRange(min=1), metavar="N",
               help="Designs evaluated and written per chunk (default 16384; on resume, the first run's).")
+@scheduler_option
 @yes_option
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar, no size estimate and no summary.")
 @format_option()
 def sweep(group, preset, start, sets, grids, list_file, n_random, seed, bounds, study, objectives, out,
-          output_alias, resume, chunk_size, yes, quiet, fmt):
+          output_alias, resume, chunk_size, scheduler, workers, yes, quiet, fmt):
     """Evaluate many designs and write one row per design to CSV or Parquet.
 
     Each row holds every design key, then the objectives: floats as floats
@@ -148,9 +149,13 @@ def sweep(group, preset, start, sets, grids, list_file, n_random, seed, bounds, 
     Without --resume, an interrupted sweep's state beside OUT is an error:
     resume it, or delete OUT.sweep-state and OUT.sweep-part to start over.
     Above 1,000,000 designs (or about 1 GB or 10 min) the size is printed
-    and --yes is required.
+    and --yes is required. With --scheduler the chunks are tasks on a Dask
+    cluster and the file is byte-identical to the in-process run.
     """
     out = _output(out, output_alias)
+    if workers is not None and (scheduler or "").strip() != "local":
+        raise UsageError(f"--workers {workers} belongs with --scheduler local; valid: --scheduler local --workers N, "
+                         "or no --workers (a running cluster has its own workers)")
     spec, ignored, drawn = _spec(group, preset, start, sets, grids, list_file, n_random, seed, bounds, study,
                                  objectives)
     if not quiet:
@@ -172,7 +177,7 @@ def sweep(group, preset, start, sets, grids, list_file, n_random, seed, bounds, 
         from ggopt.studies.store import output_format
 
         _check_size(spec, output_format(path), yes, quiet)
-        result = _run(spec, path, resume, chunk_size, quiet, to_stdout)
+        result = _run(spec, path, resume, chunk_size, quiet, to_stdout, (scheduler, workers))
         if to_stdout:
             with open(path, "rb") as fh:
                 shutil.copyfileobj(fh, sys.stdout.buffer if hasattr(sys.stdout, "buffer") else sys.stdout)
@@ -237,7 +242,7 @@ def _spec(group, preset, start, sets, grids, list_file, n_random, seed, bounds, 
     return SweepSpec(group, sampling, preset, start, tuple(sets), tuple(objectives) or None), ignored, drawn
 
 
-def _run(spec, path: Path, resume: bool, chunk_size, quiet: bool, to_stdout: bool):
+def _run(spec, path: Path, resume: bool, chunk_size, quiet: bool, to_stdout: bool, where=(None, None)):
     """run_sweep with a progress bar on a terminal; an interrupt says what is kept."""
     bar = _Progress() if (not quiet and sys.stderr.isatty()) else None
     done = [0, spec.n_designs]
@@ -248,7 +253,8 @@ def _run(spec, path: Path, resume: bool, chunk_size, quiet: bool, to_stdout: boo
             bar(rows, total)
 
     try:
-        return run_sweep(spec, path, resume=resume, chunk_size=chunk_size, progress=progress)
+        return run_sweep(spec, path, resume=resume, chunk_size=chunk_size, progress=progress, scheduler=where[0],
+                         workers=where[1])
     except KeyboardInterrupt as exc:
         if bar is not None:
             bar.close()

@@ -71,6 +71,8 @@ def run_sweep(
     resume: bool = False,
     chunk_size: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
 ) -> SweepResult:
     """Evaluate every design of ``spec`` and write them to ``out_path``.
 
@@ -94,6 +96,14 @@ def run_sweep(
         groups depend on it).
     progress : callable(done, total), optional
         Called with the rows done so far, at the start and after each chunk.
+    scheduler : str, optional
+        Where the chunks are evaluated and encoded (docs/scale.md): None (the
+        default) in this process without Dask, ``"local"`` a Dask LocalCluster,
+        or the address of a running Dask scheduler (``tcp://HOST:8786``). Each
+        chunk is a task; this process writes and journals them in order, so
+        the output is byte-identical to the in-process run.
+    workers : int, optional
+        Worker processes of a ``"local"`` cluster (default: one per core).
 
     Returns
     -------
@@ -104,11 +114,23 @@ def run_sweep(
     SweepError
         A busy output, a bad path; :class:`SweepStateError` (a SweepError)
         for a refused resume or a corrupt state.
+    SchedulerError
+        A scheduler that cannot be used (checked before any file is touched).
     """
     t0 = time.perf_counter()
     out = Path(out_path)
     fmt = output_format(out)
     _check_output(out, chunk_size)
+    from ggopt.optimizers.executor import check_scheduler, get_executor  # lazily: ggopt.optimizers is not needed otherwise
+
+    check_scheduler(scheduler)
+    with get_executor(scheduler, workers) as executor:
+        return _run_sweep(spec, out, fmt, resume, chunk_size, progress, executor, t0)
+
+
+def _run_sweep(spec: SweepSpec, out: Path, fmt: str, resume: bool, chunk_size, progress, executor,
+               t0: float) -> SweepResult:
+    """:func:`run_sweep` once the output is checked and the executor is up."""
     part, state = state_paths(out)
     n = spec.n_designs
     header = {"ggopt_sweep_state": _STATE_FORMAT, "version": __version__, "libraries": _libraries(),
@@ -136,7 +158,7 @@ def run_sweep(
         resumed = sum(c["rows"] for c in chunks)
         if progress:
             progress(resumed, n)
-        _write_chunks(spec, fmt, fd, part, state, chunks, chunk_size, progress)
+        _write_chunks(spec, fmt, fd, part, state, chunks, chunk_size, progress, executor)
         _finish(spec, out, fmt, part, state, chunks)
         return SweepResult(out, fmt, n, len(chunks), chunk_size, resumed, time.perf_counter() - t0)
     except OSError as exc:  # disk full, permissions: the journaled prefix stays resumable
@@ -272,42 +294,108 @@ def _start_state(out: Path, state: Path, fd: int, header: dict) -> None:
 
 
 def _write_chunks(spec: SweepSpec, fmt: str, fd: int, part: Path, state: Path, chunks: list[dict],
-                  chunk_size: int, progress) -> None:
-    """Evaluate and append the chunks after those in ``chunks``, journaling each (``chunks`` grows)."""
+                  chunk_size: int, progress, executor) -> None:
+    """Evaluate and append the chunks after those in ``chunks``, journaling each (``chunks`` grows).
+
+    The chunks are tasks on ``executor``; they come back in order (its
+    reorder buffer holds at most its window) and are written one by one.
+    """
     n = spec.n_designs
     sfd = os.open(state, os.O_WRONLY | os.O_APPEND)
     try:
         pos = chunks[-1]["end"] if chunks else 0
         os.lseek(fd, pos, os.SEEK_SET)
         lo = sum(c["rows"] for c in chunks)
-        while lo < n:
-            hi = min(n, lo + chunk_size)
-            try:
-                cols = evaluate_designs(spec.group, spec.design_columns(lo, hi), spec.objective_names,
-                                        row_offset=lo, spacecraft=spec.base.spacecraft)
-            except GGoptError as exc:
-                # Deterministic: a rerun fails the same way, and a fixed spec cannot resume
-                # this state, so keeping it would only block the next run.
-                os.close(sfd)
-                sfd = -1
-                state.unlink(missing_ok=True)
-                part.unlink(missing_ok=True)
-                raise type(exc)(f"{exc} (no output written)") from None
-            blob = _chunk_bytes(fmt, cols, first=(lo == 0))
-            view = memoryview(blob)
-            while view:
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
-            rec = {"chunk": len(chunks), "lo": lo, "rows": hi - lo, "start": pos, "end": pos + len(blob),
-                   "sha256": hashlib.sha256(blob).hexdigest()}
-            _append_line(sfd, rec)
-            chunks.append(rec)
-            pos, lo = rec["end"], hi
-            if progress:
-                progress(lo, n)
+        try:
+            for blob in executor.map(evaluate_chunk, chunk_jobs(spec, fmt, lo, chunk_size), name="sweep-chunk"):
+                view = memoryview(blob)
+                while view:
+                    view = view[os.write(fd, view):]
+                os.fsync(fd)
+                hi = min(n, lo + chunk_size)
+                rec = {"chunk": len(chunks), "lo": lo, "rows": hi - lo, "start": pos, "end": pos + len(blob),
+                       "sha256": hashlib.sha256(blob).hexdigest()}
+                _append_line(sfd, rec)
+                chunks.append(rec)
+                pos, lo = rec["end"], hi
+                if progress:
+                    progress(lo, n)
+        except GGoptError as exc:
+            # Deterministic: a rerun fails the same way, and a fixed spec cannot resume
+            # this state, so keeping it would only block the next run.
+            os.close(sfd)
+            sfd = -1
+            state.unlink(missing_ok=True)
+            part.unlink(missing_ok=True)
+            raise type(exc)(f"{exc} (no output written)") from None
     finally:
         if sfd >= 0:
             os.close(sfd)
+
+
+@dataclass(frozen=True)
+class ChunkJob:
+    """One chunk of a sweep as a task: everything :func:`evaluate_chunk` needs, picklable.
+
+    Attributes
+    ----------
+    spec : SweepSpec or None
+        The sweep, for samplings computed by row index (a grid, a hypercube):
+        the worker makes the chunk's designs itself.
+    columns : dict or None
+        The chunk's design columns, for a design list (sent instead of the whole list).
+    group, objectives, spacecraft
+        As for :func:`evaluate_designs`.
+    fmt : str
+        ``"csv"`` or ``"parquet"``.
+    lo, hi : int
+        The chunk's rows, ``lo <= i < hi``.
+    """
+
+    group: str
+    objectives: tuple
+    spacecraft: object
+    fmt: str
+    lo: int
+    hi: int
+    spec: SweepSpec | None = None
+    columns: dict | None = None
+
+
+def chunk_jobs(spec: SweepSpec, fmt: str, lo: int, chunk_size: int):
+    """The :class:`ChunkJob` of every chunk from row ``lo`` on, lazily (a huge grid is never listed).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    fmt : str
+        ``"csv"`` or ``"parquet"``.
+    lo : int
+        The first row (a chunk boundary).
+    chunk_size : int
+        Rows per chunk.
+    """
+    n = spec.n_designs
+    by_index = spec.sampling.kind != "list"
+    for a in range(lo, n, chunk_size):
+        b = min(n, a + chunk_size)
+        yield ChunkJob(spec.group, spec.objective_names, spec.base.spacecraft, fmt, a, b,
+                       spec if by_index else None, None if by_index else spec.design_columns(a, b))
+
+
+def evaluate_chunk(job: ChunkJob) -> bytes:
+    """One chunk's bytes in the part file: its designs evaluated and encoded (a pure task).
+
+    The same job gives the same bytes in this process or on any worker, which
+    is what makes a sweep on a cluster byte-identical to the in-process run.
+
+    Parameters
+    ----------
+    job : ChunkJob
+    """
+    cols = job.columns if job.spec is None else job.spec.design_columns(job.lo, job.hi)
+    values = evaluate_designs(job.group, cols, job.objectives, row_offset=job.lo, spacecraft=job.spacecraft)
+    return _chunk_bytes(job.fmt, values, first=(job.lo == 0))
 
 
 def _finish(spec: SweepSpec, out: Path, fmt: str, part: Path, state: Path, chunks: list[dict]) -> None:
