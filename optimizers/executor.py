@@ -124,11 +124,11 @@ class DaskExecutor(Executor):
             if scheduler == "local":
                 n = int(workers or os.cpu_count() or 1)
                 self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=40)
+                                             dashboard_address=":0", silence_logs=40)
                 self._client = Client(self._cluster)
             else:
                 self._client = Client(scheduler, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
-        except (OSError, TimeoutError, ValueError) as exc:  # nothing listening, a malformed host or port
+        except Exception as exc:  # nothing listening, a malformed host or port, a loop that did not start
             self.close()
             why = " ".join(str(exc).split()) or type(exc).__name__  # one line
             raise SchedulerError(f"scheduler '{scheduler}': cannot connect ({why}); valid: 'local' or the "
