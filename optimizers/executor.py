@@ -184,7 +184,7 @@ class DaskExecutor(Executor):
 
         fill()
         for fut in queue:
-            result = fut.result()  # a task's exception is raised here
+            result = self._result(fut)  # a task's exception is raised here
             _, indices = flying.pop(fut.key)
             del fut
             for i in indices:
@@ -197,6 +197,17 @@ class DaskExecutor(Executor):
                 state["emitted"] += 1
                 yield done.pop(state["emitted"] - 1)
             fill()
+
+    def _result(self, fut):
+        """``fut.result()``; a task given up after killing its workers is a SchedulerError."""
+        from distributed import KilledWorker
+
+        try:
+            return fut.result()
+        except KilledWorker as exc:
+            why = " ".join(str(exc).split())[:300]
+            raise SchedulerError(f"scheduler '{self.address}': a task was lost with its worker too many times "
+                                 f"({why})") from None
 
     def close(self) -> None:
         client, cluster = getattr(self, "_client", None), self._cluster

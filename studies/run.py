@@ -300,6 +300,7 @@ def _write_chunks(spec: SweepSpec, fmt: str, fd: int, part: Path, state: Path, c
     The chunks are tasks on ``executor``; they come back in order (its
     reorder buffer holds at most its window) and are written one by one.
     """
+    from ggopt.optimizers.executor import SchedulerError
     n = spec.n_designs
     sfd = os.open(state, os.O_WRONLY | os.O_APPEND)
     try:
@@ -320,6 +321,9 @@ def _write_chunks(spec: SweepSpec, fmt: str, fd: int, part: Path, state: Path, c
                 pos, lo = rec["end"], hi
                 if progress:
                     progress(lo, n)
+        except SchedulerError as exc:  # the cluster, not the spec: what is journaled stays resumable
+            raise SchedulerError(f"{exc}; {lo} of {n} designs are kept beside {part.name}, rerun with --resume "
+                                 "to continue") from None
         except GGoptError as exc:
             # Deterministic: a rerun fails the same way, and a fixed spec cannot resume
             # this state, so keeping it would only block the next run.

@@ -192,3 +192,28 @@ def test_an_in_process_sweep_never_imports_dask(tmp_path):
             "print('distributed' in sys.modules, 'dask' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "False False"
+
+
+def test_a_chunk_given_up_by_dask_keeps_the_state_for_resume(tmp_path, reference):
+    """With allowed-failures 0, one killed worker makes Dask give up its chunks (KilledWorker):
+    a one-line SchedulerError, the journaled chunks kept, and --resume gives the same bytes."""
+    import dask
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with get_executor("local", workers=2) as own:
+            client = own.client
+            pids = client.run(os.getpid)
+
+            def progress(done, total):
+                busy = [w for w, keys in client.processing().items() if keys and w in pids]
+                if done >= 32 and busy:
+                    os.kill(pids[busy[0]], 9)
+
+            out = tmp_path / "g.csv"
+            with pytest.raises(SchedulerError) as info:
+                run_sweep(grid_spec(), out, chunk_size=16, progress=progress, scheduler=own.address)
+    msg = str(info.value)
+    assert "too many times" in msg and msg.endswith("rerun with --resume to continue") and "\n" not in msg
+    assert all(p.exists() for p in state_paths(out))
+    res = run_sweep(grid_spec(), out, resume=True)
+    assert sha(out) == reference["csv"] and res.resumed_rows >= 32
