@@ -150,7 +150,9 @@ class DaskExecutor(Executor):
     def _stream(self, fn, items, name: str, window: int | None, in_order: bool):
         """Submit at most ``window`` items ahead of the last one handed out; yield as they finish.
 
-        In order (``map``), the window also bounds the reorder buffer: item i is
+        In order (``map``), a task's exception is raised when its item's turn
+        comes (the first failing item's, as in-process), and the window also
+        bounds the reorder buffer: item i is
         submitted only once item i - window has been yielded, so a slow task
         (or one resubmitted after a lost worker) stalls submission instead of
         letting finished results pile up. Identical items (the same key) are
@@ -184,7 +186,14 @@ class DaskExecutor(Executor):
 
         fill()
         for fut in queue:
-            result = self._result(fut)  # a task's exception is raised here
+            try:
+                result = self._result(fut)  # a task's exception is raised here
+            except SchedulerError:
+                raise
+            except Exception as exc:
+                if not in_order:
+                    raise
+                result = _Raised(exc)  # in order, raised at its item's turn: the same error as in-process
             _, indices = flying.pop(fut.key)
             del fut
             for i in indices:
@@ -195,7 +204,10 @@ class DaskExecutor(Executor):
                     yield i, result
             while in_order and state["emitted"] in done:
                 state["emitted"] += 1
-                yield done.pop(state["emitted"] - 1)
+                value = done.pop(state["emitted"] - 1)
+                if isinstance(value, _Raised):
+                    raise value.exc
+                yield value
             fill()
 
     def _result(self, fut):
@@ -216,6 +228,13 @@ class DaskExecutor(Executor):
         if cluster is not None:
             cluster.close()
         self._client = self._cluster = None
+
+
+class _Raised:
+    """A task's exception held in the reorder buffer until its item's turn."""
+
+    def __init__(self, exc: BaseException):
+        self.exc = exc
 
 
 def get_executor(scheduler: str | None = None, workers: int | None = None) -> Executor:

@@ -54,11 +54,21 @@ def _tasks() -> SimpleNamespace:
             raise ArithmeticError(f"task {x} failed")
         return x
 
-    return SimpleNamespace(square=square, late_first=late_first, nap=nap, fail_on_three=fail_on_three)
+    def fail_from_three(x):
+        """Items 3, 4, 5 fail; item 3 fails last (it sleeps)."""
+        if x == 3:
+            time.sleep(0.5)
+        if x >= 3:
+            raise ArithmeticError(f"task {x} failed")
+        return x
+
+    return SimpleNamespace(square=square, late_first=late_first, nap=nap, fail_on_three=fail_on_three,
+                           fail_from_three=fail_from_three)
 
 
 T = _tasks()
-square, late_first, nap, fail_on_three = T.square, T.late_first, T.nap, T.fail_on_three
+square, late_first, nap, fail_on_three, fail_from_three = (T.square, T.late_first, T.nap, T.fail_on_three,
+                                                            T.fail_from_three)
 
 
 class Counting:
@@ -135,6 +145,15 @@ def test_a_task_exception_reaches_the_caller(ex):
         list(ex.map(fail_on_three, range(6)))
     with pytest.raises(ArithmeticError, match="task 3 failed"):
         list(ex.map_unordered(fail_on_three, range(6), window=2))
+
+
+def test_map_raises_the_first_failing_items_exception(ex):
+    """In order, the error is the one the in-process loop meets first (item 3), not the first to finish."""
+    got = []
+    with pytest.raises(ArithmeticError, match="task 3 failed"):
+        for value in ex.map(fail_from_three, range(6), window=6):
+            got.append(value)
+    assert got == [0, 1, 2]
 
 
 @pytest.mark.parametrize("in_order", [True, False])

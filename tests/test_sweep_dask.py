@@ -32,6 +32,11 @@ def grid_spec():
     return SweepSpec("lateral", Grid.parse(["b_a=2:6:6", "bp_a=1:4:5", "gamma2=0.2:1.5:7"]))  # 210 designs
 
 
+def big_spec():
+    """Chunks of 2000 designs take long enough that a killed worker is caught computing one."""
+    return SweepSpec("lateral", Grid.parse(["b_a=2:6:20", "bp_a=1:4:20", "gamma2=0.2:1.5:40"]))  # 16000 designs
+
+
 def sha(path) -> str:
     return hashlib.sha256(open(path, "rb").read()).hexdigest()
 
@@ -120,19 +125,20 @@ def test_a_killed_worker_leaves_the_file_identical(tmp_path, reference):
                 killed.append(busy[0])
 
         out = tmp_path / "k.parquet"
-        run_sweep(grid_spec(), out, chunk_size=4, progress=progress, scheduler=own.address)
+        run_sweep(big_spec(), out, chunk_size=2000, progress=progress, scheduler=own.address)
     assert killed  # a worker holding tasks was killed
-    assert sha(out) == sha(_in_process(tmp_path, "parquet", 4))
+    assert sha(out) == sha(_in_process(tmp_path, "parquet", 2000))
 
 
 def _in_process(tmp_path, fmt, chunk):
     ref = tmp_path / f"ref{chunk}.{fmt}"
-    run_sweep(grid_spec(), ref, chunk_size=chunk)
+    run_sweep(big_spec(), ref, chunk_size=chunk)
     return ref
 
 
 def test_an_evaluation_error_on_a_worker_names_its_row_and_leaves_nothing(tmp_path, cluster):
-    # row 1 of linspace(1, 1e308, 3) is 5e307, beyond what the model evaluates in float64 (test_qa)
+    # row 1 of linspace(1, 1e308, 3) is 5e307, beyond what the model evaluates in float64 (test_qa);
+    # row 2 (1e308) fails too, maybe first on the cluster: the error is still row 1's, as in-process
     s = SweepSpec("lateral", Grid.parse(["b_a=1:1e308:3"]))
     with pytest.raises(Exception) as info:
         run_sweep(s, tmp_path / "e.csv", chunk_size=1, scheduler=cluster.address)
@@ -194,7 +200,7 @@ def test_an_in_process_sweep_never_imports_dask(tmp_path):
     assert r.stdout.strip() == "False False"
 
 
-def test_a_chunk_given_up_by_dask_keeps_the_state_for_resume(tmp_path, reference):
+def test_a_chunk_given_up_by_dask_keeps_the_state_for_resume(tmp_path):
     """With allowed-failures 0, one killed worker makes Dask give up its chunks (KilledWorker):
     a one-line SchedulerError, the journaled chunks kept, and --resume gives the same bytes."""
     import dask
@@ -204,16 +210,19 @@ def test_a_chunk_given_up_by_dask_keeps_the_state_for_resume(tmp_path, reference
             client = own.client
             pids = client.run(os.getpid)
 
+            killed = []
+
             def progress(done, total):
                 busy = [w for w, keys in client.processing().items() if keys and w in pids]
-                if done >= 32 and busy:
+                if done >= 4000 and busy and not killed:
                     os.kill(pids[busy[0]], 9)
+                    killed.append(busy[0])
 
             out = tmp_path / "g.csv"
             with pytest.raises(SchedulerError) as info:
-                run_sweep(grid_spec(), out, chunk_size=16, progress=progress, scheduler=own.address)
+                run_sweep(big_spec(), out, chunk_size=2000, progress=progress, scheduler=own.address)
     msg = str(info.value)
     assert "too many times" in msg and msg.endswith("rerun with --resume to continue") and "\n" not in msg
     assert all(p.exists() for p in state_paths(out))
-    res = run_sweep(grid_spec(), out, resume=True)
-    assert sha(out) == reference["csv"] and res.resumed_rows >= 32
+    res = run_sweep(big_spec(), out, resume=True)
+    assert sha(out) == sha(_in_process(tmp_path, "csv", 2000)) and res.resumed_rows >= 4000
