@@ -174,13 +174,21 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
               help="Orbits simulated per altitude before shooting.")
 @click.option("--shoot", type=click.IntRange(0, 10), default=2, show_default=True,
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
+@click.option("--points", type=click.IntRange(3, 64), default=8, show_default=True,
+              help="Altitudes of the first scan, evenly in log over --range (every crossing of the budget is "
+                   "detected on it).")
+@click.option("--rounds", type=click.IntRange(0, 10), default=2, show_default=True,
+              help="Refinement rounds of each crossing (3 altitudes inside each bracket per round).")
 @click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Also draw ceiling and t_half against spring stiffness.")
 @format_option(("table", "json"))
-def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, shoot, figure, fmt):
+def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, shoot, points, rounds, figure, fmt):
     """The ceiling: the altitude above which the peak body roll, pitch or yaw
     of the periodic motion under the turning sun (nonlinear simulation, with
-    the Earth's shadow) exceeds --budget deg (docs/solar.md section 8).
+    the Earth's shadow) exceeds --budget deg and stays over it up to the
+    top of --range (docs/solar.md section 8). Every crossing of the budget
+    is reported; windows below the ceiling where the error exceeds the
+    budget are listed.
     With --spring, each spring's ceiling beside what it costs: t_half
     (orbits) and the forced pitch per unit eccentricity, at 500 km and at
     the ceiling."""
@@ -201,10 +209,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     rows = []
     for k in cases:
         c = solar_ceiling(eqs, r.design, ph, math.radians(budget), lo_km=lo, hi_km=hi, beta=math.radians(beta),
-                          shadow=shadow, spring_si=k, orbits=float(orbits), shoot=shoot)
-        row = {"spring_N_m_per_rad": k, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
-               "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp)}
-                        for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
+                          shadow=shadow, spring_si=k, orbits=float(orbits), shoot=shoot, points=points, rounds=rounds)
+        row = _ceiling_row(k, c)
         for label, alt in (("500km", 500.0), ("ceiling", c.ceiling_km)):
             if not (math.isfinite(alt) and alt >= 100.0):
                 row[f"t_half_{label}"] = row[f"forced_pitch_{label}"] = None
@@ -217,7 +223,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
             row[f"forced_pitch_{label}"] = float(ev.forced_pitch()[0])
         rows.append(row)
     doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
-           "orbits": orbits, "shoot": shoot, "ceilings": rows}
+           "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
+           "ceilings": rows}
     if figure:
         _figure(figure, rows, budget)
     if fmt == "json":
@@ -233,7 +240,21 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
                          fmt_num(x["t_half_500km"], 3), fmt_num(x["t_half_ceiling"], 3),
                          fmt_num(x["forced_pitch_500km"], 3)] for x in rows],
                        right=[True] * 6))
+    for x in rows:
+        if x["windows_km"]:
+            lines.append(("design's spring" if x["spring_N_m_per_rad"] is None else f"spring {x['spring_N_m_per_rad']:g}")
+                         + ": over budget below the ceiling at "
+                         + ", ".join(f"{fmt_num(w0, 0)}-{fmt_num(w1, 0)} km" for w0, w1 in x["windows_km"]))
     click.echo("\n".join(lines))
+
+
+def _ceiling_row(spring, c):
+    """One spring's ceiling, its crossings and windows, and the grid, for the JSON and the table."""
+    return {"spring_N_m_per_rad": spring, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
+            "crossings": [{"altitude_km": h, "direction": d} for h, d in c.crossings],
+            "windows_km": [list(w) for w in c.windows],
+            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp)}
+                     for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
 
 
 def _figure(path, rows, budget):

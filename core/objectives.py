@@ -49,7 +49,7 @@ from .modal import LN2
 from .params import check_group, suggest
 
 __all__ = ["Objective", "Parameter", "OBJECTIVES", "STABILITY_MARGIN", "get_objective", "objectives_for",
-           "default_objectives", "compute", "ECCENTRICITY", "ALTITUDE", "format_value"]
+           "default_objectives", "compute", "ECCENTRICITY", "ALTITUDE", "BUDGET", "format_value"]
 
 #: max Re s (1/rad) that counts as "stable" for the implicit and ``stable`` constraints.
 STABILITY_MARGIN = 1e-6
@@ -359,6 +359,15 @@ def _solar_factory(index: int) -> Callable[[float], Objective]:
 
 OBJECTIVES.update({o.name: replace(o, parameter=ALTITUDE, factory=_solar_factory(i))
                    for i, o in enumerate(_solar_objectives())})
+
+from .solar import CEILING_BUDGET_DEG as _BUDGET, CEILING_MAX_BUDGET_DEG as _MAX_BUDGET  # noqa: E402
+from .solar import CEILING_MIN_BUDGET_DEG as _MIN_BUDGET, ceiling_objectives as _ceiling_objectives  # noqa: E402
+
+#: The budget parameter of ceiling_km (docs/solar.md, "Objectives").
+BUDGET = Parameter("BUDGET", "deg", _MIN_BUDGET, _MAX_BUDGET, _BUDGET, "peak pointing error budget")
+
+OBJECTIVES.update({o.name: replace(o, parameter=BUDGET, factory=lambda b: _ceiling_objectives(b)[0])
+                   for o in _ceiling_objectives()})
 
 
 def format_value(value: float) -> str:

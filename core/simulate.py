@@ -808,7 +808,7 @@ def _solve_segment(eqs, params, e, alive, x_start, g_start, t_eval, *, hub, lim,
         The samples from the next one to the end of the run, rad.
     hub : list of int
         The angles watched for a tumble (every angle).
-    lim : float
+    lim : float or ndarray (n,)
         The tumbling limit, rad.
     method, rtol, atol
         As :func:`simulate`.
@@ -844,7 +844,7 @@ def _solve_segment(eqs, params, e, alive, x_start, g_start, t_eval, *, hub, lim,
     def event(g, y):
         if not hub:
             return 1.0
-        return lim - np.max(np.abs(y.reshape(m, n2)[:, hub]))
+        return np.min(lim - np.abs(y.reshape(m, n2)[:, hub]))
 
     event.terminal = True
     event.direction = -1
@@ -867,7 +867,7 @@ def _tumbled_at_event(sol, n2: int, hub, lim):
         State size, 2n.
     hub : list of int
         The angles watched.
-    lim : float
+    lim : float or ndarray (n,)
         The tumbling limit, rad.
 
     Returns
@@ -881,9 +881,9 @@ def _tumbled_at_event(sol, n2: int, hub, lim):
     """
     ge = sol.t_events[0][0]
     ye = sol.y_events[0][0].reshape(-1, n2)
-    over = np.max(np.abs(ye[:, hub]), axis=1) >= lim * (1 - 1e-9)
+    over = np.any(np.abs(ye[:, hub]) >= lim * (1 - 1e-9), axis=1)
     if not over.any():
-        over[np.argmax(np.max(np.abs(ye[:, hub]), axis=1))] = True
+        over[np.argmax(np.max(np.abs(ye[:, hub]) / lim, axis=1))] = True
     return ge, ye, over
 
 
@@ -902,7 +902,7 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
     e : ndarray, shape (N,)
     gamma : ndarray, shape (T,)
         The samples' true anomalies, rad.
-    lim : float
+    lim : float or ndarray (n,)
         The tumbling limit, rad.
     method, rtol, atol, progress
         As :func:`simulate`.
@@ -923,7 +923,7 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
     tumbled = np.zeros(N, dtype=bool)
     t_orbit = np.full(N, np.nan)
     if hub:  # a start outside the +-tumble_deg range has tumbled at once (a result)
-        out0 = np.max(np.abs(x0[:, hub]), axis=1) >= lim
+        out0 = np.any(np.abs(x0[:, hub]) >= lim, axis=1)
         tumbled[out0], t_orbit[out0] = True, 0.0
         X[out0, 1:] = np.nan
     alive = np.flatnonzero(~tumbled)
@@ -1021,13 +1021,14 @@ def simulate(
     atol : float, optional
         Absolute tolerance, default ``rtol * 1e-3`` (rad).
     samples_per_orbit : int
-    tumble_deg : float
+    tumble_deg : float or array_like, shape (n,)
         Any angle (the hub's phi, theta, psi or a joint's) reaching this many
         degrees is a tumble: the body leaves the gravity-gradient well or a
         rod falls over. 85 by default, short of the 3-2-1 angles' singularity
         at theta = 90 deg, where the mass matrix becomes singular and the
         integration would stall. A result, recorded with its time; that design stops
-        there (NaN after).
+        there (NaN after). An array gives each coordinate its own limit (e.g. a
+        pointing budget on the hub's angles only, docs/solar.md section 8).
     gamma0 : float
         True anomaly at the start, rad.
     progress : callable, optional

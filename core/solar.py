@@ -60,6 +60,8 @@ __all__ = [
     "pointing_error",
     "Ceiling",
     "ceiling",
+    "ceiling_search",
+    "ceiling_km",
 ]
 
 #: Earth's gravitational parameter, m^3/s^2 (WGS 84; docs/solar.md section 1).
@@ -667,8 +669,9 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
     rtol : float
         The integrator's relative tolerance.
     limit_deg : float
-        A hub angle reaching this stops that case (``tumbled``, error inf): a result, and
-        what keeps a ceiling search cheap (the simulator's tumble limit).
+        A hub angle (roll, pitch or yaw) reaching this stops that case (``tumbled``, error
+        inf): a result, and what keeps a ceiling search cheap. The joints' limit is 90 deg
+        (a rod blown over), whatever this is: a rod's trim is not a pointing error.
     shoot : int
         Newton iterations of shooting for the periodic motion (:func:`ggopt.core.floquet.shoot`)
         from the simulation's end; kept where they make the last orbit more periodic.
@@ -687,7 +690,9 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
     t = trim(eqs, p)
     q0 = np.where(np.isfinite(t.q), t.q, 0.0)
     x0 = np.concatenate([q0, np.zeros_like(q0)], axis=1)
-    sim = simulate(eqs, p, x0, orbits, 0.0, rtol=rtol, samples_per_orbit=samples_per_orbit, tumble_deg=limit_deg)
+    lim = np.full(eqs.n, BLOWN_OVER_DEG)  # a joint: a rod blown over (section 7); the hub: the limit asked
+    lim[:3] = limit_deg
+    sim = simulate(eqs, p, x0, orbits, 0.0, rtol=rtol, samples_per_orbit=samples_per_orbit, tumble_deg=lim)
     k = samples_per_orbit
     last = sim.x[:, -(k + 1):, :3]
     peak = np.max(np.abs(last), axis=1)
@@ -707,21 +712,33 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
 class Ceiling:
     """The altitude above which the peak pointing error exceeds a budget (docs/solar.md section 8).
 
+    The ceiling is the lowest altitude h* of the searched range such that the error exceeds
+    the budget at every grid altitude above h*: the last crossing from within the budget to
+    over it. Lower crossings bound *windows* where the error exceeds the budget below the
+    ceiling (a non-monotone error).
+
     Attributes
     ----------
     ceiling_km : float
-        Interpolated (linearly in log altitude) between the bracketing grid altitudes; ``inf``
-        if the error stays within the budget up to the grid's top, ``nan`` if it exceeds it at
-        the bottom.
+        The last upward crossing, interpolated linearly in log altitude between its refined
+        bracket; ``inf`` if the error is within the budget at the range's top (no ceiling in
+        the range, though there may be windows), ``nan`` if it exceeds it everywhere.
     bracket : tuple of float
-        The grid altitudes either side, km.
+        The grid altitudes either side of the ceiling, km.
     altitudes : ndarray, shape (K,)
+        Every altitude simulated, ascending, km.
     errors : ndarray, shape (K,)
         Peak pointing error at each altitude, rad.
     budget : float
         rad.
     periodicity : ndarray, shape (K,)
         :attr:`Pointing.periodicity` at each altitude (NaN where stopped over budget).
+    crossings : tuple of (float, str)
+        Every crossing of the budget found, ascending: (altitude km, ``"up"`` or ``"down"``),
+        ``"up"`` where the error rises over the budget with altitude.
+    windows : tuple of (float, float)
+        The altitude intervals below the ceiling where the error exceeds the budget, km (a
+        window that starts at the range's bottom starts at ``altitudes[0]``).
     """
 
     ceiling_km: float
@@ -730,29 +747,69 @@ class Ceiling:
     errors: np.ndarray
     budget: float
     periodicity: np.ndarray = None
+    crossings: tuple = ()
+    windows: tuple = ()
 
 
-def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
-            lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 6, rounds: int = 2, beta: float = 0.0,
-            shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0, rtol: float = 1e-6,
-            shoot: int = 2) -> Ceiling:
-    """The ceiling for one design: the altitude where the peak pointing error crosses ``budget``.
+def _over(errors, budget) -> np.ndarray:
+    """Over the budget (NaN, e.g. a failed case, counts as over)."""
+    return ~(np.asarray(errors) <= budget)
 
-    Round 0 simulates ``points`` altitudes spaced evenly in log from ``lo_km`` to ``hi_km``
-    (one batch); each of ``rounds`` further rounds simulates ``points - 2`` altitudes inside
-    the bracket found so far. The ceiling is then interpolated linearly in log altitude
-    between the bracket's ends. A case whose hub angle passes twice the budget is stopped
-    there (it is over budget; :func:`pointing_error`'s ``limit_deg``). The search assumes the
-    error grows with altitude (docs/solar.md section 8: the radiation/gravity ratio grows as R^3).
+
+def _crossing_at(h0, h1, e0, e1, budget) -> float:
+    """The budget's crossing between two grid altitudes: a power law e ~ h^k through both (linear in log
+    error against log altitude; linear in the error where one is 0), the log middle where one is inf or NaN."""
+    if not (math.isfinite(e0) and math.isfinite(e1)) or e1 == e0:
+        return float(np.sqrt(h0 * h1))
+    if e0 > 0 and e1 > 0:
+        f = (math.log(budget) - math.log(e0)) / (math.log(e1) - math.log(e0))
+    else:
+        f = (budget - e0) / (e1 - e0)
+    f = min(1.0, max(0.0, f))
+    return float(np.exp(np.log(h0) + f * (np.log(h1) - np.log(h0))))
+
+
+def _classify(h, e, budget):
+    """(ceiling, bracket, crossings, windows) of an ascending grid (the definitions of :class:`Ceiling`)."""
+    over = _over(e, budget)
+    idx = np.flatnonzero(over[1:] != over[:-1])
+    crossings = tuple((_crossing_at(h[i], h[i + 1], e[i], e[i + 1], budget), "up" if over[i + 1] else "down")
+                      for i in idx)
+    if not over[-1]:
+        ceil, bracket, below = math.inf, (float(h[-1]), math.inf), crossings
+    elif idx.size == 0:
+        ceil, bracket, below = math.nan, (0.0, float(h[0])), ()
+    else:
+        j = int(idx[-1])
+        ceil, bracket, below = crossings[-1][0], (float(h[j]), float(h[j + 1])), crossings[:-1]
+    edges = ([float(h[0])] if over[0] else []) + [c for c, _ in below]
+    windows = tuple((edges[k], edges[k + 1]) for k in range(0, len(edges) - 1, 2))
+    return ceil, bracket, crossings, windows
+
+
+def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, points: int = 8, rounds: int = 2,
+                   split: int = 3) -> Ceiling:
+    """The ceiling and every crossing of ``budget`` by an error law over altitude (docs/solar.md section 8).
+
+    Scans ``points`` altitudes evenly in log from ``lo_km`` to ``hi_km`` (one batch), then
+    refines every bracket where the error crosses the budget by ``rounds`` rounds of
+    k-section: ``split`` altitudes evenly in log inside each bracket, all brackets in one
+    batch (bisection is ``split = 1``). Each crossing is then interpolated linearly in log
+    altitude between its refined bracket. A crossing pair closer together than the scan's
+    spacing (a window narrower than one step) can be missed; the scan is what sees it.
 
     Parameters
     ----------
+    error_fn : callable
+        Altitudes (K,) km -> (errors (K,) rad, periodicity (K,)); inf or NaN count as over.
     budget : float
         rad (> 0).
     lo_km, hi_km : float
-        The search range, km.
-    orbits, rtol, shoot : float, float, int
-        As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations).
+        The range searched, km (100 <= lo < hi).
+    points : int
+        Scan altitudes (>= 3).
+    rounds, split : int
+        Refinement rounds (>= 0) and altitudes per bracket per round (>= 1).
 
     Returns
     -------
@@ -763,44 +820,61 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     check_altitudes([lo_km, hi_km])
     if not hi_km > lo_km:
         raise SolarError(f"altitude range {lo_km:g}:{hi_km:g} km; valid: LO < HI")
-    if not (isinstance(points, int) and points >= 3):
-        raise SolarError(f"points = {points!r}; valid: an integer >= 3")
-    limit = math.degrees(2.0 * budget)
-    hs, es, ps = [], [], []
-
-    def run(h):
-        p = solar_params(design, physical, h, beta=beta, shadow=shadow, spring_si=spring_si)
-        pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=min(limit, 90.0), shoot=shoot)
-        hs.extend(h.tolist())
-        es.extend(pe.error.tolist())
-        ps.extend(pe.periodicity.tolist())
-
-    run(np.geomspace(lo_km, hi_km, points))
+    for name, v, least in (("points", points, 3), ("rounds", rounds, 0), ("split", split, 1)):
+        if not (isinstance(v, int) and v >= least):
+            raise SolarError(f"{name} = {v!r}; valid: an integer >= {least}")
+    h = np.geomspace(lo_km, hi_km, points)
+    e, per = (np.asarray(a, float) for a in error_fn(h))
     for _ in range(rounds):
-        h, e = np.array(hs), np.array(es)
-        order = np.argsort(h)
-        h, e = h[order], e[order]
-        over = np.flatnonzero(e > budget)
-        if over.size == 0 or over[0] == 0:
+        over = _over(e, budget)
+        idx = np.flatnonzero(over[1:] != over[:-1])
+        if idx.size == 0:
             break
-        i = int(over[0])
-        run(np.geomspace(h[i - 1], h[i], points)[1:-1])
-    h, e = np.array(hs), np.array(es)
-    order = np.argsort(h)
-    h, e, per = h[order], e[order], np.array(ps)[order]
-    over = np.flatnonzero(e > budget)
-    if over.size == 0:
-        return Ceiling(math.inf, (float(h[-1]), math.inf), h, e, budget, per)
-    i = int(over[0])
-    if i == 0:
-        return Ceiling(math.nan, (0.0, float(h[0])), h, e, budget, per)
-    e0, e1 = e[i - 1], e[i]
-    if math.isfinite(e1):
-        f = (budget - e0) / (e1 - e0)
-        c = float(np.exp(np.log(h[i - 1]) + f * (np.log(h[i]) - np.log(h[i - 1]))))
-    else:
-        c = float(np.sqrt(h[i - 1] * h[i]))  # stopped over budget: the bracket's log middle
-    return Ceiling(c, (float(h[i - 1]), float(h[i])), h, e, budget, per)
+        new = np.concatenate([np.geomspace(h[i], h[i + 1], split + 2)[1:-1] for i in idx])
+        en, pn = (np.asarray(a, float) for a in error_fn(new))
+        h, e, per = np.concatenate([h, new]), np.concatenate([e, en]), np.concatenate([per, pn])
+        order = np.argsort(h)
+        h, e, per = h[order], e[order], per[order]
+    ceil, bracket, crossings, windows = _classify(h, e, budget)
+    return Ceiling(ceil, bracket, h, e, budget, per, crossings, windows)
+
+
+def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
+            lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
+            beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
+            rtol: float = 1e-6, shoot: int = 2) -> Ceiling:
+    """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
+
+    A case whose hub angle passes twice the budget is stopped there (it is over budget;
+    :func:`pointing_error`'s ``limit_deg``), which keeps the search cheap.
+
+    Parameters
+    ----------
+    eqs : SolarEquations
+    design : mapping of str to float
+        The description's design keys (one design).
+    physical : Physical
+    budget : float
+        rad (> 0).
+    lo_km, hi_km, points, rounds, split
+        The search (:func:`ceiling_search`).
+    beta, shadow, spring_si
+        As in :func:`solar_params`.
+    orbits, rtol, shoot : float, float, int
+        As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations).
+
+    Returns
+    -------
+    Ceiling
+    """
+    limit = min(math.degrees(2.0 * budget), 90.0) if math.isfinite(budget) else 90.0
+
+    def error_fn(h):
+        p = solar_params(design, physical, h, beta=beta, shadow=shadow, spring_si=spring_si)
+        pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot)
+        return pe.error, pe.periodicity
+
+    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)
 
 
 # -- registry objectives (docs/solar.md, "Objectives") --------------------------------
@@ -813,8 +887,23 @@ OBJECTIVE_MAX_ALTITUDE_KM = 1e6
 BLOWN_OVER_DEG = 90.0
 
 
+#: The default budget of ``ceiling_km``, deg, and its range: 0 < MIN <= BUDGET < MAX (twice it, the search's stop, < 90).
+CEILING_BUDGET_DEG, CEILING_MIN_BUDGET_DEG, CEILING_MAX_BUDGET_DEG = 5.0, 0.01, 45.0
+#: The fixed search of ``ceiling_km@BUDGET`` (docs/solar.md, "Objectives"): the range, beta 0, the Earth's
+#: shadow, the design's own springs, and a cheaper scan and simulation than ``ggopt solar ceiling``'s defaults.
+CEILING_OBJECTIVE = {"lo_km": 500.0, "hi_km": 40_000.0, "points": 6, "rounds": 2, "orbits": 2.0, "shoot": 1}
+#: Ceilings kept per description (the oldest is dropped first).
+CEILING_CACHE_SIZE = 512
+
+
 def _objective_setup(ev, name: str, altitude_km: float):
     """The SolarEquations and params of an Evaluation's designs at ``altitude_km`` (ObjectiveError if no scale)."""
+    sc, ph, eqs = _objective_scale(ev, name)
+    return eqs, solar_params(dict(ev.params), ph, altitude_km, shadow=False)
+
+
+def _objective_scale(ev, name: str):
+    """(description, Physical, SolarEquations) of an Evaluation (ObjectiveError without a [physical] table)."""
     from .errors import ObjectiveError
     from .multibody import nonlinear_equations
 
@@ -831,9 +920,75 @@ def _objective_setup(ev, name: str, altitude_km: float):
         ph = parse_physical(sc)
     except GGoptError as exc:
         raise ObjectiveError(f"objective '{name}': {exc}") from None
-    eqs = SolarEquations(nonlinear_equations(sc), ph)
-    p = solar_params(dict(ev.params), ph, altitude_km, shadow=False)
-    return eqs, p
+    return sc, ph, SolarEquations(nonlinear_equations(sc), ph)
+
+
+def ceiling_km(ev, budget_deg: float = CEILING_BUDGET_DEG, name: str = "ceiling_km") -> np.ndarray:
+    """The ceiling of each design, km: :func:`ceiling` with the fixed search :data:`CEILING_OBJECTIVE`.
+
+    One search per design (about 6 + 6 x crossings simulated altitudes), cached per
+    description and design values, so an optimizer's repeated or a sweep's duplicate
+    designs cost nothing the second time.
+
+    Parameters
+    ----------
+    ev : Evaluation
+        N designs of a spacecraft description with a ``[physical]`` table.
+    budget_deg : float
+        The peak pointing error allowed, deg.
+    name : str
+        The objective's name, for the error message.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        km; inf where the error stays within the budget up to the range's top, NaN where it
+        exceeds it over the whole range (docs/solar.md section 8).
+    """
+    from .spacecraft import derived
+
+    sc, ph, eqs = _objective_scale(ev, name)
+    cache = derived(sc, "ceiling_km", lambda _: {})
+    keys = sorted(ev.params)
+    cols = {k: np.broadcast_to(np.asarray(ev.params[k], float), (ev.n,)) for k in keys}
+    out = np.empty(ev.n)
+    for i in range(ev.n):
+        design = {k: float(cols[k][i]) for k in keys}
+        key = (tuple(design.items()), float(budget_deg), tuple(sorted(CEILING_OBJECTIVE.items())))
+        if key not in cache:
+            while len(cache) >= CEILING_CACHE_SIZE:
+                cache.pop(next(iter(cache)))
+            cache[key] = ceiling(eqs, design, ph, math.radians(budget_deg), **CEILING_OBJECTIVE).ceiling_km
+        out[i] = cache[key]
+    return out
+
+
+def ceiling_objectives(budget_deg: float = CEILING_BUDGET_DEG) -> list:
+    """``ceiling_km`` at ``budget_deg`` as a registry entry (docs/solar.md, "Objectives").
+
+    Larger is better. Its continuous form (minimized) is minus the ceiling clipped to the
+    search's range (inf -> its top, NaN -> its bottom), and ``ceiling_km >= V`` is
+    ``V - clipped <= 0`` (``<=`` reversed). ``expensive``: asked for by name only.
+
+    Parameters
+    ----------
+    budget_deg : float
+        deg (CEILING_MIN_BUDGET_DEG <= budget < CEILING_MAX_BUDGET_DEG).
+    """
+    from .objectives import Objective, _positive, _sign
+
+    lo, hi = CEILING_OBJECTIVE["lo_km"], CEILING_OBJECTIVE["hi_km"]
+
+    def clipped(ev):
+        c = ceiling_km(ev, budget_deg)
+        return np.clip(np.where(np.isnan(c), lo, c), lo, hi)
+
+    return [Objective("ceiling_km", "km", ("longitudinal", "lateral", "three-axis"),
+                      f"altitude above which the peak pointing error exceeds {budget_deg:g} deg, searched over "
+                      f"{lo:g}-{hi:g} km (solar ceiling, docs/solar.md section 8); inf if never, nan if always; "
+                      "needs a [physical] table", lambda ev: ceiling_km(ev, budget_deg), "max", expensive=True,
+                      form=lambda ev: -clipped(ev),
+                      constraint_form=lambda ev, op, v: _sign(op) * (clipped(ev) - v), limit_range=_positive)]
 
 
 def trim_angle_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "trim_angle") -> np.ndarray:

@@ -92,7 +92,7 @@ def test_plain_name_keeps_the_default():
      "valid: 0 <= e < 1"),
     ("t_half@0.1",
      "objective 't_half' takes no parameter, got 't_half@0.1'; valid: t_half "
-     "(NAME@VALUE works for: t_half_elliptic, pitch_amplitude, trim_angle, pointing_error)"),
+     "(NAME@VALUE works for: t_half_elliptic, pitch_amplitude, trim_angle, pointing_error, ceiling_km)"),
 ])
 def test_bad_values_are_one_line_errors(typed, message):
     """docs/guide/objectives.md: objective, value and valid range in one line; an ObjectiveError (ValueError)."""
