@@ -20,10 +20,19 @@ from ggopt.core.solar import (SolarEquations, ceiling as solar_ceiling, orbit_ra
                               trim as solar_trim, worst_trim)
 
 from .errors import UsageError
-from .options import design_options
+from .options import FiniteFloat, design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
 
 DEFAULT_PRESET = "typical-rod"
+
+_ECCENTRICITY_HELP = ("Orbit eccentricity, 0 <= E < 1: its forced pitch E |theta0|/e (linear model) is added to "
+                      "the simulated pitch peak (docs/solar.md section 8).")
+
+
+def eccentricity_option(f):
+    """``--eccentricity E`` of pointing and ceiling (docs/solar.md section 8)."""
+    return click.option("--eccentricity", type=FiniteFloat(0.0, 1.0, hi_open=True, metavar="E"), default=0.0,
+                        show_default=True, help=_ECCENTRICITY_HELP)(f)
 
 
 def parse_altitudes(text: str) -> np.ndarray:
@@ -133,8 +142,9 @@ def trim(preset, start, sets, altitude, sun, beta, spring, fmt):
               help="Orbits simulated before shooting (the last one is measured).")
 @click.option("--shoot", type=click.IntRange(0, 10), default=2, show_default=True,
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
+@eccentricity_option
 @format_option(("table", "json"))
-def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, fmt):
+def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, eccentricity, fmt):
     """The steady motion under the sun turning once per orbit, from the
     nonlinear simulation with radiation (docs/solar.md section 8): the peak
     |roll|, |pitch|, |yaw| of the body over the last of --orbits orbits, deg,
@@ -142,16 +152,19 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
     h = parse_altitudes(altitude)
     r, ph, eqs = _setup(preset, start, sets)
     p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=shadow, spring_si=spring)
-    pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot)
+    pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot, eccentricity=eccentricity)
     rows = [{"altitude_km": float(a), "tumbled": bool(tb),
              **{f"peak_{n}_deg": (None if not np.isfinite(v) else math.degrees(float(v))) for n, v in zip(("roll", "pitch", "yaw"), pk)},
+             "forced_pitch_deg": None if not np.isfinite(fp) else math.degrees(float(fp)),
              "periodicity": None if not np.isfinite(per) else float(per)}
-            for a, pk, per, tb in zip(h, pe.peak, pe.periodicity, pe.tumbled)]
+            for a, pk, per, tb, fp in zip(h, pe.peak, pe.periodicity, pe.tumbled, pe.forced_pitch)]
     if fmt == "json":
         click.echo(dumps_json({"preset": r.preset, "design": r.design, "beta_deg": beta, "shadow": shadow,
-                               "spring_N_m_per_rad": spring, "orbits": orbits, "pointing": rows}))
+                               "spring_N_m_per_rad": spring, "orbits": orbits, "eccentricity": eccentricity,
+                               "pointing": rows}))
         return
-    lines = [f"solar pointing   preset {r.preset}   beta {fmt_num(beta, 2)} deg   shadow {'on' if shadow else 'off'}",
+    lines = [f"solar pointing   preset {r.preset}   beta {fmt_num(beta, 2)} deg   shadow {'on' if shadow else 'off'}"
+             + (f"   eccentricity {eccentricity:g} (pitch includes its forced pitch)" if eccentricity else ""),
              "design  " + design_line(r.design), ""]
     lines.append(table(["altitude km", "roll deg", "pitch deg", "yaw deg", "periodicity"],
                        [[fmt_num(x["altitude_km"], 0)] + (["tumbled"] * 3 if x["tumbled"] else
@@ -181,8 +194,10 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
               help="Refinement rounds of each crossing (3 altitudes inside each bracket per round).")
 @click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Also draw ceiling and t_half against spring stiffness.")
+@eccentricity_option
 @format_option(("table", "json"))
-def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, shoot, points, rounds, figure, fmt):
+def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, shoot, points, rounds, figure,
+            eccentricity, fmt):
     """The ceiling: the altitude above which the peak body roll, pitch or yaw
     of the periodic motion under the turning sun (nonlinear simulation, with
     the Earth's shadow) exceeds --budget deg and stays over it up to the
@@ -209,7 +224,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     rows = []
     for k in cases:
         c = solar_ceiling(eqs, r.design, ph, math.radians(budget), lo_km=lo, hi_km=hi, beta=math.radians(beta),
-                          shadow=shadow, spring_si=k, orbits=float(orbits), shoot=shoot, points=points, rounds=rounds)
+                          shadow=shadow, spring_si=k, orbits=float(orbits), shoot=shoot, points=points, rounds=rounds,
+                          eccentricity=eccentricity)
         row = _ceiling_row(k, c)
         for label, alt in (("500km", 500.0), ("ceiling", c.ceiling_km)):
             if not (math.isfinite(alt) and alt >= 100.0):
@@ -223,7 +239,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
             row[f"forced_pitch_{label}"] = float(ev.forced_pitch()[0])
         rows.append(row)
     doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
-           "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
+           "eccentricity": eccentricity, "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
            "ceilings": rows}
     if figure:
         _figure(figure, rows, budget)
@@ -231,7 +247,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
         click.echo(dumps_json(doc))
         return
     lines = [f"solar ceiling   preset {r.preset}   budget {fmt_num(budget, 2)} deg   beta {fmt_num(beta, 2)} deg   "
-             f"shadow {'on' if shadow else 'off'}", "design  " + design_line(r.design), ""]
+             f"shadow {'on' if shadow else 'off'}" + (f"   eccentricity {eccentricity:g}" if eccentricity else ""),
+             "design  " + design_line(r.design), ""]
     lines.append(table(["spring N m/rad", "ceiling km", "bracket km", "t_half 500 km", "t_half ceiling",
                         "forced pitch/e 500 km"],
                        [["design's" if x["spring_N_m_per_rad"] is None else f"{x['spring_N_m_per_rad']:g}",

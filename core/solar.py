@@ -58,6 +58,8 @@ __all__ = [
     "worst_trim",
     "Pointing",
     "pointing_error",
+    "check_eccentricity",
+    "forced_pitch",
     "Ceiling",
     "ceiling",
     "ceiling_search",
@@ -612,6 +614,10 @@ class Pointing:
         max |x(end) - x(end - 1 orbit)|: how far from periodic the last orbit is (rad, rad/rad).
     tumbled : ndarray of bool, shape (N,)
     orbits : float
+    eccentricity : float
+        The orbit's eccentricity E whose forced pitch is added into the pitch peak.
+    forced_pitch : ndarray, shape (N,)
+        The pitch added, E |theta0|/e, rad (zeros for E = 0; inf where pitch is not stable).
     """
 
     peak: np.ndarray
@@ -619,6 +625,41 @@ class Pointing:
     periodicity: np.ndarray
     tumbled: np.ndarray
     orbits: float
+    eccentricity: float = 0.0
+    forced_pitch: np.ndarray = None
+
+
+def check_eccentricity(eccentricity) -> float:
+    """Validate an orbit eccentricity: finite, 0 <= E < 1; returns it as a float.
+
+    Raises
+    ------
+    SolarError
+        Naming ``eccentricity`` and the valid range.
+    """
+    e = float(eccentricity)
+    if not (math.isfinite(e) and 0.0 <= e < 1.0):
+        raise SolarError(f"eccentricity = {eccentricity!r} is out of range; valid: 0 <= E < 1")
+    return e + 0.0
+
+
+def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.ndarray:
+    """|theta0|/e of each case's design, rad per unit eccentricity (docs/model.md sections 3.2 and 8.2).
+
+    The linearized spacecraft's steady pitch under the first-order eccentricity forcing
+    (:meth:`ggopt.core.evaluate.Evaluation.forced_pitch`), with the case's own design
+    keys (a spring given in N m/rad is the model's k at that altitude, Eq. (5.3)).
+
+    Parameters
+    ----------
+    eqs : SolarEquations
+    params : mapping of str to ndarray (N,)
+        From :func:`solar_params`.
+    """
+    from .evaluate import evaluate
+
+    design = {k: np.atleast_1d(np.asarray(v, float)) for k, v in eqs._split(params).items()}
+    return np.asarray(evaluate("three-axis", design, spacecraft=eqs.spacecraft).forced_pitch(), float)
 
 
 def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
@@ -651,7 +692,7 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
 
 def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orbits: float = 6.0,
                    rtol: float = 1e-6, samples_per_orbit: int = 180, limit_deg: float = 90.0,
-                   shoot: int = 0) -> Pointing:
+                   shoot: int = 0, eccentricity: float = 0.0) -> Pointing:
     """Peak body roll, pitch, yaw of the steady motion under the orbiting sun (docs/solar.md section 8).
 
     Starts from the joints' trim with the sun where it is at gamma = 0 and the hub at rest,
@@ -675,12 +716,18 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
     shoot : int
         Newton iterations of shooting for the periodic motion (:func:`ggopt.core.floquet.shoot`)
         from the simulation's end; kept where they make the last orbit more periodic.
+    eccentricity : float
+        0 <= E < 1: the orbit's forced pitch E |theta0|/e (:func:`forced_pitch`) is added to
+        the simulated pitch peak, a linear superposition bounded by the sum of the peaks
+        (docs/solar.md section 8); E = 0 is the circular result exactly.
 
     Returns
     -------
     Pointing
     """
     from .simulate import simulate
+
+    ecc = check_eccentricity(eccentricity)
 
     if not (math.isfinite(orbits) and orbits >= 2):
         raise SolarError(f"orbits = {orbits!r}; valid: a finite number >= 2")
@@ -700,10 +747,15 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
     tumbled = sim.tumbled.copy()
     if shoot and (~tumbled).any():
         peak, per = _shoot_polish(eqs, p, sim.x[:, -1], ~tumbled, shoot, rtol, k, peak, per, math.radians(limit_deg))
+    fp = np.zeros(N)
+    if ecc > 0.0:
+        fp = ecc * forced_pitch(eqs, p)
+        peak = peak.copy()
+        peak[:, 1] = peak[:, 1] + fp
     err = np.where(tumbled, np.inf, np.max(peak, axis=1))
     peak = np.where(tumbled[:, None], np.inf, peak)
     per = np.where(tumbled, np.nan, per)
-    return Pointing(peak, err, per, tumbled, float(orbits))
+    return Pointing(peak, err, per, tumbled, float(orbits), ecc, fp)
 
 
 # -- ceiling -----------------------------------------------------------------------
@@ -842,7 +894,7 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
 def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
             lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
             beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
-            rtol: float = 1e-6, shoot: int = 2) -> Ceiling:
+            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0) -> Ceiling:
     """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
 
     A case whose hub angle passes twice the budget is stopped there (it is over budget;
@@ -860,18 +912,20 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
         The search (:func:`ceiling_search`).
     beta, shadow, spring_si
         As in :func:`solar_params`.
-    orbits, rtol, shoot : float, float, int
-        As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations).
+    orbits, rtol, shoot, eccentricity : float, float, int, float
+        As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations, the
+        orbit's eccentricity whose forced pitch is added).
 
     Returns
     -------
     Ceiling
     """
+    check_eccentricity(eccentricity)
     limit = min(math.degrees(2.0 * budget), 90.0) if math.isfinite(budget) else 90.0
 
     def error_fn(h):
         p = solar_params(design, physical, h, beta=beta, shadow=shadow, spring_si=spring_si)
-        pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot)
+        pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot, eccentricity=eccentricity)
         return pe.error, pe.periodicity
 
     return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)

@@ -183,3 +183,62 @@ def test_ceiling_km_needs_a_physical_table_and_a_budget_in_range():
     res = CliRunner().invoke(cli, ["sweep", "three-axis", "--grid", "b_a=3:5:2", "--objective", "ceiling_km@5",
                                    "--out", "-"])
     assert res.exit_code == 2 and "[physical]" in res.output and "Traceback" not in res.output
+
+
+# -- the eccentricity's forced pitch (docs/solar.md section 8) ------------------------------------------
+
+@pytest.fixture(scope="module")
+def rod():
+    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    ph = parse_physical(r.spacecraft)
+    return r, ph, SolarEquations(nonlinear_equations(r.spacecraft), ph)
+
+
+def test_eccentricity_zero_is_the_circular_result_and_adds_its_forced_pitch_to_pitch(rod):
+    """E = 0 gives the circular result exactly; E > 0 adds E |theta0|/e to the pitch peak alone (the linear
+    superposition bounded by the sum of peaks), with |theta0|/e the linear model's (docs/model.md section 3.2)."""
+    from ggopt.core import evaluate
+
+    r, ph, eqs = rod
+    p = solar_params(r.design, ph, 500.0)
+    circ = pointing_error(eqs, p, orbits=2.0)
+    zero = pointing_error(eqs, p, orbits=2.0, eccentricity=0.0)
+    np.testing.assert_array_equal(zero.peak, circ.peak)
+    np.testing.assert_array_equal(zero.error, circ.error)
+    np.testing.assert_array_equal(zero.forced_pitch, [0.0])
+    ell = pointing_error(eqs, p, orbits=2.0, eccentricity=0.01)
+    fp = evaluate("three-axis", r.design, spacecraft=r.spacecraft).forced_pitch()[0]
+    np.testing.assert_allclose(ell.peak[:, [0, 2]], circ.peak[:, [0, 2]], rtol=0, atol=0)
+    assert ell.peak[0, 1] == pytest.approx(circ.peak[0, 1] + 0.01 * fp, rel=1e-14)
+    assert ell.error[0] == max(ell.peak[0])
+
+
+def test_without_radiation_the_pitch_error_is_the_forced_pitch(rod):
+    """No radiation, E = 0.01: the pitch error is E |theta0|/e (docs/model.md section 3.2), and that is the
+    nonlinear periodic pitch amplitude in the exact elliptic orbit (pitch_amplitude@0.01, Floquet, an independent
+    formulation) to 1e-3 relative (the difference is of higher order in E; 4e-5 measured)."""
+    from ggopt.core import evaluate, get_objective
+
+    r, ph, eqs = rod
+    pe = pointing_error(eqs, solar_params(r.design, ph, 500.0, pressure_scale=0.0), orbits=2.0, eccentricity=0.01)
+    ev = evaluate("three-axis", r.design, spacecraft=r.spacecraft)
+    assert pe.peak[0, 0] == 0.0 and pe.peak[0, 2] == 0.0
+    assert pe.error[0] == pytest.approx(0.01 * ev.forced_pitch()[0], rel=1e-12)
+    exact = math.radians(get_objective("pitch_amplitude@0.01")(ev)[0])
+    assert pe.error[0] == pytest.approx(exact, rel=1e-3)
+
+
+@pytest.mark.parametrize("value,needle", [("1", "1 is out of range"), ("-0.1", "-0.1 is out of range"),
+                                          ("nan", "'nan' is not a finite number")])
+@pytest.mark.parametrize("command", [["pointing", "--altitude", "500"], ["ceiling", "--budget", "5"]])
+def test_bad_eccentricity_is_one_line_exit_2(command, value, needle):
+    from click.testing import CliRunner
+
+    from ggopt.cli.main import cli
+
+    res = CliRunner().invoke(cli, ["solar", *command, "--eccentricity", value])
+    msg = res.output.strip()
+    assert res.exit_code == 2 and "\n" not in msg and "--eccentricity" in msg and needle in msg
+    assert "valid: 0 <= E < 1" in msg
+    with pytest.raises(SolarError, match="eccentricity = .* valid: 0 <= E < 1"):
+        pointing_error(None, {}, eccentricity=float(value) if value != "nan" else math.nan)
