@@ -29,6 +29,21 @@ _ECCENTRICITY_HELP = ("Orbit eccentricity, 0 <= E < 1: its forced pitch E |theta
                       "the simulated pitch peak (docs/solar.md section 8).")
 
 
+def _fixed(x, places: int) -> str:
+    """A number with ``places`` decimals for the tables (altitudes in km, angles in deg); '-', 'inf', 'nan'."""
+    if x is None:
+        return "-"
+    x = float(x)
+    return fmt_num(x) if not math.isfinite(x) else f"{x + 0.0:.{places}f}"
+
+
+def body_shadow_option(f):
+    """``--body-shadow`` of trim, pointing and ceiling (docs/solar.md section 6)."""
+    return click.option("--body-shadow", is_flag=True, default=False,
+                        help="The body's shadow on the rods: the hub sphere of [physical] hub_radius shades the rod "
+                             "parts behind it along the sun line (default off; nothing without a hub sphere).")(f)
+
+
 def eccentricity_option(f):
     """``--eccentricity E`` of pointing and ceiling (docs/solar.md section 8)."""
     return click.option("--eccentricity", type=FiniteFloat(0.0, 1.0, hi_open=True, metavar="E"), default=0.0,
@@ -99,15 +114,16 @@ def solar():
               help="The sun's elevation above the orbit plane, deg.")
 @click.option("--spring", type=float, default=None, metavar="NM_PER_RAD", callback=lambda c, p, v: v if v is None else _springs(c, p, (v,))[0],
               help="Hinge spring in N m/rad (sets the description's spring key per altitude).")
+@body_shadow_option
 @format_option(("table", "json"))
-def trim(preset, start, sets, altitude, sun, beta, spring, fmt):
+def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
     """Static equilibrium of the rods under gravity gradient, radiation and
     hinge springs, the hub held in the orbiting frame, large angles
     (docs/solar.md section 7). The trim is each rod's angle from its rest
     direction, deg; "blown over" where no equilibrium exists below 90 deg."""
     h = parse_altitudes(altitude)
     r, ph, eqs = _setup(preset, start, sets)
-    p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=False, spring_si=spring)
+    p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=False, spring_si=spring, body_shadow=body_shadow)
     if sun == "across":
         t = solar_trim(eqs, p)
         ang = t.angle
@@ -118,13 +134,13 @@ def trim(preset, start, sets, altitude, sun, beta, spring, fmt):
             for a, w, x in zip(h, orbit_rate(h), ang)]
     if fmt == "json":
         click.echo(dumps_json({"preset": r.preset, "design": r.design, "sun": sun, "beta_deg": beta,
-                               "spring_N_m_per_rad": spring, "trim": rows}))
+                               "spring_N_m_per_rad": spring, "body_shadow": body_shadow, "trim": rows}))
         return
-    lines = [f"solar trim   preset {r.preset}   sun {sun}   beta {fmt_num(beta, 2)} deg"
+    lines = [f"solar trim   preset {r.preset}   sun {sun}   beta {_fixed(beta, 2)} deg"
              + (f"   spring {spring:g} N m/rad" if spring is not None else ""),
              "design  " + design_line(r.design), ""]
     lines.append(table(["altitude km", "trim deg"],
-                       [[fmt_num(x["altitude_km"], 0), "blown over" if x["trim_deg"] is None else fmt_num(x["trim_deg"], 2)]
+                       [[_fixed(x["altitude_km"], 0), "blown over" if x["trim_deg"] is None else _fixed(x["trim_deg"], 2)]
                         for x in rows], right=[True, True]))
     click.echo("\n".join(lines))
 
@@ -143,15 +159,16 @@ def trim(preset, start, sets, altitude, sun, beta, spring, fmt):
 @click.option("--shoot", type=click.IntRange(0, 10), default=2, show_default=True,
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
 @eccentricity_option
+@body_shadow_option
 @format_option(("table", "json"))
-def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, eccentricity, fmt):
+def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, eccentricity, body_shadow, fmt):
     """The steady motion under the sun turning once per orbit, from the
     nonlinear simulation with radiation (docs/solar.md section 8): the peak
     |roll|, |pitch|, |yaw| of the body over the last of --orbits orbits, deg,
     and how far that orbit is from periodic."""
     h = parse_altitudes(altitude)
     r, ph, eqs = _setup(preset, start, sets)
-    p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=shadow, spring_si=spring)
+    p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=shadow, spring_si=spring, body_shadow=body_shadow)
     pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot, eccentricity=eccentricity)
     rows = [{"altitude_km": float(a), "tumbled": bool(tb),
              **{f"peak_{n}_deg": (None if not np.isfinite(v) else math.degrees(float(v))) for n, v in zip(("roll", "pitch", "yaw"), pk)},
@@ -161,13 +178,13 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
     if fmt == "json":
         click.echo(dumps_json({"preset": r.preset, "design": r.design, "beta_deg": beta, "shadow": shadow,
                                "spring_N_m_per_rad": spring, "orbits": orbits, "eccentricity": eccentricity,
-                               "pointing": rows}))
+                               "body_shadow": body_shadow, "pointing": rows}))
         return
-    lines = [f"solar pointing   preset {r.preset}   beta {fmt_num(beta, 2)} deg   shadow {'on' if shadow else 'off'}"
+    lines = [f"solar pointing   preset {r.preset}   beta {_fixed(beta, 2)} deg   shadow {'on' if shadow else 'off'}"
              + (f"   eccentricity {eccentricity:g} (pitch includes its forced pitch)" if eccentricity else ""),
              "design  " + design_line(r.design), ""]
     lines.append(table(["altitude km", "roll deg", "pitch deg", "yaw deg", "periodicity"],
-                       [[fmt_num(x["altitude_km"], 0)] + (["tumbled"] * 3 if x["tumbled"] else
+                       [[_fixed(x["altitude_km"], 0)] + (["tumbled"] * 3 if x["tumbled"] else
                         [fmt_num(x[f"peak_{n}_deg"], 3) for n in ("roll", "pitch", "yaw")]) + [fmt_num(x["periodicity"], 6)]
                         for x in rows], right=[True] * 5))
     click.echo("\n".join(lines))
@@ -195,9 +212,10 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
 @click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Also draw ceiling and t_half against spring stiffness.")
 @eccentricity_option
+@body_shadow_option
 @format_option(("table", "json"))
 def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, shoot, points, rounds, figure,
-            eccentricity, fmt):
+            eccentricity, body_shadow, fmt):
     """The ceiling: the altitude above which the peak body roll, pitch or yaw
     of the periodic motion under the turning sun (nonlinear simulation, with
     the Earth's shadow) exceeds --budget deg and stays over it up to the
@@ -225,7 +243,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     for k in cases:
         c = solar_ceiling(eqs, r.design, ph, math.radians(budget), lo_km=lo, hi_km=hi, beta=math.radians(beta),
                           shadow=shadow, spring_si=k, orbits=float(orbits), shoot=shoot, points=points, rounds=rounds,
-                          eccentricity=eccentricity)
+                          eccentricity=eccentricity, body_shadow=body_shadow)
         row = _ceiling_row(k, c)
         for label, alt in (("500km", 500.0), ("ceiling", c.ceiling_km)):
             if not (math.isfinite(alt) and alt >= 100.0):
@@ -239,21 +257,21 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
             row[f"forced_pitch_{label}"] = float(ev.forced_pitch()[0])
         rows.append(row)
     doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
-           "eccentricity": eccentricity, "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
+           "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
            "ceilings": rows}
     if figure:
         _figure(figure, rows, budget)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
-    lines = [f"solar ceiling   preset {r.preset}   budget {fmt_num(budget, 2)} deg   beta {fmt_num(beta, 2)} deg   "
+    lines = [f"solar ceiling   preset {r.preset}   budget {_fixed(budget, 2)} deg   beta {_fixed(beta, 2)} deg   "
              f"shadow {'on' if shadow else 'off'}" + (f"   eccentricity {eccentricity:g}" if eccentricity else ""),
              "design  " + design_line(r.design), ""]
     lines.append(table(["spring N m/rad", "ceiling km", "bracket km", "t_half 500 km", "t_half ceiling",
                         "forced pitch/e 500 km"],
                        [["design's" if x["spring_N_m_per_rad"] is None else f"{x['spring_N_m_per_rad']:g}",
-                         fmt_num(x["ceiling_km"], 0),
-                         f"{fmt_num(x['bracket_km'][0], 0)}-{fmt_num(x['bracket_km'][1], 0)}",
+                         _fixed(x["ceiling_km"], 0),
+                         f"{_fixed(x['bracket_km'][0], 0)}-{_fixed(x['bracket_km'][1], 0)}",
                          fmt_num(x["t_half_500km"], 3), fmt_num(x["t_half_ceiling"], 3),
                          fmt_num(x["forced_pitch_500km"], 3)] for x in rows],
                        right=[True] * 6))
@@ -261,7 +279,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
         if x["windows_km"]:
             lines.append(("design's spring" if x["spring_N_m_per_rad"] is None else f"spring {x['spring_N_m_per_rad']:g}")
                          + ": over budget below the ceiling at "
-                         + ", ".join(f"{fmt_num(w0, 0)}-{fmt_num(w1, 0)} km" for w0, w1 in x["windows_km"]))
+                         + ", ".join(f"{_fixed(w0, 0)}-{_fixed(w1, 0)} km" for w0, w1 in x["windows_km"]))
     click.echo("\n".join(lines))
 
 

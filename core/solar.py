@@ -51,6 +51,7 @@ __all__ = [
     "radiation_strength",
     "sun_direction",
     "in_earth_shadow",
+    "body_shadow_interval",
     "SolarEquations",
     "solar_params",
     "Trim",
@@ -77,6 +78,8 @@ MIN_ALTITUDE_KM = 100.0
 
 #: Keys that :class:`SolarEquations` adds to a design's parameters (per design, shape (N,)).
 EPS_KEY, RADIUS_KEY, BETA_KEY, LAMBDA_KEY, SHADOW_KEY = "srp_eps", "srp_radius", "srp_beta", "srp_lambda0", "srp_shadow"
+#: The body's shadow on the rods on (1) or off (0); optional in the params (off when absent).
+BODY_SHADOW_KEY = "srp_body_shadow"
 SOLAR_KEYS = (EPS_KEY, RADIUS_KEY, BETA_KEY, LAMBDA_KEY, SHADOW_KEY)
 
 
@@ -226,6 +229,67 @@ def _cross(a, b):
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
+def _where_less(a, b, x, y):
+    """x where Re a < Re b, else y (comparisons on the real part keep complex-step derivatives)."""
+    return np.where(np.real(a) < np.real(b), x, y)
+
+
+def body_shadow_interval(pa, d, centre, radius, s) -> tuple[np.ndarray, np.ndarray]:
+    """The part [lo, hi] of the segment pa + sigma d, 0 <= sigma <= 1, in the body's shadow (docs/solar.md section 6).
+
+    The body is a sphere of ``radius`` at ``centre``; its shadow is the half-cylinder of that
+    radius behind it along the sun line: points x with (x - centre) . s < 0 and a distance
+    below ``radius`` from the line through ``centre`` along s. Analytic in complex input
+    away from the shadow's edges (the comparisons use the real part).
+
+    Parameters
+    ----------
+    pa, d : ndarray, shape (N, 3)
+        The segment's start and its vector to the end.
+    centre : ndarray, shape (N, 3)
+    radius : float
+        Same unit as the positions (> 0).
+    s : ndarray, shape (N, 3)
+        Unit vector towards the sun.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (N,)
+        The shaded interval of sigma; none where hi <= lo.
+    """
+    w = pa - centre
+    wn, dn = np.sum(w * s, -1), np.sum(d * s, -1)
+    w0, w1 = w - wn[:, None] * s, d - dn[:, None] * s
+    A, B, C = np.sum(w1 * w1, -1), 2.0 * np.sum(w0 * w1, -1), np.sum(w0 * w0, -1) - radius**2
+    par = np.real(A) <= 1e-24  # along the sun line: in the cylinder for all of it or none
+    disc = B * B - 4.0 * A * C
+    root = np.sqrt(np.where(np.real(disc) > 0, disc, 1.0))
+    Aq = np.where(par, 1.0, A)
+    c_lo = np.where(par, _where_less(C, 0.0, -np.inf, np.inf), (-B - root) / (2.0 * Aq))
+    c_hi = np.where(par, _where_less(C, 0.0, np.inf, -np.inf), (-B + root) / (2.0 * Aq))
+    c_hi = np.where(~par & (np.real(disc) <= 0), -np.inf, c_hi)
+    dz = np.real(dn) == 0
+    cut = -wn / np.where(dz, 1.0, dn)  # behind the body where wn + sigma dn < 0
+    b_lo = np.where(dz, _where_less(wn, 0.0, -np.inf, np.inf), np.where(np.real(dn) < 0, cut, -np.inf))
+    b_hi = np.where(dz, np.inf, np.where(np.real(dn) > 0, cut, np.inf))
+    lo = _where_less(c_lo, b_lo, b_lo, c_lo)
+    lo = _where_less(lo, 0.0, np.zeros_like(lo), lo)
+    hi = _where_less(c_hi, b_hi, c_hi, b_hi)
+    hi = _where_less(hi, 1.0, hi, np.ones_like(hi))
+    return lo, hi
+
+
+def _lit_part(pa, d, centre, radius, s):
+    """(lit fraction, its centroid sigma) of a segment partly in the body's shadow (uniform load)."""
+    lo, hi = body_shadow_interval(pa, d, centre, radius, s)
+    shaded = np.real(hi) > np.real(lo)
+    lo, hi = np.where(shaded, lo, 0.0), np.where(shaded, hi, 0.0)
+    f = 1.0 - (hi - lo)
+    dark = np.real(f) <= 1e-12
+    mid = (lo * lo + 1.0 - hi * hi) / (2.0 * np.where(dark, 1.0, f))
+    return np.where(dark, 0.0, f), np.where(dark, 0.5, mid)
+
+
 def _cyl_shape(u, t, optics: Optics):
     """Eq. (2.2) of docs/solar.md per unit P d; analytic in complex input (for complex-step derivatives)."""
     ut = np.sum(u * t, axis=-1, keepdims=True)
@@ -255,13 +319,14 @@ class SolarEquations:
         self.coordinates = base.coordinates
         self.n = base.n
         cc = base._c
+        self._root = list(cc.parent).index(None)  # the body the hub sphere (and its shadow) belongs to
         self._paths = []
         for rod in physical.rods:
             self._paths.append([(int(cc.rot_coord[r]), int(cc.rot_body[r]), r) for r in cc.path[rod.body]])
 
     @staticmethod
     def _split(params):
-        return {k: v for k, v in params.items() if k not in SOLAR_KEYS}
+        return {k: v for k, v in params.items() if k not in SOLAR_KEYS and k != BODY_SHADOW_KEY}
 
     def _state(self, q, params):
         """(p, N, dtype, q, props, kin, M) for q, cached for the last call (the simulator asks M then F at one q)."""
@@ -329,6 +394,8 @@ class SolarEquations:
         scale = sp[EPS_KEY] * lit  # (N,)
         Jc = kin.Jx[:, 0] - kin.Jr[:, 0]  # (N, 3, n): the mass centre's partial velocities
         Q = np.zeros((N, self.n), dtype)
+        shade = np.broadcast_to(np.asarray(params.get(BODY_SHADOW_KEY, 0.0), float), (N,)) > 0
+        shade = shade if (self.physical.hub_radius > 0.0 and shade.any()) else None
 
         for rod, path, (A, B) in zip(self.physical.rods, self._paths, self._ends):
             if rod.diameter == 0.0:
@@ -342,6 +409,10 @@ class SolarEquations:
             t = d / L
             F = (scale * rod.diameter)[:, None] * L * _cyl_shape(u, t, rod.optics)
             mid = 0.5 * (pa + pb)
+            if shade is not None:  # the lit part's resultant, at its centroid (the load is uniform)
+                f, sc = _lit_part(pa, d, kin.o[:, self._root], self.physical.hub_radius / self.physical.length, s)
+                F = F * np.where(shade, f, 1.0)[:, None]
+                mid = pa + np.where(shade, sc, 0.5)[:, None] * d
             J = -Jc.copy()
             for j, rb, r in path:
                 J[:, :, j] += _cross(kin.u[:, r], mid - kin.o[:, rb])
@@ -375,7 +446,7 @@ class SolarEquations:
 
 def solar_params(design: Mapping[str, object], physical: Physical, altitude_km, *, beta: float = 0.0,
                  lambda0=0.0, shadow: bool = True, pressure_scale: float = 1.0,
-                 spring_si: float | None = None) -> dict[str, np.ndarray]:
+                 spring_si: float | None = None, body_shadow: bool = False) -> dict[str, np.ndarray]:
     """A design batch with the radiation keys for :class:`SolarEquations`, one row per altitude.
 
     Parameters
@@ -395,6 +466,9 @@ def solar_params(design: Mapping[str, object], physical: Physical, altitude_km, 
         Multiplies the radiation pressure (0: no radiation; tests halve it).
     spring_si : float, optional
         Hinge spring, N m/rad; sets the key ``physical.spring`` per altitude (Eq. (5.3)).
+    body_shadow : bool
+        The body's shadow on the rods (docs/solar.md section 6): the hub sphere
+        (``hub_radius``) shades the rod parts behind it; nothing without a hub sphere.
 
     Returns
     -------
@@ -414,6 +488,7 @@ def solar_params(design: Mapping[str, object], physical: Physical, altitude_km, 
     out[BETA_KEY] = np.full(N, float(beta))
     out[LAMBDA_KEY] = np.broadcast_to(lam, (N,)).copy()
     out[SHADOW_KEY] = np.full(N, 1.0 if shadow else 0.0)
+    out[BODY_SHADOW_KEY] = np.full(N, 1.0 if body_shadow else 0.0)
     if spring_si is not None:
         if physical.spring is None:
             raise SolarError("spring: the description's [physical] table names no spring key; "
@@ -894,7 +969,7 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
 def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
             lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
             beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
-            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0) -> Ceiling:
+            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False) -> Ceiling:
     """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
 
     A case whose hub angle passes twice the budget is stopped there (it is over budget;
@@ -910,7 +985,7 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
         rad (> 0).
     lo_km, hi_km, points, rounds, split
         The search (:func:`ceiling_search`).
-    beta, shadow, spring_si
+    beta, shadow, spring_si, body_shadow
         As in :func:`solar_params`.
     orbits, rtol, shoot, eccentricity : float, float, int, float
         As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations, the
@@ -924,7 +999,7 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     limit = min(math.degrees(2.0 * budget), 90.0) if math.isfinite(budget) else 90.0
 
     def error_fn(h):
-        p = solar_params(design, physical, h, beta=beta, shadow=shadow, spring_si=spring_si)
+        p = solar_params(design, physical, h, beta=beta, shadow=shadow, spring_si=spring_si, body_shadow=body_shadow)
         pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot, eccentricity=eccentricity)
         return pe.error, pe.periodicity
 
