@@ -72,17 +72,10 @@ def parse_altitudes(text: str) -> np.ndarray:
     return vals
 
 
-def _angle(ctx, param, value):
-    if value is not None and not math.isfinite(value):
-        raise UsageError(f"--{param.name} {value!r} is out of range; valid: a finite angle in degrees")
-    return value
-
-
-def _springs(ctx, param, value):
-    for v in value:
-        if not (math.isfinite(v) and v >= 0):
-            raise UsageError(f"--spring {v!r} is out of range; valid: a finite stiffness >= 0 N m/rad")
-    return value
+#: ``--beta DEG``: any finite angle; ``--spring NM_PER_RAD``: a finite stiffness >= 0; ``--budget DEG``: > 0.
+_ANGLE = FiniteFloat(metavar="DEG")
+_SPRING = FiniteFloat(0.0, metavar="NM_PER_RAD")
+_BUDGET = FiniteFloat(0.0, lo_open=True, metavar="DEG")
 
 
 def _setup(preset, start, sets):
@@ -110,9 +103,9 @@ def solar():
 @click.option("--sun", type=click.Choice(["across", "worst"]), default="across", show_default=True,
               help="across: the light across the undeflected rods along the flight direction (the paper's trim); "
                    "worst: the largest trim over 24 in-plane sun directions (blown over if one has none).")
-@click.option("--beta", type=float, default=0.0, callback=_angle, show_default=True,
+@click.option("--beta", type=_ANGLE, default=0.0, show_default=True,
               help="The sun's elevation above the orbit plane, deg.")
-@click.option("--spring", type=float, default=None, metavar="NM_PER_RAD", callback=lambda c, p, v: v if v is None else _springs(c, p, (v,))[0],
+@click.option("--spring", type=_SPRING, default=None, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad (sets the description's spring key per altitude).")
 @body_shadow_option
 @format_option(("table", "json"))
@@ -148,10 +141,9 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
 @solar.command(short_help="Peak body roll, pitch, yaw over an orbit under the turning sun.")
 @design_options
 @click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km (>= 100).")
-@click.option("--beta", type=float, default=0.0, callback=_angle, show_default=True,
+@click.option("--beta", type=_ANGLE, default=0.0, show_default=True,
               help="The sun's elevation above the orbit plane, deg.")
-@click.option("--spring", type=float, default=None, metavar="NM_PER_RAD",
-              callback=lambda c, p, v: v if v is None else _springs(c, p, (v,))[0],
+@click.option("--spring", type=_SPRING, default=None, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad (sets the description's spring key per altitude).")
 @click.option("--shadow/--no-shadow", default=True, show_default=True, help="The Earth's cylindrical shadow.")
 @click.option("--orbits", type=click.IntRange(2, 50), default=3, show_default=True,
@@ -192,10 +184,10 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
 
 @solar.command(short_help="The altitude above which the pointing error exceeds a budget.")
 @design_options
-@click.option("--budget", type=float, required=True, metavar="DEG", help="Peak pointing error allowed, deg (> 0).")
-@click.option("--spring", "springs", type=float, multiple=True, metavar="NM_PER_RAD", callback=_springs,
+@click.option("--budget", type=_BUDGET, required=True, metavar="DEG", help="Peak pointing error allowed, deg (> 0).")
+@click.option("--spring", "springs", type=_SPRING, multiple=True, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad; repeat for a table of ceiling against spring (default: the design's own).")
-@click.option("--beta", type=float, default=0.0, callback=_angle, show_default=True,
+@click.option("--beta", type=_ANGLE, default=0.0, show_default=True,
               help="The sun's elevation above the orbit plane, deg.")
 @click.option("--shadow/--no-shadow", default=True, show_default=True, help="The Earth's cylindrical shadow.")
 @click.option("--range", "hrange", default="500:40000", show_default=True, metavar="LO:HI",
@@ -227,8 +219,6 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     the ceiling."""
     from ggopt.core.evaluate import evaluate
 
-    if not (math.isfinite(budget) and budget > 0):
-        raise UsageError(f"--budget {budget!r} is out of range; valid: a finite angle > 0 deg")
     try:
         lo, hi = (float(x) for x in hrange.split(":"))
         if not (math.isfinite(lo) and math.isfinite(hi) and 100.0 <= lo < hi):

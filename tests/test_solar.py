@@ -228,7 +228,9 @@ def run(*args):
     (["--altitude", "500:100:3"], "--altitude '500:100:3'"),
     (["--preset", "three-axis", "--altitude", "500"], "no [physical] table"),
     (["--preset", "damped-boom", "--altitude", "500"], "no [physical] table"),
-    (["--altitude", "500", "--spring", "-1"], "--spring -1.0"),
+    (["--altitude", "500", "--spring", "-1"], "'--spring': -1 is out of range"),
+    (["--altitude", "500", "--spring", "nan"], "'--spring': 'nan' is not a finite number"),
+    (["--altitude", "500", "--beta", "inf"], "'--beta': 'inf' is not a finite number"),
 ])
 @pytest.mark.parametrize("command", ["trim", "pointing"])
 def test_cli_bad_input_is_one_line_exit_2(args, needle, command):
@@ -266,7 +268,9 @@ def test_physical_table_errors(physical, needle):
 
 def test_ceiling_cli_bad_input():
     """--budget and --range out of range: one line, exit 2, before any simulation."""
-    for args, needle in ((["--budget", "0"], "--budget 0.0"), (["--budget", "5", "--range", "90:1000"], "--range '90:1000'")):
+    for args, needle in ((["--budget", "0"], "'--budget': 0 is out of range; valid: 0 < DEG"),
+                         (["--budget", "5", "--spring", "-1"], "'--spring': -1 is out of range; valid: 0 <= NM_PER_RAD"),
+                         (["--budget", "5", "--range", "90:1000"], "--range '90:1000'")):
         r = run("solar", "ceiling", *args)
         assert r.exit_code == 2 and needle in r.output and "valid" in r.output and "\n" not in r.output.strip()
 

@@ -119,3 +119,6 @@ def test_cli_body_shadow_flag():
     off, on = (json.loads(r.output) for r in res)
     assert on["body_shadow"] is True and off["body_shadow"] is False
     assert on["trim"][0]["trim_deg"] == off["trim"][0]["trim_deg"]
+    table = CliRunner().invoke(cli, ["solar", "trim", "--altitude", "6437", "--body-shadow"])
+    assert table.exit_code == 0, table.output  # the table prints the trim with 2 decimals (13.00, section 9)
+    assert f"{on['trim'][0]['trim_deg']:.2f}" in table.output.splitlines()[-1]
