@@ -242,3 +242,27 @@ def test_bad_eccentricity_is_one_line_exit_2(command, value, needle):
     assert "valid: 0 <= E < 1" in msg
     with pytest.raises(SolarError, match="eccentricity = .* valid: 0 <= E < 1"):
         pointing_error(None, {}, eccentricity=float(value) if value != "nan" else math.nan)
+
+
+def test_optimize_takes_a_ceiling_constraint(monkeypatch):
+    """`optimize --constraint "ceiling_km@5>=20000"` is wired through the registry's constraint form: with an
+    injected ceiling law 10,000 (1 + k_h) km (analytic, instead of the minutes-long search) the constraint holds
+    for k_h >= 1, and t_half grows with the spring (docs/solar.md section 9), so the optimum is k_h = 1 (1e-3)
+    with the constraint active."""
+    import json
+
+    from click.testing import CliRunner
+
+    import ggopt.core.solar as solar
+    from ggopt.cli.main import cli
+
+    monkeypatch.setattr(solar, "ceiling_km",
+                        lambda ev, b, name="ceiling_km": 10_000.0 * (1.0 + np.asarray(ev.params["k_h"], float)))
+    res = CliRunner().invoke(cli, ["optimize", "three-axis", "--preset", "typical-rod", "--free", "k_h",
+                                   "--bounds", "k_h=0:5", "--objective", "t_half", "--constraint",
+                                   "ceiling_km@5>=20000", "--method", "nlopt:LN_COBYLA", "--max-evals", "60",
+                                   "--format", "json"])
+    assert res.exit_code == 0, res.output
+    best = json.loads(res.output)["best"]
+    assert best["feasible"] and best["constraints"]["ceiling_km@5>=20000"]["active"]
+    assert best["design"]["k_h"] == pytest.approx(1.0, abs=1e-3)
