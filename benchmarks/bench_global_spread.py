@@ -5,12 +5,14 @@ kernels OpenBLAS picks on the CPU (its rounding differs: docs/optimize-global.md
 For each case (lateral t_half; three-axis t_half; three-axis t_half with
 ``forced_pitch<=2.5``) this runs seeds 0-9 and prints best, worst, median, the
 relative spread (worst - best) / best, the largest gap to the best known optimum,
-the mean and largest wall time and the mean evaluations. Each core type runs in
-its own subprocess (``OPENBLAS_CORETYPE`` is read when OpenBLAS loads), one run
-after another, so times are those of one process on this machine.
+how many runs are within 0.05 % of it, the mean and largest wall time per run
+and the mean evaluations. Each core type and case runs in its own subprocess
+(``OPENBLAS_CORETYPE`` is read when OpenBLAS loads; ``OPENBLAS_NUM_THREADS=1``,
+so one process uses one core), one run after another; ``--jobs`` subprocesses
+run at once (default 1), so times are those of one single-threaded process.
 
 Run: ``python benchmarks/bench_global_spread.py [--coretypes Haswell,SkylakeX] [--seeds 0-9]
-[--cases lateral,three-axis,three-axis-pitch] [--markdown]``. No timed assertion.
+[--cases lateral,three-axis,three-axis-pitch] [--jobs 2] [--markdown]``. No timed assertion.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import statistics
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 #: name -> (group, constraints, best known optimum of t_half [orbits]; docs/optimize-global.md)
 CASES = {
@@ -46,7 +49,9 @@ def run_case(case: str, seeds: list[int]) -> list[dict]:
         fresh = Problem(group, start="A", constraints=constraints).evaluate(r.x[None, :])
         out.append({"seed": seed, "t_half": r.t_half, "time": dt, "evaluations": r.evaluations,
                     "feasible": bool(r.feasible), "fresh_feasible": bool(fresh.feasible[0]),
-                    "active": list(r.get("active_constraints") or [])})
+                    "active": list(r.get("active_constraints") or []), "status": r.status})
+        print(f"# {os.environ.get('OPENBLAS_CORETYPE', 'default')} {case} seed {seed}: {r.t_half!r} "
+              f"{dt:.1f} s {r.evaluations} evaluations status {r.status}", file=sys.stderr, flush=True)
     return out
 
 
@@ -56,9 +61,18 @@ def summarize(records: list[dict], best_known: float) -> dict:
     best, worst = min(vals), max(vals)
     return {"best": best, "worst": worst, "median": statistics.median(vals),
             "spread": (worst - best) / best, "gap": (worst - best_known) / best_known,
+            "within": sum(1 for v in vals if v <= best_known * (1 + 5e-4)), "runs": len(vals),
             "time_mean": statistics.mean(times), "time_max": max(times),
             "evals_mean": statistics.mean(r["evaluations"] for r in records),
             "all_feasible": all(r["fresh_feasible"] for r in records)}
+
+
+def _child(job, seeds: str) -> subprocess.CompletedProcess:
+    ct, case = job
+    env = dict(os.environ, OPENBLAS_CORETYPE=ct, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    # stderr passes through: each finished seed is reported there as it ends
+    return subprocess.run([sys.executable, __file__, "--child", case, "--seeds", seeds], env=env,
+                          stdout=subprocess.PIPE, text=True)
 
 
 def _seeds(text: str) -> list[int]:
@@ -73,6 +87,7 @@ def main(argv=None) -> None:
     ap.add_argument("--coretypes", default="Haswell,SkylakeX")
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--jobs", type=int, default=1, help="subprocesses at once (one core each)")
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -80,31 +95,28 @@ def main(argv=None) -> None:
     if args.child:
         print(json.dumps(run_case(args.child, seeds)))
         return
+    jobs = [(ct, case) for ct in args.coretypes.split(",") for case in args.cases.split(",")]
     rows = []
-    for ct in args.coretypes.split(","):
-        env = dict(os.environ, OPENBLAS_CORETYPE=ct)
-        for case in args.cases.split(","):
-            p = subprocess.run([sys.executable, __file__, "--child", case, "--seeds", args.seeds],
-                               env=env, capture_output=True, text=True)
-            if p.returncode:
-                print(f"{ct} {case}: failed\n{p.stderr[-2000:]}", file=sys.stderr)
-                continue
-            recs = json.loads(p.stdout.strip().splitlines()[-1])
-            s = summarize(recs, CASES[case][2])
-            rows.append((ct, case, s, recs))
-            print(f"# {ct} {case}: " + " ".join(f"{r['seed']}:{r['t_half']:.6f}" for r in recs),
-                  file=sys.stderr, flush=True)
-            print(f"# {ct} {case}: best {s['best']:.6f} worst {s['worst']:.6f} median {s['median']:.6f} "
-                  f"spread {100 * s['spread']:.4f} % gap {100 * s['gap']:+.4f} % time mean {s['time_mean']:.2f} "
-                  f"max {s['time_max']:.2f} s evaluations {s['evals_mean']:.0f} feasible afresh "
-                  f"{s['all_feasible']} active {sorted({a for r in recs for a in r['active']})}",
-                  file=sys.stderr, flush=True)
-    head = ["coretype", "case", "best", "worst", "median", "spread", "worst vs known", "time mean [s]",
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        procs = list(pool.map(lambda job: _child(job, args.seeds), jobs))
+    for (ct, case), p in zip(jobs, procs):
+        if p.returncode:
+            print(f"{ct} {case}: failed (exit {p.returncode})", file=sys.stderr)
+            continue
+        recs = json.loads(p.stdout.strip().splitlines()[-1])
+        s = summarize(recs, CASES[case][2])
+        rows.append((ct, case, s, recs))
+        print(f"# {ct} {case}: " + " ".join(f"{r['seed']}:{r['t_half']:.7f}" for r in recs), file=sys.stderr)
+        print(f"# {ct} {case}: best {s['best']:.6f} worst {s['worst']:.6f} median {s['median']:.6f} "
+              f"gap {100 * s['gap']:+.4f} % within 0.05 %: {s['within']}/{s['runs']} time mean "
+              f"{s['time_mean']:.2f} max {s['time_max']:.2f} s evaluations {s['evals_mean']:.0f} feasible afresh "
+              f"{s['all_feasible']} active {sorted({a for r in recs for a in r['active']})}", file=sys.stderr)
+    head = ["coretype", "case", "best", "worst", "median", "worst vs known", "within 0.05 %", "time mean [s]",
             "time max [s]", "evaluations", "feasible afresh"]
     lines = []
     for ct, case, s, _ in rows:
         lines.append([ct, case, f"{s['best']:.6f}", f"{s['worst']:.6f}", f"{s['median']:.6f}",
-                      f"{100 * s['spread']:.4f} %", f"{100 * s['gap']:+.4f} %", f"{s['time_mean']:.2f}",
+                      f"{100 * s['gap']:+.4f} %", f"{s['within']}/{s['runs']}", f"{s['time_mean']:.2f}",
                       f"{s['time_max']:.2f}", f"{s['evals_mean']:.0f}", "yes" if s["all_feasible"] else "NO"])
     if args.markdown:
         print("| " + " | ".join(head) + " |")

@@ -20,7 +20,7 @@ from ggopt.core.errors import Interrupted
 from .completion import complete_key_value, complete_keys, complete_method, complete_objective, complete_preset, complete_start
 from .errors import UsageError
 from .modes import mode_rows
-from .options import FiniteFloat, out_option, seed_option, unique_sets
+from .options import FiniteFloat, out_option, scheduler_option, seed_option, unique_sets
 from .output import csv_text, dumps_json, fmt_num, format_option, table
 from .progress import Ticker
 from .units import echo_conversions
@@ -64,9 +64,13 @@ _METHODS_HELP = "steepest-descent, epigraph, minimax, global, nlopt:ALGORITHM"
 @seed_option("Seed of every random number (stochastic methods); drawn, printed and recorded when not given.")
 @out_option("Write DIR/history.csv (every evaluation) and DIR/result.json (with versions and seed), atomically, "
             "after the result is printed.")
+@click.option("--resume", is_flag=True,
+              help="With --method global and --out DIR: continue the interrupted run in DIR (its finished tasks "
+                   "are loaded, not recomputed) to the result of an uninterrupted run.")
+@scheduler_option
 @format_option()
 def optimize(group, start, preset, sets, method, objective, constraints, free, bounds, ties, tolerance,
-             max_evals, max_iter, max_time, seed, out, fmt):
+             max_evals, max_iter, max_time, seed, out, resume, scheduler, workers, fmt):
     """Optimize a design from a start point: the least-damped mode's t_half by default.
 
     The optimizers work on continuous forms (max Re s for t_half, which is
@@ -76,6 +80,9 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
     one), nlopt:ALGORITHM (any NLopt algorithm).
     Ctrl-C or SIGTERM stops with the best point so far, printed and
     written (exit 130 or 143). A budget stop is reported as not converged.
+    global runs its independent tasks (one per start) in this process or
+    on Dask (--scheduler), with the same result; with --out it journals
+    finished tasks in DIR/.tasks, and --resume continues an interrupted run.
 
     Default budgets without --max-evals/--max-iter: steepest-descent 100
     iterations, epigraph 10000 evaluations, nlopt 2000 evaluations (5000
@@ -104,9 +111,14 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
                       f"{fmt_num(state.objective_value)}" + ("" if state.feasible else " (infeasible)"))
         return False
 
+    tasks = _check_tasks(method, out, resume, scheduler)
+    from ggopt.optimizers.executor import get_executor
+
     try:
-        result = minimize(problem, method, max_evals=max_evals, max_iter=max_iter, max_time=max_time, seed=seed,
-                          callback=progress if ticker.active else None)
+        with get_executor(scheduler, workers) as executor:
+            result = minimize(problem, method, max_evals=max_evals, max_iter=max_iter, max_time=max_time,
+                              seed=seed, callback=progress if ticker.active else None, executor=executor,
+                              checkpoint=out if tasks else None, resume=resume)
     finally:
         ticker.close()
     if seed is None and result.seed is not None:
@@ -127,10 +139,32 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
     if out is not None:
         result.log.write(history)
         write_json(Path(out) / "result.json", doc)
+        if tasks and result.status not in (3, 4):  # finished: the journal has served
+            _clear_journal(Path(out))
     if result.status == 4:
         signum = result.get("signal") or 2
         raise Interrupted(signum, "the best point so far is printed" + (f" and written to {out}" if out else ""))
     return 0
+
+
+def _check_tasks(method: str, out, resume: bool, scheduler) -> bool:
+    """Whether the run journals its tasks (global with --out); --resume and --scheduler need global."""
+    is_global = method.strip().lower() == "global"
+    if resume and not (is_global and out is not None):
+        raise UsageError(f"--resume continues a --method global run written with --out DIR; got --method {method}"
+                         + ("" if out is not None else " without --out"))
+    if scheduler is not None and not is_global:
+        raise UsageError(f"--scheduler runs the tasks of --method global; method {method} has none")
+    return is_global and out is not None
+
+
+def _clear_journal(out: Path) -> None:
+    """Remove DIR/.tasks of a finished run."""
+    folder = out / ".tasks"
+    if folder.is_dir():
+        for p in folder.iterdir():
+            p.unlink()
+        folder.rmdir()
 
 
 #: The library's parameter names (``bounds['b_a']``) as this command's flags (``--bounds b_a``).

@@ -76,8 +76,13 @@ class Run:
     """
 
     def __init__(self, problem: Problem, method: str, *, max_evals=None, max_iter=None, max_time=None,
-                 callback=None, seed=None):
+                 callback=None, seed=None, executor=None, checkpoint=None, resume=False):
         self.problem = problem
+        #: Where a method's independent tasks run (an :class:`~ggopt.optimizers.executor.Executor`;
+        #: None: in this process), and the folder that journals finished tasks (None: none).
+        self.executor = executor
+        self.checkpoint = checkpoint
+        self.resume = resume
         self.method = method
         self.max_evals = max_evals
         self.max_iter = max_iter
@@ -248,7 +253,7 @@ class Algorithm:
         raise NotImplementedError
 
     def minimize(self, problem: Problem, *, max_evals=None, max_iter=None, max_time=None, seed=None,
-                 history=None, callback=None) -> OptimizeResult:
+                 history=None, callback=None, executor=None, checkpoint=None, resume=False) -> OptimizeResult:
         """Run the method on ``problem``; see :func:`ggopt.optimizers.minimize`."""
         self.check(problem)
         _check_budget("max_evals", max_evals, int)
@@ -261,7 +266,7 @@ class Algorithm:
         if max_evals is None and max_iter is None:
             max_evals, max_iter = self.default_budget
         run = Run(problem, self.name, max_evals=max_evals, max_iter=max_iter, max_time=max_time,
-                  callback=callback, seed=seed)
+                  callback=callback, seed=seed, executor=executor, checkpoint=checkpoint, resume=resume)
         restore = _install_signals(run)
         status, message = 0, "converged"
         try:
@@ -421,7 +426,8 @@ def get_method(name: str) -> Method:
 
 def minimize(problem: Problem, method: str = "steepest-descent", *, max_evals: int | None = None,
              max_iter: int | None = None, max_time: float | None = None, seed: int | None = None,
-             history=None, callback=None, options: dict | None = None) -> OptimizeResult:
+             history=None, callback=None, options: dict | None = None, executor=None, checkpoint=None,
+             resume: bool = False) -> OptimizeResult:
     """Minimize ``problem`` with a registered method.
 
     Parameters
@@ -444,6 +450,16 @@ def minimize(problem: Problem, method: str = "steepest-descent", *, max_evals: i
         (or raising StopIteration) stops the run.
     options : dict, optional
         Method options; unknown ones are an error.
+    executor : Executor, optional
+        Where the independent tasks of a method that has them (``global``) run
+        (:func:`ggopt.optimizers.executor.get_executor`); default in this process.
+        The result is the same wherever they run.
+    checkpoint : path, optional
+        A folder where such a method journals its finished tasks (``DIR/.tasks``).
+    resume : bool
+        Continue the journal in ``checkpoint`` of an interrupted run with the same
+        inputs: finished tasks are loaded, not recomputed, and the result is that of
+        an uninterrupted run.
 
     Returns
     -------
@@ -452,4 +468,5 @@ def minimize(problem: Problem, method: str = "steepest-descent", *, max_evals: i
     m = get_method(method)
     algo = m.factory(**(options or {}))
     return algo.minimize(problem, max_evals=max_evals, max_iter=max_iter, max_time=max_time, seed=seed,
-                         history=history, callback=callback)
+                         history=history, callback=callback, executor=executor, checkpoint=checkpoint,
+                         resume=resume)

@@ -1,16 +1,13 @@
-"""``global``: the recommended strategy, seeded multi-start with local polish."""
+"""``global``: the recommended strategy, seeded multi-start with local polish, as independent tasks."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .base import Algorithm, Capabilities, LocalStop, Run, get_method, register
-from .epigraph import Epigraph
-from .minimax import MinimaxPolish
+from .base import Algorithm, Capabilities, Run, Stop, get_method, register
+from .executor import InProcess, TaskJournal, task_key
+from .global_tasks import LocalTask, TaskStopped, absorb, run_task
 from .problem import OptimizeError
-from .nlopt_methods import NLoptAlgorithm
-from .steepest import SteepestDescent
-from .valley import valley_walk
 
 __all__ = ["GlobalStrategy", "latin_hypercube"]
 
@@ -25,15 +22,16 @@ def latin_hypercube(rng: np.random.Generator, n_points: int, n_dims: int) -> np.
 
 @register
 class GlobalStrategy(Algorithm):
-    """Seeded Latin-hypercube multi-start with local polish: the recommended method.
+    """Seeded Latin-hypercube multi-start, each start polished as an independent task: the recommended method.
 
-    Built so that the optimum does not depend on the seed or on the rounding
+    Built so that the optimum does not depend on the seed, on the rounding
     of the linear algebra (OpenBLAS picks its kernels per CPU:
-    docs/optimize-global.md). Optima of max Re s sit where the least-damped
-    modes coalesce (double and triple roots), where max Re s is not
-    Lipschitz and gradient polishes stop at rounding-dependent points; and
-    neighbouring basins differ by under 1 % (lateral: 0.2195 vs 0.2212
-    orbits), so one basin chosen early decides the result. Hence:
+    docs/optimize-global.md), or on where the tasks run. Optima of max Re s
+    sit where the least-damped modes coalesce (double and triple roots),
+    where max Re s is not Lipschitz and gradient polishes stop at
+    rounding-dependent points; and neighbouring basins differ by under 1 %
+    (lateral: 0.2195 vs 0.2212 orbits). Hence many independent, fully
+    polished starts and restarts from the best few:
 
     1. Sample ``samples`` points (default 40 per free variable) by Latin
        hypercube in the scaled box, with ``numpy.random.default_rng(seed)``,
@@ -41,80 +39,114 @@ class GlobalStrategy(Algorithm):
     2. Take the ``starts`` best (default 10; feasible first by the continuous
        objective, then by least violation), at least ``spacing`` (scaled
        units, 0.15) apart, plus the start point.
-    3. Screen each with a short local polish, sharing ``screen`` (0.3) of
-       the budget: for a max Re s objective, steepest descent (kink-aware,
-       at most ``polish_iter`` = 150 iterations); for other objectives NLopt
-       LN_COBYLA. ``local`` names one NLopt algorithm to use instead.
-    4. Keep several basins: the start's screened end and the ``keep`` (4)
-       best other screened ends that are at least ``basin`` (0.03 scaled
-       units) apart (a short screen misjudges narrow basins, so the start's
-       own basin is always polished).
-    5. Polish each kept basin with the epigraph form (SLSQP, one constraint
-       per mode) and then the minimax polish (:class:`MinimaxPolish`:
-       restarted Nelder-Mead on max Re s over all modes, exact at
-       coalescing roots), by successive halving of ``1 - reserve`` (0.6) of
-       what is left: 40 % of it in equal shares over the basins, the rest
-       to the two best distinct ends.
-    6. From the ``restarts`` (2) best distinct polished points, walk the
-       valley of coalesced roots (:func:`~ggopt.optimizers.valley.valley_walk`)
-       out of a shallow optimum; where it leads lower, polish again (epigraph,
-       then minimax, half of what is left) and walk again, at most ``hops``
-       (6) times.
-    7. Spend what is left of a finite budget on fresh minimax restarts from
-       the best point.
+    3. Polish each start as a task (``polish``,
+       :mod:`~ggopt.optimizers.global_tasks`): steepest descent (at most
+       ``polish_iter`` = 150 steps), the epigraph form, then the minimax
+       polish; for other objectives NLopt LN_COBYLA (``local`` names local
+       methods to use instead). The tasks share ``polish_share`` (0.25) of
+       the budget equally.
+    4. From the ``keep`` (2) best polished ends at least ``basin`` (0.03
+       scaled units) apart, a ``restart`` task each: walk the valley of
+       coalesced roots (:func:`~ggopt.optimizers.valley.valley_walk`) and
+       polish where it leads lower, at most ``hops`` (6) times; they share
+       ``restart_share`` (0.9) of what is left.
+    5. A ``final`` task polishes the best point with what is left: minimax
+       restarts until a whole round improves it by no more than 1e-9
+       (relative). That is the convergence test: when it passes within the
+       budget the run ends with status 0, otherwise as a budget stop.
 
-    Default budget 40000 evaluations. The result is the best point of all
-    phases (feasible first); with the same seed the run is identical. An
-    iteration is one local iteration (a steepest-descent step or an NLopt
-    objective call).
+    Each task has its own budget and random numbers
+    (``default_rng([seed, stage, index])``), so its result does not depend on
+    what else ran: the tasks of a stage run on the run's executor (in this
+    process, or on Dask: :mod:`~ggopt.optimizers.executor`) with the same
+    result, and with a checkpoint folder finished tasks are journaled and a
+    resumed run reaches the same result. Default budget 40000 evaluations;
+    with the same seed the run is identical. An iteration is one local
+    iteration.
     """
 
     name = "global"
     capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="global", stochastic=True)
-    defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 150, "screen": 0.3, "keep": 4,
-                "basin": 0.03, "restarts": 2, "hops": 6, "reserve": 0.4, "local": None}
+    defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
+                "keep": 2, "basin": 0.03, "restart_share": 0.9, "hops": 6, "local": None}
     default_budget = (40000, None)
-
-    def _locals(self, problem):
-        """(screening methods, final methods)."""
-        local = self.options["local"]
-        if local is not None:
-            names = [local] if isinstance(local, str) else list(local)
-            out = []
-            for name in names:
-                m = get_method(str(name))
-                if m.capabilities.scope != "local":
-                    raise OptimizeError(f"global: local method '{name}' is not a local method")
-                out.append(m.factory())
-            return out, out
-        if problem.eigen_objective:
-            return [SteepestDescent()], [Epigraph(), MinimaxPolish()]
-        return [NLoptAlgorithm("LN_COBYLA")], [NLoptAlgorithm("LN_COBYLA")]
 
     def check(self, problem) -> None:
         super().check(problem)
-        self._locals(problem)  # validates the 'local' option
+        local = self.options["local"]
+        for name in ([] if local is None else [local] if isinstance(local, str) else list(local)):
+            if get_method(str(name)).capabilities.scope != "local":
+                raise OptimizeError(f"global: local method '{name}' is not a local method")
 
     def solve(self, run: Run, u0, b0, phase=None):
-        problem = run.problem
+        problem, o = run.problem, self.options
         allU, chosen, n_samples = self._starts(run, u0, b0)
-        screen, final = self._locals(problem)
-        ends = self._screen(run, screen, allU, chosen)
-        basins, finals = self._polish_basins(run, final, ends, start_is_first=chosen[0] == 0)
-        again, hops = self._restarts(run, final, finals)
-        # the rest of a finite budget: fresh minimax restarts from the best point
-        while np.isfinite(run.remaining()) and run.remaining() >= 2 and not run.max_iter_reached():
-            before = run.nfev
-            self._polish(run, [MinimaxPolish()], problem.to_unit(run.best.x[0]), "final", int(run.remaining()))
-            if run.nfev == before:
-                break
-        if run.max_iter_reached():
-            return 2, f"max_iter {run.max_iter} reached"
+        journal = self._journal(run)
+        left = run.remaining()
+        share = int(float(o["polish_share"]) * left / len(chosen)) if np.isfinite(left) else None
+        polished = self._stage(run, journal, "polish", [allU[i] for i in chosen], share)
+        basins = self._basins(problem, polished, start_first=chosen[0] == 0)
+        left = run.remaining()
+        share = int(float(o["restart_share"]) * left / max(1, len(basins))) if np.isfinite(left) else None
+        restarted = self._stage(run, journal, "restart", basins, share)
+        left = run.remaining()
+        final = self._stage(run, journal, "final", [problem.to_unit(run.best.x[0])],
+                            int(left) if np.isfinite(left) else None)
+        summary = (f"{n_samples} Latin-hypercube samples, {len(chosen)} starts polished, "
+                   f"{len(restarted)} restarted by valley walks")
+        if final and final[0].status == 0:
+            return 0, f"global converged (no minimax restart improves the best point): {summary}"
         if run.max_evals is not None and run.nfev >= run.max_evals:
-            return 1, f"max_evals {run.max_evals} reached"
-        return 0, (f"global: {n_samples} Latin-hypercube samples, {len(chosen)} starts screened "
-                   f"({' + '.join(a.name for a in screen)}), {len(basins)} basins polished and "
-                   f"{len(again)} restarted ({' + '.join(a.name for a in final)}), {hops} valley walks that led lower")
+            return 1, f"max_evals {run.max_evals} reached ({summary})"
+        return 1, f"the final polish used up its budget ({summary})"
+
+    def _basins(self, problem, polished: list, start_first: bool) -> list:
+        """The start's own polished end (a narrow basin can hold the optimum: docs/optimize-global.md)
+        and the ``keep`` best other distinct ends, at least ``basin`` apart (scaled units)."""
+        o = self.options
+        ends = [r.best for r in polished]
+        own = [problem.to_unit(ends[0].x[0])] if ends and start_first else []
+        others = [u for u in _distinct(problem, ends, int(o["keep"]) + len(own), float(o["basin"]))
+                  if all(np.linalg.norm(u - v) >= float(o["basin"]) for v in own)]
+        return own + others[: int(o["keep"])]
+
+    def _journal(self, run: Run):
+        """The run's journal of finished tasks (a checkpoint folder was given), or None."""
+        if getattr(run, "checkpoint", None) is None:
+            return None
+        p = run.problem
+        identity = {"method": self.name, "options": {k: repr(v) for k, v in self.options.items()},
+                    "seed": run.seed, "max_evals": run.max_evals, "group": p.group,
+                    "objective": p.objective.name, "free": list(p.free), "lower": p.lower.tolist(),
+                    "upper": p.upper.tolist(), "start": p.design(p.x0), "ties": dict(p.ties),
+                    "constraints": [c.expr for c in p.constraints],
+                    "tolerance": None if p.tolerance is None else repr(p.tolerance.document(p.x0[None, :]))}
+        return TaskJournal(run.checkpoint, identity, resume=bool(getattr(run, "resume", False)))
+
+    def _stage(self, run: Run, journal, kind: str, points: list, budget) -> list:
+        """Run one stage's tasks (one per point) on the run's executor; absorbed in index order."""
+        if not points or (budget is not None and budget < 2):
+            return []
+        left_time = None if run.max_time is None else max(1e-3, run.max_time - run.elapsed())
+        tasks = [LocalTask(run.problem, np.asarray(u, dtype=float), budget, int(run.seed or 0), kind, k,
+                           self.options, left_time) for k, u in enumerate(points)]
+        keys = [task_key(kind, k, t.u0.tolist(), budget) for k, t in enumerate(tasks)]
+        executor = getattr(run, "executor", None) or InProcess()
+        done: dict = {}
+        order = _Absorber(run, done)
+        try:
+            if journal is None:
+                for i, r in executor.map_unordered(run_task, tasks, name=f"global-{kind}"):
+                    order(i, r)
+            else:
+                journal.run(executor, run_task, tasks, keys, name=f"global-{kind}", on_result=order)
+        except TaskStopped as stop:
+            order.flush_all()
+            absorb(run, stop.result)
+            if stop.signum:
+                run.interrupted = stop.signum
+            raise Stop(stop.status, stop.message) from None
+        return [done[i] for i in range(len(tasks))]
 
     def _starts(self, run: Run, u0, b0):
         """Sample the box (a seeded Latin hypercube) and choose distinct starts, the start point first.
@@ -138,7 +170,7 @@ class GlobalStrategy(Algorithm):
         n_starts = int(o["starts"])
         left = run.remaining()
         if np.isfinite(left):  # a small budget screens fewer starts, each at least 300 evaluations
-            n_starts = max(1, min(n_starts, int(float(o["screen"]) * left / 300) - 1))
+            n_starts = max(1, min(n_starts, int(float(o["polish_share"]) * left / 300) - 1))
         for i in order:
             if len(chosen) > n_starts:
                 break
@@ -146,100 +178,42 @@ class GlobalStrategy(Algorithm):
                 chosen.append(int(i))
         return allU, chosen, n_samples
 
-    def _screen(self, run: Run, screen, allU, chosen) -> list:
-        """Stage 1: a short polish of every start (a share ``screen`` of the budget); their ends."""
-        left = run.remaining()
-        share = int(float(self.options["screen"]) * left / len(chosen)) if np.isfinite(left) else None
-        ends = []
-        for k, i in enumerate(chosen):
-            end = self._polish(run, screen, allU[i], f"screen-{k + 1}", share)
-            if end is not None:
-                ends.append(end)
-        return ends
 
-    def _polish_basins(self, run: Run, final, ends: list, start_is_first: bool) -> tuple[list, list]:
-        """Stage 2: polish the best ``keep`` distinct basins by successive halving.
 
-        The start's own end is always among them (a short screen misjudges narrow basins); a
-        first share goes to every basin, the rest of the pool to the best two distinct ends.
-        Returns (the basins, the polished ends).
-        """
-        o, problem = self.options, run.problem
-        basins = _distinct(problem, ends[:1], 1, 0.0) if ends and start_is_first else []
-        basins += [u for u in _distinct(problem, ends, int(o["keep"]) + len(basins), float(o["basin"]))
-                   if all(np.linalg.norm(u - v) >= float(o["basin"]) for v in basins)][: int(o["keep"])]
-        finals = []
-        left = run.remaining()
-        pool = (1.0 - float(o["reserve"])) * left if np.isfinite(left) else None
-        start_nfev = run.nfev
-        for k, u in enumerate(basins):
-            share = int(0.4 * pool / len(basins)) if pool is not None else None
-            end = self._polish(run, final, u, f"polish-{k + 1}", share)
-            if end is not None:
-                finals.append(end)
-        survivors = _distinct(problem, finals, 2, 1e-2)
-        for k, u in enumerate(survivors):
-            share = int((pool - (run.nfev - start_nfev)) / (len(survivors) - k)) if pool is not None else None
-            end = self._polish(run, final, u, f"polish-{k + 1}b", share)
-            if end is not None:
-                finals.append(end)
-        return basins, finals
+class _Absorber:
+    """Absorbs task results into the run in index order as they arrive; checks for a stop after each."""
 
-    def _restarts(self, run: Run, final, finals: list) -> tuple[list, int]:
-        """Stage 3: from the best few polished points, walk the valley of coalesced roots out of
-        shallow optima and polish where it leads, until a walk finds nothing better.
+    def __init__(self, run: Run, done: dict):
+        self.run, self.done, self.next = run, done, 0
 
-        Returns (the restarted points, the number of walks that led lower).
-        """
-        o, problem = self.options, run.problem
-        again = _distinct(problem, finals, int(o["restarts"]), float(o["basin"]))
-        hops = 0
-        for k, u in enumerate(again):
-            end = None
-            for h in range(int(o["hops"]) if problem.eigen_objective and self.options["local"] is None else 0):
-                cur = run.evaluate(u[None, :], phase=f"restart-{k + 1}") if end is None else end
-                try:
-                    leads = valley_walk(run, problem.to_unit(cur.x[0]), cur, phase=f"valley-{k + 1}")
-                except LocalStop:
-                    leads = []
-                if not leads:
-                    break
-                hops += 1
-                left = run.remaining()
-                share = int(left // 2) if np.isfinite(left) else None
-                end = self._polish(run, final, leads[0], f"restart-{k + 1}", share)
-                if end is None:
-                    break
-                u = problem.to_unit(end.x[0])
-        return again, hops
+    def __call__(self, i: int, result) -> None:
+        self.done[i] = result
+        while self.next in self.done:
+            absorb(self.run, self.done[self.next])
+            self.next += 1
+            _notify(self.run)
+        self.run.check()
+        if self.run.max_iter_reached():
+            raise Stop(2, f"max_iter {self.run.max_iter} reached")
 
-    def _polish(self, run: Run, locals_, u, phase, budget):
-        """Polish from ``u`` with at most ``budget`` evaluations; return the local best (or None)."""
-        if budget is None:
-            budget = 4000
-        if budget < 2 or run.max_iter_reached():
-            return None
-        run.push_limit(budget)
-        run.mark()
-        try:
-            bu = run.evaluate(u[None, :], phase=phase)
-            for algo in locals_:
-                if isinstance(algo, SteepestDescent):
-                    stop_at = run.nit + int(self.options["polish_iter"])
-                    saved, run.max_iter = run.max_iter, stop_at if run.max_iter is None else min(stop_at, run.max_iter)
-                    try:
-                        algo.solve(run, u, bu, phase=phase)
-                    finally:
-                        run.max_iter = saved
-                else:
-                    algo.solve(run, u, bu, phase=phase)
-                bu = run.local_best
-                u = run.problem.to_unit(bu.x[0])
-        except LocalStop:
-            pass
-        finally:
-            run.pop_limit()
-        return run.local_best
+    def flush_all(self) -> None:
+        """Absorb every finished result (an interrupted stage: index order no longer matters)."""
+        for i in sorted(self.done):
+            if i >= self.next:
+                absorb(self.run, self.done[i])
+        self.next = max(self.done, default=-1) + 1
+
+
+def _notify(run: Run) -> None:
+    """Call the run's callback with the best point so far (progress; True stops the run)."""
+    if run.callback is None:
+        return
+    try:
+        stop = run.callback(run.intermediate())
+    except StopIteration:
+        stop = True
+    if stop:
+        raise Stop(5, "stopped by the callback")
 
 
 def _merit(e) -> tuple:
