@@ -45,7 +45,7 @@ class GlobalStrategy(Algorithm):
        polish; for other objectives NLopt LN_COBYLA (``local`` names local
        methods to use instead). The tasks share ``polish_share`` (0.25) of
        the budget equally.
-    4. From the ``keep`` (2) best polished ends at least ``basin`` (0.03
+    4. From the ``keep`` (1) best polished ends at least ``basin`` (0.03
        scaled units) apart, a ``restart`` task each: walk the valley of
        coalesced roots (:func:`~ggopt.optimizers.valley.valley_walk`) and
        polish where it leads lower, at most ``hops`` (6) times; they share
@@ -68,7 +68,7 @@ class GlobalStrategy(Algorithm):
     name = "global"
     capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="global", stochastic=True)
     defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
-                "keep": 2, "basin": 0.03, "restart_share": 0.9, "hops": 6, "local": None}
+                "keep": 1, "basin": 0.03, "restart_share": 0.9, "hops": 6, "local": None}
     default_budget = (40000, None)
 
     def check(self, problem) -> None:
