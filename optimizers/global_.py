@@ -48,11 +48,13 @@ class GlobalStrategy(Algorithm):
     4. From the ``keep`` (1) best polished ends at least ``basin`` (0.03
        scaled units) apart, a ``restart`` task each: walk the valley of
        coalesced roots (:func:`~ggopt.optimizers.valley.valley_walk`) and
-       polish where it leads lower, at most ``hops`` (6) times; they share
+       polish where it leads lower, at most ``hops`` (6) times (a walk that
+       finds nothing is repeated ``halvings`` (1) times with half the step); they share
        ``restart_share`` (0.9) of what is left.
-    5. A ``final`` task polishes the best point with what is left: minimax
-       restarts until a whole round improves it by no more than 1e-9
-       (relative). That is the convergence test: when it passes within the
+    5. A ``final`` task polishes the best point with what is left: the
+       epigraph form, then rounds of the coalescence polish
+       (:mod:`~ggopt.optimizers.coalesce`) and four minimax restarts, until
+       a whole round improves it by no more than 1e-9 (relative). That is the convergence test: when it passes within the
        budget the run ends with status 0, otherwise as a budget stop.
 
     Each task has its own budget and random numbers
@@ -68,7 +70,8 @@ class GlobalStrategy(Algorithm):
     name = "global"
     capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="global", stochastic=True)
     defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
-                "keep": 1, "basin": 0.03, "restart_share": 0.9, "hops": 6, "local": None}
+                "keep": 1, "basin": 0.03, "restart_share": 0.9, "hops": 6, "halvings": 1,
+                "local": None}
     default_budget = (40000, None)
 
     def check(self, problem) -> None:

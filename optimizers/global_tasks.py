@@ -217,7 +217,7 @@ def _restart(run: Run, task: LocalTask, u, b):
         return
     u, b = _chain(run, task, u, b, again, task.label)
     for _ in range(int(task.options.get("hops", 6))):
-        leads = valley_walk(run, u, b, phase=f"{task.label}:valley")
+        leads = valley_walk(run, u, b, phase=f"{task.label}:valley", halvings=int(task.options.get("halvings", 1)))
         if not leads:
             break
         u, b = _chain(run, task, leads[0], run.evaluate(leads[0][None, :], phase=task.label), again, task.label)
@@ -227,7 +227,7 @@ def _final(run: Run, task: LocalTask, u, b):
     """Minimax restarts from the best point until a whole round no longer improves it."""
     if run.problem.eigen_objective and task.options.get("local") is None:
         _chain(run, task, u, b, [Epigraph()], task.label)
-    polish = MinimaxPolish()
+    polish = MinimaxPolish(restarts=4)
     tol = float(polish.options["ftol_rel"])
     while True:
         before = _key(run.best)

@@ -21,8 +21,8 @@ that depends on rounding. This walk follows the valley instead, as a profile:
 3. The walk stops at ``max_steps`` points, at the box's edge, when the
    profile rises ``rise`` (2 %) above the incumbent, or when it falls below
    it: that point is returned for a full polish. A walk that finds nothing
-   is repeated with half the step, then a quarter (a valley that bends
-   sharply needs shorter steps).
+   is repeated with half the step, then a quarter (``halvings``, 2: a
+   valley that bends sharply needs shorter steps).
 
 Every evaluation is counted by the run (phase ``valley``); the random
 directions come from ``run.rng`` (seeded).
@@ -93,7 +93,7 @@ def _slice_min(run: Run, centre, v, y0, size, phase, rho, max_evals):
 
 def valley_walk(run: Run, u_best: np.ndarray, b_best, *, step: float = 0.02, max_steps: int = 6,
                 n_dirs: int = 1000, rise: float = 0.02, rho: float = 10.0, slice_evals: int = 250,
-                phase: str = "valley"):
+                phase: str = "valley", halvings: int = 2):
     """Walk the valley of coalesced roots from ``u_best``; return points better than it.
 
     Parameters
@@ -116,6 +116,10 @@ def valley_walk(run: Run, u_best: np.ndarray, b_best, *, step: float = 0.02, max
         Exact-penalty weight of the user's constraints (continuous forms).
     slice_evals : int
         Nelder-Mead evaluations per profile point.
+    phase : str
+        History label.
+    halvings : int
+        A walk that finds nothing is repeated with half the step, at most this many times.
 
     Returns
     -------
@@ -126,7 +130,7 @@ def valley_walk(run: Run, u_best: np.ndarray, b_best, *, step: float = 0.02, max
     if n < 2:
         return []
     f_best = float(_penalized(b_best, rho)[0])
-    for size in (step, step / 2, step / 4):
+    for size in step / 2.0 ** np.arange(int(halvings) + 1):
         better = _walk(run, u_best, b_best, f_best, size, max_steps, n_dirs, rise, rho, slice_evals, phase)
         if better:
             return better

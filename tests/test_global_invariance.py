@@ -33,8 +33,7 @@ _CHILD = """
 import json, sys
 from ggopt.optimizers import Problem, minimize
 p = Problem("lateral", start="A", sets=list(json.loads(sys.argv[1]).items()))
-r = minimize(p, "global", seed=0, max_evals=20000,
-             options={"starts": 1, "keep": 1, "screen": 0.1, "reserve": 0.8})
+r = minimize(p, "global", seed=0, max_evals=12000, options={"starts": 1, "keep": 0, "polish_share": 0.1})
 print(json.dumps({"t_half": r.t_half, "design": r.design, "feasible": r.feasible}))
 """
 
@@ -85,5 +84,7 @@ def test_global_reaches_the_best_known_optimum_under_two_core_types():
         # within 0.05 % of the best known optimum (the goal stated in docs/optimize-global.md), and not below it by more
         # than that (a lower value would be a new best, re-checked by the fresh evaluation below)
         assert r["t_half"] == pytest.approx(BEST_LATERAL, rel=5e-4), (ct, r["t_half"])
-        # the reported design evaluates afresh (core.evaluate, no optimizer state) to the same t_half
-        assert evaluate("lateral", r["design"]).t_half()[0] == pytest.approx(r["t_half"], rel=1e-9)
+        # the reported design evaluates afresh (core.evaluate, no optimizer state, this process's kernels) to
+        # the same t_half, up to the rounding of a triple root: its eigenvalues move by about eps^(1/3) ~ 6e-6
+        # relative under another kernel (docs/optimize-global.md), so 2e-5 and not 1e-9
+        assert evaluate("lateral", r["design"]).t_half()[0] == pytest.approx(r["t_half"], rel=2e-5)
