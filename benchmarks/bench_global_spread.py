@@ -30,7 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 CASES = {
     "lateral": ("lateral", (), 0.219484),
     "three-axis": ("three-axis", (), 0.958844),
-    "three-axis-pitch": ("three-axis", ("forced_pitch<=2.5",), 1.120348),
+    "three-axis-pitch": ("three-axis", (("forced_pitch", "<=", 2.5),), 1.120348),
 }
 
 

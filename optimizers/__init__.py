@@ -74,8 +74,10 @@ The method registry (:func:`get_method`, case-insensitive; :func:`method_names`)
     in a moving trust region; analytic mode gradients), exact at crossings.
     ``nlopt:ALGORITHM``: any NLopt algorithm; gradients for LD_ by central
     finite differences; constraints routed through AUGLAG where the
-    algorithm has none. ``global``: seeded Latin-hypercube multi-start,
-    screened by steepest descent and finished by epigraph (the recommended method). Each has declared
+    algorithm has none. ``global``: seeded Latin-hypercube multi-start, each start polished
+    as an independent task (``minimize(..., executor=, checkpoint=, resume=)``: on Dask, journaled,
+    resumable; :mod:`ggopt.optimizers.global_tasks`) and finished at the coalesced root (the
+    recommended method). Each has declared
     :class:`Capabilities` (bounds, constraints, gradient, scope, stochastic);
     a request a method cannot serve is an error before any evaluation, as
     is an unknown option. New methods subclass :class:`Algorithm` (template

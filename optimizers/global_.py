@@ -41,12 +41,16 @@ class GlobalStrategy(Algorithm):
        units, 0.15) apart, plus the start point.
     3. Polish each start as a task (``polish``,
        :mod:`~ggopt.optimizers.global_tasks`): steepest descent (at most
-       ``polish_iter`` = 150 steps), the epigraph form, then the minimax
+       ``polish_iter`` = 40 steps), the epigraph form, the coalescence
+       polish (:mod:`~ggopt.optimizers.coalesce`: solves for the point where
+       the least-damped cluster of roots coincides), then the minimax
        polish; for other objectives NLopt LN_COBYLA (``local`` names local
        methods to use instead). The tasks share ``polish_share`` (0.25) of
        the budget equally.
-    4. From the ``keep`` (1) best polished ends at least ``basin`` (0.03
-       scaled units) apart, a ``restart`` task each: walk the valley of
+    4. From the start's own polished end (a narrow basin, misjudged by a
+       short polish, can hold the optimum) and the ``keep`` (1) best other
+       polished ends at least ``basin`` (0.03 scaled units) apart, a
+       ``restart`` task each: polish again (epigraph, coalescence, minimax), walk the valley of
        coalesced roots (:func:`~ggopt.optimizers.valley.valley_walk`) and
        polish where it leads lower, at most ``hops`` (6) times (a walk that
        finds nothing is repeated ``halvings`` (1) times with half the step); they share
@@ -54,8 +58,9 @@ class GlobalStrategy(Algorithm):
     5. A ``final`` task polishes the best point with what is left: the
        epigraph form, then rounds of the coalescence polish
        (:mod:`~ggopt.optimizers.coalesce`) and four minimax restarts, until
-       a whole round improves it by no more than 1e-9 (relative). That is the convergence test: when it passes within the
-       budget the run ends with status 0, otherwise as a budget stop.
+       a whole round improves it by no more than 1e-9 (relative). That is
+       the convergence test: when it passes within the budget the run ends
+       with status 0 (success), otherwise as a budget stop (status 1).
 
     Each task has its own budget and random numbers
     (``default_rng([seed, stage, index])``), so its result does not depend on
