@@ -4,7 +4,7 @@ A task is :func:`run_task` of a :class:`LocalTask`: a pure function of the
 problem, a start point (scaled coordinates), an evaluation budget, the run's
 seed and the task's index. It runs in a :class:`~ggopt.optimizers.base.Run`
 of its own, whose random numbers come from
-``numpy.random.default_rng([seed, stage, index])``, so its result does not
+``numpy.random.default_rng(SeedSequence([seed, stage, index]))``, so its result does not
 depend on what else ran, nor where: in this process or on a Dask worker
 (:mod:`ggopt.optimizers.executor`) it is the same, bit for bit, and a journal
 of finished tasks lets an interrupted run resume to the same result.
@@ -141,7 +141,8 @@ def run_task(task: LocalTask) -> TaskResult:
     """
     budget = 4000 if task.budget is None else int(task.budget)
     run = Run(task.problem, "global", max_evals=max(1, budget), max_time=task.max_time,
-              seed=np.random.SeedSequence([int(task.seed), STAGES[task.kind], int(task.index)]))
+              seed=task_seed(task))
+    run.rng = np.random.default_rng(_sequence(task))
     restore = _install_signals(run)  # in-process only (the main thread); a no-op on a worker
     status, message = 0, f"{task.label}: ended on its own test"
     try:
@@ -160,6 +161,16 @@ def run_task(task: LocalTask) -> TaskResult:
     if status in (3, 4):
         raise TaskStopped(result, status, message, run.interrupted or None)
     return result
+
+
+def _sequence(task: LocalTask) -> np.random.SeedSequence:
+    return np.random.SeedSequence([int(task.seed), STAGES[task.kind], int(task.index)])
+
+
+def task_seed(task: LocalTask) -> int:
+    """The task's integer seed (for ``nlopt.srand``), drawn from ``SeedSequence([seed, stage, index])``;
+    the task's ``run.rng`` is ``default_rng`` of that sequence itself."""
+    return int(_sequence(task).generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
 def _result(run: Run, status: int, message: str) -> TaskResult:
