@@ -72,13 +72,30 @@ def parse_altitudes(text: str) -> np.ndarray:
     return vals
 
 
-#: ``--beta DEG``: any finite angle; ``--spring NM_PER_RAD``: a finite stiffness >= 0; ``--budget DEG``: > 0.
-_ANGLE = FiniteFloat(metavar="DEG")
+#: ``--beta DEG``: the sun's elevation above the orbit plane, -90 to 90; ``--spring NM_PER_RAD``: a finite
+#: stiffness >= 0; ``--budget DEG``: 0 < DEG < 45 (the search stops a case at twice the budget, under the
+#: Euler angles' 90 deg; the same range as ``ceiling_km@BUDGET``).
+_ANGLE = FiniteFloat(-90.0, 90.0, metavar="DEG")
 _SPRING = FiniteFloat(0.0, metavar="NM_PER_RAD")
-_BUDGET = FiniteFloat(0.0, lo_open=True, metavar="DEG")
+_BUDGET = FiniteFloat(0.0, 45.0, lo_open=True, hi_open=True, metavar="DEG")
 
 
-def _setup(preset, start, sets):
+def _png_path(ctx, param, value):
+    """``--figure FILE.png``: a .png name in an existing folder (one-line usage error otherwise)."""
+    if value is None:
+        return None
+    from pathlib import Path
+
+    path = Path(value)
+    if path.suffix.lower() != ".png":
+        raise click.BadParameter(f"'{value}' is not a .png file name; valid: FILE.png", ctx, param)
+    if not path.resolve().parent.is_dir():
+        raise click.BadParameter(f"'{value}': the folder {path.parent} does not exist; valid: FILE.png in an "
+                                 "existing folder", ctx, param)
+    return value
+
+
+def _setup(preset, start, sets, spring=None):
     from ggopt.core.solar import SolarError
 
     r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets, descriptions=True)
@@ -86,6 +103,11 @@ def _setup(preset, start, sets):
         raise SolarError(f"{r.preset}: no [physical] table (the paper's nondimensional preset); valid: a description "
                          "with [physical] body_mass, length and rod diameter (e.g. the shipped typical-rod)")
     ph = physical_of(r.spacecraft)
+    given = {str(item).split("=", 1)[0].strip() for item in sets}
+    asked = spring is not None and not (isinstance(spring, (tuple, list)) and len(spring) == 0)
+    if asked and ph.spring is not None and ph.spring in given:
+        raise UsageError(f"--spring and --set {ph.spring} both set the hinge spring; valid: one of them "
+                         f"(--spring in N m/rad, --set {ph.spring} nondimensional)")
     return r, ph, SolarEquations(nonlinear_equations(r.spacecraft), ph)
 
 
@@ -115,7 +137,7 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
     (docs/solar.md section 7). The trim is each rod's angle from its rest
     direction, deg; "blown over" where no equilibrium exists below 90 deg."""
     h = parse_altitudes(altitude)
-    r, ph, eqs = _setup(preset, start, sets)
+    r, ph, eqs = _setup(preset, start, sets, spring)
     p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=False, spring_si=spring, body_shadow=body_shadow)
     if sun == "across":
         t = solar_trim(eqs, p)
@@ -159,7 +181,7 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
     |roll|, |pitch|, |yaw| of the body over the last of --orbits orbits, deg,
     and how far that orbit is from periodic."""
     h = parse_altitudes(altitude)
-    r, ph, eqs = _setup(preset, start, sets)
+    r, ph, eqs = _setup(preset, start, sets, spring)
     p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=shadow, spring_si=spring, body_shadow=body_shadow)
     pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot, eccentricity=eccentricity)
     rows = [{"altitude_km": float(a), "tumbled": bool(tb),
@@ -184,7 +206,7 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
 
 @solar.command(short_help="The altitude above which the pointing error exceeds a budget.")
 @design_options
-@click.option("--budget", type=_BUDGET, required=True, metavar="DEG", help="Peak pointing error allowed, deg (> 0).")
+@click.option("--budget", type=_BUDGET, required=True, metavar="DEG", help="Peak pointing error allowed, deg (0 < DEG < 45).")
 @click.option("--spring", "springs", type=_SPRING, multiple=True, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad; repeat for a table of ceiling against spring (default: the design's own).")
 @click.option("--beta", type=_ANGLE, default=0.0, show_default=True,
@@ -201,7 +223,7 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
                    "detected on it).")
 @click.option("--rounds", type=click.IntRange(0, 10), default=2, show_default=True,
               help="Refinement rounds of each crossing (3 altitudes inside each bracket per round).")
-@click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+@click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png", callback=_png_path,
               help="Also draw ceiling and t_half against spring stiffness.")
 @eccentricity_option
 @body_shadow_option
@@ -225,7 +247,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
             raise ValueError
     except ValueError:
         raise UsageError(f"--range '{hrange}' is out of range; valid: LO:HI km with 100 <= LO < HI") from None
-    r, ph, eqs = _setup(preset, start, sets)
+    r, ph, eqs = _setup(preset, start, sets, springs)
     if springs and ph.spring is None:
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")
     cases = list(springs) if springs else [None]

@@ -589,7 +589,26 @@ def _trim_newton(eqs, base_p: dict, eps: np.ndarray, joints: np.ndarray, scale: 
     ok = np.all(np.abs(r) <= tol * scale[idx], axis=1)
     tilt = _rod_tilts(eqs, sub, qq)
     ok &= np.all(tilt <= max_tilt, axis=1) & np.isfinite(qq).all(axis=1)
+    ok &= _statically_stable(eqs, tiled, joints, qq)
     return qq, ok
+
+
+def _statically_stable(eqs, tiled, joints, qq) -> np.ndarray:
+    """Whether each equilibrium restores: every eigenvalue of dQ/dq (the joints' generalized forces
+    against their angles, by complex step) has a negative real part, to 1e-9 of the largest.
+
+    A continuation step that lands on another branch (an unstable equilibrium, e.g. a rod pointing
+    into the sun) is refused, so the branch from the unloaded equilibrium ends at its fold, where
+    the rods are blown over (docs/solar.md section 7).
+    """
+    nj, m = joints.size, qq.shape[0]
+    good = np.isfinite(qq).all(axis=1)
+    qc = np.repeat(np.where(good[:, None], qq, 0.0).astype(complex), nj, axis=0)
+    qc[:, joints] += 1j * 1e-30 * np.tile(np.eye(nj), (m, 1))
+    Jm = np.swapaxes(np.imag(_joint_residual(eqs, tiled, joints, qc)).reshape(m, nj, nj) / 1e-30, 1, 2)
+    ev = np.linalg.eigvals(np.where(np.isfinite(Jm), Jm, 0.0))
+    size = np.max(np.abs(ev), axis=1)
+    return good & np.all(ev.real < 1e-9 * size[:, None], axis=1)
 
 
 def trim(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, tol: float = 1e-11, max_tilt: float = math.pi / 2,

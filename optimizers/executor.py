@@ -123,8 +123,9 @@ class DaskExecutor(Executor):
         try:
             if scheduler == "local":
                 n = int(workers or os.cpu_count() or 1)
-                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=":0", silence_logs=40)
+                with _workers_ignore_sigint():
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                 dashboard_address=":0", silence_logs=40)
                 self._client = Client(self._cluster)
             else:
                 self._client = Client(scheduler, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
@@ -237,6 +238,32 @@ class _Raised:
         self.exc = exc
 
 
+class _workers_ignore_sigint:
+    """While a LocalCluster starts its worker processes, SIGINT is ignored, and they inherit that.
+
+    A Ctrl-C on a terminal goes to the whole process group. Without this, the workers die of it
+    mid-task, each printing a traceback, while this process handles the interrupt (its
+    journal, its one-line message). CPython installs its KeyboardInterrupt handler only where
+    SIGINT is not ignored at start-up, so the workers leave it to this process, which closes
+    the cluster. (Only possible in the main thread; elsewhere nothing changes.)
+    """
+
+    def __enter__(self):
+        import signal
+
+        try:
+            self._saved = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        except ValueError:  # not the main thread
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._saved is not None:
+            signal.signal(signal.SIGINT, self._saved)
+
+
 def get_executor(scheduler: str | None = None, workers: int | None = None) -> Executor:
     """The executor for ``scheduler`` (None: :class:`InProcess`). Use it as a context manager."""
     s = check_scheduler(scheduler)
@@ -274,9 +301,10 @@ class TaskJournal:
     identity : dict
         What defines the run (method, options, seed, design...); JSON-able.
     resume : bool
-        Continue a journal with the same identity. Without it, a folder with
-        a journal of a different run is refused; one of the same run is
-        started afresh (its finished tasks are kept only with ``resume``).
+        Continue a journal with the same identity. Without it, a journal
+        holding finished tasks is refused (never clobbered, as a sweep's
+        state): resume it or delete it. A journal of a different run is
+        refused either way.
     """
 
     def __init__(self, folder: str | os.PathLike, identity: dict, *, resume: bool = False):
@@ -288,9 +316,9 @@ class TaskJournal:
             if old.get("digest") != self.digest:
                 raise SchedulerError(f"out '{folder}' holds the tasks of a different run; "
                                      "use another folder or delete it")
-            if not resume:
-                for p in self.folder.glob("*.pkl"):
-                    p.unlink()
+            if not resume and any(self.folder.glob("*.pkl")):  # as a sweep's state: never clobbered
+                raise SchedulerError(f"out '{folder}' holds an interrupted run with finished tasks; continue it "
+                                     f"with --resume, or delete {self.folder} to start over")
         elif resume:
             raise SchedulerError(f"resume: no interrupted run in '{folder}'")
         self.folder.mkdir(parents=True, exist_ok=True)

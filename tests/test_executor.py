@@ -308,9 +308,13 @@ def test_journal_refuses_resume_without_state(tmp_path):
     assert "\n" not in str(info.value)
 
 
-def test_journal_without_resume_starts_afresh(tmp_path):
+def test_journal_without_resume_refuses_to_clobber_finished_tasks(tmp_path):
+    # docs/scale.md, "Checkpoints and resume": an interrupted run's tasks are never clobbered
     TaskJournal(tmp_path, {"seed": 1}).record("k", 1)
-    assert not TaskJournal(tmp_path, {"seed": 1}).done("k")
+    with pytest.raises(SchedulerError, match="--resume") as info:
+        TaskJournal(tmp_path, {"seed": 1})
+    assert "\n" not in str(info.value)
+    assert TaskJournal(tmp_path, {"seed": 1}, resume=True).load("k") == 1
 
 
 def test_journal_clear_removes_the_folder(tmp_path):
