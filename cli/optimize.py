@@ -102,6 +102,8 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
         raise click.UsageError("Missing option '--start'.")  # as before for the paper's presets
     problem = _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance)
     echo_conversions(problem.resolved)
+    if resume and out is not None and not (Path(out) / ".tasks" / "run.json").exists():
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the run: a read-only folder fails now, not after it
     ticker = Ticker(f"optimize {method}")

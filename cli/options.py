@@ -33,8 +33,19 @@ def yes_option(f):
                         help="Run a large job without asking (required above the size limit when not on a terminal).")(f)
 
 
-def design_options(f):
-    """``--preset``, ``--start`` and repeatable ``--set KEY=VALUE``; flags win over files."""
+_PRESET_HELP = ("The spacecraft: etkin-longitudinal, etkin-lateral or three-axis "
+                "(default: the group's own), a shipped description or a description FILE.toml "
+                "(docs/spacecraft.md). See 'ggopt presets'.")
+_START_HELP = "A start point laid over the preset: A (reconstructed), paper-optimum, fig5, or a TOML file."
+
+
+def design_options(f=None, *, preset_help: str = _PRESET_HELP, start_help: str = _START_HELP):
+    """``--preset``, ``--start`` and repeatable ``--set KEY=VALUE``; flags win over files.
+
+    Used bare (``@design_options``) or with the help texts of a command whose presets differ
+    (``@design_options(preset_help=..., start_help=...)``)."""
+    if f is None:
+        return lambda g: design_options(g, preset_help=preset_help, start_help=start_help)
     f = click.option(
         "--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets, shell_complete=complete_key_value,
         help="Override one design key (repeatable, each key once), e.g. --set b_a=3.2. Applied last. "
@@ -43,13 +54,11 @@ def design_options(f):
     )(f)
     f = click.option(
         "--start", metavar="NAME|FILE.toml", shell_complete=complete_start,
-        help="A start point laid over the preset: A (reconstructed), paper-optimum, fig5, or a TOML file.",
+        help=start_help,
     )(f)
     f = click.option(
         "--preset", metavar="NAME|FILE.toml", shell_complete=complete_preset,
-        help="The spacecraft: etkin-longitudinal, etkin-lateral or three-axis "
-        "(default: the group's own), a shipped description or a description FILE.toml "
-        "(docs/spacecraft.md). See 'ggopt presets'.",
+        help=preset_help,
     )(f)
     return f
 

@@ -67,6 +67,8 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
         raise UsageError(f"--objectives '{objectives}' is invalid; valid: two names, e.g. t_half,forced_pitch")
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
+    if resume and out is not None and not (Path(out) / ".tasks" / "run.json").exists():
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)
     try:

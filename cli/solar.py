@@ -21,6 +21,12 @@ from ggopt.core.solar import (SolarEquations, ceiling as solar_ceiling, orbit_ra
 
 from .errors import UsageError
 from .options import FiniteFloat, design_options
+
+#: The solar commands need a description with a [physical] table: the paper's presets have none.
+_solar_design = design_options(
+    preset_help="A spacecraft description with a [physical] table (default: the shipped typical-rod), or a "
+    "description FILE.toml (docs/solar.md section 5). The paper's presets have no physical scale.",
+    start_help="A TOML file with a [design] table laid over the description's defaults.")
 from .output import design_line, dumps_json, fmt_num, format_option, table
 
 DEFAULT_PRESET = "typical-rod"
@@ -120,7 +126,7 @@ def solar():
 
 
 @solar.command(short_help="Static trim of the rods against altitude.")
-@design_options
+@_solar_design
 @click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km (>= 100).")
 @click.option("--sun", type=click.Choice(["across", "worst"]), default="across", show_default=True,
               help="across: the light across the undeflected rods along the flight direction (the paper's trim); "
@@ -145,7 +151,8 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
     else:
         _, ang = worst_trim(eqs, p)
     rows = [{"altitude_km": float(a), "omega0_rad_s": float(w),
-             "trim_deg": (None if not np.isfinite(x) else math.degrees(float(x)))}
+             "trim_deg": (None if not np.isfinite(x) else math.degrees(float(x))),
+             "blown_over": bool(not np.isfinite(x))}
             for a, w, x in zip(h, orbit_rate(h), ang)]
     if fmt == "json":
         click.echo(dumps_json({"preset": r.preset, "design": r.design, "sun": sun, "beta_deg": beta,
@@ -161,7 +168,7 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
 
 
 @solar.command(short_help="Peak body roll, pitch, yaw over an orbit under the turning sun.")
-@design_options
+@_solar_design
 @click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km (>= 100).")
 @click.option("--beta", type=_ANGLE, default=0.0, show_default=True,
               help="The sun's elevation above the orbit plane, deg.")
@@ -205,7 +212,7 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
 
 
 @solar.command(short_help="The altitude above which the pointing error exceeds a budget.")
-@design_options
+@_solar_design
 @click.option("--budget", type=_BUDGET, required=True, metavar="DEG", help="Peak pointing error allowed, deg (0 < DEG < 45).")
 @click.option("--spring", "springs", type=_SPRING, multiple=True, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad; repeat for a table of ceiling against spring (default: the design's own).")
@@ -300,7 +307,8 @@ def _ceiling_row(spring, c):
     return {"spring_N_m_per_rad": spring, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
             "crossings": [{"altitude_km": h, "direction": d} for h, d in c.crossings],
             "windows_km": [list(w) for w in c.windows],
-            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp)}
+            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp),
+                      "over_limit": bool(not np.isfinite(e))}
                      for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
 
 
