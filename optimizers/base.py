@@ -186,14 +186,19 @@ class Run:
         if record is not None:
             record = {"iteration": self.nit, "evaluations": self.nfev, **record}
             self.path.append(record)
-        if self.callback is not None:
-            try:
-                stop = self.callback(self.intermediate())
-            except StopIteration:
-                stop = True
-            if stop:
-                raise Stop(5, "stopped by the callback")
+        self.notify()
         self.check()
+
+    def notify(self) -> None:
+        """Call the callback with the best point so far (progress); True or StopIteration stops the run."""
+        if self.callback is None:
+            return
+        try:
+            stop = self.callback(self.intermediate())
+        except StopIteration:
+            stop = True
+        if stop:
+            raise Stop(5, "stopped by the callback")
 
     def max_iter_reached(self) -> bool:
         return self.max_iter is not None and self.nit >= self.max_iter

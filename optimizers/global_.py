@@ -214,14 +214,7 @@ class _Absorber:
 
 def _notify(run: Run) -> None:
     """Call the run's callback with the best point so far (progress; True stops the run)."""
-    if run.callback is None:
-        return
-    try:
-        stop = run.callback(run.intermediate())
-    except StopIteration:
-        stop = True
-    if stop:
-        raise Stop(5, "stopped by the callback")
+    run.notify()
 
 
 def _merit(e) -> tuple:
