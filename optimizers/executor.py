@@ -128,7 +128,9 @@ class DaskExecutor(Executor):
                                                  dashboard_address=":0", silence_logs=40)
                 self._client = Client(self._cluster)
             else:
-                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
+                wait = CONNECT_TIMEOUT if timeout is None else timeout
+                _probe(scheduler, wait)
+                self._client = Client(scheduler, timeout=wait)
         except Exception as exc:  # nothing listening, a malformed host or port, a loop that did not start
             self.close()
             why = " ".join(str(exc).split()) or type(exc).__name__  # one line
@@ -236,6 +238,22 @@ class _Raised:
 
     def __init__(self, exc: BaseException):
         self.exc = exc
+
+
+def _probe(address: str, timeout: float) -> None:
+    """A TCP address is checked with a plain socket first (OSError or ValueError where nothing
+    answers or the port is malformed), so a failed connection never leaves a half-made Client
+    (and its event-loop thread) behind in this process."""
+    import socket
+
+    if not address.startswith(("tcp://", "tls://")):
+        return
+    rest = address.split("://", 1)[1]
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise ValueError(f"expected HOST:PORT, got '{rest}'")
+    with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+        pass
 
 
 class _workers_ignore_sigint:

@@ -231,10 +231,16 @@ def test_nothing_listening_is_a_one_line_scheduler_error(address):
 
 
 def test_the_connect_timeout_is_the_module_default(monkeypatch):
-    """get_executor (the CLI's path) uses CONNECT_TIMEOUT; the message reports the wait."""
+    """get_executor (the CLI's path) waits CONNECT_TIMEOUT for the address to answer (a plain
+    socket probe first, so a refused connection leaves no half-made Client behind)."""
+    seen = []
+    real = exe._probe
     monkeypatch.setattr(exe, "CONNECT_TIMEOUT", 0.5)
-    with pytest.raises(SchedulerError, match=r"after 0\.5 s"):
-        get_executor(f"tcp://127.0.0.1:{free_port()}")
+    monkeypatch.setattr(exe, "_probe", lambda address, timeout: (seen.append(timeout), real(address, timeout)))
+    address = f"tcp://127.0.0.1:{free_port()}"
+    with pytest.raises(SchedulerError, match="cannot connect") as info:
+        get_executor(address)
+    assert seen == [0.5] and "\n" not in str(info.value) and address in str(info.value)
 
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True, "2"])
