@@ -114,21 +114,28 @@ def test_a_killed_worker_leaves_the_file_identical(tmp_path, reference):
 
     On a cluster of its own, so that the module's cluster never sees a kill."""
     with get_executor("local", workers=2) as own:
-        client = own.client
-        pids = client.run(os.getpid)
         killed = []
-
-        def progress(done, total):
-            busy = [w for w, keys in client.processing().items() if keys and w in pids]
-            if not killed and busy:
-                os.kill(pids[busy[0]], 9)
-                killed.append(busy[0])
+        progress = worker_killer(own.client, killed, after=0)
 
         out = tmp_path / "k.parquet"
         run_sweep(big_spec(), out, chunk_size=2000, progress=progress, scheduler=own.address)
     assert killed  # a worker holding tasks was killed
     assert sha(out) == sha(_in_process(tmp_path, "parquet", 2000))
 
+
+
+def worker_killer(client, killed: list, after: int):
+    """A sweep progress callback that SIGKILLs one worker holding chunk tasks, once, after ``after``
+    rows are done; the killed worker's address goes into ``killed``."""
+    pids = client.run(os.getpid)
+
+    def progress(done, total):
+        busy = [w for w, keys in client.processing().items() if keys and w in pids]
+        if done >= after and busy and not killed:
+            os.kill(pids[busy[0]], 9)
+            killed.append(busy[0])
+
+    return progress
 
 def _in_process(tmp_path, fmt, chunk):
     ref = tmp_path / f"ref{chunk}.{fmt}"
@@ -207,16 +214,8 @@ def test_a_chunk_given_up_by_dask_keeps_the_state_for_resume(tmp_path):
 
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         with get_executor("local", workers=2) as own:
-            client = own.client
-            pids = client.run(os.getpid)
-
             killed = []
-
-            def progress(done, total):
-                busy = [w for w, keys in client.processing().items() if keys and w in pids]
-                if done >= 4000 and busy and not killed:
-                    os.kill(pids[busy[0]], 9)
-                    killed.append(busy[0])
+            progress = worker_killer(own.client, killed, after=4000)
 
             out = tmp_path / "g.csv"
             with pytest.raises(SchedulerError) as info:
