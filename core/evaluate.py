@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import DesignError
 from .forced import ForcedResponse, forced_response
-from .modal import GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
+from .modal import LN2, MARGINAL_ATOL, MARGINAL_RTOL, GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
 from .model import systems
 from .params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
 from .system import SecondOrderSystem
@@ -127,30 +127,62 @@ class Evaluation:
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(self._eigenvalues(group, symmetry))
+        return self._out(self._eigenvalues(group, symmetry).copy())
 
     def _eigenvalues(self, group, symmetry) -> np.ndarray:
-        return np.concatenate([b.eigenvalues for b in self._blocks(group, symmetry)], axis=1)
+        cache = self.__dict__.setdefault("_roots", {})
+        key = (group, symmetry)
+        if key not in cache:
+            blocks = self._blocks(group, symmetry)
+            cache[key] = (blocks[0].eigenvalues if len(blocks) == 1
+                          else np.concatenate([b.eigenvalues for b in blocks], axis=1))
+        return cache[key]
 
     def least_damped(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """The root with the largest real part, shape (N,), complex, Im >= 0.
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(self._least_damped(group, symmetry))
+        return self._out(self._least_damped(group, symmetry).copy())
+
+    def _cached(self, what: str, group, symmetry, compute):
+        """``compute()`` once per evaluation and selection (the optimizers ask for several forms)."""
+        cache = self.__dict__.setdefault("_derived", {})
+        key = (what, group, symmetry)
+        if key not in cache:
+            cache[key] = compute()
+        return cache[key]
 
     def _least_damped(self, group, symmetry) -> np.ndarray:
-        s = self._eigenvalues(group, symmetry)
-        i = np.argmax(np.real(s), axis=1)
-        top = s[np.arange(self.n), i]  # of a conjugate pair, either; then Im >= 0
-        return np.real(top) + 1j * np.abs(np.imag(top))
+        def compute():
+            if self.n == 1:  # one design (an optimizer's step): the same operations on Python numbers
+                top = max(self._one(group, symmetry), key=lambda z: z.real)  # the first of equal maxima
+                return np.array([top.real + 1j * abs(top.imag)])
+            s = self._eigenvalues(group, symmetry)
+            i = np.argmax(np.real(s), axis=1)
+            top = s[np.arange(self.n), i]  # of a conjugate pair, either; then Im >= 0
+            return np.real(top) + 1j * np.abs(np.imag(top))
+
+        return self._cached("least_damped", group, symmetry, compute)
 
     def max_real(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """max Re s over the selected modes (per radian of orbit angle), shape (N,).
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(np.max(np.real(self._eigenvalues(group, symmetry)), axis=1))
+        return self._out(self._max_real(group, symmetry).copy())
+
+    def _max_real(self, group, symmetry) -> np.ndarray:
+        def compute():
+            if self.n == 1:
+                return np.array([max(z.real for z in self._one(group, symmetry))])
+            return np.max(np.real(self._eigenvalues(group, symmetry)), axis=1)
+
+        return self._cached("max_real", group, symmetry, compute)
+
+    def _one(self, group, symmetry) -> list:
+        """The roots of the only design, as Python complex numbers."""
+        return self._cached("one", group, symmetry, lambda: self._eigenvalues(group, symmetry)[0].tolist())
 
     def stability(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """``"stable"``, ``"marginal"`` or ``"unstable"`` per design (object array).
@@ -173,19 +205,32 @@ class Evaluation:
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(self._stable(group, symmetry))
+        return self._out(self._stable(group, symmetry).copy())
 
     def _stable(self, group, symmetry) -> np.ndarray:
-        s = self._eigenvalues(group, symmetry)
-        return np.all(np.real(s) < -marginal_tolerance(s), axis=1)
+        def compute():
+            if self.n == 1:  # marginal_tolerance in Python numbers
+                return np.array([all(z.real < -(MARGINAL_RTOL * abs(z) + MARGINAL_ATOL)
+                                     for z in self._one(group, symmetry))])
+            s = self._eigenvalues(group, symmetry)
+            return np.all(np.real(s) < -marginal_tolerance(s), axis=1)
+
+        return self._cached("stable", group, symmetry, compute)
 
     def t_half(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Orbits to half amplitude of the least-damped mode; inf unless stable.
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        th = t_half_orbits(self._least_damped(group, symmetry))
-        return self._out(np.where(self._stable(group, symmetry), th, np.inf))
+        def compute():
+            if self.n == 1:
+                sigma = -self._least_damped(group, symmetry)[0].real
+                ok = bool(self._stable(group, symmetry)[0]) and sigma > 0
+                return np.array([LN2 / (2.0 * np.pi * sigma) if ok else np.inf])
+            th = t_half_orbits(self._least_damped(group, symmetry))
+            return np.where(self._stable(group, symmetry), th, np.inf)
+
+        return self._out(self._cached("t_half", group, symmetry, compute).copy())
 
     def period(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Period (orbits) of the least-damped mode; inf where it is aperiodic.
@@ -303,6 +348,11 @@ def evaluate(
         from .linear import design_batch
 
         params, n = design_batch(spacecraft, design)
+    fast = _fast_modes(group, params, n, spacecraft, vectors, split)
+    if fast is not None:
+        ev = Evaluation(group, params, *fast, scalar=scalar)
+        ev.spacecraft = spacecraft
+        return ev
     with np.errstate(all="ignore"):
         if spacecraft is None:
             syss = systems(group, params)
@@ -329,6 +379,28 @@ def evaluate(
     ev = Evaluation(group, params, syss, modes, scalar=scalar)
     ev.spacecraft = spacecraft  # the exact-orbit objectives simulate the same description (docs/simulate.md)
     return ev
+
+
+def _fast_modes(group, params, n, spacecraft, vectors, split):
+    """(systems, modes) through the generated modal code (:mod:`ggopt.core.fastmodal`), or None where
+    the general path is needed (mode shapes, no split, a description it does not cover, or a design
+    whose matrices or roots are not finite: the general path names it)."""
+    from . import fastmodal
+
+    if vectors or not split or not fastmodal.ENABLED:
+        return None
+    if spacecraft is None:
+        from .etkin import ETKIN
+
+        spacecraft = ETKIN
+    prog = fastmodal.modal_program(spacecraft, group)
+    if prog is None:
+        return None
+    try:
+        with np.errstate(all="ignore"):
+            return prog.solve(prog.outputs(params, n))
+    except FloatingPointError:
+        return None
 
 
 def _unevaluable(group, params, bad, n, index_offset, spacecraft=None) -> DesignError:

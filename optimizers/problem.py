@@ -346,7 +346,10 @@ class Evaluated:
 
 def _finite(a: np.ndarray, big: float = 1e6) -> np.ndarray:
     """Replace inf/nan by large finite numbers of the right sign (a singular resonance)."""
-    return np.nan_to_num(np.asarray(a, dtype=float), nan=big, posinf=big, neginf=-big)
+    a = np.asarray(a, dtype=float)
+    if np.isfinite(a).all():
+        return a
+    return np.nan_to_num(a, nan=big, posinf=big, neginf=-big)
 
 
 def _pairs(value, what: str, width: int) -> list[tuple]:
@@ -934,10 +937,23 @@ class Problem:
                                        or dense.violation[0] > box.violation[0] + CHECK_ROUNDING),
         }
 
+    def _design_space(self):
+        """The :class:`~ggopt.core.fastmodal.DesignSpace` of the free keys: the base validated once."""
+        space = self.__dict__.get("_space")
+        if space is None:
+            from ggopt.core.fastmodal import DesignSpace
+
+            sc = self.spacecraft
+            if sc is None:
+                from ggopt.core.etkin import ETKIN as sc
+            coupled = ("A_b0", "B_b0", "C_b0") if self.spacecraft is None else ()  # core validate's triangle
+            space = self._space = DesignSpace(sc, self.group, self.base_design, self.free, self.ties, coupled)
+        return space
+
     def _evaluate(self, x: np.ndarray) -> Evaluated:
         """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
-        d = self.designs(x)
-        ev = evaluate(self.group, d, spacecraft=self.spacecraft)
+        ev = self._design_space().evaluate(x)
+        d = ev.params
         with np.errstate(all="ignore"):
             value = self.objective(ev)
             surrogate = self.objective.surrogate(ev)

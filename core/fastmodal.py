@@ -1,0 +1,386 @@
+"""Generated modal code: design keys to every block's first-order state matrix, for a batch or one design.
+
+The linear equations of a description are generated once as a traced
+program (:class:`~ggopt.core.linear.LinearModel`, docs/spacecraft.md). This
+module carries that trace on through the modal analysis of
+:mod:`ggopt.core.modal` (docs/model.md section 6): the symmetry blocks
+``T^T X T``, the inverse of each block's inertia matrix (the adjugate, as
+:func:`ggopt.core.modal._inverse`) and the lower half of the state matrix
+
+    S = [[0, I], [-M^-1 K, -M^-1 D]],
+
+and, for a one-coordinate block, the coefficients of its quadratic. The
+result, :class:`ModalProgram`, is one straight-line program of
+``+ - * / sqrt`` per (description, group). Run on (N,) arrays it evaluates a
+batch; run on Python floats it evaluates one design without numpy's per-call
+overhead (the small-batch path of the optimizers). Both perform the same
+IEEE operations in the same order, so they give the same state matrices to
+the last bit, and LAPACK's ``dgeev`` (numpy's ``eigvals``) is then called on
+each matrix alone: the eigenvalues of a design do not depend on the batch it
+is in, nor on the size of that batch (tests/test_fastmodal.py). No BLAS call
+remains before the eigen solver, so the matrices do not depend on the
+OpenBLAS kernel either.
+
+:class:`DesignSpace` is what a :class:`~ggopt.optimizers.Problem`, a sweep or a
+library call with the same keys evaluates many times: a description, a
+group, a base design (validated once) and the free keys. Per call it checks
+only the free values' ranges (vectorized; a failing batch is handed to the
+full validation for its error message) and skips the broadcasting and
+validation of :func:`ggopt.core.evaluate.evaluate`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+from numpy.linalg import _umath_linalg
+
+from .modal import BlockModes, GroupModes, _quadratic_roots
+
+__all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
+
+#: Batches up to this size run the program on Python floats, one design at a time.
+SMALL_BATCH = 8
+
+#: Set False to evaluate every batch through the general path (the benchmarks' baseline).
+ENABLED = True
+
+
+def eigvals(S: np.ndarray) -> np.ndarray:
+    """Eigenvalues (N, m) complex of a stack of real (N, m, m) matrices: numpy's own LAPACK call.
+
+    The gufunc behind :func:`numpy.linalg.eigvals` (``dgeev``, one matrix at a
+    time), without its wrapper's checks: a design whose solver fails comes back
+    as nan (the caller checks), and the result is complex even when every root is real.
+    """
+    return _umath_linalg.eigvals(S, signature="d->D")
+
+
+class _Unavailable(Exception):
+    pass
+
+
+class ModalProgram:
+    """The generated modal code of one description and group (module docstring).
+
+    Attributes
+    ----------
+    systems : list of dict
+        Per system of the group: its name, coordinate indices, blocks and
+        output slices.
+    n_out : int
+        The program's outputs.
+    """
+
+    def __init__(self, spacecraft, group: str):
+        from .linear import _HUB, _blocks, linear_model
+
+        lm = linear_model(spacecraft)
+        if not lm.structurally_decoupled:
+            raise _Unavailable("pitch and roll-yaw couple: the full linearization")
+        self.lm = lm
+        e = lm._entries
+        tape = lm._tape
+        want = {"longitudinal": ("longitudinal",), "lateral": ("lateral",),
+                "three-axis": ("longitudinal", "lateral")}[group]
+        symmap = lm.symmetry_candidate()
+        outs: list = []
+        self.systems = []
+        for name in want:
+            idx = lm.pitch if name == "longitudinal" else lm.other
+            equilibrium, split = lm.identities(idx)
+            if not equilibrium:
+                raise _Unavailable("q = 0 is not an identity equilibrium: trims per design")
+            coords = tuple(lm.coordinates[i] for i in idx)
+            bkey = (tuple(idx), coords)
+            if bkey not in lm._blocks_cache:
+                lm._blocks_cache[bkey] = _blocks(symmap, tuple(idx), coords, _HUB)
+            blocks = lm._blocks_cache[bkey] if split else ()
+            if lm._blocks_cache[bkey] and not split:
+                raise _Unavailable("the mirror split is checked per batch")
+            m = len(idx)
+            M = [[e["M"][i][j] for j in idx] for i in idx]
+            DG = [[e["G"][i][j] for j in idx] for i in idx]
+            for a, i in enumerate(idx):
+                DG[a][a] = DG[a][a] + e["c"][i]
+            K = [[e["K"][i][j] for j in idx] for i in idx]
+            unforced = all(not hasattr(e[v][i], "traced") and e[v][i] == 0.0 for v in ("Qg", "fy") for i in idx)
+            sysinfo = {"name": name, "idx": tuple(idx), "m": m, "blocks": [], "unforced": unforced}
+            sysinfo["mats"] = len(outs)
+            outs += [X[a][b] for X in (M, DG, K) for a in range(m) for b in range(m)]
+            if not unforced:
+                sysinfo["forcing"] = len(outs)
+                outs += [e["fy"][i] for i in idx] + [e["Qg"][i] for i in idx]
+            pieces = [(b.symmetry, b.T) for b in blocks] or [("full", np.eye(m))]
+            for symmetry, T in pieces:
+                nb = T.shape[1]
+                Mb, Db, Kb = (_project(X, T) for X in (M, DG, K))
+                info = {"symmetry": symmetry, "nb": nb, "at": len(outs)}
+                if nb == 1:
+                    outs += [Mb[0][0], Db[0][0], Kb[0][0]]
+                elif nb <= 3:
+                    Minv = _inverse(Mb)
+                    KD = [Kb[r] + Db[r] for r in range(nb)]  # [K D], nb x 2nb
+                    for r in range(nb):
+                        for c in range(2 * nb):
+                            acc = Minv[r][0] * KD[0][c]
+                            for k in range(1, nb):
+                                acc = acc + Minv[r][k] * KD[k][c]
+                            outs.append(-acc)
+                else:
+                    raise _Unavailable(f"a block of {nb} coordinates")
+                sysinfo["blocks"].append(info)
+            self.systems.append(sysinfo)
+        self.n_out = len(outs)
+        self.keys = tuple(spacecraft.keys)
+        batch = tape.compile(outs, broadcast=False)
+        self._run_arrays = batch
+        namespace = {"sqrt": _float_sqrt, "full": np.full}
+        exec(compile(batch.source, "<ggopt generated modal code>", "exec"), namespace)  # noqa: S102
+        self._run_floats = namespace["run"]
+        self.n_ops = batch.n_ops
+        self._powers = "**" in batch.source  # a float power can be complex where numpy's is nan
+
+    def outputs(self, params: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+        """The program's outputs for N designs, (n_out, N): (N,) arrays through numpy."""
+        out = self._run_arrays(params, n)
+        dtype = np.result_type(float, *(v for v in out if isinstance(v, np.ndarray)))
+        buf = np.empty((self.n_out, n), dtype)
+        for i, v in enumerate(out):
+            buf[i] = v
+        return buf
+
+    def outputs_one(self, values: Mapping[str, float]) -> list | None:
+        """The outputs of one design from Python floats; None where numpy's semantics would differ."""
+        try:
+            out = self._run_floats(values, 1)
+        except (ZeroDivisionError, OverflowError, ValueError):
+            return None
+        if self._powers and any(type(v) is complex for v in out):
+            return None
+        return out
+
+    def solve(self, buf: np.ndarray, small: bool = False):
+        """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
+        where a matrix or root is not finite (the caller re-evaluates through the general path)."""
+        from .linear import _system
+
+        N = buf.shape[1]
+        if not np.isfinite(buf).all():
+            raise FloatingPointError("non-finite matrices")
+        lm = self.lm
+        symmap = lm.symmetry_candidate()
+        syss, modes = [], []
+        for info in self.systems:
+            m = info["m"]
+            mm = m * m
+            at = info["mats"]
+            M, DG, K = (buf[at + a * mm:at + (a + 1) * mm].T.reshape(N, m, m) for a in range(3))
+            F = None
+            if not info["unforced"]:
+                f = info["forcing"]
+                F = 2.0 * buf[f:f + m].T - 1j * buf[f + m:f + 2 * m].T
+            sys = _system(lm, symmap, info["name"], info["idx"], M, DG, K, F, verified=True)
+            blocks = []
+            for b in info["blocks"]:
+                nb, a = b["nb"], b["at"]
+                if nb == 1 and small:
+                    try:
+                        s = np.array([_quadratic_roots_one(*buf[a:a + 3, 0].tolist())])
+                    except (ZeroDivisionError, OverflowError, ValueError):
+                        raise FloatingPointError("no roots in floats") from None
+                elif nb == 1:
+                    s = _quadratic_roots(buf[a], buf[a + 1], buf[a + 2])
+                else:
+                    S = np.empty((N, 2 * nb, 2 * nb))
+                    S[:, :nb] = _top(nb)
+                    S[:, nb:, :] = buf[a:a + 2 * nb * nb].T.reshape(N, nb, 2 * nb)
+                    s = eigvals(S)
+                if not np.isfinite(s).all():
+                    raise FloatingPointError("non-finite roots")
+                blocks.append(BlockModes(info["name"], b["symmetry"], s, None))
+            syss.append(sys)
+            modes.append(GroupModes(info["name"], sys.coords, tuple(blocks)))
+        return tuple(syss), tuple(modes)
+
+
+_TOPS: dict = {}
+
+
+def _top(nb: int) -> np.ndarray:
+    """The upper half [0, I] of a state matrix of nb coordinates."""
+    if nb not in _TOPS:
+        _TOPS[nb] = np.hstack([np.zeros((nb, nb)), np.eye(nb)])
+    return _TOPS[nb]
+
+
+def _quadratic_roots_one(m: float, d: float, k: float) -> tuple:
+    """:func:`ggopt.core.modal._quadratic_roots` of one design in Python floats: the same operations."""
+    disc = d * d - 4.0 * m * k
+    osc = disc < 0
+    re = -d / (2.0 * m)
+    im = math.sqrt(-disc if osc else 0.0) / (2.0 * m)
+    root = math.sqrt(0.0 if osc else disc)
+    q = -0.5 * (d + (root if d >= 0 else -root))
+    r1 = 0.0 if q == 0 else q / m
+    r2 = 0.0 if q == 0 else k / q
+    if osc:
+        return (re + 1j * im, re - 1j * im)
+    return (complex(r1), complex(r2))
+
+
+def _float_sqrt(x):
+    return math.sqrt(x)
+
+
+def _project(X, T) -> list:
+    """T^T X T of a traced m x m matrix, summed in a fixed order (the entries of T are constants)."""
+    m, nb = T.shape
+    out = [[0.0] * nb for _ in range(nb)]
+    for a in range(nb):
+        for b in range(nb):
+            acc = 0.0
+            for i in range(m):
+                if T[i, a] == 0.0:
+                    continue
+                for j in range(m):
+                    if T[j, b] == 0.0:
+                        continue
+                    acc = acc + (float(T[i, a]) * float(T[j, b])) * X[i][j]
+            out[a][b] = acc
+    return out
+
+
+def _inverse(M) -> list:
+    """The inverse of a traced 2x2 or 3x3 matrix by its adjugate, as :func:`ggopt.core.modal._inverse`."""
+    n = len(M)
+    if n == 2:
+        a, b, c, d = M[0][0], M[0][1], M[1][0], M[1][1]
+        det = a * d - b * c
+        return [[d / det, -b / det], [-c / det, a / det]]
+    cof = [[M[(i + 1) % 3][(j + 1) % 3] * M[(i + 2) % 3][(j + 2) % 3]
+            - M[(i + 1) % 3][(j + 2) % 3] * M[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
+    det = M[0][0] * cof[0][0] + M[0][1] * cof[0][1] + M[0][2] * cof[0][2]
+    return [[cof[j][i] / det for j in range(3)] for i in range(3)]
+
+
+def modal_program(spacecraft, group: str) -> ModalProgram | None:
+    """The :class:`ModalProgram` of a description and group (cached per description), or None where the
+    general path is needed (pitch coupled with roll-yaw, a trim, a split checked per batch, a block of
+    more than 3 coordinates)."""
+    from .spacecraft import derived
+
+    table = derived(spacecraft, "modal", lambda sc: {})
+    if group not in table:
+        try:
+            table[group] = ModalProgram(spacecraft, group)
+        except _Unavailable:
+            table[group] = None
+    return table[group]
+
+
+class DesignSpace:
+    """Designs of one description and group that differ only in some keys: validated once, evaluated fast.
+
+    Parameters
+    ----------
+    spacecraft : Spacecraft
+    group : str
+    base : mapping of str to float
+        Every design key of the description (validated here, once).
+    free : sequence of str
+        The keys that vary: the columns of :meth:`evaluate`'s array.
+    ties : mapping of str to str, optional
+        follower -> leader: the follower takes the leader's value.
+    coupled : sequence of str
+        Keys whose validity depends on other keys (the paper's body inertias,
+        each at most the sum of the other two): when one of them varies, every
+        call goes through the full validation.
+    """
+
+    def __init__(self, spacecraft, group: str, base: Mapping[str, float], free: Sequence[str],
+                 ties: Mapping[str, str] | None = None, coupled: Sequence[str] = ()):
+        self._args = (spacecraft, group, dict(base), tuple(free), dict(ties or {}), tuple(coupled))
+        from .linear import design_batch
+
+        self.spacecraft, self.group = spacecraft, group
+        self.free = tuple(free)
+        self.ties = dict(ties or {})
+        params, _ = design_batch(spacecraft, {k: float(v) for k, v in base.items()})  # raises DesignError
+        self.base = {k: float(v[0]) for k, v in params.items()}
+        self.keys = tuple(spacecraft.keys)
+        self.program = modal_program(spacecraft, group)
+        moving = list(self.free) + [a for a, b in self.ties.items() if b in self.free]
+        p = spacecraft.parameters
+        self._lo = np.array([p[k].lo for k in self.free], dtype=float)
+        self._hi = np.array([p[k].hi for k in self.free], dtype=float)
+        self._open = np.array([bool(p[k].lo_open) for k in self.free])
+        self._lo_list, self._hi_list, self._open_list = self._lo.tolist(), self._hi.tolist(), self._open.tolist()
+        self._rows = [self.keys.index(k) for k in self.free]
+        self._ties = [(self.keys.index(a), self.keys.index(b)) for a, b in self.ties.items()]
+        self._base_col = np.array([self.base[k] for k in self.keys], dtype=float)
+        # keys whose validity involves other keys are checked by the full validation every call
+        self._coupled = any(k in coupled for k in moving)
+
+    def __reduce__(self):  # the generated code is not picklable: rebuilt where it is unpickled
+        return (DesignSpace, self._args)
+
+    def _in_range(self, X: np.ndarray) -> bool:
+        if X.shape[0] == 1:
+            return all((lo < v if op else lo <= v) and v <= hi and math.isfinite(v)
+                       for v, lo, hi, op in zip(X[0].tolist(), self._lo_list, self._hi_list, self._open_list))
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(X) & (X <= self._hi) & np.where(self._open, X > self._lo, X >= self._lo)
+        return bool(ok.all())
+
+    def params(self, X: np.ndarray) -> dict:
+        """Every design key as (N,) arrays for free values X (N, n), ties applied."""
+        P = np.repeat(self._base_col[:, None], X.shape[0], axis=1)
+        P[self._rows] = X.T
+        for a, b in self._ties:
+            P[a] = P[b]
+        return dict(zip(self.keys, P))
+
+    def evaluate(self, X: np.ndarray, *, scalar: bool = False):
+        """The :class:`~ggopt.core.evaluate.Evaluation` of free values X (N, n).
+
+        The same numbers as :func:`ggopt.core.evaluate.evaluate` of the full designs, to the last bit.
+        """
+        from .evaluate import Evaluation, evaluate
+
+        X = np.asarray(X, dtype=float)
+        if X.ndim == 1:
+            X = X[None, :]
+        params = self.params(X)
+        prog = self.program
+        if prog is None or not ENABLED or self._coupled or not self._in_range(X):
+            return evaluate(self.group, params, spacecraft=self.spacecraft, scalar=scalar)
+        N = X.shape[0]
+        buf = None
+        if N <= SMALL_BATCH:
+            rows = []
+            for row in X.tolist():
+                values = dict(self.base)
+                for k, v in zip(self.free, row):
+                    values[k] = v
+                for a, b in self.ties.items():
+                    values[a] = values[b]
+                out = prog.outputs_one(values)
+                if out is None:
+                    rows = None
+                    break
+                rows.append(out)
+            if rows is not None:
+                buf = np.array(rows, dtype=float).T
+        try:
+            with np.errstate(all="ignore"):
+                if buf is None:
+                    buf = prog.outputs(params, N)
+                syss, modes = prog.solve(buf, small=N == 1)
+        except FloatingPointError:
+            return evaluate(self.group, params, spacecraft=self.spacecraft, scalar=scalar)
+        ev = Evaluation(self.group, params, syss, modes, scalar=scalar)
+        ev.spacecraft = self.spacecraft
+        return ev

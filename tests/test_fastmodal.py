@@ -1,0 +1,84 @@
+"""The generated modal code and the small-batch path (ggopt.core.fastmodal).
+
+Invariants: a design's roots do not depend on the batch it is evaluated in
+(one at a time on Python floats, a few, or many on numpy arrays: the same
+IEEE operations, then LAPACK per matrix), so they agree to the last bit; and
+an independent formulation, the general path (block matrices by a Kronecker
+product, the state matrix by BLAS, numpy's eigvals), agrees to rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ggopt.core import fastmodal
+from ggopt.core.errors import DesignError
+from ggopt.core.etkin import ETKIN
+from ggopt.core.evaluate import evaluate
+
+FREE = ("b_a", "bp_a", "gamma1", "gamma2", "i_hat")
+GROUPS = ("longitudinal", "lateral", "three-axis")
+
+
+@pytest.fixture(scope="module")
+def designs():
+    rng = np.random.default_rng(7)
+    n = 40
+    X = np.column_stack([rng.uniform(1.0, 10.0, n), rng.uniform(0.0, 10.0, n), rng.uniform(0.01, 3.0, n),
+                         rng.uniform(0.01, 3.0, n), rng.uniform(0.0, 1.0, n)])
+    X[0] = [3.0, 2.5, 0.4, 0.73, 0.0]  # the paper's defaults (i_hat = 0: a boundary)
+    return X
+
+
+def _full(X):
+    return {**ETKIN.defaults, **{k: X[:, j] for j, k in enumerate(FREE)}}
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_roots_do_not_depend_on_the_batch(group, designs):
+    space = fastmodal.DesignSpace(ETKIN, group, ETKIN.defaults, FREE)
+    batch = space.evaluate(designs)  # numpy arrays
+    roots = batch.eigenvalues()
+    assert np.array_equal(evaluate(group, _full(designs)).eigenvalues(), roots)
+    for i in range(len(designs)):  # one at a time: Python floats
+        one = space.evaluate(designs[i:i + 1])
+        assert np.array_equal(one.eigenvalues(), roots[i:i + 1])
+        # the one-design summaries (Python numbers) are the batch's numbers
+        for what in ("t_half", "max_real", "stable", "least_damped"):
+            for sel in ({}, {"symmetry": "symmetric"}):
+                assert np.array_equal(getattr(one, what)(**sel), getattr(batch, what)(**sel)[i:i + 1]), (what, sel)
+    for i in range(0, len(designs), 5):  # a few at a time: floats per design
+        assert np.array_equal(space.evaluate(designs[i:i + 5]).eigenvalues(), roots[i:i + 5])
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_generated_roots_match_the_general_path(group, designs, monkeypatch):
+    """An independent formulation: T kron T block matrices, BLAS products, numpy's eigvals."""
+    fast = evaluate(group, _full(designs))
+    monkeypatch.setattr(fastmodal, "ENABLED", False)
+    general = evaluate(group, _full(designs))
+    for a, b in zip(fast.groups, general.groups):
+        for ba, bb in zip(a.blocks, b.blocks):
+            assert ba.symmetry == bb.symmetry
+            sa, sb = np.sort_complex(ba.eigenvalues), np.sort_complex(bb.eigenvalues)
+            assert np.allclose(sa, sb, rtol=1e-11, atol=1e-13)
+    assert np.allclose(fast.max_real(), general.max_real(), rtol=1e-11, atol=1e-13)
+    if group != "lateral":
+        assert np.allclose(fast.forced_pitch(), general.forced_pitch(), rtol=1e-11)
+
+
+def test_bad_free_value_gets_the_full_validation_message():
+    space = fastmodal.DesignSpace(ETKIN, "lateral", ETKIN.defaults, FREE)
+    with pytest.raises(DesignError) as fast:
+        space.evaluate(np.array([[-1.0, 2.5, 0.4, 0.73, 0.0]]))
+    with pytest.raises(DesignError) as full:
+        evaluate("lateral", {**ETKIN.defaults, "b_a": -1.0}, spacecraft=ETKIN)
+    assert str(fast.value) == str(full.value)
+
+
+def test_design_space_pickles_without_its_generated_code(designs):
+    cloudpickle = pytest.importorskip("cloudpickle")
+    space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
+    again = cloudpickle.loads(cloudpickle.dumps(space))
+    assert np.array_equal(again.evaluate(designs[:3]).eigenvalues(), space.evaluate(designs[:3]).eigenvalues())
