@@ -152,10 +152,26 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset: str
     check_group(group)
     given = {**(design or {}), **overrides}
     check_keys(given)
-    full: dict[str, Any] = dict(_preset_design(preset or DEFAULT_PRESETS[group]))
-    full.update(given)
+    name = preset or DEFAULT_PRESETS[group]
     scalar = all(np.ndim(v) == 0 for v in given.values())
+    if not vectors and scalar and given:
+        try:
+            X = np.array([[float(v) for v in given.values()]])
+        except (TypeError, ValueError):
+            X = None  # not numbers: the full validation names the key
+        if X is not None:  # a library call with the same keys: the design space validated once
+            return _design_space(group, name, tuple(given)).evaluate(X, scalar=True)
+    full: dict[str, Any] = dict(_preset_design(name))
+    full.update(given)
     return core_evaluate(group, full, vectors=vectors, scalar=scalar)
+
+
+@functools.lru_cache(maxsize=64)
+def _design_space(group: str, preset: str, keys: tuple):
+    """The :class:`~ggopt.core.fastmodal.DesignSpace` of ``keys`` over a preset's design (cached)."""
+    from ggopt.core.fastmodal import DesignSpace
+
+    return DesignSpace(None, group, dict(_preset_design(preset)), keys)
 
 
 def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | None = None,

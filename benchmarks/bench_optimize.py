@@ -1,39 +1,151 @@
-"""Benchmark: why the optimizers evaluate in batches.
+"""Benchmark: the optimizers at the evaluator's speed (issue 19), beside the general path in the same process.
 
-Steepest descent evaluates its whole line search (several directions x 10 steps) in one call of
-``Problem.evaluate``. This measures that against evaluating the same points one at a time, in the
-same process, and prints the ratio (no timed assertion). Run: ``python benchmarks/bench_optimize.py``.
+Every case runs twice in this process: with the small-batch path
+(:mod:`ggopt.core.fastmodal`: generated modal code, one design on Python
+floats, the design space validated once) and with it switched off
+(``fastmodal.ENABLED = False``), which is the batched general path called
+per design -- validation and broadcasting per call, block matrices by a
+Kronecker product, BLAS products, numpy's ``eigvals``, as before issue 19.
+The same seed gives the same search on both (the same optimum to rounding).
+CPU time (``time.process_time``) and wall time are printed with their
+ratios, and the machine's load; no timed assertion.
+
+Cases (``--cases``, comma-separated; default all but ``pareto``):
+
+- ``evaluate``: one design through ``ggopt.evaluate("lateral", b_a=...)`` and its ``t_half()``.
+- ``problem``: one design through ``Problem.evaluate`` (what every optimizer step calls).
+- ``global``: ``ggopt.optimize("lateral", start="A", method="global", seed=0)``, and one batch of
+  as many designs as it evaluated.
+- ``three-axis``: the same for the three-axis group (and ``--constrained``: forced_pitch<=2.5).
+- ``pareto``: the default Pareto front of three-axis (minutes on the general path).
+
+Run: ``python benchmarks/bench_optimize.py [--cases evaluate,problem,global,three-axis,pareto]
+[--constrained] [--seed 0]``.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
 import time
 
 import numpy as np
 
-from ggopt.optimizers import Problem, minimize
+import ggopt
+from ggopt.core import fastmodal
+from ggopt.optimizers import Problem
 
 
-def best_of(fn, repeat=5):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+def _load() -> str:
+    try:
+        return "load %.2f %.2f %.2f" % os.getloadavg()
+    except OSError:  # pragma: no cover
+        return "load n/a"
 
 
-def main() -> None:
+def timed(fn, enabled: bool):
+    """(cpu s, wall s, result) of ``fn()`` with the small-batch path on or off."""
+    saved = fastmodal.ENABLED
+    fastmodal.ENABLED = enabled
+    try:
+        c, w = time.process_time(), time.perf_counter()
+        out = fn()
+        return time.process_time() - c, time.perf_counter() - w, out
+    finally:
+        fastmodal.ENABLED = saved
+
+
+def per_call(fn, enabled: bool, n: int, rounds: int = 5) -> float:
+    """Best-of-rounds CPU seconds per call of ``fn``, interleaving nothing else."""
+    best = np.inf
+    for _ in range(rounds):
+        c, _, _ = timed(lambda: [fn() for _ in range(n)], enabled)
+        best = min(best, c / n)
+    return best
+
+
+def report(name: str, fast: tuple, slow: tuple, extra: str = "") -> None:
+    (cf, wf), (cs, ws) = fast, slow
+    print(f"{name}: {cf:.3f} s CPU ({wf:.3f} s wall); general path {cs:.3f} s CPU ({ws:.3f} s wall); "
+          f"ratio {cs / cf:.1f}x CPU, {ws / wf:.1f}x wall{extra}  [{_load()}]", flush=True)
+
+
+def case_evaluate() -> None:
+    values = iter(np.linspace(2.0, 4.0, 1000000))
+
+    def one():
+        return ggopt.evaluate("lateral", b_a=float(next(values))).t_half()
+
+    for enabled in (True, False):
+        per_call(one, enabled, 50, rounds=1)  # warm up
+    fast = per_call(one, True, 2000)
+    slow = per_call(one, False, 200)
+    print(f"ggopt.evaluate, one lateral design + t_half(): {fast * 1e6:.1f} us CPU; general path "
+          f"{slow * 1e6:.1f} us; ratio {slow / fast:.1f}x  [{_load()}]", flush=True)
+
+
+def case_problem() -> None:
     p = Problem("lateral", start="A")
-    rng = np.random.default_rng(0)
-    X = p.from_unit(rng.random((40, p.n)))  # one steepest-descent line search: 4 directions x 10 steps
-    batched = best_of(lambda: p.evaluate(X))
-    looped = best_of(lambda: [p.evaluate(x[None, :]) for x in X])
-    print(f"40 lateral designs: batched {batched * 1e3:.2f} ms, one at a time {looped * 1e3:.2f} ms, "
-          f"ratio {looped / batched:.1f}x")
-    sd = best_of(lambda: minimize(p, "steepest-descent", max_iter=12), repeat=3)
-    epi = best_of(lambda: minimize(p, "epigraph", max_evals=300), repeat=3)
-    print(f"steepest-descent 12 iterations: {sd:.3f} s; epigraph 300 evaluations: {epi:.3f} s")
+    x = p.x0[None, :]
+    fast = per_call(lambda: p.evaluate(x), True, 2000)
+    slow = per_call(lambda: p.evaluate(x), False, 200)
+    X = p.from_unit(np.random.default_rng(0).random((40, p.n)))
+    batch = per_call(lambda: p.evaluate(X), True, 50) / 40
+    print(f"Problem.evaluate, one lateral design: {fast * 1e6:.1f} us CPU; general path {slow * 1e6:.1f} us; "
+          f"ratio {slow / fast:.1f}x; in a batch of 40: {batch * 1e6:.1f} us per design  [{_load()}]", flush=True)
+
+
+def case_global(group: str, seed: int, constraints=None) -> None:
+    kw = {"constraints": constraints} if constraints else {}
+    label = f"global {group} from A, seed {seed}" + (" (forced_pitch<=2.5)" if constraints else "")
+
+    def run():
+        return ggopt.optimize(group, start="A", method="global", seed=seed, **kw)
+
+    cf, wf, rf = timed(run, True)
+    cs, ws, rs = timed(run, False)
+    p = Problem(group, start="A", **kw)
+    X = p.from_unit(np.random.default_rng(seed).random((rf.nfev, p.n)))
+    cb, wb, _ = timed(lambda: p.evaluate(X), True)
+    report(label, (cf, wf), (cs, ws),
+           f"; {rf.nfev} evaluations (general path {rs.nfev}), one batch of as many {cb:.3f} s CPU "
+           f"({cf / cb:.1f}x of it); t_half {rf.t_half:.7f} / {rs.t_half:.7f}, status {rf.status} / {rs.status}")
+
+
+def case_pareto(seed: int) -> None:
+    from ggopt.optimizers.pareto import pareto_front
+
+    def run():
+        return pareto_front("three-axis", seed=seed)
+
+    cf, wf, ff = timed(run, True)
+    cs, ws, fs = timed(run, False)
+    report("default Pareto front, three-axis", (cf, wf), (cs, ws),
+           f"; evaluations {getattr(ff, 'nfev', '?')} / {getattr(fs, 'nfev', '?')}")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", default="evaluate,problem,global,three-axis")
+    ap.add_argument("--constrained", action="store_true", help="also three-axis with forced_pitch<=2.5")
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+    cases = [c.strip() for c in a.cases.split(",") if c.strip()]
+    print(f"numpy {np.__version__}, {os.cpu_count()} CPUs, OPENBLAS_CORETYPE="
+          f"{os.environ.get('OPENBLAS_CORETYPE', '(auto)')}  [{_load()}]", flush=True)
+    ggopt.evaluate("lateral", b_a=3.0)  # imports and generated code, once
+    if "evaluate" in cases:
+        case_evaluate()
+    if "problem" in cases:
+        case_problem()
+    if "global" in cases:
+        case_global("lateral", a.seed)
+    if "three-axis" in cases:
+        case_global("three-axis", a.seed)
+        if a.constrained:
+            case_global("three-axis", a.seed, [("forced_pitch", "<=", 2.5)])
+    if "pareto" in cases:
+        case_pareto(a.seed)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ validation of :func:`ggopt.core.evaluate.evaluate`.
 
 from __future__ import annotations
 
+import cmath
 import math
 from typing import Mapping, Sequence
 
@@ -162,6 +163,65 @@ class ModalProgram:
             return None
         return out
 
+    def state_matrices(self, buf: np.ndarray) -> list:
+        """Every block's first-order state matrix, ``[(group, symmetry, S (N, 2nb, 2nb))]``, from outputs
+        ``buf`` (n_out, N) (a one-coordinate block's is [[0, 1], [-k/m, -d/m]])."""
+        N = buf.shape[1]
+        out = []
+        for info in self.systems:
+            for b in info["blocks"]:
+                nb, a = b["nb"], b["at"]
+                S = np.empty((N, 2 * nb, 2 * nb))
+                S[:, :nb] = _top(nb)
+                if nb == 1:
+                    S[:, 1, 0] = -(buf[a + 2] / buf[a])
+                    S[:, 1, 1] = -(buf[a + 1] / buf[a])
+                else:
+                    S[:, nb:, :] = buf[a:a + 2 * nb * nb].T.reshape(N, nb, 2 * nb)
+                out.append((info["name"], b["symmetry"], S))
+        return out
+
+    def solve_one(self, out: list):
+        """(systems, modes, roots) of one design from :meth:`outputs_one` (Python floats), with as few
+        numpy calls as it takes: the same numbers as :meth:`solve` of the same outputs. ``roots`` is
+        every root as Python complex numbers, in the order of ``Evaluation.eigenvalues()``."""
+        from .linear import _system
+
+        if not math.isfinite(sum(out)):
+            raise FloatingPointError("non-finite matrices")
+        lm = self.lm
+        symmap = lm.symmetry_candidate()
+        syss, modes, roots = [], [], []
+        for info in self.systems:
+            m = info["m"]
+            mm = m * m
+            at = info["mats"]
+            mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
+            F = None
+            if not info["unforced"]:
+                f = info["forcing"]
+                F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
+            sys = _system(lm, symmap, info["name"], info["idx"], mats[0], mats[1], mats[2], F, verified=True)
+            blocks = []
+            for b in info["blocks"]:
+                nb, a = b["nb"], b["at"]
+                if nb == 1:
+                    try:
+                        r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
+                    except (ZeroDivisionError, OverflowError, ValueError):
+                        raise FloatingPointError("no roots in floats") from None
+                    s = np.array([r])
+                else:
+                    s = eigvals(np.array(_top_list(nb) + out[a:a + 2 * nb * nb]).reshape(1, 2 * nb, 2 * nb))
+                    r = s[0].tolist()
+                if not cmath.isfinite(sum(r)):
+                    raise FloatingPointError("non-finite roots")
+                roots += r
+                blocks.append(BlockModes(info["name"], b["symmetry"], s, None))
+            syss.append(sys)
+            modes.append(GroupModes(info["name"], sys.coords, tuple(blocks)))
+        return tuple(syss), tuple(modes), roots
+
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
         where a matrix or root is not finite (the caller re-evaluates through the general path)."""
@@ -214,6 +274,16 @@ def _top(nb: int) -> np.ndarray:
     if nb not in _TOPS:
         _TOPS[nb] = np.hstack([np.zeros((nb, nb)), np.eye(nb)])
     return _TOPS[nb]
+
+
+_TOP_LISTS: dict = {}
+
+
+def _top_list(nb: int) -> list:
+    """The upper half [0, I] of a state matrix of nb coordinates, row-major, as a list of floats."""
+    if nb not in _TOP_LISTS:
+        _TOP_LISTS[nb] = _top(nb).ravel().tolist()
+    return _TOP_LISTS[nb]
 
 
 def _quadratic_roots_one(m: float, d: float, k: float) -> tuple:
@@ -286,7 +356,8 @@ class DesignSpace:
 
     Parameters
     ----------
-    spacecraft : Spacecraft
+    spacecraft : Spacecraft or None
+        None: the paper's (as :func:`ggopt.core.evaluate.evaluate`).
     group : str
     base : mapping of str to float
         Every design key of the description (validated here, once).
@@ -302,12 +373,20 @@ class DesignSpace:
 
     def __init__(self, spacecraft, group: str, base: Mapping[str, float], free: Sequence[str],
                  ties: Mapping[str, str] | None = None, coupled: Sequence[str] = ()):
-        self._args = (spacecraft, group, dict(base), tuple(free), dict(ties or {}), tuple(coupled))
         from .linear import design_batch
 
+        self._args = (spacecraft, group, dict(base), tuple(free), dict(ties or {}), tuple(coupled))
         self.spacecraft, self.group = spacecraft, group
+        if spacecraft is None:  # the paper's spacecraft; its body inertias obey the triangle inequality
+            from .etkin import ETKIN as spacecraft
+
+            coupled = tuple(coupled) + ("A_b0", "B_b0", "C_b0")
         self.free = tuple(free)
         self.ties = dict(ties or {})
+        if self.spacecraft is None:
+            from .evaluate import evaluate
+
+            evaluate(group, dict(base))  # the paper's full validation of the base (raises DesignError)
         params, _ = design_batch(spacecraft, {k: float(v) for k, v in base.items()})  # raises DesignError
         self.base = {k: float(v[0]) for k, v in params.items()}
         self.keys = tuple(spacecraft.keys)
@@ -343,6 +422,41 @@ class DesignSpace:
             P[a] = P[b]
         return dict(zip(self.keys, P))
 
+    def _evaluate_one(self, row: list, scalar: bool):
+        """One design on Python floats (:meth:`ModalProgram.solve_one`), or None to take the array path."""
+        from .evaluate import Evaluation
+
+        values = dict(self.base)
+        for k, v in zip(self.free, row):
+            values[k] = v
+        for a, b in self.ties.items():
+            values[a] = values[b]
+        out = self.program.outputs_one(values)
+        if out is None:
+            return None
+        try:
+            syss, modes, roots = self.program.solve_one(out)
+        except FloatingPointError:
+            return None
+        P = np.array([[values[k]] for k in self.keys])
+        ev = Evaluation(self.group, dict(zip(self.keys, P)), syss, modes, scalar=scalar)
+        ev.spacecraft = self.spacecraft
+        ev._derived = {("one", None, None): roots}
+        return ev
+
+    def state_matrices(self, X: np.ndarray) -> list | None:
+        """:meth:`ModalProgram.state_matrices` of free values X (N, n), or None where the program does
+        not apply (the caller takes the general path, which also names a bad design)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        prog = self.program
+        if prog is None or not ENABLED or self._coupled or not self._in_range(X):
+            return None
+        with np.errstate(all="ignore"):
+            buf = prog.outputs(self.params(X), X.shape[0])
+        if not np.isfinite(buf).all():
+            return None
+        return prog.state_matrices(buf)
+
     def evaluate(self, X: np.ndarray, *, scalar: bool = False):
         """The :class:`~ggopt.core.evaluate.Evaluation` of free values X (N, n).
 
@@ -353,11 +467,15 @@ class DesignSpace:
         X = np.asarray(X, dtype=float)
         if X.ndim == 1:
             X = X[None, :]
-        params = self.params(X)
         prog = self.program
         if prog is None or not ENABLED or self._coupled or not self._in_range(X):
-            return evaluate(self.group, params, spacecraft=self.spacecraft, scalar=scalar)
+            return evaluate(self.group, self.params(X), spacecraft=self.spacecraft, scalar=scalar)
         N = X.shape[0]
+        if N == 1:
+            ev = self._evaluate_one(X[0].tolist(), scalar)
+            if ev is not None:
+                return ev
+        params = self.params(X)
         buf = None
         if N <= SMALL_BATCH:
             rows = []

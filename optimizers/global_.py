@@ -13,11 +13,18 @@ __all__ = ["GlobalStrategy", "latin_hypercube"]
 
 
 def latin_hypercube(rng: np.random.Generator, n_points: int, n_dims: int) -> np.ndarray:
-    """A Latin-hypercube sample of [0, 1]^n_dims: one point per stratum of every axis."""
-    u = (rng.random((n_points, n_dims)) + np.arange(n_points)[:, None]) / n_points
-    for j in range(n_dims):
-        u[:, j] = u[rng.permutation(n_points), j]
-    return u
+    """A Latin-hypercube sample of [0, 1]^n_dims: one point per stratum of every axis.
+
+    :class:`scipy.stats.qmc.LatinHypercube` (random points within their strata)
+    drawing from ``rng``, so a seed gives the same sample.
+    """
+    from scipy.stats import qmc
+
+    try:
+        sampler = qmc.LatinHypercube(d=n_dims, rng=rng)
+    except TypeError:  # scipy < 1.15 names it seed
+        sampler = qmc.LatinHypercube(d=n_dims, seed=rng)
+    return sampler.random(n_points)
 
 
 @register
@@ -34,8 +41,9 @@ class GlobalStrategy(Algorithm):
     polished starts and restarts from the best few:
 
     1. Sample ``samples`` points (default 40 per free variable) by Latin
-       hypercube in the scaled box, with ``numpy.random.default_rng(seed)``,
-       and evaluate them in one batch (phase ``sample``).
+       hypercube in the scaled box (:class:`scipy.stats.qmc.LatinHypercube`
+       drawing from ``numpy.random.default_rng(seed)``), and evaluate them in
+       one batch (phase ``sample``).
     2. Take the ``starts`` best (default 10; feasible first by the continuous
        objective, then by least violation), at least ``spacing`` (scaled
        units, 0.15) apart, plus the start point.

@@ -943,11 +943,7 @@ class Problem:
         if space is None:
             from ggopt.core.fastmodal import DesignSpace
 
-            sc = self.spacecraft
-            if sc is None:
-                from ggopt.core.etkin import ETKIN as sc
-            coupled = ("A_b0", "B_b0", "C_b0") if self.spacecraft is None else ()  # core validate's triangle
-            space = self._space = DesignSpace(sc, self.group, self.base_design, self.free, self.ties, coupled)
+            space = self._space = DesignSpace(self.spacecraft, self.group, self.base_design, self.free, self.ties)
         return space
 
     def _evaluate(self, x: np.ndarray) -> Evaluated:

@@ -81,7 +81,12 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
             steps[j] = (X[1 + 2 * j, j] - X[2 + 2 * j, j]) / width[j]
     P = problem.perturb(X)  # (1 + 2n, p, n)
     p = P.shape[1]
-    designs = problem.designs(P.transpose(1, 0, 2).reshape(-1, n))  # point-major
+    flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
+    space = getattr(problem, "_design_space", None)
+    generated = space().state_matrices(flat) if space is not None else None
+    if generated is not None:  # the generated state matrices (ggopt.core.fastmodal), no block products
+        return _mode_gradients(generated, p, n, steps, group, symmetry)
+    designs = problem.designs(flat)
     if sc is None:
         params, _ = as_batch(designs)
         group_systems = systems(problem.group, params)
@@ -108,6 +113,26 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
                 keep = np.imag(s) >= 0
                 s_all.append(s[keep])
                 g_all.append(ds[keep])
+    if not s_all:
+        raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
+    return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+
+
+def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
+    """:func:`mode_gradients` from the state matrices of every block of the (1 + 2n) x p stencil."""
+    s_all, g_all = [], []
+    for grp, sym, S in generated:
+        if (group is not None and grp != group) or (symmetry is not None and sym != symmetry):
+            continue
+        S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
+        for i in range(p):
+            s, V = np.linalg.eig(S[i, 0])
+            Y = np.linalg.inv(V)
+            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)
+            keep = np.imag(s) >= 0
+            s_all.append(s[keep])
+            g_all.append(ds[keep])
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
