@@ -38,6 +38,7 @@ COMMANDS = (
     ("ggopt.cli.pareto", "pareto", "The Pareto front of two objectives (t_half against forced_pitch)."),
     ("ggopt.cli.yield_", "yield", "The fraction of built spacecraft that meet a requirement."),
     ("ggopt.cli.solar", "solar", "Solar radiation pressure: rod trim and the altitude ceiling."),
+    ("ggopt.cli.report", "report", "One design's report: HTML (self-contained) and Markdown, figures and commands."),
 )
 
 

@@ -108,12 +108,10 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)
     doc = modes_document(ev, r.preset, r.start_label, orbit=orbit)
-    if sensitivity and r.spacecraft is not None:
-        raise UsageError("--sensitivity: not yet for a spacecraft description; valid: one of the paper's presets")
     if sensitivity:
         from ggopt.optimizers.sensitivity import design_sensitivity
 
-        doc["sensitivity"] = design_sensitivity(group, r.design)
+        doc["sensitivity"] = design_sensitivity(group, r.design, spacecraft=r.spacecraft)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return

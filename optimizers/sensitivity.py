@@ -155,7 +155,7 @@ def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
     return central_differences(run, u, lambda bb: bb.g).T
 
 
-def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6) -> dict:
+def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6, spacecraft=None) -> dict:
     """d t_half / d key and d (max Re s) / d key of one design, by a batched central difference.
 
     max Re s is smooth wherever the least-damped mode is simple; t_half =
@@ -171,9 +171,13 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
     design : dict of str to float
         Every design key.
     keys : sequence of str, optional
-        Default: the group's keys (:data:`ggopt.core.params.GROUP_KEYS`).
+        Default: the group's keys (:data:`ggopt.core.params.GROUP_KEYS`), or
+        every key of ``spacecraft``.
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
+    spacecraft : Spacecraft, optional
+        A description (docs/spacecraft.md) whose keys ``design`` holds; its
+        parameters' ranges decide the one-sided steps.
 
     Returns
     -------
@@ -184,20 +188,21 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
     from ggopt.core import evaluate
     from ggopt.core.params import GROUP_KEYS, PARAMS
 
-    keys = tuple(keys or GROUP_KEYS[group])
+    ranges = spacecraft.parameters if spacecraft is not None else PARAMS
+    keys = tuple(keys or (spacecraft.keys if spacecraft is not None else GROUP_KEYS[group]))
     base = {k: float(v) for k, v in design.items()}
     rows = [dict(base)]
     steps, forward = {}, {}
     for k in keys:
         h = rel_step * max(abs(base[k]), 1.0)
-        lo_ok = bool(PARAMS[k].ok(np.asarray([base[k] - h]))[0])
+        lo_ok = bool(ranges[k].ok(np.asarray([base[k] - h]))[0])
         steps[k], forward[k] = h, not lo_ok
         up, down = dict(base), dict(base)
         up[k] = base[k] + h
         down[k] = base[k] - h if lo_ok else base[k]
         rows += [up, down]
     batch = {k: np.array([r[k] for r in rows]) for k in base}
-    ev = evaluate(group, batch)
+    ev = evaluate(group, batch, spacecraft=spacecraft)
     mr = ev.max_real()
     stable = bool(ev.stable()[0])
     sigma = -float(mr[0])

@@ -7,6 +7,8 @@ Gamma-hat-1, Gamma-hat-2, I-hat; theta_0/e for the forced pitch.
 
 from __future__ import annotations
 
+from ggopt.core.errors import GGoptError
+
 #: Axis labels of design keys and objectives, in matplotlib mathtext.
 LABELS = {
     "b_a": r"rod half-length $b/a$",
@@ -35,12 +37,17 @@ SYMBOLS = {"b_a": r"$b/a$", "bp_a": r"$b'/a$", "gamma1": r"$\hat\Gamma_1$", "gam
 
 #: Curves are told apart by line style and marker as well as by colour (greyscale-safe).
 LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)))
-MARKERS = ("o", "s", "^", "v", "D", "x")
-COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9")  # Okabe-Ito, colour-blind safe
+MARKERS = ("o", "s", "^", "v", "D", "x", "P")
+#: Okabe-Ito, colour-blind safe (its pale yellow replaced by Tol's wine, readable on white), black last.
+COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#882255", "#000000")
 
 
 def style(i: int) -> dict:
-    """Line keyword arguments of the i-th curve: colour, line style and a sparse marker."""
+    """Line keyword arguments of the i-th curve: colour, line style and a sparse marker.
+
+    The colour cycles with period 8 and the marker with period 7 (coprime), so
+    the first 56 curves each have their own (colour, marker) pair.
+    """
     return {"color": COLORS[i % len(COLORS)], "ls": LINESTYLES[i % len(LINESTYLES)],
             "marker": MARKERS[i % len(MARKERS)], "markevery": 0.1, "ms": 4}
 
@@ -80,3 +87,108 @@ def dedupe_legend(ax, **kw):
         kw.setdefault("fontsize", 8)
         kw.setdefault("framealpha", 0.9)
         ax.legend(h2, l2, **kw)
+
+
+# -- figures: size, resolution and format -------------------------------------------------------
+
+#: Figure formats by file extension; the format always follows the extension.
+FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+
+#: Resolution of a PNG unless asked otherwise (dots per inch; vector formats ignore it).
+DPI = 300
+
+#: A publication figure: one column of a two-column page is ~3.5 in, a full width ~7 in.
+SIZE = (6.4, 4.4)
+
+
+class FigureFormatError(GGoptError, ValueError):
+    """A figure's file name, size or resolution the figure code cannot honour."""
+
+
+def figure_format(path, option: str = "-o") -> str:
+    """The format of a figure file from its extension (``.png``, ``.svg``, ``.pdf``).
+
+    Raises
+    ------
+    FigureFormatError
+        For any other extension (``x.jpg`` is refused, not written as PNG bytes).
+    """
+    from pathlib import Path
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        raise FigureFormatError(f"{option} {path}: unknown figure format '{suffix or '(none)'}'; "
+                                f"valid: {', '.join(FORMATS)}")
+    return FORMATS[suffix]
+
+
+def parse_size(text: str | None, option: str = "--size") -> tuple[float, float] | None:
+    """``"WxH"`` in inches (``6.4x4.4``) -> (w, h); None stays None."""
+    import math
+
+    if text is None:
+        return None
+    try:
+        w, h = (float(x) for x in str(text).lower().split("x"))
+        if not (math.isfinite(w) and math.isfinite(h) and 1.0 <= w <= 40.0 and 1.0 <= h <= 40.0):
+            raise ValueError
+    except ValueError:
+        raise FigureFormatError(f"{option} '{text}' is invalid; valid: WxH in inches, each 1 to 40 "
+                                "(e.g. 6.4x4.4)") from None
+    return w, h
+
+
+def check_dpi(dpi, option: str = "--dpi") -> int:
+    """A resolution in dots per inch, 50 to 1200."""
+    if dpi is None:
+        return DPI
+    if not (isinstance(dpi, (int, float)) and 50 <= dpi <= 1200):
+        raise FigureFormatError(f"{option} {dpi} is out of range; valid: 50 to 1200 dots per inch")
+    return int(dpi)
+
+
+def new_figure(size: tuple[float, float] | None = None, default: tuple[float, float] = SIZE):
+    """A matplotlib Figure on the Agg canvas (no pyplot, no global backend), constrained layout."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size or default, dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig, path, dpi: int | None = None, option: str = "-o"):
+    """Write ``fig`` atomically in the format of ``path``'s extension; PNG at ``dpi`` (default 300).
+
+    SVG and PDF keep their text as text (``svg.fonttype none``) and carry no
+    timestamp, so the same figure gives the same bytes.
+    """
+    from ggopt.configs.files import write_bytes_atomic
+
+    fmt = figure_format(path, option)
+    kw = {"format": fmt}
+    if fmt == "png":
+        kw["dpi"] = check_dpi(dpi)
+    else:
+        kw["metadata"] = {"Date": None} if fmt == "svg" else {"CreationDate": None}
+    from matplotlib import rc_context
+
+    with rc_context({"svg.fonttype": "none", "svg.hashsalt": "ggopt"}):
+        return write_bytes_atomic(path, lambda tmp: fig.savefig(tmp, **kw))
+
+
+def figure_bytes(fig, fmt: str = "svg", dpi: int = 100) -> bytes:
+    """The figure's bytes in memory (a report embeds them), reproducible as :func:`save_figure`."""
+    import io
+
+    from matplotlib import rc_context
+
+    buf = io.BytesIO()
+    kw = {"format": fmt}
+    if fmt == "png":
+        kw["dpi"] = dpi
+    elif fmt == "svg":
+        kw["metadata"] = {"Date": None}
+    with rc_context({"svg.fonttype": "none", "svg.hashsalt": "ggopt"}):
+        fig.savefig(buf, **kw)
+    return buf.getvalue()
