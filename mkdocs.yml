@@ -27,6 +27,7 @@ nav:
       - ggopt sweep: guide/sweep.md
       - ggopt optimize: guide/optimize.md
       - ggopt reproduce: guide/reproduce.md
+      - ggopt report: guide/report.md
       - ggopt batch: guide/batch.md
       - ggopt objectives: guide/objectives.md
       - ggopt presets: guide/presets.md
