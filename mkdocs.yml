@@ -25,13 +25,19 @@ nav:
       - ggopt modes: guide/modes.md
       - ggopt forced: guide/forced.md
       - ggopt sweep: guide/sweep.md
+      - ggopt linearize: guide/linearize.md
+      - ggopt simulate: guide/simulate.md
+      - ggopt check: guide/check.md
       - ggopt optimize: guide/optimize.md
+      - ggopt pareto: guide/pareto.md
+      - ggopt yield: guide/yield.md
+      - ggopt solar: guide/solar.md
+      - ggopt plot: guide/plot.md
       - ggopt reproduce: guide/reproduce.md
       - ggopt batch: guide/batch.md
       - ggopt objectives: guide/objectives.md
       - ggopt presets: guide/presets.md
       - The Python library: guide/library.md
-      # Pages other branches add (uncomment when merged):
       - Spacecraft descriptions: spacecraft.md
       - Simulation and Floquet stability: simulate.md
       - Pareto fronts: pareto.md
@@ -40,7 +46,6 @@ nav:
       - Solar radiation pressure: solar.md
       - Scale-out on Dask: scale.md
   - Conventions: conventions.md
-  - Interface: interface.md
   - The model: model.md
   - CLI reference: cli.md
   - API reference:

@@ -7,7 +7,7 @@ import threading as _threading
 
 
 def _interrupted_while_loading(signum, frame):  # pragma: no cover - timing dependent
-    _sys.stderr.write("Interrupted (SIGINT)\n")  # as every command says it (docs/interface.md)
+    _sys.stderr.write("Interrupted (SIGINT)\n")  # as every command says it (docs/conventions.md)
     _sys.stderr.flush()
     _os._exit(130)
 

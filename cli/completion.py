@@ -1,7 +1,7 @@
 """Shell completion of ggopt's names: presets, starts, groups, objectives, design keys, methods.
 
 click completes commands, options and choices; these callbacks add the
-names ggopt ships. Enable it once per shell (docs/interface.md, "Shell
+names ggopt ships. Enable it once per shell (docs/conventions.md, "Shell
 completion")::
 
     eval "$(_GGOPT_COMPLETE=bash_source ggopt)"     # bash, in ~/.bashrc

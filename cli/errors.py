@@ -5,7 +5,7 @@
 bug, or an I/O failure such as a full disk: one line naming the file, never a
 traceback); 130 interrupted by SIGINT (Ctrl-C); 143 terminated by SIGTERM; 141
 stdout closed by its reader (``ggopt ... | head``), as a shell reports a process
-killed by SIGPIPE. docs/interface.md, "Exit codes".
+killed by SIGPIPE. docs/conventions.md, "Exit codes".
 """
 
 from __future__ import annotations

@@ -248,7 +248,7 @@ def _report_unexpected(exc: Exception) -> int:
 
 
 #: OSError numbers that mean "a path the user gave cannot be used" (exit 2); any other (a full disk
-#: ENOSPC, EIO, EDQUOT) is the environment failing (exit 70). docs/interface.md, "Exit codes".
+#: ENOSPC, EIO, EDQUOT) is the environment failing (exit 70). docs/conventions.md, "Exit codes".
 _USAGE_ERRNOS = {errno.EACCES, errno.EPERM, errno.ENOENT, errno.EISDIR, errno.ENOTDIR, errno.EEXIST,
                  errno.ENAMETOOLONG, errno.EROFS}
 
@@ -278,7 +278,7 @@ def cli():
     Exit codes: 0 success; 1 a check failed (a batch expectation); 2 a usage
     error (one line on stderr); 70 an internal or I/O error (a full disk);
     130 interrupted (Ctrl-C); 143 terminated (SIGTERM); 141 stdout closed
-    early (| head). Conventions: docs/interface.md. Shell completion:
+    early (| head). Conventions: docs/conventions.md. Shell completion:
     eval "$(_GGOPT_COMPLETE=bash_source ggopt)" (zsh_source, fish_source).
     """
 

@@ -35,7 +35,7 @@ def mode_rows(modes, coords=(), orbit=None, label=None):
 
     Returns (headers, rows, notes). A growing mode shows its time to double;
     a near-real pair (amplitude changes > 1000x in one period) shows its
-    period as ``~P`` with a note (docs/interface.md, "Numbers").
+    period as ``~P`` with a note (docs/conventions.md, "Numbers").
     """
     from .units import NEAR_REAL_FACTOR, mode_figures, time_unit
 
@@ -231,7 +231,7 @@ def objectives(fmt):
     if fmt == "json":
         click.echo(dumps_json(objectives_document()))
         return
-    # the same field names in the table, the CSV and the JSON (docs/interface.md, "Output")
+    # the same field names in the table, the CSV and the JSON (docs/conventions.md, "Commands")
     click.echo(table(headers, [r[:4] + [r[4] or "-"] + r[5:] for r in rows]))
     click.echo("\nNAME@VALUE sets the parameter, e.g. t_half_elliptic@0.1 (docs/guide/objectives.md).")
 

@@ -17,18 +17,18 @@ def unique_sets(ctx, param, values):
 
 def seed_option(help_text: str):
     """The shared ``--seed N`` (an integer >= 0). Without it a stochastic run draws one, prints it and
-    records it in its result file (docs/interface.md, "Seeds")."""
+    records it in its result file (docs/conventions.md, "Reproducibility and seeds")."""
     return click.option("--seed", type=click.IntRange(min=0), metavar="N", help=help_text)
 
 
 def out_option(what: str, metavar: str = "DIR", default=None, show_default: bool = False):
-    """The shared ``-o/--out PATH``: where a command writes its files (docs/interface.md, "Output")."""
+    """The shared ``-o/--out PATH``: where a command writes its files (docs/conventions.md, "Commands")."""
     return click.option("-o", "--out", "out", metavar=metavar, default=default, show_default=show_default,
                         help=what)
 
 
 def yes_option(f):
-    """``--yes``: run a large job without asking (docs/interface.md, "Large runs")."""
+    """``--yes``: run a large job without asking (docs/conventions.md, "Large runs")."""
     return click.option("--yes", "-y", "yes", is_flag=True,
                         help="Run a large job without asking (required above the size limit when not on a terminal).")(f)
 

@@ -34,7 +34,7 @@ def fmt_num(x: Any, digits: int = 4) -> str:
 
     Fixed notation for 1e-3 <= |x| < 1e6, exponent form otherwise, so that
     a small growth rate (Re s = +3e-7) never prints as ``0.00000``; a signed
-    zero prints as ``0`` (docs/interface.md, "Numbers").
+    zero prints as ``0`` (docs/conventions.md, "Numbers").
     """
     if x is None:
         return "-"

@@ -121,7 +121,7 @@ def _solve(group, names, start, preset, sets, constraints, free, bounds, points,
 
     ticker, done = Ticker("pareto"), {"anchor": 0, "level": 0}
 
-    def on_task(kind, result):  # progress on a terminal only (docs/interface.md, "Progress")
+    def on_task(kind, result):  # progress on a terminal only (docs/conventions.md, "Progress")
         done[kind] = done.get(kind, 0) + 1
         ticker.update(f"{done['anchor']} of 2 anchors, {done['level']} of about {points} levels solved")
 

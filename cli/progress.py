@@ -1,6 +1,6 @@
 """Progress on a terminal only (stderr), quiet otherwise, and human-readable sizes and durations.
 
-docs/interface.md, "Progress": a long run shows what it has done (evaluations,
+docs/conventions.md, "Progress": a long run shows what it has done (evaluations,
 best so far, elapsed) on stderr when stderr is a terminal, at most a few
 times a second; in a pipe or a file nothing is printed.
 """

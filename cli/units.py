@@ -3,7 +3,7 @@
 Nondimensional stays the default (docs/model.md section 1). ``--orbit-period
 MIN`` or ``--altitude KM`` (a circular orbit about the Earth) add times in
 minutes or hours and rates in rad/s beside the nondimensional columns
-(docs/interface.md, "Units").
+(docs/conventions.md, "Units").
 """
 
 from __future__ import annotations

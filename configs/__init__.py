@@ -59,7 +59,7 @@ class Start:
 
     ``si`` and ``units`` hold a ``[units]`` table's SI values and its body
     mass, length and orbit, converted when the preset is known
-    (:func:`resolve_design`, docs/interface.md "Units").
+    (:func:`resolve_design`, docs/conventions.md "Units").
     """
 
     name: str

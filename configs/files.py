@@ -23,7 +23,7 @@ def versions() -> dict[str, str | None]:
     """Versions a result depends on: ggopt, Python, numpy, scipy, nlopt (None if not installed).
 
     Read from the installed distributions' metadata, without importing them
-    (fast; recorded in every result file, docs/interface.md "Reproducibility").
+    (fast; recorded in every result file, docs/conventions.md "Reproducibility and seeds").
     """
     import platform
     from importlib import metadata

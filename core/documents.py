@@ -47,7 +47,7 @@ def mode_document(m: Mode, orbit: Orbit | None = None) -> dict:
     m : Mode
         One mode of :meth:`Evaluation.modes`.
     orbit : Orbit, optional
-        Also give ``si``: rates in 1/s and rad/s, times in s (docs/interface.md, "Units").
+        Also give ``si``: rates in 1/s and rad/s, times in s (docs/conventions.md, "Units").
 
     Returns
     -------

@@ -72,7 +72,7 @@ def _chunk_bytes(fmt: str, cols: dict[str, np.ndarray], first: bool) -> bytes:
     """One chunk's bytes in the part file (CSV text, or raw float64 columns).
 
     CSV: floats always with a decimal point or exponent (``3.0``, ``inf``),
-    booleans as ``true``/``false`` (docs/interface.md, "Sweep columns").
+    booleans as ``true``/``false`` (docs/conventions.md, "Sweep columns").
     """
     if fmt == "csv":
         import pyarrow as pa

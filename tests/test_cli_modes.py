@@ -69,7 +69,7 @@ def test_modes_table_exact_first_rows():
     lines = r.stdout.splitlines()
     assert lines[0] == "modes longitudinal   preset etkin-longitudinal   start fig5"
     assert lines[2] == "stable  yes   t_half 0.7387 orbits (least-damped mode)"
-    # significant digits; zeta = -Re s/|s| and omega_n = |s| (docs/interface.md, "Numbers").
+    # significant digits; zeta = -Re s/|s| and omega_n = |s| (docs/conventions.md, "Numbers").
     assert lines[4].split() == ["group", "symmetry", "Re", "s", "[1/rad]", "Im", "s", "[1/rad]", "zeta",
                                 "omega_n", "[omega_0]", "t_half", "[orbits]", "period", "[orbits]",
                                 "|theta|", "|alpha|", "|beta|"]

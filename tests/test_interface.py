@@ -1,6 +1,6 @@
 """The interface an attitude engineer expects, one test (at least) per numbered defect.
 
-Each test names its defect; the expected values come from docs/interface.md (the
+Each test names its defect; the expected values come from docs/conventions.md (the
 conventions), docs/model.md (the physics) or an independent formulation.
 """
 
@@ -44,7 +44,7 @@ def umask():
 # -- defect 2: the atomic writer honours the umask -------------------------------------------------
 @pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_d2_atomic_files_honour_the_umask(tmp_path, umask, mask, mode):
-    """docs/interface.md "Files": a new file is 0o666 & ~umask, as the shell makes it (was 0600 always)."""
+    """docs/conventions.md "Output files": a new file is 0o666 & ~umask, as the shell makes it (was 0600 always)."""
     from ggopt.configs.files import write_bytes_atomic, write_json
 
     umask(mask)
@@ -81,7 +81,7 @@ def test_d3_empty_start_file_is_a_usage_error(tmp_path):
 
 # -- defect 11: significant digits, near-real modes, signed zeros ----------------------------------
 def test_d11_significant_digits_show_a_small_growth_rate():
-    """docs/interface.md "Numbers": 4 significant digits, exponent form below 1e-3 (was '0.00000')."""
+    """docs/conventions.md "Numbers": 4 significant digits, exponent form below 1e-3 (was '0.00000')."""
     from ggopt.cli.output import fmt_num
 
     assert fmt_num(3.2e-7) == "3.200e-07" and fmt_num(-3.2e-7) == "-3.200e-07"
@@ -92,7 +92,7 @@ def test_d11_significant_digits_show_a_small_growth_rate():
 
 def test_d11_near_real_pair_is_marked():
     """A pair with Im s 0.00095 and Re s -0.1 changes amplitude by exp(0.1 * 2 pi / 0.00095) per period:
-    its period (1053 orbits) is not observable and is shown as ~1053 (docs/interface.md "Numbers")."""
+    its period (1053 orbits) is not observable and is shown as ~1053 (docs/conventions.md "Numbers")."""
     from ggopt.cli.units import near_real
 
     assert near_real(complex(-0.1, 0.00095))
@@ -104,7 +104,7 @@ def test_d11_near_real_pair_is_marked():
 
 
 def test_d11_signed_zero_is_normalized():
-    """bp_a=-0.0 is the design bp_a=0 (docs/interface.md "Numbers"): echoed and in JSON as 0.0."""
+    """bp_a=-0.0 is the design bp_a=0 (docs/conventions.md "Numbers"): echoed and in JSON as 0.0."""
     r = run("modes", "lateral", "--set", "bp_a=-0.0", "--format", "json")
     assert r.exit_code == 0, r.output
     signed_zero = re.compile(r"-0(\.0*)?(?![0-9.e])")
@@ -132,7 +132,7 @@ def test_d11_growing_mode_shows_time_to_double():
 # -- defect 1: Ctrl-C during reproduce stops it, with no half-made report --------------------------
 def test_d1_an_interrupted_optimization_is_not_taken_as_the_global_optimum(monkeypatch):
     """minimize turns Ctrl-C into status 4 ("best point so far"); reproduce must not plot that as the
-    optimum (it did: exit 0 with a cut-short t_half), but stop (docs/interface.md, "Interrupts")."""
+    optimum (it did: exit 0 with a cut-short t_half), but stop (docs/conventions.md, "Signals and interrupts")."""
     import ggopt.optimizers as opt
     from ggopt.core.errors import Interrupted
     from ggopt.reproduce import QUICK, optimization_data
@@ -176,7 +176,7 @@ def test_d4_optimize_on_a_full_disk_prints_the_result_and_names_the_file(tmp_pat
     monkeypatch.setattr(cmd, "write_json", full)
     out = tmp_path / "o"
     r = run("optimize", "lateral", "--start", "A", "--max-evals", "20", "--out", out, "--format", "json")
-    assert r.exit_code == 70  # not 2: a full disk is not a usage error (docs/interface.md, "Exit codes")
+    assert r.exit_code == 70  # not 2: a full disk is not a usage error (docs/conventions.md, "Exit codes")
     assert json.loads(r.stdout)["best"]["t_half_orbits"] > 0  # the result was printed before the write
     assert r.stderr.strip() == f"Error: {out / 'result.json'}: No space left on device"
 
@@ -292,7 +292,7 @@ PRINTING = ("modes", "forced", "objectives", "presets", "optimize", "sweep", "re
 
 @pytest.mark.parametrize("name", PRINTING)
 def test_d7_every_printing_command_has_format_table_json_csv(name):
-    """docs/interface.md "Output": --format table|json|csv everywhere, default table."""
+    """docs/conventions.md "Commands": --format table|json|csv everywhere, default table."""
     fmt = {p.name: p for p in _command(name).params}["fmt"]
     assert fmt.opts == ["--format"] and list(fmt.type.choices) == ["table", "json", "csv"] and fmt.default == "table"
 
@@ -560,7 +560,7 @@ def test_units_altitude_converts_times_and_rates():
 
 
 def test_units_damping_ratio_and_natural_frequency_per_mode():
-    """zeta = -Re s/|s|, omega_n = |s| (docs/interface.md "Numbers"): for point A's least-damped pair."""
+    """zeta = -Re s/|s|, omega_n = |s| (docs/conventions.md "Numbers"): for point A's least-damped pair."""
     doc = json.loads(run("modes", "lateral", "--start", "A", "--format", "json").stdout)
     for m in doc["modes"]:
         s = complex(*m["eigenvalue"])
@@ -649,7 +649,7 @@ def test_plot_draws_a_png_of_a_sweep(tmp_path):
 
 
 def test_d7_shipped_study_name_is_case_insensitive():
-    """docs/interface.md "Names": FIG10 is the shipped fig10 study, as A is a and CI is ci."""
+    """docs/conventions.md "Names": FIG10 is the shipped fig10 study, as A is a and CI is ci."""
     from ggopt.studies import load_study
 
     assert load_study("FIG10").to_dict() == load_study("fig10").to_dict()

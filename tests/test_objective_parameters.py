@@ -122,7 +122,7 @@ def test_constraint_text_takes_the_parameter():
     ["optimize", "longitudinal", "--start", "fig5", "--objective", "forced_pitch@0.1"],
 ])
 def test_cli_bad_value_is_exit_2(args):
-    """The brief's exit codes (docs/interface.md): a bad value is a usage error, exit 2, one line."""
+    """The brief's exit codes (docs/conventions.md): a bad value is a usage error, exit 2, one line."""
     r = CliRunner().invoke(cli, args)
     assert r.exit_code == 2, r.output
     lines = r.output.strip().splitlines()

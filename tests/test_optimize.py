@@ -78,7 +78,7 @@ def test_critical_damping_is_the_models_double_root_inside_the_box():
 def test_every_method_finds_critical_damping(method, kw, tol):
     r = minimize(sym_problem(), method, **kw)
     # global spends its whole budget, so it ends as a budget stop: not converged, best point returned
-    # (docs/interface.md); every other method here passes its own convergence test
+    # (docs/conventions.md); every other method here passes its own convergence test
     assert r.success or (method == "global" and r.status == 1 and r.feasible), r.message
     # max Re s is sqrt-shaped on the overdamped side, so Re s is the sharp measure:
     # within tol (1/rad) of the double root's; gamma1 within 1 % of critical damping.

@@ -239,7 +239,7 @@ def test_an_unexpected_exception_is_one_line_with_exit_70(monkeypatch):
     monkeypatch.setattr(modes, "evaluate", denied)
     assert one_line_error(run("modes", "lateral")) == "Error: /srv/out/.history.csv.tmp: Permission denied"
 
-    def full(*a, **k):  # a full disk is not a usage error (docs/interface.md, "Exit codes")
+    def full(*a, **k):  # a full disk is not a usage error (docs/conventions.md, "Exit codes")
         raise OSError(errno.ENOSPC, "No space left on device", "/srv/out/result.json")
 
     monkeypatch.setattr(modes, "evaluate", full)
@@ -373,7 +373,7 @@ def test_table_numbers_stay_readable():
     from ggopt.cli.output import fmt_num
 
     # was "289063100111170.1250" (a t_half near the marginal limit) and a 60-digit Re s
-    # significant digits (docs/interface.md, "Numbers")
+    # significant digits (docs/conventions.md, "Numbers")
     assert fmt_num(289063100111170.125) == "2.891e+14"
     assert fmt_num(-4.38e61, 5) == "-4.3800e+61"
     assert fmt_num(0.46802152437999084) == "0.4680" and fmt_num(999999.0) == "999999"

@@ -222,7 +222,7 @@ def test_report_names_its_grids(out):
 
 
 def test_report_records_versions_and_seed(out):
-    """docs/interface.md: every result file records the ggopt, Python, numpy, scipy and nlopt versions and the seed."""
+    """docs/conventions.md: every result file records the ggopt, Python, numpy, scipy and nlopt versions and the seed."""
     import importlib.metadata as md
     import platform
 

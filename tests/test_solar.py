@@ -234,7 +234,7 @@ def run(*args):
 ])
 @pytest.mark.parametrize("command", ["trim", "pointing"])
 def test_cli_bad_input_is_one_line_exit_2(args, needle, command):
-    """Bad input (docs/interface.md): one line naming the parameter, the value and the valid range; exit 2."""
+    """Bad input (docs/conventions.md): one line naming the parameter, the value and the valid range; exit 2."""
     r = run("solar", command, *args)
     assert r.exit_code == 2, r.output
     msg = r.output.strip()

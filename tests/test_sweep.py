@@ -33,7 +33,7 @@ def invoke(*args):
 def read_csv(path):
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
-    flag = {"true": 1.0, "false": 0.0}  # stable is a boolean column (docs/interface.md, "Sweep columns")
+    flag = {"true": 1.0, "false": 0.0}  # stable is a boolean column (docs/conventions.md, "Sweep columns")
     return rows[0], [[flag[x] if x in flag else float(x) for x in r] for r in rows[1:]]
 
 
