@@ -78,4 +78,6 @@ def csv_text(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
 
 def design_line(design: dict[str, float]) -> str:
     """``b_a=3  bp_a=2.5 ...`` with shortest round-trip numbers."""
+    if not design:
+        return "(no design keys: the description has no [parameters] table)"
     return "  ".join(f"{k}={float(v) + 0.0!r}" for k, v in design.items())

@@ -93,17 +93,25 @@ def parse_expression(text, names, where: str):
 
 
 def _parameters(table, where: str) -> dict:
-    if not isinstance(table, dict) or not table:
+    """The [parameters] table ({} when the file has none: every value is then a number)."""
+    if not isinstance(table, dict):
         raise ConfigError(f"{where}: [parameters] must be a table of name = value or name = {{ value = ... }}")
+    from ggopt.core.objectives import OBJECTIVES
+
+    outputs = {o.lower(): o for o in OBJECTIVES}
     out = {}
     folded: dict[str, str] = {}
     for name, spec in table.items():
         w = f"{where}: parameter '{name}'"
-        if not name.isidentifier() or name == "sqrt":
-            raise ConfigError(f"{w}: not a valid name; valid: letters, digits and _, not sqrt")
+        if not name.isascii() or not name.isidentifier() or name == "sqrt":
+            raise ConfigError(f"{w}: not a valid name; valid: ASCII letters, digits and _, not starting with a "
+                              "digit, not sqrt")
         if name.lower() in folded:  # batch fields and summaries name keys case-insensitively
             raise ConfigError(f"{w}: differs from '{folded[name.lower()]}' only by case; "
                               "valid: names unique regardless of case")
+        if name.lower() in outputs:  # a sweep's table has a column per key, then per objective
+            raise ConfigError(f"{w}: is the name of the objective '{outputs[name.lower()]}' (a column of every "
+                              "sweep); valid: a name that is no objective's, regardless of case")
         folded[name.lower()] = name
         if isinstance(spec, dict):
             for key in spec:
@@ -236,8 +244,11 @@ def _bodies_by_name(raw, source: str) -> dict[str, dict]:
         bname = b.get("name")
         if not isinstance(bname, str) or not bname:
             raise ConfigError(f"{source}: body {i}: missing field 'name'")
-        if bname in seen_bodies:
-            raise ConfigError(f"{source}: body '{bname}': name: repeated; valid: a unique name per body")
+        same = next((n for n in seen_bodies if n.lower() == bname.lower()), None)
+        if same is not None:
+            how = "repeated" if same == bname else f"differs from '{same}' only by case"
+            raise ConfigError(f"{source}: body '{bname}': name: {how}; valid: a unique name per body, "
+                              "regardless of case")
         seen_bodies[bname] = b
     return seen_bodies
 
@@ -289,11 +300,14 @@ def _joint_coordinates(b: dict, dof: int, coords: set, w: str) -> list:
     """A body's coordinate names, one per degree of freedom, each new to ``coords`` (which gains them)."""
     cnames = _list(b.get("coordinates", []), f"{w}: coordinates", dof)
     for c in cnames:
-        if not isinstance(c, str) or not c.isidentifier():
-            raise ConfigError(f"{w}: coordinates: {c!r} is not a name")
-        if c in coords:
-            raise ConfigError(f"{w}: coordinates: '{c}' is repeated; valid: a unique name per coordinate "
-                              "(phi, theta, psi are the hub's)")
+        if not isinstance(c, str) or not c.isascii() or not c.isidentifier():
+            raise ConfigError(f"{w}: coordinates: {c!r} is not a name; valid: ASCII letters, digits and _, "
+                              "not starting with a digit")
+        same = next((n for n in coords if n.lower() == c.lower()), None)
+        if same is not None:
+            how = "is repeated" if same == c else f"differs from '{same}' only by case"
+            raise ConfigError(f"{w}: coordinates: '{c}' {how}; valid: a unique name per coordinate, regardless "
+                              "of case (phi, theta, psi are the hub's)")
         coords.add(c)
     return cnames
 
@@ -475,7 +489,7 @@ def resolve_spacecraft_design(group: str, preset: str, start: str | None = None,
 
     def key_ok(k, where):
         if k not in sc.parameters:
-            raise DesignError(f"{where}unknown design key '{k}'{suggest(k, keys)} for {sc.name}; valid: {', '.join(keys)}")
+            raise DesignError(f"{where}unknown design key '{k}'{suggest(k, keys)} for {sc.name}; valid: {', '.join(keys) or 'none (no [parameters] table)'}")
 
     start_name = None
     if start is not None:

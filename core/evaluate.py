@@ -89,7 +89,7 @@ class Evaluation:
         self.params = params
         self.systems = systems
         self.groups = modes
-        self.n = len(next(iter(params.values())))
+        self.n = len(next(iter(params.values()), systems[0].M if systems else ()))  # no keys: the systems' N
         if scalar and self.n != 1:
             raise ValueError(f"a scalar evaluation holds one design, not {self.n}")
         self.scalar = scalar

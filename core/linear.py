@@ -446,7 +446,7 @@ def linearize(spacecraft: Spacecraft, params: Mapping[str, object], *, trim_tol:
     """
     lm = linear_model(spacecraft)
     arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in params.items()}
-    N = max(a.shape[0] for a in arrays.values())
+    N = max((a.shape[0] for a in arrays.values()), default=1)  # no keys: one design
     arrays = {k: np.broadcast_to(a, (N,)) for k, a in arrays.items()}
     g = lm.evaluate(arrays, N)
     scale = np.abs(np.einsum("nii->n", g["M"]))
@@ -774,7 +774,7 @@ def systems(spacecraft: Spacecraft, group: str, params: Mapping[str, np.ndarray]
         raise GroupError(f"unknown group '{group}'; valid: {', '.join(GROUP_NAMES)}")
     lm = linear_model(spacecraft)
     arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in params.items()}
-    N = max(a.shape[0] for a in arrays.values())
+    N = max((a.shape[0] for a in arrays.values()), default=1)  # no keys: one design
     arrays = {k: np.broadcast_to(a, (N,)) for k, a in arrays.items()}
     symmap = lm.symmetry_candidate()
     if lin is None and lm.structurally_decoupled:
@@ -811,7 +811,7 @@ def design_batch(spacecraft: Spacecraft, design: Mapping[str, object]) -> tuple[
     keys = spacecraft.keys
     for k in design:
         if k not in spacecraft.parameters:
-            raise DesignError(f"unknown design key '{k}'{suggest(k, keys)} for {spacecraft.name}; valid: {', '.join(keys)}")
+            raise DesignError(f"unknown design key '{k}'{suggest(k, keys)} for {spacecraft.name}; valid: {', '.join(keys) or 'none (no [parameters] table)'}")
     missing = [k for k in keys if k not in design]
     if missing:
         raise DesignError(f"design is missing key(s): {', '.join(missing)}")
@@ -869,7 +869,7 @@ def matrix_derivatives(spacecraft: Spacecraft, params: Mapping[str, np.ndarray],
     """
     lm = linear_model(spacecraft)
     arrays = {k: np.atleast_1d(np.asarray(v, dtype=complex)) for k, v in params.items()}
-    N = max(a.shape[0] for a in arrays.values())
+    N = max((a.shape[0] for a in arrays.values()), default=1)  # no keys: one design
     arrays = {k: np.broadcast_to(a, (N,)).copy() for k, a in arrays.items()}
     arrays[key] = arrays[key] + 1j * h
     g = lm.evaluate(arrays, N)

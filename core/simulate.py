@@ -96,7 +96,7 @@ class NonlinearEquations(Protocol):  # pragma: no cover - a typing contract
 # -- params -------------------------------------------------------------------
 
 def _n_of(params: Mapping[str, np.ndarray]) -> int:
-    return len(np.atleast_1d(next(iter(params.values()))))
+    return len(np.atleast_1d(next(iter(params.values()), 0.0)))  # no keys: one design
 
 
 def _tile(params: Mapping[str, np.ndarray], reps: int) -> dict[str, np.ndarray]:

@@ -391,7 +391,7 @@ def _design_key(k, what: str, table=None) -> str:
     table = PARAMS if table is None else table
     if k not in table:
         keys = list(table)
-        raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys)}")
+        raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys) or 'none (no [parameters] table)'}")
     return k
 
 
@@ -537,6 +537,9 @@ class Problem:
         self.table = PARAMS if self.spacecraft is None else self.spacecraft.parameters
         #: Every design key, in order.
         self.keys: tuple[str, ...] = tuple(KEYS) if self.spacecraft is None else tuple(self.spacecraft.keys)
+        if not self.keys:
+            raise OptimizeError(f"{self.spacecraft.name}: no [parameters] table, so no design key to free; valid: a "
+                                "description with [parameters] (docs/spacecraft.md)")
         obj: Objective = get_objective(objective, group)
         if not obj.continuous:
             raise OptimizeError(f"objective '{obj.name}' has no continuous form for optimization")

@@ -36,7 +36,7 @@ def _check_key(key: str, what: str, table=None) -> None:
     if table is None:
         check_keys([key], what)
     elif key not in table:
-        raise SweepError(f"unknown {what} '{key}'{suggest(key, list(table))}; valid: {', '.join(table)}")
+        raise SweepError(f"unknown {what} '{key}'{suggest(key, list(table))}; valid: {', '.join(table) or 'none (no [parameters] table)'}")
 
 
 def _check_swept_key(key: str, group: str, option: str, table=None) -> None:
