@@ -83,7 +83,7 @@ def mode_rows(modes, coords=(), orbit=None, label=None):
 @units_options
 @click.option("--sensitivity", is_flag=True,
               help="Also print d t_half / d key and d (max Re s) / d key for each design key of the group.")
-@click.option("--eccentricity", "-e", "ecc", type=click.FloatRange(0, 1, max_open=True), metavar="E",
+@click.option("--eccentricity", "-e", "ecc", type=FiniteFloat(0, 1, hi_open=True, metavar="E"), metavar="E",
               help="Floquet analysis of the periodic motion in an exact orbit of eccentricity E (docs/simulate.md).")
 @format_option()
 def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, ecc=None):

@@ -20,7 +20,7 @@ from ggopt.core.errors import Interrupted
 from .completion import complete_key_value, complete_keys, complete_method, complete_objective, complete_preset, complete_start
 from .errors import UsageError
 from .modes import mode_rows
-from .options import FiniteFloat, out_option, scheduler_option, seed_option, unique_sets
+from .options import FiniteFloat, Integer, out_option, scheduler_option, seed_option, unique_sets
 from .output import csv_text, dumps_json, fmt_num, format_option, table
 from .progress import Ticker
 from .units import echo_conversions
@@ -58,8 +58,8 @@ _METHODS_HELP = "steepest-descent, epigraph, minimax, global, nlopt:ALGORITHM"
               help="Design to a manufacturing tolerance: REL puts every free key off by +-REL of its value "
                    "(0.01: +-1 %), KEY=ABS gives one key an absolute half-width (overrides REL; repeatable). "
                    "The worst case over the box (centre + corners) is optimized.")
-@click.option("--max-evals", type=click.IntRange(min=1), metavar="N", help="Stop after N design evaluations.")
-@click.option("--max-iter", type=click.IntRange(min=1), metavar="N", help="Stop after N iterations (steepest descent: steps).")
+@click.option("--max-evals", type=Integer(1), metavar="N", help="Stop after N design evaluations.")
+@click.option("--max-iter", type=Integer(1), metavar="N", help="Stop after N iterations (steepest descent: steps).")
 @click.option("--max-time", type=FiniteFloat(0, lo_open=True, metavar="S"), metavar="S", help="Stop after S seconds of wall time.")
 @seed_option("Seed of every random number (stochastic methods); drawn, printed and recorded when not given.")
 @out_option("Write DIR/history.csv (every evaluation) and DIR/result.json (with versions and seed), atomically, "

@@ -18,7 +18,7 @@ def unique_sets(ctx, param, values):
 def seed_option(help_text: str):
     """The shared ``--seed N`` (an integer >= 0). Without it a stochastic run draws one, prints it and
     records it in its result file (docs/interface.md, "Seeds")."""
-    return click.option("--seed", type=click.IntRange(min=0), metavar="N", help=help_text)
+    return click.option("--seed", type=Integer(0), metavar="N", help=help_text)
 
 
 def out_option(what: str, metavar: str = "DIR", default=None, show_default: bool = False):
@@ -63,12 +63,98 @@ def design_options(f=None, *, preset_help: str = _PRESET_HELP, start_help: str =
     return f
 
 
+def option_label(param, fallback: str = "value") -> str:
+    """How an error names a parameter: its long flag (``--eccentricity``), else its name."""
+    if param is None:
+        return fallback
+    opts = getattr(param, "opts", None) or []
+    longs = [o for o in opts if o.startswith("--")]
+    if longs or opts:
+        return (longs or opts)[0]
+    return str(getattr(param, "name", fallback) or fallback).upper()
+
+
+def range_text(lo=None, hi=None, lo_open=False, hi_open=False, metavar="X", integer=False) -> str:
+    """``0 <= E < 1``, ``N >= 1`` or ``a finite number X``: the valid range as every message states it."""
+    if lo is None and hi is None:
+        return f"an integer {metavar}" if integer else f"a finite number {metavar}"
+    if hi is None:
+        return f"{metavar} {'>' if lo_open else '>='} {lo:g}"
+    if lo is None:
+        return f"{metavar} {'<' if hi_open else '<='} {hi:g}"
+    return f"{lo:g} {'<' if lo_open else '<='} {metavar} {'<' if hi_open else '<='} {hi:g}"
+
+
+def check_number(value, label: str, lo=None, hi=None, lo_open=False, hi_open=False, metavar="X",
+                 integer=False, error=None):
+    """The one validator of a number typed on the command line (every option, every command).
+
+    Returns the float (or int); raises ``error`` (default :class:`UsageError`, exit 2) with one of
+    the three wordings (docs/conventions.md, "Numbers")::
+
+        --eccentricity 'abc' is not a number; valid: 0 <= E < 1
+        --eccentricity 'nan' is not a finite number; valid: 0 <= E < 1
+        --eccentricity '1.5' is out of range; valid: 0 <= E < 1
+
+    (``is not an integer`` for an integer option). The value is quoted as typed; a numpy scalar
+    never shows its repr.
+    """
+    import math
+
+    from .errors import UsageError
+
+    error = error or UsageError
+    valid = range_text(lo, hi, lo_open, hi_open, metavar, integer)
+    shown = _typed(value)
+    if integer:
+        if isinstance(value, bool):
+            raise error(f"{label} '{shown}' is not an integer; valid: {valid}")
+        try:
+            x = int(value) if isinstance(value, int) else int(str(value).strip(), 10)
+        except ValueError:
+            try:
+                f = float(str(value).strip())
+            except ValueError:
+                raise error(f"{label} '{shown}' is not an integer; valid: {valid}") from None
+            if not math.isfinite(f):
+                raise error(f"{label} '{shown}' is not a finite number; valid: {valid}") from None
+            raise error(f"{label} '{shown}' is not an integer; valid: {valid}") from None
+    else:
+        try:
+            x = float(value) if isinstance(value, (int, float)) else float(str(value).strip())
+        except (ValueError, TypeError):
+            raise error(f"{label} '{shown}' is not a number; valid: {valid}") from None
+        if not math.isfinite(x):
+            raise error(f"{label} '{shown}' is not a finite number; valid: {valid}")
+    low = lo is not None and (x <= lo if lo_open else x < lo)
+    high = hi is not None and (x >= hi if hi_open else x > hi)
+    if low or high:
+        raise error(f"{label} '{shown}' is out of range; valid: {valid}")
+    return x if integer else x + 0.0  # -0.0 -> 0.0
+
+
+def _typed(value) -> str:
+    """A value as the user typed it (a string stays as is; a number in its shortest form)."""
+    if isinstance(value, str):
+        return value.strip()
+    try:
+        import numbers
+
+        if isinstance(value, numbers.Integral):
+            return str(int(value))
+        if isinstance(value, numbers.Real):
+            return repr(float(value))
+    except Exception:  # pragma: no cover - a value of an unknown type
+        pass
+    return str(value)
+
+
 class FiniteFloat(click.ParamType):
     """A finite float, optionally in [lo, hi] (an open end with ``lo_open``/``hi_open``).
 
     click's FloatRange lets ``nan`` through (every comparison with nan is
-    false); this type refuses nan and +-inf with the one-line message
-    ``--eccentricity 'nan' is not a finite number; valid: 0 <= E < 1``.
+    false); this type refuses nan and +-inf, with the one wording of
+    :func:`check_number`: ``--eccentricity 'nan' is not a finite number; valid: 0 <= E < 1``.
     """
 
     name = "number"
@@ -77,37 +163,29 @@ class FiniteFloat(click.ParamType):
         self.lo, self.hi, self.lo_open, self.hi_open, self.metavar = lo, hi, lo_open, hi_open, metavar
 
     def range_text(self) -> str:
-        parts = []
-        if self.lo is not None:
-            parts.append(f"{self.lo:g} {'<' if self.lo_open else '<='} ")
-        parts.append(self.metavar)
-        if self.hi is not None:
-            parts.append(f" {'<' if self.hi_open else '<='} {self.hi:g}")
-        return "".join(parts) if (self.lo is not None or self.hi is not None) else f"a finite number {self.metavar}"
+        return range_text(self.lo, self.hi, self.lo_open, self.hi_open, self.metavar)
 
     def convert(self, value, param, ctx):
-        import math
+        return check_number(value, option_label(param), self.lo, self.hi, self.lo_open, self.hi_open, self.metavar)
 
-        if isinstance(value, float):
-            x = value
-        else:
-            try:
-                x = float(str(value).strip())
-            except ValueError:
-                self.fail(f"'{value}' is not a number; valid: {self.range_text()}", param, ctx)
-        if not math.isfinite(x):
-            self.fail(f"'{value}' is not a finite number; valid: {self.range_text()}", param, ctx)
-        low = self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo)
-        high = self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi)
-        if low or high:
-            self.fail(f"{value} is out of range; valid: {self.range_text()}", param, ctx)
-        return x + 0.0  # -0.0 -> 0.0
+
+class Integer(click.ParamType):
+    """An integer, optionally in [lo, hi]: click's IntRange with the wording of :func:`check_number`
+    (``--points 'nan' is not a finite number; valid: 3 <= N <= 64``)."""
+
+    name = "integer"
+
+    def __init__(self, lo=None, hi=None, metavar="N"):
+        self.lo, self.hi, self.metavar = lo, hi, metavar
+
+    def convert(self, value, param, ctx):
+        return check_number(value, option_label(param), self.lo, self.hi, metavar=self.metavar, integer=True)
 
 
 def scheduler_option(f):
     """The shared ``--scheduler local|ADDRESS``: where independent tasks run (docs/scale.md).
     Without it, in this process and without Dask."""
-    f = click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
+    f = click.option("--workers", type=Integer(1), default=None, metavar="N",
                      help="Worker processes of a --scheduler local cluster (default: one per core).")(f)
     return click.option(
         "--scheduler", metavar="local|ADDRESS", default=None,

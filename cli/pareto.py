@@ -15,7 +15,7 @@ from ggopt.core.objectives import compute
 from ggopt.optimizers.pareto import pareto_front
 
 from .errors import UsageError
-from .options import scheduler_option, unique_sets
+from .options import Integer, scheduler_option, unique_sets
 from .output import dumps_json, fmt_num, table
 
 #: The paper's named designs marked on the plot, where they apply to the group and are stable.
@@ -35,13 +35,13 @@ _MARKED = ("A", "paper-optimum", "fig5")
               help="NAME<=VALUE or NAME>=VALUE on every point (repeatable).")
 @click.option("--free", metavar="KEY,...", help="Free keys (default: the group's, as in optimize).")
 @click.option("--bounds", "bounds", multiple=True, metavar="KEY=LO:HI", help="Bounds of a free key.")
-@click.option("--points", type=click.IntRange(min=2), default=41, show_default=True, metavar="N",
+@click.option("--points", type=Integer(2), default=41, show_default=True, metavar="N",
               help="Points of the front, the two single-objective optima included.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, metavar="N",
+@click.option("--seed", type=Integer(0), default=0, show_default=True, metavar="N",
               help="Seed of the single-objective global searches.")
-@click.option("--evals-per-point", type=click.IntRange(min=10), default=1000, show_default=True, metavar="N",
+@click.option("--evals-per-point", type=Integer(10), default=1000, show_default=True, metavar="N",
               help="Evaluation budget of each epsilon level.")
-@click.option("--anchor-evals", type=click.IntRange(min=10), default=10000, show_default=True, metavar="N",
+@click.option("--anchor-evals", type=Integer(10), default=10000, show_default=True, metavar="N",
               help="Evaluation budget of each single-objective optimum.")
 @click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
               help="Write DIR/front.csv, front.parquet, front.json and front.png, atomically; finished points "

@@ -19,7 +19,7 @@ from ggopt.core import GROUPS
 from ggopt.core.simulate import METHODS, MODELS, design_params, run as run_simulation
 
 from .errors import EXIT_FAILED, UsageError
-from .options import FiniteFloat, design_options
+from .options import FiniteFloat, Integer, check_number, design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
 
 group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
@@ -39,12 +39,7 @@ def parse_initial(items) -> dict[str, float]:
         if not m:
             raise UsageError(f"--initial '{item}' is not NAME=VALUE; valid: e.g. theta=10deg, theta'=0.5deg, alpha=-0.1rad")
         name, rate, num, unit = m.groups()
-        try:
-            v = float(num)
-        except ValueError:
-            raise UsageError(f"--initial '{item}': '{num}' is not a number; valid: a finite number, unit deg or rad") from None
-        if not math.isfinite(v):
-            raise UsageError(f"--initial '{item}' is not finite; valid: a finite number, unit deg or rad")
+        v = check_number(num, f"--initial '{item}':", metavar="VALUE[deg|rad]")
         key = name + ("'" if rate else "")
         if key in out:
             raise UsageError(f"--initial {key} is given twice; valid: each coordinate once")
@@ -91,13 +86,13 @@ class _progress:
               help="Length of the run in orbits.")
 @click.option("--eccentricity", "-e", "ecc", type=FiniteFloat(0, 1, hi_open=True, metavar="E"), default=0.0,
               show_default=True, metavar="E", help="Orbit eccentricity, 0 <= E < 1 (the exact Keplerian orbit).")
-@click.option("--mode", type=int, metavar="K", help="Start on the K-th linear mode, least damped first (default 1).")
+@click.option("--mode", type=Integer(metavar="K"), metavar="K", help="Start on the K-th linear mode, least damped first (default 1).")
 @click.option("--amplitude", type=FiniteFloat(metavar="DEG"), metavar="DEG",
               help="The mode's largest angle at the start, degrees (default 1).")
 @click.option("--initial", multiple=True, metavar="NAME=VALUE[deg|rad]",
               help="Start from named angles (theta=10deg) and rates (theta'=0.5deg, per rad of orbit angle); "
               "repeatable; others zero.")
-@click.option("--steady", is_flag=True, help="Start on the forced periodic motion (for E > 0).")
+@click.option("--steady", is_flag=True, help="Start on the forced periodic motion (needs --eccentricity > 0).")
 @click.option("--method", type=click.Choice(METHODS), default="DOP853", show_default=True,
               help="solve_ivp's integrator; Radau for stiff dampers.")
 @click.option("--rtol", type=FiniteFloat(1e-14, 1e-2, metavar="RTOL"), default=1e-10, show_default=True, metavar="RTOL",
@@ -124,6 +119,9 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
     """
     if sum([mode is not None or amplitude is not None, bool(initial), steady]) > 1:
         raise UsageError("--mode/--amplitude, --initial and --steady are exclusive; valid: one of them")
+    if steady and ecc == 0:  # a circular orbit has no forced motion: the "steady" start is the rest state
+        raise UsageError("--steady needs --eccentricity > 0 (a circular orbit forces no periodic motion); "
+                         "valid: --eccentricity E with 0 < E < 1")
     r = resolve_design(group, preset, start, sets, descriptions=True)
     params = design_params(r.design, r.spacecraft)
     outdir = ensure_dir(out, UsageError) if out else None

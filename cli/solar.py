@@ -16,11 +16,12 @@ from ggopt.configs import resolve_design
 from ggopt.configs.files import write_bytes_atomic
 from ggopt.configs.solar import physical_of
 from ggopt.core.multibody import nonlinear_equations
+from ggopt.core.units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM
 from ggopt.core.solar import (SolarEquations, ceiling as solar_ceiling, orbit_rate, pointing_error, solar_params,
                               trim as solar_trim, worst_trim)
 
 from .errors import UsageError
-from .options import FiniteFloat, design_options
+from .options import FiniteFloat, Integer, check_number, design_options
 
 #: The solar commands need a description with a [physical] table: the paper's presets have none.
 _solar_design = design_options(
@@ -56,26 +57,26 @@ def eccentricity_option(f):
                         show_default=True, help=_ECCENTRICITY_HELP)(f)
 
 
-def parse_altitudes(text: str) -> np.ndarray:
-    """``KM`` or ``LO:HI:N`` (N altitudes evenly spaced from LO to HI, km) -> an (N,) array."""
-    parts = text.split(":")
-    try:
-        if len(parts) == 1:
-            vals = np.array([float(parts[0])])
-        elif len(parts) == 3:
-            lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
-            if n < 2 or not hi > lo:
-                raise ValueError
-            vals = np.linspace(lo, hi, n)
-        else:
-            raise ValueError
-    except ValueError:
-        raise UsageError(f"--altitude '{text}' is not KM or LO:HI:N; valid: e.g. 6437 or 500:36000:8 "
-                         "(LO < HI, N >= 2 an integer)") from None
-    bad = ~np.isfinite(vals) | (vals < 100.0)
-    if bad.any():
-        raise UsageError(f"--altitude {float(vals[np.argmax(bad)])!r} km is out of range; valid: a finite altitude >= 100 km")
-    return vals
+def parse_altitudes(text: str, option: str = "--altitude") -> np.ndarray:
+    """``KM``, ``LO:HI:N`` (N altitudes evenly spaced, linearly, from LO to HI) or ``LO:HI:N:log``
+    (evenly in log, as the ceiling's scan) -> an (N,) array, each in the one altitude range
+    (core/units.py, 100 <= KM < 1e6)."""
+    parts = [x.strip() for x in text.split(":")]
+    if len(parts) not in (1, 3, 4) or (len(parts) == 4 and parts[3].lower() not in ("lin", "log")):
+        raise UsageError(f"{option} '{text}' is not KM, LO:HI:N or LO:HI:N:log; valid: e.g. 6437, 500:36000:8 "
+                         "(linear) or 500:36000:8:log")
+    label = option if len(parts) == 1 else f"{option} '{text}':"
+    nums = [check_number(x, label, MIN_ALTITUDE_KM, MAX_ALTITUDE_KM, hi_open=True, metavar="KM")
+            for x in parts[:2]]
+    if len(parts) == 1:
+        return np.array(nums)
+    lo, hi = nums
+    n = check_number(parts[2], f"{option} '{text}': N", 2, metavar="N", integer=True)
+    if not hi > lo:
+        raise UsageError(f"{option} '{text}': LO {lo:g} >= HI {hi:g}; valid: LO < HI")
+    if len(parts) == 4 and parts[3].lower() == "log":
+        return np.geomspace(lo, hi, n)
+    return np.linspace(lo, hi, n)
 
 
 #: ``--beta DEG``: the sun's elevation above the orbit plane, -90 to 90; ``--spring NM_PER_RAD``: a finite
@@ -127,7 +128,8 @@ def solar():
 
 @solar.command(short_help="Static trim of the rods against altitude.")
 @_solar_design
-@click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km (>= 100).")
+@click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km: KM, LO:HI:N (N evenly spaced, linear) or LO:HI:N:log "
+              f"(evenly in log); {ALTITUDE_RANGE_TEXT}.")
 @click.option("--sun", type=click.Choice(["across", "worst"]), default="across", show_default=True,
               help="across: the light across the undeflected rods along the flight direction (the paper's trim); "
                    "worst: the largest trim over 24 in-plane sun directions (blown over if one has none).")
@@ -169,15 +171,16 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
 
 @solar.command(short_help="Peak body roll, pitch, yaw over an orbit under the turning sun.")
 @_solar_design
-@click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km (>= 100).")
+@click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km: KM, LO:HI:N (N evenly spaced, linear) or LO:HI:N:log "
+              f"(evenly in log); {ALTITUDE_RANGE_TEXT}.")
 @click.option("--beta", type=_ANGLE, default=0.0, show_default=True,
               help="The sun's elevation above the orbit plane, deg.")
 @click.option("--spring", type=_SPRING, default=None, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad (sets the description's spring key per altitude).")
 @click.option("--shadow/--no-shadow", default=True, show_default=True, help="The Earth's cylindrical shadow.")
-@click.option("--orbits", type=click.IntRange(2, 50), default=3, show_default=True,
+@click.option("--orbits", type=Integer(2, 50), default=3, show_default=True,
               help="Orbits simulated before shooting (the last one is measured).")
-@click.option("--shoot", type=click.IntRange(0, 10), default=2, show_default=True,
+@click.option("--shoot", type=Integer(0, 10), default=2, show_default=True,
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
 @eccentricity_option
 @body_shadow_option
@@ -221,14 +224,14 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
 @click.option("--shadow/--no-shadow", default=True, show_default=True, help="The Earth's cylindrical shadow.")
 @click.option("--range", "hrange", default="500:40000", show_default=True, metavar="LO:HI",
               help="Altitudes searched, km.")
-@click.option("--orbits", type=click.IntRange(2, 50), default=3, show_default=True,
+@click.option("--orbits", type=Integer(2, 50), default=3, show_default=True,
               help="Orbits simulated per altitude before shooting.")
-@click.option("--shoot", type=click.IntRange(0, 10), default=2, show_default=True,
+@click.option("--shoot", type=Integer(0, 10), default=2, show_default=True,
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
-@click.option("--points", type=click.IntRange(3, 64), default=8, show_default=True,
+@click.option("--points", type=Integer(3, 64), default=8, show_default=True,
               help="Altitudes of the first scan, evenly in log over --range (every crossing of the budget is "
                    "detected on it).")
-@click.option("--rounds", type=click.IntRange(0, 10), default=2, show_default=True,
+@click.option("--rounds", type=Integer(0, 10), default=2, show_default=True,
               help="Refinement rounds of each crossing (3 altitudes inside each bracket per round).")
 @click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png", callback=_png_path,
               help="Also draw ceiling and t_half against spring stiffness.")
@@ -248,12 +251,13 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     the ceiling."""
     from ggopt.core.evaluate import evaluate
 
-    try:
-        lo, hi = (float(x) for x in hrange.split(":"))
-        if not (math.isfinite(lo) and math.isfinite(hi) and 100.0 <= lo < hi):
-            raise ValueError
-    except ValueError:
-        raise UsageError(f"--range '{hrange}' is out of range; valid: LO:HI km with 100 <= LO < HI") from None
+    parts = hrange.split(":")
+    if len(parts) != 2:
+        raise UsageError(f"--range '{hrange}' is not LO:HI; valid: LO:HI km, {ALTITUDE_RANGE_TEXT}, LO < HI")
+    lo, hi = (check_number(x, f"--range '{hrange}':", MIN_ALTITUDE_KM, MAX_ALTITUDE_KM, hi_open=True, metavar="KM")
+              for x in parts)
+    if not lo < hi:
+        raise UsageError(f"--range '{hrange}': LO {lo:g} >= HI {hi:g}; valid: LO < HI")
     r, ph, eqs = _setup(preset, start, sets, springs)
     if springs and ph.spring is None:
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")

@@ -17,7 +17,7 @@ from ggopt.studies import DesignList, Grid, LatinHypercube, SweepSpec, load_stud
 
 from .completion import complete_key_value, complete_objective, complete_study
 from .errors import UsageError
-from .options import design_options, out_option, scheduler_option, seed_option, yes_option
+from .options import Integer, design_options, out_option, scheduler_option, seed_option, yes_option
 from .output import csv_text, format_option
 from .progress import human_bytes, human_seconds
 from .units import echo_conversions
@@ -113,7 +113,7 @@ def _check_size(spec: SweepSpec, fmt: str, yes: bool, quiet: bool) -> dict | Non
 @click.option("--list", "list_file", metavar="FILE.csv|FILE.parquet",
               help="Designs as the rows of a CSV or Parquet file (a sweep's own output works): the columns named "
               "by design keys are used, the others are ignored (and named); missing keys come from the base design.")
-@click.option("--random", "n_random", type=int, metavar="N",
+@click.option("--random", "n_random", type=Integer(metavar="N"), metavar="N",
               help="N designs of a Latin hypercube in the --bounds box (seeded: --seed, or one drawn and printed).")
 @seed_option("Seed of --random (the same seed, the same designs); drawn and printed when not given.")
 @click.option("--bounds", multiple=True, metavar="KEY=LO:HI", shell_complete=complete_key_value,
@@ -130,7 +130,7 @@ def _check_size(spec: SweepSpec, fmt: str, yes: bool, quiet: bool) -> dict | Non
 @click.option("--output", "output_alias", hidden=True, metavar="OUT", help="Old name of --out.")
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted sweep into OUT after verifying its state (version, spec, checksums).")
-@click.option("--chunk-size", type=click.IntRange(min=1), metavar="N",
+@click.option("--chunk-size", type=Integer(1), metavar="N",
               help="Designs evaluated and written per chunk (default 16384; on resume, the first run's).")
 @scheduler_option
 @yes_option

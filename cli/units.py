@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import click
 
-from ggopt.core.units import (NEAR_REAL_FACTOR, Orbit, mode_figures, near_real, orbit_document,  # noqa: F401 (re-exported)
+from ggopt.core.units import (MAX_ALTITUDE_KM, MIN_ALTITUDE_KM, NEAR_REAL_FACTOR, Orbit, mode_figures, near_real, orbit_document,  # noqa: F401 (re-exported)
                               orbit_from_altitude, orbit_from_period)
 
 from .errors import UsageError
@@ -19,11 +19,15 @@ from .options import FiniteFloat
 
 
 
+#: ``--altitude KM`` of every command: one range (core/units.py), 100 <= KM < 1e6.
+ALTITUDE = FiniteFloat(MIN_ALTITUDE_KM, MAX_ALTITUDE_KM, hi_open=True, metavar="KM")
+
+
 def units_options(f):
     """``--orbit-period MIN`` and ``--altitude KM`` (at most one)."""
-    f = click.option("--altitude", "altitude_km", type=FiniteFloat(0, metavar="KM"), metavar="KM",
-                     help="Also show times and rates for a circular Earth orbit at this altitude, km "
-                     "(mu 398600.4418 km^3/s^2, radius 6378.137 km).")(f)
+    f = click.option("--altitude", "altitude_km", type=ALTITUDE, metavar="KM",
+                     help="Also show times and rates for a circular Earth orbit at this altitude, km, "
+                     f"{ALTITUDE.range_text()} (mu 398600.4418 km^3/s^2, radius 6378.137 km).")(f)
     f = click.option("--orbit-period", "orbit_min", type=FiniteFloat(0, lo_open=True, metavar="MIN"),
                      metavar="MIN", help="Also show times in minutes/hours and rates in rad/s for this "
                      "orbit period, min.")(f)

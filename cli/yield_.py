@@ -10,7 +10,7 @@ from ggopt.core import GROUPS
 from ggopt.optimizers.text import parse_constraint
 
 from .errors import UsageError
-from .options import scheduler_option, unique_sets
+from .options import Integer, scheduler_option, unique_sets
 from .output import dumps_json, fmt_num, table
 
 
@@ -62,10 +62,10 @@ def _quantile(text):
 @click.option("--require", "requires", multiple=True, metavar="EXPR",
               help="NAME<=VALUE or NAME>=VALUE on a registry objective, e.g. t_half<=0.3 (repeatable: all must hold). "
                    "Required, except with --minimize-quantile.")
-@click.option("--samples", type=click.IntRange(min=1), default=4096, show_default=True, metavar="N",
+@click.option("--samples", type=Integer(1), default=4096, show_default=True, metavar="N",
               help="Quasi-Monte Carlo samples (scrambled Sobol; a power of 2 is best); with --optimize, "
                    "the common samples of every candidate.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, metavar="N",
+@click.option("--seed", type=Integer(0), default=0, show_default=True, metavar="N",
               help="Seed of the scrambling.")
 @click.option("--distribution", type=click.Choice(["normal", "uniform"], case_sensitive=False), default="normal",
               show_default=True, help="How each key is distributed about its nominal value.")
@@ -79,9 +79,9 @@ def _quantile(text):
               help="With --optimize: the free keys (default: as ggopt optimize).")
 @click.option("--bounds", "bounds", multiple=True, metavar="KEY=LO:HI",
               help="With --optimize: bounds of a free key (default: as ggopt optimize; repeatable).")
-@click.option("--max-evals", type=click.IntRange(min=1), metavar="N",
+@click.option("--max-evals", type=Integer(1), metavar="N",
               help="With --optimize: at most about N candidate designs (default 200 per free key).")
-@click.option("--check-seed", type=click.IntRange(min=0), metavar="N",
+@click.option("--check-seed", type=Integer(0), metavar="N",
               help="With --optimize: the seed of the fresh samples of the re-check (default: --seed + 1).")
 @scheduler_option
 @click.option("--format", "fmt", type=click.Choice(["table", "json"], case_sensitive=False), default="table",

@@ -163,7 +163,8 @@ def _design_table(data: dict, source: str) -> dict[str, float]:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
         if not math.isfinite(value):
-            raise DesignError(f"{source}: {key} = {value!r} is out of range; valid: {PARAMS[key].range_text}")
+            raise DesignError(f"{source}: {key} = '{float(value)!r}' is not a finite number; "
+                              f"valid: {PARAMS[key].range_text}")
         out[key] = float(value) + 0.0
     return out
 
@@ -321,8 +322,12 @@ def check_unique_sets(items: Iterable, where: str = "--set") -> None:
         seen.setdefault(key, text)
 
 
-def parse_finite(text: str, label: str, error: type[Exception] = ConfigError) -> float:
+def parse_finite(text: str, label: str, error: type[Exception] = ConfigError, valid: str | None = None) -> float:
     """Parse a finite number typed by a user, or raise ``error`` naming it.
+
+    The one wording of a bad number everywhere (the command line's ``ggopt.cli.options.check_number``
+    says the same): ``<label> '<text>' is not a number`` or ``<label> '<text>' is not a finite
+    number``, then ``; valid: <valid>`` when given.
 
     Parameters
     ----------
@@ -331,14 +336,17 @@ def parse_finite(text: str, label: str, error: type[Exception] = ConfigError) ->
     label : str
         What it is, the start of the message (``"--bounds 'b_a=1:x':"``).
     error : type of Exception
-        Raised as ``error("<label> '<text>' is not a number")`` or ``... must be finite``.
+        The exception raised.
+    valid : str, optional
+        The valid range, for the message's ``valid:`` part.
     """
+    tail = f"; valid: {valid}" if valid else ""
     try:
         x = float(text)
-    except ValueError:
-        raise error(f"{label} '{text}' is not a number") from None
+    except (ValueError, TypeError):
+        raise error(f"{label} '{text}' is not a number{tail}") from None
     if not math.isfinite(x):
-        raise error(f"{label} '{text}' must be finite")
+        raise error(f"{label} '{text}' is not a finite number{tail}")
     return x
 
 
@@ -355,12 +363,7 @@ def parse_set(text: str) -> tuple[str, float]:
     if not sep or not key or not value:
         raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. b_a=3.0")
     check_keys([key])
-    try:
-        number = float(value)
-    except ValueError:
-        raise DesignError(f"{key} = '{value}' is not a number; valid: {PARAMS[key].range_text}") from None
-    if not math.isfinite(number):
-        raise DesignError(f"{key} = {value} is out of range; valid: {PARAMS[key].range_text}")
+    number = parse_finite(value, f"{key} =", DesignError, PARAMS[key].range_text)
     return key, number + 0.0  # -0.0 is 0.0
 
 
@@ -372,7 +375,7 @@ def _typed_set(item) -> tuple[str, float]:
         raise DesignError(f"{key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
     number = float(value)
     if not math.isfinite(number):
-        raise DesignError(f"{key} = {value!r} is out of range; valid: {PARAMS[key].range_text}")
+        raise DesignError(f"{key} = '{number!r}' is not a finite number; valid: {PARAMS[key].range_text}")
     return key, number + 0.0  # -0.0 is 0.0
 
 

@@ -58,7 +58,7 @@ def parse_expression(text, names, where: str):
         raise ConfigError(f"{where}: {text!r} is not a number or an expression")
     if isinstance(text, (int, float)):
         if not math.isfinite(text):
-            raise ConfigError(f"{where}: {text!r} is not finite; valid: a finite number")
+            raise ConfigError(f"{where}: '{float(text)!r}' is not a finite number; valid: a finite number")
         return float(text)
     if not isinstance(text, str):
         raise ConfigError(f"{where}: {text!r} is not a number or an expression")

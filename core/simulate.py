@@ -112,7 +112,7 @@ def _e_batch(e, n: int) -> np.ndarray:
         raise SimulationError(f"eccentricity has shape {e.shape}; valid: a scalar or shape ({n},)")
     bad = ~(np.isfinite(e) & (e >= 0) & (e < 1))
     if bad.any():
-        raise SimulationError(f"eccentricity = {e[bad][0]!r} is out of range; valid: 0 <= e < 1")
+        raise SimulationError(f"eccentricity = {float(e[bad][0])!r} is out of range; valid: 0 <= e < 1")
     return e
 
 

@@ -73,8 +73,8 @@ MU_EARTH = 398_600.4418e9
 R_EARTH = 6_378_137.0
 #: Synchronous altitude, km.
 GEO_ALTITUDE_KM = 35_786.0
-#: The lowest altitude a radiation command accepts, km.
-MIN_ALTITUDE_KM = 100.0
+#: The altitudes a radiation command accepts, km: one range for every command (core/units.py).
+from .units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM  # noqa: E402
 
 #: Keys that :class:`SolarEquations` adds to a design's parameters (per design, shape (N,)).
 EPS_KEY, RADIUS_KEY, BETA_KEY, LAMBDA_KEY, SHADOW_KEY = "srp_eps", "srp_radius", "srp_beta", "srp_lambda0", "srp_shadow"
@@ -154,7 +154,7 @@ class Physical:
 
 
 def check_altitudes(altitude_km) -> np.ndarray:
-    """Validate circular-orbit altitudes: finite and >= 100 km; returns them as an (N,) float array.
+    """Validate circular-orbit altitudes: MIN_ALTITUDE_KM <= h < MAX_ALTITUDE_KM (core/units.py); returns them as an (N,) float array.
 
     Raises
     ------
@@ -162,10 +162,10 @@ def check_altitudes(altitude_km) -> np.ndarray:
         Naming ``altitude`` and the valid range.
     """
     h = np.atleast_1d(np.asarray(altitude_km, dtype=float))
-    bad = ~np.isfinite(h) | (h < MIN_ALTITUDE_KM)
+    bad = ~np.isfinite(h) | (h < MIN_ALTITUDE_KM) | (h >= MAX_ALTITUDE_KM)
     if h.size == 0 or bad.any():
         v = float(h[np.argmax(bad)]) if h.size else None
-        raise SolarError(f"altitude = {v!r} km is out of range; valid: a finite altitude >= {MIN_ALTITUDE_KM:g} km")
+        raise SolarError(f"altitude = {v!r} km is out of range; valid: {ALTITUDE_RANGE_TEXT}")
     return h
 
 
@@ -733,7 +733,7 @@ def check_eccentricity(eccentricity) -> float:
     """
     e = float(eccentricity)
     if not (math.isfinite(e) and 0.0 <= e < 1.0):
-        raise SolarError(f"eccentricity = {eccentricity!r} is out of range; valid: 0 <= E < 1")
+        raise SolarError(f"eccentricity = {e!r} is out of range; valid: 0 <= E < 1")
     return e + 0.0
 
 
@@ -1030,7 +1030,7 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
 #: The default altitude of ``trim_angle`` and ``pointing_error``, km (4000 statute miles, the paper's figure).
 OBJECTIVE_ALTITUDE_KM = 6437.0
 #: The altitude range of ``trim_angle@ALT`` and ``pointing_error@ALT``: MIN_ALTITUDE_KM <= ALT < this, km.
-OBJECTIVE_MAX_ALTITUDE_KM = 1e6
+OBJECTIVE_MAX_ALTITUDE_KM = MAX_ALTITUDE_KM
 #: The value the continuous and constraint forms of ``trim_angle`` give where the rods are blown over, deg.
 BLOWN_OVER_DEG = 90.0
 

@@ -24,13 +24,20 @@ import numpy as np
 
 from .errors import DesignError
 
-__all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "Orbit", "orbit_from_altitude", "orbit_from_period",
+__all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "MIN_ALTITUDE_KM", "MAX_ALTITUDE_KM", "ALTITUDE_RANGE_TEXT", "Orbit", "orbit_from_altitude", "orbit_from_period",
            "damping_ratio", "natural_frequency", "time_to_double", "si_to_design", "SI_KEYS"]
 
 #: Earth's gravitational parameter, km^3/s^2 (docs/model.md section 8).
 EARTH_MU_KM3_S2 = 398600.4418
 #: Earth's equatorial radius, km (docs/model.md section 8).
 EARTH_RADIUS_KM = 6378.137
+#: The altitudes of a circular Earth orbit that every command and objective accepts, km:
+#: MIN_ALTITUDE_KM <= h < MAX_ALTITUDE_KM (docs/conventions.md, "Altitudes"). Below 100 km there is
+#: atmosphere, not an orbit; the solar radiation objectives are defined up to 1e6 km.
+MIN_ALTITUDE_KM = 100.0
+MAX_ALTITUDE_KM = 1e6
+#: The range as every message states it.
+ALTITUDE_RANGE_TEXT = f"{MIN_ALTITUDE_KM:g} <= KM < {MAX_ALTITUDE_KM:g}"
 
 
 @dataclass(frozen=True)
@@ -81,10 +88,10 @@ def orbit_from_altitude(km: float) -> Orbit:
     Parameters
     ----------
     km : float
-        Altitude above the equatorial radius, km; >= 0 and finite.
+        Altitude above the equatorial radius, km, MIN_ALTITUDE_KM <= km < MAX_ALTITUDE_KM.
     """
-    if not (isinstance(km, (int, float)) and math.isfinite(km) and km >= 0):
-        raise DesignError(f"altitude = {km!r} km is invalid; valid: a finite number >= 0")
+    if not (isinstance(km, (int, float)) and math.isfinite(km) and MIN_ALTITUDE_KM <= km < MAX_ALTITUDE_KM):
+        raise DesignError(f"altitude = {float(km)!r} km is out of range; valid: {ALTITUDE_RANGE_TEXT}")
     r = EARTH_RADIUS_KM + float(km)
     return Orbit(2.0 * math.pi * math.sqrt(r ** 3 / EARTH_MU_KM3_S2), float(km))
 

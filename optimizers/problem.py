@@ -372,10 +372,10 @@ def _pairs(value, what: str, width: int) -> list[tuple]:
 def _real(value, what: str) -> float:
     """A finite real number, or an OptimizeError naming ``what``."""
     if isinstance(value, (bool, str)) or not isinstance(value, (int, float, np.number)):
-        raise OptimizeError(f"{what} = {value!r} is not a number")
+        raise OptimizeError(f"{what} = '{value}' is not a number")
     x = float(value)
     if not math.isfinite(x):
-        raise OptimizeError(f"{what} = {value!r} must be finite")
+        raise OptimizeError(f"{what} = '{x!r}' is not a finite number")
     return x
 
 

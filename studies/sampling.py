@@ -28,7 +28,7 @@ def _number(text: str, what: str, key: str) -> float:
 def _check_value(key: str, value: float, what: str, table=None) -> None:
     param = (table or PARAMS)[key]
     if not bool(param.ok(np.asarray([value]))[0]):
-        raise SweepError(f"{what}: {key} = {value!r} is out of range; valid: {param.range_text}")
+        raise SweepError(f"{what}: {key} = {float(value)!r} is out of range; valid: {param.range_text}")
 
 
 def _check_key(key: str, what: str, table=None) -> None:
@@ -79,7 +79,8 @@ class GridAxis:
         if isinstance(self.num, bool) or not isinstance(self.num, (int, np.integer)) or self.num < 1:
             raise SweepError(f"{what}: NUM = {self.num!r} must be an integer >= 1")
         if not (math.isfinite(self.start) and math.isfinite(self.stop)):
-            raise SweepError(f"{what}: START and STOP must be finite")
+            bad = self.start if not math.isfinite(self.start) else self.stop
+            raise SweepError(f"{what}: '{float(bad)!r}' is not a finite number; valid: finite START <= STOP")
         if self.start > self.stop:
             raise SweepError(f"{what}: START {self.start!r} > STOP {self.stop!r}; valid: START <= STOP")
         if self.num > 1 and self.start == self.stop:
@@ -322,7 +323,7 @@ class DesignList:
             bad = ~params[key].ok(v) | ~np.isfinite(v)
             if bad.any():
                 i = int(np.argmax(bad))
-                raise SweepError(f"--list {p} row {i + 1}, column {key}: {key} = {v[i]!r} is out of range; "
+                raise SweepError(f"--list {p} row {i + 1}, column {key}: {key} = {float(v[i])!r} is out of range; "
                                  f"valid: {params[key].range_text}")
             data[key] = v + 0.0
         ignored = tuple(h for h in header if h not in data)
@@ -438,7 +439,8 @@ class LatinHypercube:
                 raise SweepError(f"--bounds key '{key}' is given twice")
             seen.add(key)
             if not (math.isfinite(lo) and math.isfinite(hi)):
-                raise SweepError(f"{what}: LO and HI must be finite")
+                bad = lo if not math.isfinite(lo) else hi
+                raise SweepError(f"{what}: '{float(bad)!r}' is not a finite number; valid: finite LO < HI")
             if lo >= hi:
                 raise SweepError(f"{what}: LO {lo!r} >= HI {hi!r}; valid: LO < HI")
             _check_value(key, lo, what, self.table)

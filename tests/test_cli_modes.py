@@ -137,9 +137,9 @@ def test_objectives_and_presets_list():
         (["modes", "lateral", "--set", "i_hat=-1"], "Error: i_hat = -1.0 is out of range; valid: >= 0 and finite"),
         (["modes", "lateral", "--set", "A_b0=-0.4"],
          "Error: A_b0 = -0.4 is out of range; valid: > 0 and finite"),
-        (["modes", "lateral", "--set", "b_a=nan"], "Error: b_a = nan is out of range; valid: > 0 and finite"),
+        (["modes", "lateral", "--set", "b_a=nan"], "Error: b_a = 'nan' is not a finite number; valid: > 0 and finite"),
         (["modes", "lateral", "--set", "gamma1=inf"],
-         "Error: gamma1 = inf is out of range; valid: >= 0 and finite"),
+         "Error: gamma1 = 'inf' is not a finite number; valid: >= 0 and finite"),
         (["modes", "lateral", "--set", "gama2=0.5"], "Error: unknown design key 'gama2' (did you mean 'gamma2'?)"),
         (["modes", "lateral", "--set", "b_a"], "Error: malformed --set 'b_a': expected KEY=VALUE"),
         (["modes", "lateral", "--set", "b_a=three"], "Error: b_a = 'three' is not a number"),
@@ -184,4 +184,4 @@ def test_forced_in_degrees_for_an_eccentricity():
     r = run("forced", "--set", "b_a=7", "--set", "gamma1=1.0", "--eccentricity", "0.012")
     assert "at e = 0.012: theta0 = 0.0241 rad = 1.379 deg" in r.stdout
     bad = run("forced", "-e", "1.2")
-    assert bad.exit_code == 2 and bad.stderr.startswith("Error: Invalid value for '--eccentricity'")
+    assert bad.exit_code == 2 and bad.stderr.startswith("Error: --eccentricity '1.2' is out of range; valid: 0 <= E < 1")

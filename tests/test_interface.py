@@ -307,8 +307,10 @@ def test_d7_every_writing_command_has_dash_o_out(name):
 def test_d7_one_seed_option(name):
     import click
 
+    from ggopt.cli.options import Integer
+
     seed = {p.name: p for p in _command(name).params}["seed"]
-    assert seed.metavar == "N" and isinstance(seed.type, click.IntRange) and seed.type.min == 0
+    assert seed.metavar == "N" and isinstance(seed.type, Integer) and seed.type.lo == 0
 
 
 def test_d7_sweep_random_draws_and_records_a_seed(tmp_path):

@@ -223,14 +223,14 @@ def run(*args):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--altitude", "50"], "--altitude 50.0 km"),
-    (["--altitude", "nan"], "--altitude nan km"),
+    (["--altitude", "50"], "--altitude '50' is out of range; valid: 100 <= KM < 1e+06"),
+    (["--altitude", "nan"], "--altitude 'nan' is not a finite number"),
     (["--altitude", "500:100:3"], "--altitude '500:100:3'"),
     (["--preset", "three-axis", "--altitude", "500"], "no [physical] table"),
     (["--preset", "damped-boom", "--altitude", "500"], "no [physical] table"),
-    (["--altitude", "500", "--spring", "-1"], "'--spring': -1 is out of range"),
-    (["--altitude", "500", "--spring", "nan"], "'--spring': 'nan' is not a finite number"),
-    (["--altitude", "500", "--beta", "inf"], "'--beta': 'inf' is not a finite number"),
+    (["--altitude", "500", "--spring", "-1"], "--spring '-1' is out of range"),
+    (["--altitude", "500", "--spring", "nan"], "--spring 'nan' is not a finite number"),
+    (["--altitude", "500", "--beta", "inf"], "--beta 'inf' is not a finite number"),
 ])
 @pytest.mark.parametrize("command", ["trim", "pointing"])
 def test_cli_bad_input_is_one_line_exit_2(args, needle, command):
@@ -268,8 +268,8 @@ def test_physical_table_errors(physical, needle):
 
 def test_ceiling_cli_bad_input():
     """--budget and --range out of range: one line, exit 2, before any simulation."""
-    for args, needle in ((["--budget", "0"], "'--budget': 0 is out of range; valid: 0 < DEG"),
-                         (["--budget", "5", "--spring", "-1"], "'--spring': -1 is out of range; valid: 0 <= NM_PER_RAD"),
+    for args, needle in ((["--budget", "0"], "--budget '0' is out of range; valid: 0 < DEG"),
+                         (["--budget", "5", "--spring", "-1"], "--spring '-1' is out of range; valid: NM_PER_RAD >= 0"),
                          (["--budget", "5", "--range", "90:1000"], "--range '90:1000'")):
         r = run("solar", "ceiling", *args)
         assert r.exit_code == 2 and needle in r.output and "valid" in r.output and "\n" not in r.output.strip()
@@ -278,7 +278,7 @@ def test_ceiling_cli_bad_input():
 def test_library_altitude_error_names_the_parameter():
     """Library errors name the parameter, not a CLI flag (brief): altitude below 100 km, non-finite."""
     for bad in (99.0, math.inf):
-        with pytest.raises(SolarError, match=r"altitude = .* valid: a finite altitude >= 100 km"):
+        with pytest.raises(SolarError, match=r"altitude = .* valid: 100 <= KM < 1e\+06"):
             orbit_rate(bad)
 
 
