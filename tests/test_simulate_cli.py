@@ -149,3 +149,15 @@ def test_simulate_a_description_from_named_angles():
     assert doc["measured"]["period_orbits"] == pytest.approx(period, rel=1e-4)
     assert doc["linear"]["period_orbits"] == pytest.approx(period, rel=1e-9)
     assert doc["coordinates"] == ["phi", "theta", "psi"]
+
+
+@pytest.mark.parametrize("extra", [[], ["--eccentricity", "0"]])
+def test_steady_in_a_circular_orbit_is_a_usage_error(extra):
+    """issue 20 item 2: --steady at e = 0 was accepted and printed an empty start line and 't_half inf'
+    (the circular orbit forces nothing: its periodic motion is the rest state). Now exit 2 and one line
+    naming --eccentricity, before anything is simulated."""
+    r = CliRunner().invoke(cli, ["simulate", "lateral", "--steady", *extra])
+    assert r.exit_code == 2, r.output
+    assert r.stderr.strip() == ("Error: --steady needs --eccentricity > 0 (a circular orbit forces no periodic "
+                                "motion); valid: --eccentricity E with 0 < E < 1")
+    assert r.stdout == ""
