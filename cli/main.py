@@ -281,6 +281,11 @@ def cli():
     early (| head). Conventions: docs/interface.md. Shell completion:
     eval "$(_GGOPT_COMPLETE=bash_source ggopt)" (zsh_source, fish_source).
     """
+    import importlib.util
+
+    if importlib.util.find_spec("numba") is None:  # the compiled equations need it (ggopt.core.compiled)
+        click.echo("ggopt: note: numba is not installed; the nonlinear equations run on the slower numpy path "
+                   "(pip install numba)", err=True)
 
 
 if _cli_package._PREVIOUS_SIGINT is not None:  # loaded: Ctrl-C is KeyboardInterrupt again (exit 130)

@@ -100,6 +100,16 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     N = _n_of(params)
     m = 2 * eqs.n
     e = _e_batch(e, N)
+    if method == "DOP853" and jacobian in ("auto", "complex"):
+        from . import compiled
+
+        r = compiled.shoot(eqs, params, x0, e, rtol=rtol, gamma0=gamma0, samples=samples) if compiled.enabled() else None
+        if r is not None:  # per design, its own step control (as alone), the complex-step Jacobian compiled
+            x_end, mono, tr, S, status, nfev = r
+            if (status != 0).any():
+                raise FloquetError("the variational equations failed over one orbit: the step size fell below the "
+                                   "spacing of floating-point numbers; valid: a smaller rtol or a smaller eccentricity")
+            return Shot(x_end, mono, tr, S, nfev)
     fj, _ = rhs_and_jacobian(eqs, params, e, jacobian)
     size = m + m * m + 1
 

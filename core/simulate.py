@@ -418,7 +418,18 @@ class RestrictedEquations:
 # -- the first-order state equations and their Jacobian ---------------------------
 
 def state_rhs(eqs, params, e):
-    """x' = f(gamma, x) for the stacked state x = (q, q'), shape (N, 2n) -> (N, 2n)."""
+    """x' = f(gamma, x) for the stacked state x = (q, q'), shape (N, 2n) -> (N, 2n).
+
+    Multibody equations (:func:`ggopt.core.multibody.nonlinear_equations`, possibly
+    restricted) use the compiled kernel (:mod:`ggopt.core.compiled`) when it is
+    enabled; the numpy expressions below are the reference and the fallback.
+    """
+    from . import compiled
+
+    if compiled.enabled():
+        fc = compiled.rhs(eqs, params, e)
+        if fc is not None:
+            return fc
     n = eqs.n
 
     def f(gamma, X):
@@ -481,6 +492,12 @@ def state_jacobian(eqs, params, e, method: str = "auto"):
         raise SimulationError(f"jacobian method = {method!r} is not known; valid: auto, analytic, complex, central")
     if method in ("auto", "analytic") and getattr(eqs, "axes", None) == "pitch" and hasattr(eqs, "state_jacobian"):
         return (lambda gamma, X: eqs.state_jacobian(gamma, X, params, e)), "analytic"
+    if method in ("auto", "complex"):
+        from . import compiled
+
+        fjc = compiled.jacobian(eqs, params, e) if compiled.enabled() else None
+        if fjc is not None:  # the compiled kernel's complex step
+            return (lambda gamma, X: fjc(gamma, X)[1]), "complex"
     if method == "complex":
         return complex_step, "complex"
     rng = np.random.default_rng(0)
@@ -514,6 +531,12 @@ def rhs_and_jacobian(eqs, params, e, method: str = "auto"):
     method : str
         ``"analytic"``, ``"complex"`` or ``"central"``.
     """
+    from . import compiled
+
+    if method in ("auto", "complex") and compiled.enabled():
+        fjc = compiled.jacobian(eqs, params, e)
+        if fjc is not None:
+            return fjc, "complex"
     jac, used = state_jacobian(eqs, params, e, method)
     m = 2 * eqs.n
     N = _n_of(params)
@@ -915,6 +938,13 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
         Orbits from ``gamma[0]`` to the tumble; NaN if never.
     nfev : int
     """
+    if method == "DOP853":
+        from . import compiled
+
+        if compiled.enabled():
+            out = _integrate_compiled(eqs, params, x0, e, gamma, lim=lim, rtol=rtol, atol=atol, progress=progress)
+            if out is not None:
+                return out
     N, n2 = x0.shape
     T = gamma.size
     hub = list(range(eqs.n))  # every angle: the hub's attitude and each joint's (a rod falling over)
@@ -947,6 +977,45 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
             break
         # restart on the grid: integrate the survivors from the event (the next t_eval starts after it)
         x_start, g_start, alive = ye[~over], ge, alive[~over]
+    return X, tumbled, t_orbit, nfev
+
+
+def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress):
+    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.compiled.integrate`), one design at a time.
+
+    Each design has its own step control at ``rtol`` and ``atol`` (as if
+    integrated alone) and stops at its own tumble; None when the equations
+    have no compiled kernel.
+    """
+    from . import compiled
+
+    N, n2 = x0.shape
+    n = n2 // 2
+    limv = np.broadcast_to(np.asarray(lim, float), (n,))
+    X = np.full((N, gamma.size, n2), np.nan)
+    X[:, 0] = x0
+    tumbled = np.any(np.abs(x0[:, :n]) >= limv, axis=1)  # a start beyond the limit has tumbled at once
+    t_orbit = np.where(tumbled, 0.0, np.nan)
+    alive = np.flatnonzero(~tumbled)
+    nfev = 0
+    chunk = max(1, -(-alive.size // 20))  # about 20 progress reports
+    for start in range(0, alive.size, chunk):
+        idx = alive[start:start + chunk]
+        sub = {k: np.atleast_1d(np.asarray(v))[idx] for k, v in params.items()}
+        r = compiled.integrate(eqs, sub, x0[idx], e[idx], gamma, rtol=rtol, atol=atol, lim=limv)
+        if r is None:
+            return None
+        Y, status, _, ev, nf = r
+        if (status < 0).any():
+            raise SimulationError("the integration failed: the step size fell below the spacing of floating-point "
+                                  "numbers; valid: a smaller --rtol, --method Radau or a smaller amplitude")
+        X[idx] = Y
+        hit = status == 1
+        tumbled[idx[hit]] = True
+        t_orbit[idx[hit]] = (ev[hit, 0] - gamma[0]) / TWO_PI
+        nfev += int(nf.sum())
+        if progress is not None:
+            progress(min(1.0, (start + idx.size) / alive.size))
     return X, tumbled, t_orbit, nfev
 
 

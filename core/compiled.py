@@ -1,0 +1,891 @@
+"""Compiled nonlinear equations and integrator (numba), for any spacecraft description.
+
+The same equations as :class:`ggopt.core.multibody.NonlinearEquations`
+(docs/model.md section 8; the numpy code there is the reference), written
+once as straight-line loops over one design and compiled by numba
+(``@njit(cache=True)``): the spacecraft tree enters as arrays (parents,
+rotation axes, their coordinates and bodies, the paths from the hub) and
+the design as arrays (masses, mass centres, central inertias, hinge points,
+dampers, springs), so one compiled set serves every description and
+numba's own cache keeps it on disk between runs.
+
+Products, per design (loops over designs for a batch):
+
+- the right-hand side x' = f(gamma, x) of the first-order state equations
+  in true anomaly, x = (q, q') of the free coordinates (the others locked at
+  zero, as :class:`ggopt.core.simulate.RestrictedEquations`);
+- its exact Jacobian by the complex step: the same kernel run on complex128,
+  J[:, j] = Im f(x + i h e_j) / h with h = 1e-30 (exact to rounding: no
+  subtraction, Squire and Trapp 1998);
+- DOP853 (Hairer, Norsett and Wanner, Solving ODEs I, sec. II.5; the
+  algorithm, coefficients, error norm and step control of
+  :class:`scipy.integrate.DOP853`), with its 7th-order dense output at
+  requested anomalies and a terminal event (an angle reaching its tumbling
+  limit) located by bisection on the dense output; the same integrator on
+  the variational equations x' = f, Phi' = J Phi for the monodromy matrix.
+
+When numba is missing or fails to import, :data:`AVAILABLE` is False and
+callers use the numpy path; :func:`use` switches the compiled path off (or
+on again) for comparisons. The module raises no error of its own there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["AVAILABLE", "REASON", "enabled", "use", "Tree", "tree_of", "pack_design", "rhs", "jacobian",
+           "integrate", "shoot"]
+
+try:  # pragma: no cover - which branch runs depends on the machine
+    from numba import njit
+
+    AVAILABLE = True
+    REASON = ""
+except Exception as exc:  # ImportError, or a numba that does not match numpy  # pragma: no cover
+    AVAILABLE = False
+    REASON = f"{type(exc).__name__}: {exc}"
+
+    def njit(*args, **kwargs):
+        if len(args) == 1 and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+_STATE = {"on": AVAILABLE}
+
+
+def enabled() -> bool:
+    """True when the compiled path is used (numba imported and not switched off by :func:`use`)."""
+    return _STATE["on"]
+
+
+def use(on: bool) -> bool:
+    """Switch the compiled path on or off (off: the numpy reference path); returns the previous setting.
+
+    Parameters
+    ----------
+    on : bool
+        True to use the compiled kernels (only if numba is available).
+    """
+    prev = _STATE["on"]
+    _STATE["on"] = bool(on) and AVAILABLE
+    return prev
+
+
+# -- the equations, one design --------------------------------------------------------
+
+@njit(cache=True)
+def _mat3(A, B, out):
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@njit(cache=True)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def _mass_forces(gamma, q, qd, e, tree, design, M, F):
+    """M(q) and the forces of M q'' = forces (NonlinearEquations.forces), full coordinates, one design."""
+    parent, axis, rcoord, rbody, r0, r1, path, plen = tree
+    m, cen, Ib, hinge, cd, ks = design
+    B = parent.shape[0]
+    nr = axis.shape[0]
+    n = q.shape[0]
+    dt = q.dtype
+    R = np.zeros((B, 3, 3), dt)
+    o = np.zeros((B, 3), dt)
+    u = np.zeros((nr, 3), dt)
+    x = np.zeros((B, 3), dt)
+    Iw = np.zeros((B, 3, 3), dt)
+    Rc = np.zeros((3, 3), dt)
+    T = np.zeros((3, 3), dt)
+    Rot = np.zeros((3, 3), float)
+    A = np.zeros((3, 3), float)
+    AA = np.zeros((3, 3), float)
+    Rt = np.zeros((3, 3), dt)
+    for k in range(B):
+        pk = parent[k]
+        if pk < 0:
+            for i in range(3):
+                for j in range(3):
+                    Rc[i, j] = 1.0 if i == j else 0.0
+        else:
+            for i in range(3):
+                for j in range(3):
+                    Rc[i, j] = R[pk, i, j]
+            for i in range(3):
+                o[k, i] = o[pk, i] + (Rc[i, 0] * hinge[k, 0] + Rc[i, 1] * hinge[k, 1] + Rc[i, 2] * hinge[k, 2])
+        for r in range(r0[k], r1[k]):
+            a0, a1, a2 = axis[r, 0], axis[r, 1], axis[r, 2]
+            for i in range(3):
+                u[r, i] = Rc[i, 0] * a0 + Rc[i, 1] * a1 + Rc[i, 2] * a2
+            A[0, 0], A[0, 1], A[0, 2] = 0.0, -a2, a1
+            A[1, 0], A[1, 1], A[1, 2] = a2, 0.0, -a0
+            A[2, 0], A[2, 1], A[2, 2] = -a1, a0, 0.0
+            _mat3(A, A, AA)
+            ang = q[rcoord[r]]
+            s = np.sin(ang)
+            c = np.cos(ang)
+            for i in range(3):
+                for j in range(3):
+                    Rt[i, j] = (1.0 if i == j else 0.0) + s * A[i, j] + (1.0 - c) * AA[i, j]
+            _mat3(Rc, Rt, T)
+            for i in range(3):
+                for j in range(3):
+                    Rc[i, j] = T[i, j]
+        for i in range(3):
+            for j in range(3):
+                R[k, i, j] = Rc[i, j]
+    mt = 0.0
+    cc0 = 0.0 * q[0]
+    cc1 = cc0
+    cc2 = cc0
+    for k in range(B):
+        for i in range(3):
+            x[k, i] = o[k, i] + (R[k, i, 0] * cen[k, 0] + R[k, i, 1] * cen[k, 1] + R[k, i, 2] * cen[k, 2])
+        mt += m[k]
+        cc0 += m[k] * x[k, 0]
+        cc1 += m[k] * x[k, 1]
+        cc2 += m[k] * x[k, 2]
+        # Iw = R Ib R^T
+        for i in range(3):
+            for j in range(3):
+                T[i, j] = R[k, i, 0] * Ib[k, 0, j] + R[k, i, 1] * Ib[k, 1, j] + R[k, i, 2] * Ib[k, 2, j]
+        for i in range(3):
+            for j in range(3):
+                Iw[k, i, j] = T[i, 0] * R[k, j, 0] + T[i, 1] * R[k, j, 1] + T[i, 2] * R[k, j, 2]
+    cc0 /= mt
+    cc1 /= mt
+    cc2 /= mt
+    Jx = np.zeros((B, 3, n), dt)
+    Jw = np.zeros((B, 3, n), dt)
+    for k in range(B):
+        for p in range(plen[k]):
+            r = path[k, p]
+            j = rcoord[r]
+            b = rbody[r]
+            for i in range(3):
+                Jw[k, i, j] = u[r, i]
+            c0, c1, c2 = _cross(u[r, 0], u[r, 1], u[r, 2], x[k, 0] - o[b, 0], x[k, 1] - o[b, 1], x[k, 2] - o[b, 2])
+            Jx[k, 0, j] = c0
+            Jx[k, 1, j] = c1
+            Jx[k, 2, j] = c2
+    Jr = np.zeros((B, 3, n), dt)
+    for i in range(3):
+        for j in range(n):
+            s = 0.0 * q[0]
+            for k in range(B):
+                s += m[k] * Jx[k, i, j]
+            s /= mt
+            for k in range(B):
+                Jr[k, i, j] = Jx[k, i, j] - s
+    # the mass matrix
+    for l in range(n):
+        for mm in range(n):
+            M[l, mm] = 0.0
+    for k in range(B):
+        for l in range(n):
+            for mm in range(l, n):
+                s = 0.0 * q[0]
+                for i in range(3):
+                    s += m[k] * Jr[k, i, l] * Jr[k, i, mm]
+                    t = 0.0 * q[0]
+                    for j in range(3):
+                        t += Iw[k, i, j] * Jw[k, j, mm]
+                    s += Jw[k, i, l] * t
+                M[l, mm] += s
+    for l in range(n):
+        for mm in range(l):
+            M[l, mm] = M[mm, l]
+    # the forces in tau = omega_0 t (Kane's equations), then in gamma
+    ec = 1.0 + e * np.cos(gamma)
+    nu = ec * ec
+    nup = -2.0 * e * np.sin(gamma) * ec
+    n2 = ec * ec * ec
+    qdt = nu * qd
+    w = np.zeros((B, 3), dt)
+    v = np.zeros((B, 3), dt)
+    for k in range(B):
+        for i in range(3):
+            sw = 0.0 * q[0]
+            sv = 0.0 * q[0]
+            for j in range(n):
+                sw += Jw[k, i, j] * qdt[j]
+                sv += Jx[k, i, j] * qdt[j]
+            w[k, i] = sw
+            v[k, i] = sv
+    qdr = np.zeros(nr, dt)
+    uq = np.zeros((nr, 3), dt)
+    for r in range(nr):
+        qdr[r] = qdt[rcoord[r]]
+        for i in range(3):
+            uq[r, i] = u[r, i] * qdr[r]
+    du = np.zeros((nr, 3), dt)
+    for r in range(nr):
+        b = rbody[r]
+        p0 = 0.0 * q[0]
+        p1 = p0
+        p2 = p0
+        for p in range(plen[b]):
+            s_ = path[b, p]
+            if s_ < r:
+                p0 += uq[s_, 0]
+                p1 += uq[s_, 1]
+                p2 += uq[s_, 2]
+        c0, c1, c2 = _cross(p0, p1, p2, u[r, 0], u[r, 1], u[r, 2])
+        du[r, 0] = c0
+        du[r, 1] = c1
+        du[r, 2] = c2
+    vo = np.zeros((B, 3), dt)
+    for b in range(1, B):
+        pb = parent[b]
+        for p in range(plen[pb]):
+            r = path[pb, p]
+            rb = rbody[r]
+            c0, c1, c2 = _cross(uq[r, 0], uq[r, 1], uq[r, 2], o[b, 0] - o[rb, 0], o[b, 1] - o[rb, 1],
+                                o[b, 2] - o[rb, 2])
+            vo[b, 0] += c0
+            vo[b, 1] += c1
+            vo[b, 2] += c2
+    Om = -nu
+    Omd = -(nu * nup)
+    for l in range(n):
+        F[l] = 0.0
+    for b in range(B):
+        bw0 = 0.0 * q[0]
+        bw1 = bw0
+        bw2 = bw0
+        bx0 = bw0
+        bx1 = bw0
+        bx2 = bw0
+        for p in range(plen[b]):
+            r = path[b, p]
+            rb = rbody[r]
+            bw0 += du[r, 0] * qdr[r]
+            bw1 += du[r, 1] * qdr[r]
+            bw2 += du[r, 2] * qdr[r]
+            c0, c1, c2 = _cross(du[r, 0], du[r, 1], du[r, 2], x[b, 0] - o[rb, 0], x[b, 1] - o[rb, 1],
+                                x[b, 2] - o[rb, 2])
+            d0, d1, d2 = _cross(u[r, 0], u[r, 1], u[r, 2], v[b, 0] - vo[rb, 0], v[b, 1] - vo[rb, 1],
+                                v[b, 2] - vo[rb, 2])
+            bx0 += (c0 + d0) * qdr[r]
+            bx1 += (c1 + d1) * qdr[r]
+            bx2 += (c2 + d2) * qdr[r]
+        rr0 = x[b, 0] - cc0
+        rr1 = x[b, 1] - cc1
+        rr2 = x[b, 2] - cc2
+        # Om = (0, Om, 0): Om x a = (Om a2, 0, -Om a0)
+        g0 = n2 * (-rr0)
+        g1 = n2 * (-rr1)
+        g2 = n2 * (3.0 * rr2 - rr2)
+        ov0, ov2 = Om * v[b, 2], -Om * v[b, 0]
+        oor0, oor2 = Om * rr2, -Om * rr0  # Om x r
+        oo0, oo2 = Om * oor2, -Om * oor0  # Om x (Om x r)
+        odr0, odr2 = Omd * rr2, -Omd * rr0
+        l0 = m[b] * (bx0 + 2.0 * ov0 + oo0 + odr0 - g0)
+        l1 = m[b] * (bx1 - g1)
+        l2 = m[b] * (bx2 + 2.0 * ov2 + oo2 + odr2 - g2)
+        wa0, wa1, wa2 = w[b, 0], Om + w[b, 1], w[b, 2]
+        ow0, ow2 = Om * w[b, 2], -Om * w[b, 0]
+        a0 = bw0 + ow0
+        a1 = bw1 + Omd
+        a2 = bw2 + ow2
+        Ia0 = Iw[b, 0, 0] * wa0 + Iw[b, 0, 1] * wa1 + Iw[b, 0, 2] * wa2
+        Ia1 = Iw[b, 1, 0] * wa0 + Iw[b, 1, 1] * wa1 + Iw[b, 1, 2] * wa2
+        Ia2 = Iw[b, 2, 0] * wa0 + Iw[b, 2, 1] * wa1 + Iw[b, 2, 2] * wa2
+        c0, c1, c2 = _cross(wa0, wa1, wa2, Ia0, Ia1, Ia2)
+        # Z x Iz = (-Iz1, Iz0, 0), Iz the third column of Iw
+        n0 = (Iw[b, 0, 0] * a0 + Iw[b, 0, 1] * a1 + Iw[b, 0, 2] * a2) + c0 - 3.0 * n2 * (-Iw[b, 1, 2])
+        n1 = (Iw[b, 1, 0] * a0 + Iw[b, 1, 1] * a1 + Iw[b, 1, 2] * a2) + c1 - 3.0 * n2 * Iw[b, 0, 2]
+        nn2 = (Iw[b, 2, 0] * a0 + Iw[b, 2, 1] * a1 + Iw[b, 2, 2] * a2) + c2
+        for l in range(n):
+            F[l] -= (Jr[b, 0, l] * l0 + Jr[b, 1, l] * l1 + Jr[b, 2, l] * l2
+                     + Jw[b, 0, l] * n0 + Jw[b, 1, l] * n1 + Jw[b, 2, l] * nn2)
+    for l in range(n):
+        F[l] = F[l] - cd[l] * qdt[l] - ks[l] * q[l]
+    inv = 1.0 / (nu * nu)
+    rat = nup / nu
+    for l in range(n):
+        s = 0.0 * q[0]
+        for j in range(n):
+            s += M[l, j] * qd[j]
+        F[l] = F[l] * inv - rat * s
+
+
+@njit(cache=True)
+def _rhs1(gamma, X, e, tree, design, free, nfull, out):
+    """x' of the free coordinates, one design; X = (q_f, q_f')."""
+    nf = free.shape[0]
+    dt = X.dtype
+    q = np.zeros(nfull, dt)
+    qd = np.zeros(nfull, dt)
+    for i in range(nf):
+        q[free[i]] = X[i]
+        qd[free[i]] = X[nf + i]
+    M = np.zeros((nfull, nfull), dt)
+    F = np.zeros(nfull, dt)
+    _mass_forces(gamma, q, qd, e, tree, design, M, F)
+    # M_ff y = F_f by Gaussian elimination (M is SPD: no pivoting; analytic, so the complex step holds)
+    A = np.zeros((nf, nf), dt)
+    y = np.zeros(nf, dt)
+    for i in range(nf):
+        y[i] = F[free[i]]
+        for j in range(nf):
+            A[i, j] = M[free[i], free[j]]
+    for kk in range(nf):
+        piv = A[kk, kk]
+        for i in range(kk + 1, nf):
+            f = A[i, kk] / piv
+            if f != 0:
+                for j in range(kk + 1, nf):
+                    A[i, j] -= f * A[kk, j]
+                y[i] -= f * y[kk]
+    for i in range(nf - 1, -1, -1):
+        s = y[i]
+        for j in range(i + 1, nf):
+            s -= A[i, j] * y[j]
+        y[i] = s / A[i, i]
+    for i in range(nf):
+        out[i] = X[nf + i]
+        out[nf + i] = y[i]
+
+
+@njit(cache=True)
+def _design_i(design, i):
+    m, cen, Ib, hinge, cd, ks = design
+    return (m[i], cen[i], Ib[i], hinge[i], cd[i], ks[i])
+
+
+@njit(cache=True)
+def _rhs_batch(gamma, X, e, tree, design, free, nfull, out):
+    for i in range(X.shape[0]):
+        _rhs1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, out[i])
+
+
+_H = 1e-30
+
+
+@njit(cache=True)
+def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
+    """f(x) and J = df/dx by the complex step, one design."""
+    m = x.shape[0]
+    xc = np.zeros(m, np.complex128)
+    oc = np.zeros(m, np.complex128)
+    for j in range(m):
+        for i in range(m):
+            xc[i] = x[i]
+        xc[j] = x[j] + 1j * _H
+        _rhs1(gamma, xc, e, tree, design, free, nfull, oc)
+        for i in range(m):
+            J[i, j] = oc[i].imag / _H
+        if j == 0:
+            for i in range(m):
+                f[i] = oc[i].real
+
+
+@njit(cache=True)
+def _jac_batch(gamma, X, e, tree, design, free, nfull, f, J):
+    for i in range(X.shape[0]):
+        _jac1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i], J[i])
+
+
+# -- DOP853 (scipy.integrate.DOP853's algorithm) ------------------------------------------
+
+def _dop853_tables():
+    from scipy.integrate._ivp import dop853_coefficients as c
+
+    ns = c.N_STAGES
+    return (np.ascontiguousarray(c.A, float), np.ascontiguousarray(c.B, float), np.ascontiguousarray(c.C, float),
+            np.ascontiguousarray(c.E3, float), np.ascontiguousarray(c.E5, float), np.ascontiguousarray(c.D, float),
+            ns, c.N_STAGES_EXTENDED, c.INTERPOLATOR_POWER)
+
+
+_TAB = None
+
+
+def _tables():
+    global _TAB
+    if _TAB is None:
+        _TAB = _dop853_tables()
+    return _TAB
+
+
+@njit(cache=True)
+def _aug_rhs(mode, g, y, e, tree, design, free, nfull, out, f, J):
+    """mode 0: the state equations; mode 1: with the variational equations Phi' = J Phi and tr J."""
+    m = free.shape[0] * 2
+    if mode == 0:
+        _rhs1(g, y, e, tree, design, free, nfull, out)
+        return
+    _jac1(g, y[:m], e, tree, design, free, nfull, f, J)
+    for i in range(m):
+        out[i] = f[i]
+    tr = 0.0
+    for i in range(m):
+        tr += J[i, i]
+        for j in range(m):
+            s = 0.0
+            for k in range(m):
+                s += J[i, k] * y[m + k * m + j]
+            out[m + i * m + j] = s
+    out[m + m * m] = tr
+
+
+@njit(cache=True)
+def _norm(v, scale):
+    s = 0.0
+    for i in range(v.shape[0]):
+        s += (v[i] / scale[i]) ** 2
+    return np.sqrt(s / v.shape[0])
+
+
+@njit(cache=True)
+def _dense(F, y_old, t_old, h, t, out):
+    xx = (t - t_old) / h
+    P = F.shape[0]
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for ii in range(P):
+        fr = F[P - 1 - ii]
+        for i in range(out.shape[0]):
+            out[i] += fr[i]
+            if ii % 2 == 0:
+                out[i] *= xx
+            else:
+                out[i] *= 1.0 - xx
+    for i in range(out.shape[0]):
+        out[i] += y_old[i]
+
+
+@njit(cache=True)
+def _event(y, lim, nf):
+    g = np.inf
+    for i in range(nf):
+        d = lim[i] - abs(y[i])
+        if d < g:
+            g = d
+    return g
+
+
+@njit(cache=True)
+def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull, tabs,
+            Y, ev):
+    """Integrate one design from t0 to t_end; Y[k] = the state at t_eval[k] (t0 <= t_eval <= t_end).
+
+    Returns (status, number of samples written, nfev): status 0 at t_end, 1 at the event
+    (ev[0] its anomaly, ev[1:] its state), -1 when the step fell below 10 ulp of t.
+    """
+    A, Bc, C, E3, E5, D, ns, nse, P = tabs
+    nf = free.shape[0]
+    m = 2 * nf
+    size = y0.shape[0]
+    f = np.zeros(m)
+    J = np.zeros((m, m))
+    K = np.zeros((nse, size))
+    y = y0.copy()
+    ynew = np.zeros(size)
+    tmp = np.zeros(size)
+    fnew = np.zeros(size)
+    scale = np.zeros(size)
+    Fd = np.zeros((P, size))
+    nfev = 0
+    _aug_rhs(mode, t0, y, e, tree, design, free, nfull, K[0], f, J)
+    nfev += 1
+    # select_initial_step (scipy.integrate._ivp.common)
+    for i in range(size):
+        scale[i] = atol + abs(y[i]) * rtol
+    d0 = _norm(y, scale)
+    d1 = _norm(K[0], scale)
+    interval = abs(t_end - t0)
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    for i in range(size):
+        tmp[i] = y[i] + h0 * K[0, i]
+    _aug_rhs(mode, t0 + h0, tmp, e, tree, design, free, nfull, fnew, f, J)
+    nfev += 1
+    for i in range(size):
+        tmp[i] = fnew[i] - K[0, i]
+    d2 = _norm(tmp, scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    h_abs = min(100 * h0, h1, interval)
+    t = t0
+    ke = 0
+    T = t_eval.shape[0]
+    g_old = _event(y, lim, nf) if use_event else 1.0
+    fcur = K[0].copy()
+    while t < t_end:
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs < min_step:
+            h_abs = min_step
+        accepted = False
+        rejected = False
+        while not accepted:
+            if h_abs < min_step:
+                return -1, ke, nfev
+            h = h_abs
+            t_new = t + h
+            if t_new - t_end > 0:
+                t_new = t_end
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(size):
+                K[0, i] = fcur[i]
+            for s in range(1, ns):
+                for i in range(size):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * A[s, j]
+                    tmp[i] = y[i] + acc * h
+                _aug_rhs(mode, t + C[s] * h, tmp, e, tree, design, free, nfull, K[s], f, J)
+                nfev += 1
+            for i in range(size):
+                acc = 0.0
+                for j in range(ns):
+                    acc += K[j, i] * Bc[j]
+                ynew[i] = y[i] + h * acc
+            _aug_rhs(mode, t + h, ynew, e, tree, design, free, nfull, fnew, f, J)
+            nfev += 1
+            for i in range(size):
+                K[ns, i] = fnew[i]
+            for i in range(size):
+                scale[i] = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+            e5 = 0.0
+            e3 = 0.0
+            for i in range(size):
+                a5 = 0.0
+                a3 = 0.0
+                for j in range(ns + 1):
+                    a5 += K[j, i] * E5[j]
+                    a3 += K[j, i] * E3[j]
+                e5 += (a5 / scale[i]) ** 2
+                e3 += (a3 / scale[i]) ** 2
+            if e5 == 0 and e3 == 0:
+                err = 0.0
+            else:
+                err = abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * size)
+            if err < 1:
+                if err == 0:
+                    factor = 10.0
+                else:
+                    factor = min(10.0, 0.9 * err ** (-1.0 / 8.0))
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            else:
+                h_abs *= max(0.2, 0.9 * err ** (-1.0 / 8.0))
+                rejected = True
+        t_old = t
+        h = t_new - t_old
+        # samples and the event need the dense output of this step
+        need = ke < T and t_eval[ke] <= t_new
+        g_new = 1.0
+        if use_event:
+            g_new = _event(ynew, lim, nf)
+        hit = use_event and g_old >= 0 and g_new <= 0
+        if need or hit:
+            for s in range(ns + 1, nse):
+                for i in range(size):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * A[s, j]
+                    tmp[i] = y[i] + acc * h
+                _aug_rhs(mode, t_old + C[s] * h, tmp, e, tree, design, free, nfull, K[s], f, J)
+                nfev += 1
+            for i in range(size):
+                dy = ynew[i] - y[i]
+                Fd[0, i] = dy
+                Fd[1, i] = h * K[0, i] - dy
+                Fd[2, i] = 2 * dy - h * (fnew[i] + K[0, i])
+                for r in range(P - 3):
+                    acc = 0.0
+                    for j in range(nse):
+                        acc += D[r, j] * K[j, i]
+                    Fd[3 + r, i] = h * acc
+        t_stop = t_new
+        if hit:
+            # bisection on the dense output for g = 0 (g >= 0 at t_old, <= 0 at t_new)
+            a_, b_ = t_old, t_new
+            for _ in range(200):
+                mid = 0.5 * (a_ + b_)
+                if mid <= a_ or mid >= b_:
+                    break
+                _dense(Fd, y, t_old, h, mid, tmp)
+                if _event(tmp, lim, nf) > 0:
+                    a_ = mid
+                else:
+                    b_ = mid
+            t_stop = b_
+            _dense(Fd, y, t_old, h, t_stop, tmp)
+            ev[0] = t_stop
+            for i in range(size):
+                ev[1 + i] = tmp[i]
+        while ke < T and t_eval[ke] <= t_stop:
+            _dense(Fd, y, t_old, h, t_eval[ke], Y[ke])
+            ke += 1
+        if hit:
+            return 1, ke, nfev
+        for i in range(size):
+            y[i] = ynew[i]
+            fcur[i] = fnew[i]
+        t = t_new
+        g_old = g_new
+    return 0, ke, nfev
+
+
+@njit(cache=True)
+def _integrate_batch(mode, Y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull,
+                     tabs, Y, EV, status, nwritten, nfev):
+    for i in range(Y0.shape[0]):
+        st, k, nf_ = _dop853(mode, Y0[i], t0, t_end, t_eval, rtol, atol, lim, use_event, e[i], tree,
+                             _design_i(design, i), free, nfull, tabs, Y[i], EV[i])
+        status[i] = st
+        nwritten[i] = k
+        nfev[i] = nf_
+
+
+# -- the Python side: the tree and the design as arrays ---------------------------------------
+
+class Tree:
+    """A description's tree as the arrays the kernels take, with its coordinates.
+
+    Parameters
+    ----------
+    eqs : ggopt.core.multibody.NonlinearEquations
+    """
+
+    def __init__(self, eqs):
+        cc = eqs._c
+        self.equations = eqs
+        self.n = cc.n
+        B = cc.B
+        parent = np.array([-1 if p is None else p for p in cc.parent], np.int64)
+        r0 = np.array([own[0] if own else 0 for own in cc.body_rots], np.int64)
+        r1 = np.array([own[-1] + 1 if own else 0 for own in cc.body_rots], np.int64)
+        for own, a, b in zip(cc.body_rots, r0, r1):  # own rotations are consecutive (built body by body)
+            assert list(own) == list(range(a, b))
+        lp = max(1, max(len(p) for p in cc.path))
+        path = np.zeros((B, lp), np.int64)
+        plen = np.zeros(B, np.int64)
+        for k, p in enumerate(cc.path):
+            assert list(p) == sorted(p)
+            path[k, :len(p)] = p
+            plen[k] = len(p)
+        self.arrays = (parent, np.ascontiguousarray(cc.rot_axis, float), np.asarray(cc.rot_coord, np.int64),
+                       np.asarray(cc.rot_body, np.int64), r0, r1, path, plen)
+
+    def design(self, params):
+        """(m, cen, Ib, hinge, damping, stiffness) stacked over N designs, float64, C-contiguous.
+
+        Parameters
+        ----------
+        params : mapping of str to ndarray (N,)
+        """
+        cc = self.equations._c
+        p, N, dtype = cc.batch(params)
+        m, cen, Ib, hinge = cc.mass_properties(p, N, dtype)
+        c, k = cc.joint_values(p, N, dtype)
+        return tuple(np.ascontiguousarray(a, float) for a in (m, cen, Ib, hinge, c, k))
+
+
+def tree_of(eqs):
+    """(Tree, free coordinate indices) for multibody equations, possibly restricted; None otherwise.
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations or RestrictedEquations of them
+    """
+    from .multibody import NonlinearEquations
+
+    base, free = eqs, None
+    if type(eqs).__name__ == "RestrictedEquations":
+        base, free = eqs.base, np.asarray(eqs.idx, np.int64)
+    if not isinstance(base, NonlinearEquations):
+        return None
+    tree = getattr(base, "_compiled_tree", None)
+    if tree is None:
+        tree = Tree(base)
+        base._compiled_tree = tree
+    if free is None:
+        free = np.arange(base.n, dtype=np.int64)
+    return tree, np.ascontiguousarray(free)
+
+
+def pack_design(eqs, params):
+    """The design arrays of ``params`` for ``eqs``, or None when they are not real (complex params).
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations or RestrictedEquations of them
+    params : mapping of str to ndarray (N,)
+    """
+    if any(np.iscomplexobj(v) for v in params.values()):
+        return None
+    t = tree_of(eqs)
+    if t is None:
+        return None
+    return t[0].design(params)
+
+
+def rhs(eqs, params, e):
+    """x' = f(gamma, X) for X of shape (N, 2n_free), compiled; None if these equations have no kernel.
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations or RestrictedEquations of them
+    params : mapping of str to ndarray (N,)
+    e : ndarray, shape (N,) or float
+    """
+    t = tree_of(eqs)
+    design = pack_design(eqs, params)
+    if t is None or design is None:
+        return None
+    tree, free = t
+    N = design[0].shape[0]
+    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    nfull = tree.n
+
+    def f(gamma, X):
+        X = np.asarray(X)
+        cplx = np.iscomplexobj(X)
+        Xc = np.ascontiguousarray(X, np.complex128 if cplx else float)
+        rows = Xc.shape[0]
+        if rows == N:
+            des, e_ = design, ee
+        else:  # a tiled batch: design i repeated rows // N times
+            idx = np.arange(rows) // (rows // N)
+            des, e_ = tuple(np.ascontiguousarray(a[idx]) for a in design), np.ascontiguousarray(ee[idx])
+        out = np.empty_like(Xc)
+        _rhs_batch(float(np.real(gamma)), Xc, e_, tree.arrays, des, free, nfull, out)
+        return out
+
+    return f
+
+
+def jacobian(eqs, params, e):
+    """(gamma, X) -> (f, J), f of shape (N, m) and J (N, m, m), compiled complex step; None if no kernel.
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations or RestrictedEquations of them
+    params : mapping of str to ndarray (N,)
+    e : ndarray, shape (N,) or float
+    """
+    t = tree_of(eqs)
+    design = pack_design(eqs, params)
+    if t is None or design is None:
+        return None
+    tree, free = t
+    N = design[0].shape[0]
+    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    m = 2 * free.size
+
+    def fj(gamma, X):
+        Xc = np.ascontiguousarray(X, float)
+        f = np.empty((N, m))
+        J = np.empty((N, m, m))
+        _jac_batch(float(gamma), Xc, ee, tree.arrays, design, free, tree.n, f, J)
+        return f, J
+
+    return fj
+
+
+def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None):
+    """DOP853 per design from t_eval[0] to t_eval[-1], sampled at t_eval, stopped at a tumble.
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations or RestrictedEquations of them
+    params : mapping of str to ndarray (N,)
+    x0 : ndarray, shape (N, 2n_free)
+    e : ndarray, shape (N,)
+    t_eval : ndarray, shape (T,)
+        Increasing anomalies, rad; the run spans t_eval[0] to t_eval[-1].
+    rtol, atol : float
+        Per design, as solve_ivp's.
+    lim : ndarray, shape (n_free,), optional
+        Tumbling limits of the angles, rad; None: no event.
+
+    Returns
+    -------
+    (Y, status, nwritten, event, nfev) or None when these equations have no kernel:
+    Y (N, T, 2n) with NaN after a tumble, status (N,) 0 done, 1 tumbled, -1 failed; event (N, 1 + 2n)
+    the tumble's anomaly and state.
+    """
+    t = tree_of(eqs)
+    design = pack_design(eqs, params)
+    if t is None or design is None:
+        return None
+    tree, free = t
+    N = design[0].shape[0]
+    m = 2 * free.size
+    t_eval = np.ascontiguousarray(t_eval, float)
+    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    use_event = lim is not None
+    limv = np.ascontiguousarray(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
+    Y = np.full((N, t_eval.size, m), np.nan)
+    EV = np.full((N, 1 + m), np.nan)
+    status = np.zeros(N, np.int64)
+    nw = np.zeros(N, np.int64)
+    nfev = np.zeros(N, np.int64)
+    _integrate_batch(0, np.ascontiguousarray(x0, float), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
+                     float(atol), limv, use_event, ee, tree.arrays, design, free, tree.n, _tables(), Y, EV, status,
+                     nw, nfev)
+    return Y, status, nw, EV, nfev
+
+
+def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
+    """One orbit of the state and its variational equations per design (the monodromy matrix).
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations or RestrictedEquations of them
+    params : mapping of str to ndarray (N,)
+    x0 : ndarray, shape (N, 2n_free)
+    e : ndarray, shape (N,)
+    rtol : float
+        Per design; atol = rtol * 1e-3 (as ggopt.core.floquet.shoot).
+    gamma0 : float
+        Anomaly at the start, rad.
+    samples : int
+        Also the states at this many equally spaced anomalies over the orbit.
+
+    Returns
+    -------
+    (x_end (N, m), monodromy (N, m, m), trace integral (N,), samples (N, S, m) or None, status (N,), nfev)
+    or None when these equations have no kernel.
+    """
+    t = tree_of(eqs)
+    design = pack_design(eqs, params)
+    if t is None or design is None:
+        return None
+    tree, free = t
+    N = design[0].shape[0]
+    m = 2 * free.size
+    size = m + m * m + 1
+    Y0 = np.zeros((N, size))
+    Y0[:, :m] = x0
+    Y0[:, m:m + m * m] = np.eye(m).ravel()
+    g1 = gamma0 + 2.0 * np.pi
+    t_eval = gamma0 + np.linspace(0.0, 2.0 * np.pi, samples) if samples else np.array([g1])
+    t_eval = np.ascontiguousarray(t_eval, float)
+    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    Y = np.full((N, t_eval.size, size), np.nan)
+    EV = np.full((N, 1 + size), np.nan)
+    status = np.zeros(N, np.int64)
+    nw = np.zeros(N, np.int64)
+    nfev = np.zeros(N, np.int64)
+    limv = np.full(free.size, np.inf)
+    _integrate_batch(1, Y0, float(gamma0), float(g1), t_eval, float(rtol), float(rtol) * 1e-3, limv, False, ee,
+                     tree.arrays, design, free, tree.n, _tables(), Y, EV, status, nw, nfev)
+    end = Y[:, -1]
+    S = Y[:, :, :m] if samples else None
+    return end[:, :m], end[:, m:m + m * m].reshape(N, m, m), end[:, -1], S, status, int(nfev.sum())
