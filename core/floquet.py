@@ -399,6 +399,56 @@ def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, m
     return x, frac, failed, done, iters
 
 
+def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacobian, max_iter):
+    """Newton at the target e from the equilibrium plus the linear forced motion (docs/model.md section 3).
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations
+    params : mapping of str to ndarray (N,)
+    x : ndarray, shape (N, 2n)
+        The circular orbit's periodic states (rest or trim).
+    conv : ndarray of bool, shape (N,)
+        Where ``x`` is one.
+    target : ndarray, shape (N,)
+        The eccentricities.
+    fin : dict
+        The final-orbit record (:func:`_empty_record`), filled in place where Newton converged.
+    rtol, tol, method, jacobian, max_iter
+        As :func:`periodic_solution`.
+
+    Returns
+    -------
+    x : ndarray, shape (N, 2n)
+        Updated where Newton converged.
+    direct : ndarray of bool, shape (N,)
+        The designs solved at their target (the others need the continuation).
+    iterations : int
+    """
+    from .simulate import linearize
+
+    N = x.shape[0]
+    rows = np.flatnonzero(conv & (target > 0))
+    direct = np.zeros(N, dtype=bool)
+    if not rows.size:
+        return x, direct, 0
+    sub = _sub(params, rows)
+    with np.errstate(all="ignore"):
+        Q = linearize(eqs, sub).forced()  # q = e Im(Q e^{i gamma}): at gamma = 0, q = e Im Q, q' = e Re Q
+    ok = np.isfinite(Q).all(axis=1)
+    rows, Q = rows[ok], Q[ok]
+    if not rows.size:
+        return x, direct, 0
+    guess = x[rows] + target[rows, None] * np.concatenate([Q.imag, Q.real], axis=1)
+    xs, c, it = _continuation_newton(eqs, params, guess, target[rows], np.ones(rows.size, dtype=bool), fin, rows,
+                                     rtol=rtol, tol=tol, loose_rtol=rtol, loose_tol=tol, method=method,
+                                     jacobian=jacobian, max_iter=max_iter)
+    x = x.copy()
+    x[rows[c]] = xs[c]
+    direct[rows[c]] = True
+    return x, direct, it
+
+
 def _no_solution_error(conv, failed, reached) -> FloquetError:
     """The error naming the first design without a periodic solution and where its continuation stopped.
 
@@ -457,8 +507,9 @@ def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian) -
 
 def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_step: float = 1e-3,
                       rtol: float = 1e-10, method: str = "DOP853", jacobian: str = "auto",
-                      tol: float = 1e-9, max_iter: int = 12, strict: bool = False) -> PeriodicSolution:
-    """The 2 pi-periodic solution by shooting with Newton, continued in e from 0.
+                      tol: float = 1e-9, max_iter: int = 12, strict: bool = False,
+                      start: str = "linear") -> PeriodicSolution:
+    """The 2 pi-periodic solution by shooting with Newton (from the linear forced motion, else continued in e).
 
     Parameters
     ----------
@@ -485,6 +536,12 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     strict : bool
         Raise :class:`FloquetError` (naming the eccentricity where the
         continuation failed) instead of returning converged False.
+    start : {"linear", "continuation"}
+        ``"linear"``: Newton at the target e from the circular orbit's
+        equilibrium plus the first-order forced motion e Im(Q e^{i gamma})
+        of the linearization (docs/model.md section 3); the continuation in e
+        from 0 only for the designs where that Newton fails.
+        ``"continuation"``: the continuation for every design.
 
     Returns
     -------
@@ -492,6 +549,8 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     """
     if method not in METHODS:
         raise FloquetError(f"method = {method!r} is not known; valid: {', '.join(METHODS)}")
+    if start not in ("linear", "continuation"):
+        raise FloquetError(f"start = {start!r} is not known; valid: linear, continuation")
     N = _n_of(params)
     m = 2 * eqs.n
     target = _e_batch(e, N)
@@ -499,8 +558,17 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     newton = {"rtol": rtol, "method": method, "jacobian": jacobian, "tol": tol, "max_iter": max_iter}
     x, conv, iters0 = _circular_start(eqs, params, x, x_guess is None, **newton)
     fin = _empty_record(N, m)
-    x, frac, failed, done, iters = _continue_in_e(eqs, params, x, conv, target, fin, step=step,
+    direct = np.zeros(N, dtype=bool)
+    iters1 = 0
+    if start == "linear" and x_guess is None:
+        x, direct, iters1 = _linear_start(eqs, params, x, conv, target, fin, rtol=rtol, tol=tol, method=method,
+                                          jacobian=jacobian, max_iter=max_iter)
+    x, frac, failed, done, iters = _continue_in_e(eqs, params, x, conv & ~direct, target, fin, step=step,
                                                   min_step=min_step, **newton)
+    frac = np.where(direct, 1.0, frac)
+    failed = np.where(direct, np.nan, failed)
+    done = done | direct
+    iters += iters1
     conv = done & ~np.isfinite(failed)
     reached = frac * target
     if strict and not conv.all():

@@ -184,3 +184,17 @@ def test_without_numba_the_numpy_path_runs():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "(1, 6)"
+
+
+def test_floquet_linear_start_equals_the_continuation(rigid):
+    """Newton from the linear forced motion and the continuation in e find the same periodic solution:
+    multipliers to 1e-8 (the same equations, two paths to the fixed point)."""
+    from ggopt.core.floquet import floquet
+
+    eqs, p = rigid
+    lin = floquet(eqs, p, 0.05, rtol=1e-9)
+    con = floquet(eqs, p, 0.05, rtol=1e-9, start="continuation")
+    assert lin.periodic.converged.all() and con.periodic.converged.all()
+    assert lin.periodic.iterations < con.periodic.iterations
+    assert np.max(np.abs(lin.multipliers - con.multipliers)) <= 1e-8
+    assert np.max(np.abs(lin.periodic.x0 - con.periodic.x0)) <= 1e-8
