@@ -34,7 +34,7 @@ def fmt_num(x: Any, digits: int = 4) -> str:
 
     Fixed notation for 1e-3 <= |x| < 1e6, exponent form otherwise, so that
     a small growth rate (Re s = +3e-7) never prints as ``0.00000``; a signed
-    zero prints as ``0`` (docs/interface.md, "Numbers").
+    zero prints as ``0`` (docs/conventions.md, "Numbers").
     """
     if x is None:
         return "-"
@@ -78,4 +78,6 @@ def csv_text(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
 
 def design_line(design: dict[str, float]) -> str:
     """``b_a=3  bp_a=2.5 ...`` with shortest round-trip numbers."""
+    if not design:
+        return "(no design keys: the description has no [parameters] table)"
     return "  ".join(f"{k}={float(v) + 0.0!r}" for k, v in design.items())
