@@ -375,10 +375,10 @@ def _pairs(value, what: str, width: int) -> list[tuple]:
 def _real(value, what: str) -> float:
     """A finite real number, or an OptimizeError naming ``what``."""
     if isinstance(value, (bool, str)) or not isinstance(value, (int, float, np.number)):
-        raise OptimizeError(f"{what} = {value!r} is not a number")
+        raise OptimizeError(f"{what} = '{value}' is not a number")
     x = float(value)
     if not math.isfinite(x):
-        raise OptimizeError(f"{what} = {value!r} must be finite")
+        raise OptimizeError(f"{what} = '{x!r}' is not a finite number")
     return x
 
 
@@ -394,7 +394,7 @@ def _design_key(k, what: str, table=None) -> str:
     table = PARAMS if table is None else table
     if k not in table:
         keys = list(table)
-        raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys)}")
+        raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys) or 'none (no [parameters] table)'}")
     return k
 
 
@@ -540,6 +540,9 @@ class Problem:
         self.table = PARAMS if self.spacecraft is None else self.spacecraft.parameters
         #: Every design key, in order.
         self.keys: tuple[str, ...] = tuple(KEYS) if self.spacecraft is None else tuple(self.spacecraft.keys)
+        if not self.keys:
+            raise OptimizeError(f"{self.spacecraft.name}: no [parameters] table, so no design key to free; valid: a "
+                                "description with [parameters] (docs/spacecraft.md)")
         obj: Objective = get_objective(objective, group)
         if not obj.continuous:
             raise OptimizeError(f"objective '{obj.name}' has no continuous form for optimization")
