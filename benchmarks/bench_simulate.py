@@ -1,99 +1,141 @@
-"""Benchmark of the nonlinear simulation and the Floquet analysis.
+"""Benchmark of the nonlinear simulation and the Floquet analysis: compiled path against the numpy path.
 
-In one process, for the paper's spacecraft through the multibody nonlinear
-equations (ggopt.core.simulate.group_equations), at rtol 1e-10:
+In one process, for the paper's three-axis spacecraft through the multibody
+nonlinear equations (ggopt.core.simulate.group_equations), rtol 1e-10, the
+compiled kernels (ggopt.core.compiled, numba) against the numpy reference
+path (ggopt.core.compiled.use(False): core/multibody.py's vectorized numpy
+equations driven by scipy.integrate.solve_ivp):
 
-  (a) orbits simulated per second, one three-axis design (7 coordinates);
-  (b) design-orbits per second, N three-axis designs stacked in one solve_ivp
-      (one vectorized right-hand side), against (c) the same designs one by
-      one (a subset of --loop of them, timed and scaled per design);
-  (d) the Floquet analysis of one longitudinal design at e = 0.012 (periodic
-      solution by shooting and Newton, monodromy, multipliers) against
-      (e) ggopt.core.evaluate of the same design (circular-orbit eigenvalues).
+  (a) one orbit of one design;
+  (b) N designs (one orbit each): design-orbits per second, the compiled
+      DOP853 design by design against the numpy equations stacked in one
+      solve_ivp (run over --numpy-orbits and scaled);
+  (c) one Floquet evaluation, t_half_elliptic at e = 0.1 (periodic solution,
+      monodromy, multipliers): compiled (Newton from the linear forced motion)
+      against the numpy path as it was (continuation in e from 0);
+  (d) the peer: the same spacecraft's equations from sympy.physics.mechanics
+      (Kane's method, benchmarks/kane_peer.py), lambdified and integrated by
+      solve_ivp (DOP853) at the same tolerance: time per orbit and the largest
+      difference of the angles from ggopt's trajectory.
 
-The three-axis design is a stable one (b_a 3, bp_a 1.5, gamma1 0.3,
-gamma2 1.5, i_hat 0.1: t_half 1.55 orbits), the start its least-damped mode
-at 1 degree, scattered designs around it for the batch.
+The design is a stable one (b_a 3, bp_a 1.5, gamma1 0.3, gamma2 1.5,
+i_hat 0.1: t_half 1.55 orbits), the start its least-damped mode at 1 degree,
+e = 0.1 for (a), (b) and (d); scattered designs around it for the batch.
+Times are wall clock (time.perf_counter) and CPU (time.process_time) of this
+process; report them with the machine's load (uptime).
 
-    python benchmarks/bench_simulate.py [--n 100] [--loop 5] [--orbits 1]
+    python benchmarks/bench_simulate.py [--n 100] [--numpy-orbits 0.1] [--no-peer] [--no-floquet]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from ggopt.configs import load_preset
-from ggopt.core import as_batch, evaluate, validate
+from ggopt.core import compiled
 from ggopt.core.floquet import floquet
-from ggopt.core.simulate import group_equations, linearize, mode_state, simulate
+from ggopt.core.simulate import design_params, group_equations, linearize, mode_state, simulate
 
 BASE = dict(b_a=3.0, bp_a=1.5, gamma1=0.3, gamma2=1.5, i_hat=0.1)
+E = 0.1
+RTOL = 1e-10
 
 
 def designs(n: int, seed: int = 0) -> dict[str, np.ndarray]:
-    """N three-axis designs within 5 % of BASE."""
+    """N three-axis designs within 5 % of BASE (the first is BASE)."""
     rng = np.random.default_rng(seed)
     d = dict(load_preset("three-axis").design)
     d.update(BASE)
     out = {k: np.full(n, float(v)) for k, v in d.items()}
     for k in BASE:
-        out[k] = out[k] * (1 + 0.05 * rng.uniform(-1, 1, n)) if n > 1 else out[k]
-    params, _ = as_batch(out)
-    validate(params)
-    return params
+        f = 1 + 0.05 * rng.uniform(-1, 1, n)
+        f[0] = 1.0
+        out[k] = out[k] * f
+    return design_params(out)
 
 
-def run(params, orbits, rtol=1e-10):
-    eqs, p = group_equations("three-axis", params)
-    x0 = mode_state(linearize(eqs, p), 0, np.radians(1.0))
-    t = time.perf_counter()
-    sim = simulate(eqs, p, x0, orbits, rtol=rtol, samples_per_orbit=50)
-    return time.perf_counter() - t, sim
+def timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w, time.process_time() - c, out
+
+
+def on(flag: bool):
+    compiled.use(flag)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100)
-    ap.add_argument("--loop", type=int, default=5)
-    ap.add_argument("--orbits", type=float, default=1.0)
+    ap.add_argument("--numpy-orbits", type=float, default=0.1)
+    ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--no-floquet", action="store_true")
     a = ap.parse_args()
+    if not compiled.AVAILABLE:
+        sys.exit(f"numba is not available ({compiled.REASON})")
+    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
 
     one = designs(1)
-    run(one, 0.05)  # warm-up: imports and first calls, not timed
-    t1, sim = run(one, a.orbits)
-    print(f"(a) one design: {a.orbits:g} orbit(s) in {t1:.2f} s = {a.orbits / t1:.3f} orbits/s "
-          f"({sim.nfev} RHS evaluations, tumbled {bool(sim.tumbled[0])})")
-    many = designs(a.n)
-    tb, simb = run(many, a.orbits)
-    rate_b = a.n * a.orbits / tb
-    print(f"(b) {a.n} designs stacked: {tb:.2f} s = {rate_b:.3f} design-orbits/s ({simb.nfev} RHS evaluations)")
-    tl = 0.0
-    for i in range(a.loop):
-        ti, _ = run({k: v[i:i + 1] for k, v in many.items()}, a.orbits)
-        tl += ti
-    rate_c = a.loop * a.orbits / tl
-    print(f"(c) one by one: {a.loop} designs in {tl:.2f} s = {rate_c:.3f} design-orbits/s")
-    print(f"    batched / one by one: {rate_b / rate_c:.1f}x")
+    eqs, p = group_equations("three-axis", one)
+    x0 = mode_state(linearize(eqs, p), 0, np.radians(1.0))
+    w, c, _ = timed(lambda: simulate(eqs, p, x0, 0.01, E, rtol=RTOL))
+    print(f"first compiled call (numba cache load or compile): {w:.2f} s wall, {c:.2f} s CPU")
 
-    d = dict(load_preset("etkin-longitudinal").design)
-    d.update(b_a=7.0, gamma1=1.0)
-    params, _ = as_batch(d)
-    eqs, p = group_equations("longitudinal", params)
-    t = time.perf_counter()
-    fl = floquet(eqs, p, 0.012)
-    tf = time.perf_counter() - t
-    reps = 200
-    t = time.perf_counter()
-    for _ in range(reps):
-        ev = evaluate("longitudinal", d)
-    te = (time.perf_counter() - t) / reps
-    print(f"(d) Floquet, longitudinal b_a 7 gamma1 1.0, e = 0.012: {tf:.2f} s "
-          f"(t_half {fl.t_half[0]:.4f} orbits, {fl.periodic.iterations} Newton iterations)")
-    print(f"(e) evaluate, the same design: {te * 1e3:.3f} ms (t_half {ev.t_half()[0]:.4f})")
-    print(f"    Floquet / eigenvalues: {tf / te:.0f}x the time")
+    # (a) one orbit, one design
+    on(True)
+    wa, ca, sim = timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL))
+    wa = min(wa, min(timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL))[0] for _ in range(3)))
+    on(False)
+    wn, cn, ref = timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL))
+    on(True)
+    diff = np.max(np.abs(sim.x[0, :, :eqs.n] - ref.x[0, :, :eqs.n]))
+    print(f"(a) one orbit, one design: compiled {wa * 1e3:.2f} ms, numpy path {wn:.2f} s wall / {cn:.2f} s CPU: "
+          f"{wn / wa:.0f}x; angles differ by {diff:.1e} rad ({sim.nfev} RHS evaluations)")
+
+    # (b) N designs
+    many = designs(a.n)
+    eqb, pb = group_equations("three-axis", many)
+    xb = mode_state(linearize(eqb, pb), 0, np.radians(1.0))
+    wb, cb, _ = timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL))
+    on(False)
+    wbn, cbn, _ = timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL))
+    on(True)
+    rc, rn = a.n / wb, a.n * a.numpy_orbits / wbn
+    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s = {rc:.0f} design-orbits/s; numpy path stacked "
+          f"({a.numpy_orbits:g} orbit) {wbn:.2f} s = {rn:.2f} design-orbits/s: {rc / rn:.0f}x")
+
+    # (c) Floquet at e = 0.1
+    if not a.no_floquet:
+        floquet(eqs, p, 0.01)  # the variational kernel loaded
+        wf, cf, fl = timed(lambda: floquet(eqs, p, E))
+        on(False)
+        wfn, cfn, fln = timed(lambda: floquet(eqs, p, E, start="continuation"))
+        on(True)
+        dm = np.max(np.abs(fl.multipliers - fln.multipliers))
+        print(f"(c) Floquet t_half_elliptic@{E:g}: compiled {wf * 1e3:.0f} ms ({fl.periodic.iterations} Newton), "
+              f"numpy path {wfn:.1f} s wall / {cfn:.1f} s CPU ({fln.periodic.iterations} Newton): {wfn / wf:.0f}x; "
+              f"t_half {fl.t_half[0]:.6f} / {fln.t_half[0]:.6f} orbits, multipliers differ by {dm:.1e}")
+
+    # (d) the sympy.physics.mechanics peer
+    if not a.no_peer:
+        sys.path.insert(0, os.path.dirname(__file__))
+        from kane_peer import derive
+
+        rhs, ds = derive(eqs, p)
+        n = eqs.n
+        g = sim.gamma
+        wk, ck, sol = timed(lambda: solve_ivp(lambda t, y: rhs(t, y, E), (g[0], g[-1]), x0[0], method="DOP853",
+                                              t_eval=g, rtol=RTOL, atol=RTOL * 1e-3))
+        dk = np.max(np.abs(sol.y[:n].T - sim.x[0, :, :n]))
+        print(f"(d) sympy.physics.mechanics (Kane) peer, derived and lambdified in {ds:.1f} s: one orbit "
+              f"{wk:.2f} s wall / {ck:.2f} s CPU ({sol.nfev} RHS evaluations, {wk / sol.nfev * 1e6:.0f} us each); "
+              f"ggopt {wk / wa:.0f}x faster; angles differ by {dk:.1e} rad")
 
 
 if __name__ == "__main__":

@@ -164,8 +164,65 @@ class PeriodicSolution:
     iterations: int
 
 
-def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0):
-    """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations."""
+def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples):
+    """The chord method on r(x) = x(2 pi; x) - x with the compiled kernels; None without them.
+
+    One shot with the variational equations gives Phi(2 pi) at the start; the
+    iterations then reuse (Phi - I)^-1 and integrate the state alone (about a
+    twentieth of a variational shot); the last shot, from the converged
+    states, is a variational one again (the monodromy of the solution).
+    Designs the chord leaves unconverged go to Newton's method.
+
+    Returns
+    -------
+    x, converged, shot, iterations (as :func:`_newton`) or None.
+    """
+    from . import compiled
+
+    if not compiled.enabled() or compiled.tree_of(eqs) is None or compiled.pack_design(eqs, params) is None:
+        return None
+    N, m = x.shape
+    first = shoot(eqs, params, x, e, rtol=rtol)
+    r = first.x_end - x
+    conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
+    with np.errstate(all="ignore"):
+        try:
+            Ainv = np.linalg.inv(first.monodromy - np.eye(m))
+        except np.linalg.LinAlgError:
+            return None
+    it = 1
+    grid = np.array([0.0, TWO_PI])
+    while not conv.all() and it < max_iter:
+        dx = -np.einsum("nij,nj->ni", Ainv, r)
+        dx[~np.isfinite(dx).all(axis=1)] = 0.0
+        big = np.max(np.abs(dx), axis=1)
+        dx *= np.minimum(1.0, 0.5 / np.maximum(big, 1e-300))[:, None]
+        x = np.where(conv[:, None], x, x + dx)
+        Y, status = compiled.integrate(eqs, params, x, e, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+        it += 1
+        r = np.where((status == 0)[:, None], Y[:, -1] - x, np.nan)
+        conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
+    if not conv.all():
+        rest = np.flatnonzero(~conv)
+        xr, cr, _, itr = _newton(eqs, _sub(params, rest), x[rest], e[rest], rtol=rtol, method="DOP853",
+                                 jacobian="auto", tol=tol, max_iter=max_iter, samples=0, chord=False)
+        x = x.copy()
+        x[rest], conv[rest] = xr, cr
+        it += itr
+    shot = shoot(eqs, params, x, e, rtol=rtol, samples=samples)
+    return x, conv, shot, it + 1
+
+
+def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0, chord=True):
+    """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations.
+
+    With the compiled kernels (DOP853, complex-step Jacobian) the chord method
+    (:func:`_chord`) runs instead, Newton only where it does not converge.
+    """
+    if chord and method == "DOP853" and jacobian in ("auto", "complex"):
+        out = _chord(eqs, params, x, np.asarray(e, float), rtol=rtol, tol=tol, max_iter=max_iter, samples=samples)
+        if out is not None:
+            return out
     N = x.shape[0]
     m = x.shape[1]
     conv = np.zeros(N, dtype=bool)
