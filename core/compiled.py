@@ -87,9 +87,13 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 @njit(cache=True)
 def _mass_forces(gamma, q, qd, e, tree, design, M, F):
-    """M(q) and the forces of M q'' = forces (NonlinearEquations.forces), full coordinates, one design."""
-    parent, axis, rcoord, rbody, r0, r1, path, plen = tree
-    m, cen, Ib, hinge, cd, ks = design
+    """M(q) and the forces of M q'' = forces (NonlinearEquations.forces), full coordinates, one design.
+
+    With radiation (rods in the tree's radiation arrays, a nonzero strength in the design's
+    ``srp``) the generalized radiation forces of SolarEquations are added (docs/solar.md section 6).
+    """
+    parent, axis, rcoord, rbody, r0, r1, path, plen, rod_body, rod_c, hub = tree
+    m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
     B = parent.shape[0]
     nr = axis.shape[0]
     n = q.shape[0]
@@ -305,6 +309,8 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
                      + Jw[b, 0, l] * n0 + Jw[b, 1, l] * n1 + Jw[b, 2, l] * nn2)
     for l in range(n):
         F[l] = F[l] - cd[l] * qdt[l] - ks[l] * q[l]
+    if srp[0] != 0.0 and (rod_body.shape[0] > 0 or hub[0] > 0.0):
+        _radiation(gamma, q, srp, rod_body, rod_c, hub, rodA, rodB, R, o, u, Jx, Jr, rcoord, rbody, path, plen, F)
     inv = 1.0 / (nu * nu)
     rat = nup / nu
     for l in range(n):
@@ -312,6 +318,119 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
         for j in range(n):
             s += M[l, j] * qd[j]
         F[l] = F[l] * inv - rat * s
+
+
+@njit(cache=True)
+def _less(a, b):
+    """Re a < Re b (the comparisons of the body's shadow on the real part keep the complex step)."""
+    return a.real < b.real
+
+
+@njit(cache=True)
+def _lit_part(pa0, pa1, pa2, d0, d1, d2, c0, c1, c2, radius, s0, s1, s2):
+    """(lit fraction, its centroid sigma) of a rod partly in the body's shadow (solar.body_shadow_interval)."""
+    w0_, w1_, w2_ = pa0 - c0, pa1 - c1, pa2 - c2
+    wn = w0_ * s0 + w1_ * s1 + w2_ * s2
+    dn = d0 * s0 + d1 * s1 + d2 * s2
+    a0, a1, a2 = w0_ - wn * s0, w1_ - wn * s1, w2_ - wn * s2
+    b0, b1, b2 = d0 - dn * s0, d1 - dn * s1, d2 - dn * s2
+    A = b0 * b0 + b1 * b1 + b2 * b2
+    B = 2.0 * (a0 * b0 + a1 * b1 + a2 * b2)
+    C = a0 * a0 + a1 * a1 + a2 * a2 - radius * radius
+    zero = 0.0 * A
+    inf = zero + np.inf
+    par = A.real <= 1e-24
+    disc = B * B - 4.0 * A * C
+    if par:
+        c_lo = -inf if _less(C, zero) else inf
+        c_hi = inf if _less(C, zero) else -inf
+    else:
+        root = np.sqrt(disc) if disc.real > 0 else zero + 1.0
+        c_lo = (-B - root) / (2.0 * A)
+        c_hi = (-B + root) / (2.0 * A)
+        if disc.real <= 0:
+            c_hi = -inf
+    if dn.real == 0:
+        b_lo = -inf if _less(wn, zero) else inf
+        b_hi = inf
+    else:
+        cut = -wn / dn
+        b_lo = cut if dn.real < 0 else -inf
+        b_hi = cut if dn.real > 0 else inf
+    lo = b_lo if _less(c_lo, b_lo) else c_lo
+    lo = zero if _less(lo, zero) else lo
+    hi = c_hi if _less(c_hi, b_hi) else b_hi
+    hi = hi if _less(hi, zero + 1.0) else zero + 1.0
+    if not hi.real > lo.real:
+        lo = zero
+        hi = zero
+    f = 1.0 - (hi - lo)
+    if f.real <= 1e-12:
+        return zero, zero + 0.5
+    return f, (lo * lo + 1.0 - hi * hi) / (2.0 * f)
+
+
+@njit(cache=True)
+def _radiation(gamma, q, srp, rod_body, rod_c, hub, rodA, rodB, R, o, u, Jx, Jr, rcoord, rbody, path, plen, F):
+    """F += the generalized radiation forces Q (SolarEquations._radiation, docs/solar.md Eq. (6.1))."""
+    n = F.shape[0]
+    beta = srp[2]
+    lam = srp[3] - gamma
+    s0 = np.cos(beta) * np.cos(lam)
+    s1 = np.sin(beta)
+    s2 = np.cos(beta) * np.sin(lam)
+    u0, u1, u2 = -s0, -s1, -s2
+    lit = 1.0
+    if srp[4] > 0 and s2 > 0.0 and srp[1] ** 2 * (1.0 - s2 * s2) < 1.0:
+        lit = 0.0
+    scale = srp[0] * lit
+    if scale == 0.0:
+        return
+    root = int(hub[2])
+    shade = srp[5] > 0 and hub[1] > 0.0
+    for rod in range(rod_body.shape[0]):
+        diam = rod_c[rod, 0]
+        if diam == 0.0:
+            continue
+        spec = rod_c[rod, 1]
+        diff = rod_c[rod, 2]
+        k = rod_body[rod]
+        A = rodA[rod]
+        Bv = rodB[rod]
+        pa0 = o[k, 0] + R[k, 0, 0] * A[0] + R[k, 0, 1] * A[1] + R[k, 0, 2] * A[2]
+        pa1 = o[k, 1] + R[k, 1, 0] * A[0] + R[k, 1, 1] * A[1] + R[k, 1, 2] * A[2]
+        pa2 = o[k, 2] + R[k, 2, 0] * A[0] + R[k, 2, 1] * A[1] + R[k, 2, 2] * A[2]
+        pb0 = o[k, 0] + R[k, 0, 0] * Bv[0] + R[k, 0, 1] * Bv[1] + R[k, 0, 2] * Bv[2]
+        pb1 = o[k, 1] + R[k, 1, 0] * Bv[0] + R[k, 1, 1] * Bv[1] + R[k, 1, 2] * Bv[2]
+        pb2 = o[k, 2] + R[k, 2, 0] * Bv[0] + R[k, 2, 1] * Bv[1] + R[k, 2, 2] * Bv[2]
+        d0, d1, d2 = pb0 - pa0, pb1 - pa1, pb2 - pa2
+        L = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        t0, t1, t2 = d0 / L, d1 / L, d2 / L
+        ut = u0 * t0 + u1 * t1 + u2 * t2
+        up0, up1, up2 = u0 - ut * t0, u1 - ut * t1, u2 - ut * t2
+        sn = np.sqrt(up0 * up0 + up1 * up1 + up2 * up2 + 1e-300)
+        c = scale * diam * L
+        f0 = c * ((1.0 - spec) * sn * u0 + (4.0 / 3.0) * spec * sn * up0 + (np.pi / 6.0) * diff * up0)
+        f1 = c * ((1.0 - spec) * sn * u1 + (4.0 / 3.0) * spec * sn * up1 + (np.pi / 6.0) * diff * up1)
+        f2 = c * ((1.0 - spec) * sn * u2 + (4.0 / 3.0) * spec * sn * up2 + (np.pi / 6.0) * diff * up2)
+        m0, m1, m2 = 0.5 * (pa0 + pb0), 0.5 * (pa1 + pb1), 0.5 * (pa2 + pb2)
+        if shade:
+            fr, sc = _lit_part(pa0, pa1, pa2, d0, d1, d2, o[root, 0], o[root, 1], o[root, 2], hub[1], s0, s1, s2)
+            f0, f1, f2 = f0 * fr, f1 * fr, f2 * fr
+            m0, m1, m2 = pa0 + sc * d0, pa1 + sc * d1, pa2 + sc * d2
+        for l in range(n):  # minus the mass centre's partial velocities
+            F[l] -= (f0 * (Jx[0, 0, l] - Jr[0, 0, l]) + f1 * (Jx[0, 1, l] - Jr[0, 1, l])
+                     + f2 * (Jx[0, 2, l] - Jr[0, 2, l]))
+        for p in range(plen[k]):
+            r = path[k, p]
+            rb = rbody[r]
+            c0, c1, c2 = _cross(u[r, 0], u[r, 1], u[r, 2], m0 - o[rb, 0], m1 - o[rb, 1], m2 - o[rb, 2])
+            F[rcoord[r]] += f0 * c0 + f1 * c1 + f2 * c2
+    if hub[0] > 0.0:
+        h = scale * hub[0]
+        for l in range(n):
+            F[l] -= h * (u0 * (Jx[0, 0, l] - Jr[0, 0, l]) + u1 * (Jx[0, 1, l] - Jr[0, 1, l])
+                         + u2 * (Jx[0, 2, l] - Jr[0, 2, l]))
 
 
 @njit(cache=True)
@@ -354,8 +473,8 @@ def _rhs1(gamma, X, e, tree, design, free, nfull, out):
 
 @njit(cache=True)
 def _design_i(design, i):
-    m, cen, Ib, hinge, cd, ks = design
-    return (m[i], cen[i], Ib[i], hinge[i], cd[i], ks[i])
+    m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
+    return (m[i], cen[i], Ib[i], hinge[i], cd[i], ks[i], rodA[i], rodB[i], srp[i])
 
 
 @njit(cache=True)
@@ -660,11 +779,14 @@ class Tree:
     Parameters
     ----------
     eqs : ggopt.core.multibody.NonlinearEquations
+    solar : ggopt.core.solar.SolarEquations, optional
+        The same equations with radiation: its rods and hub sphere join the arrays.
     """
 
-    def __init__(self, eqs):
+    def __init__(self, eqs, solar=None):
         cc = eqs._c
         self.equations = eqs
+        self.solar = solar
         self.n = cc.n
         B = cc.B
         parent = np.array([-1 if p is None else p for p in cc.parent], np.int64)
@@ -679,8 +801,16 @@ class Tree:
             assert list(p) == sorted(p)
             path[k, :len(p)] = p
             plen[k] = len(p)
+        rods = () if solar is None else tuple(solar.physical.rods)
+        rod_body = np.array([r.body for r in rods], np.int64)
+        rod_c = np.array([[r.diameter, r.optics.specular, r.optics.diffuse] for r in rods], float).reshape(-1, 3)
+        hub = np.zeros(3)
+        if solar is not None and solar.physical.hub_radius > 0.0:
+            ph = solar.physical
+            hub[:] = (np.pi * ph.hub_radius ** 2 * (1.0 + 4.0 * ph.hub_optics.diffuse / 9.0),
+                      ph.hub_radius / ph.length, solar._root)
         self.arrays = (parent, np.ascontiguousarray(cc.rot_axis, float), np.asarray(cc.rot_coord, np.int64),
-                       np.asarray(cc.rot_body, np.int64), r0, r1, path, plen)
+                       np.asarray(cc.rot_body, np.int64), r0, r1, path, plen, rod_body, rod_c, hub)
 
     def design(self, params):
         """(m, cen, Ib, hinge, damping, stiffness) stacked over N designs, float64, C-contiguous.
@@ -690,10 +820,21 @@ class Tree:
         params : mapping of str to ndarray (N,)
         """
         cc = self.equations._c
-        p, N, dtype = cc.batch(params)
+        sol = self.solar
+        p, N, dtype = cc.batch(params if sol is None else sol._split(params))
         m, cen, Ib, hinge = cc.mass_properties(p, N, dtype)
         c, k = cc.joint_values(p, N, dtype)
-        return tuple(np.ascontiguousarray(a, float) for a in (m, cen, Ib, hinge, c, k))
+        R = 0 if sol is None else len(sol.physical.rods)
+        rodA, rodB = np.zeros((N, R, 3)), np.zeros((N, R, 3))
+        srp = np.zeros((N, 6))
+        if sol is not None:
+            from .solar import BODY_SHADOW_KEY, SOLAR_KEYS
+
+            for i, rod in enumerate(sol.physical.rods):
+                rodA[:, i], rodB[:, i] = sol._vec(rod.a, p, N), sol._vec(rod.b, p, N)
+            for j, key in enumerate(SOLAR_KEYS + (BODY_SHADOW_KEY,)):
+                srp[:, j] = np.broadcast_to(np.asarray(params.get(key, 0.0), float), (N,))
+        return tuple(np.ascontiguousarray(a, float) for a in (m, cen, Ib, hinge, c, k, rodA, rodB, srp))
 
 
 def tree_of(eqs):
@@ -708,12 +849,16 @@ def tree_of(eqs):
     base, free = eqs, None
     if type(eqs).__name__ == "RestrictedEquations":
         base, free = eqs.base, np.asarray(eqs.idx, np.int64)
+    solar = None
+    if type(base).__name__ == "SolarEquations":
+        solar, base = base, base.base
     if not isinstance(base, NonlinearEquations):
         return None
-    tree = getattr(base, "_compiled_tree", None)
+    owner = base if solar is None else solar
+    tree = owner.__dict__.get("_compiled_tree")
     if tree is None:
-        tree = Tree(base)
-        base._compiled_tree = tree
+        tree = Tree(base, solar)
+        owner._compiled_tree = tree
     if free is None:
         free = np.arange(base.n, dtype=np.int64)
     return tree, np.ascontiguousarray(free)

@@ -198,3 +198,40 @@ def test_floquet_linear_start_equals_the_continuation(rigid):
     assert lin.periodic.iterations < con.periodic.iterations
     assert np.max(np.abs(lin.multipliers - con.multipliers)) <= 1e-8
     assert np.max(np.abs(lin.periodic.x0 - con.periodic.x0)) <= 1e-8
+
+
+@pytest.mark.parametrize("hub_radius,body_shadow,altitude", [(0.0, False, 6437.0), (0.4, True, 20000.0),
+                                                               (0.4, True, 8000.0)])
+def test_radiation_forces_equal_the_numpy_path(hub_radius, body_shadow, altitude, numpy_path):
+    """SolarEquations (docs/solar.md section 6) through the kernel: f and J to 1e-12 relative, in sunlight
+    and in the Earth's shadow, with the hub sphere and its shadow on the rods; radiation 1e3 times the
+    typical rod's so that it weighs in the comparison."""
+    from dataclasses import replace
+
+    from ggopt.configs.solar import parse_physical
+    from ggopt.core.solar import SolarEquations, solar_params
+
+    sc = load_spacecraft("typical-rod")
+    ph = replace(parse_physical(sc), hub_radius=hub_radius)
+    eqs = SolarEquations(nonlinear_equations(sc), ph)
+    d = {k: np.array([v]) for k, v in sc.defaults.items()}
+    p = solar_params(d, ph, altitude, beta=0.3, lambda0=0.4, body_shadow=body_shadow, pressure_scale=1e3)
+    rng = np.random.default_rng(11)
+    e = np.zeros(1)
+    fj, _ = rhs_and_jacobian(eqs, p, e)
+    f = state_rhs(eqs, p, e)
+    with numpy_path:
+        f_ref = state_rhs(eqs, p, e)
+        j_ref, _ = state_jacobian(eqs, p, e, "complex")
+    dark = 0
+    for g in np.linspace(0.0, 2 * np.pi, 7)[:-1]:
+        X = rng.normal(0.0, 0.1, (1, 2 * eqs.n))
+        with numpy_path:
+            F_ref, J_ref = f_ref(g, X), j_ref(g, X)
+            Q = eqs.radiation_forces(g, X[:, :eqs.n], p)
+        dark += not np.any(Q)
+        F, J = fj(g, X)
+        assert _rel(f(g, X), F_ref) <= 1e-12
+        assert _rel(F, F_ref) <= 1e-12
+        assert _rel(J, J_ref) <= 1e-12
+    assert altitude > 10000 or dark  # at 8000 km and below some samples lie in the Earth's shadow
