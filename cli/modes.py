@@ -83,7 +83,7 @@ def mode_rows(modes, coords=(), orbit=None, label=None):
 @units_options
 @click.option("--sensitivity", is_flag=True,
               help="Also print d t_half / d key and d (max Re s) / d key for each design key of the group.")
-@click.option("--eccentricity", "-e", "ecc", type=click.FloatRange(0, 1, max_open=True), metavar="E",
+@click.option("--eccentricity", "-e", "ecc", type=FiniteFloat(0, 1, hi_open=True, metavar="E"), metavar="E",
               help="Floquet analysis of the periodic motion in an exact orbit of eccentricity E (docs/simulate.md).")
 @format_option()
 def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, ecc=None):
@@ -108,12 +108,10 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)
     doc = modes_document(ev, r.preset, r.start_label, orbit=orbit)
-    if sensitivity and r.spacecraft is not None:
-        raise UsageError("--sensitivity: not yet for a spacecraft description; valid: one of the paper's presets")
     if sensitivity:
         from ggopt.optimizers.sensitivity import design_sensitivity
 
-        doc["sensitivity"] = design_sensitivity(group, r.design)
+        doc["sensitivity"] = design_sensitivity(group, r.design, spacecraft=r.spacecraft)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
