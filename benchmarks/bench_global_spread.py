@@ -28,9 +28,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 #: name -> (group, constraints, best known optimum of t_half [orbits]; docs/optimize-global.md)
 CASES = {
-    "lateral": ("lateral", (), 0.219484),
+    "lateral": ("lateral", (), 0.219477),
     "three-axis": ("three-axis", (), 0.958844),
-    "three-axis-pitch": ("three-axis", (("forced_pitch", "<=", 2.5),), 1.120348),
+    "three-axis-pitch": ("three-axis", (("forced_pitch", "<=", 2.5),), 1.120340),
 }
 
 
@@ -64,7 +64,8 @@ def summarize(records: list[dict], best_known: float) -> dict:
             "within": sum(1 for v in vals if v <= best_known * (1 + 5e-4)), "runs": len(vals),
             "time_mean": statistics.mean(times), "time_max": max(times),
             "evals_mean": statistics.mean(r["evaluations"] for r in records),
-            "all_feasible": all(r["fresh_feasible"] for r in records)}
+            "all_feasible": all(r["fresh_feasible"] for r in records),
+            "converged": sum(1 for r in records if r["status"] == 0)}
 
 
 def _child(job, seeds: str) -> subprocess.CompletedProcess:
@@ -106,18 +107,19 @@ def main(argv=None) -> None:
         recs = json.loads(p.stdout.strip().splitlines()[-1])
         s = summarize(recs, CASES[case][2])
         rows.append((ct, case, s, recs))
-        print(f"# {ct} {case}: " + " ".join(f"{r['seed']}:{r['t_half']:.7f}" for r in recs), file=sys.stderr)
+        print(f"# {ct} {case}: " + " ".join(f"{r['seed']}:{r['t_half']!r}" for r in recs), file=sys.stderr)
         print(f"# {ct} {case}: best {s['best']:.6f} worst {s['worst']:.6f} median {s['median']:.6f} "
               f"gap {100 * s['gap']:+.4f} % within 0.05 %: {s['within']}/{s['runs']} time mean "
               f"{s['time_mean']:.2f} max {s['time_max']:.2f} s evaluations {s['evals_mean']:.0f} feasible afresh "
               f"{s['all_feasible']} active {sorted({a for r in recs for a in r['active']})}", file=sys.stderr)
     head = ["coretype", "case", "best", "worst", "median", "worst vs known", "within 0.05 %", "time mean [s]",
-            "time max [s]", "evaluations", "feasible afresh"]
+            "time max [s]", "evaluations", "feasible afresh", "status 0"]
     lines = []
     for ct, case, s, _ in rows:
         lines.append([ct, case, f"{s['best']:.6f}", f"{s['worst']:.6f}", f"{s['median']:.6f}",
                       f"{100 * s['gap']:+.4f} %", f"{s['within']}/{s['runs']}", f"{s['time_mean']:.2f}",
-                      f"{s['time_max']:.2f}", f"{s['evals_mean']:.0f}", "yes" if s["all_feasible"] else "NO"])
+                      f"{s['time_max']:.2f}", f"{s['evals_mean']:.0f}", "yes" if s["all_feasible"] else "NO",
+                      f"{s['converged']}/{s['runs']}"])
     if args.markdown:
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))

@@ -62,9 +62,11 @@ class GlobalStrategy(Algorithm):
        coalesced roots (:func:`~ggopt.optimizers.valley.valley_walk`) and
        polish where it leads lower, at most ``hops`` (6) times (a walk that
        finds nothing is repeated ``halvings`` (1) times with half the step); they share
-       ``restart_share`` (0.9) of what is left.
+       ``restart_share`` (0.9) of what is left after ``final_share`` of it is kept for step 5
+       (default 0.25 with user constraints, whose finite-difference gradients cost 2n
+       evaluations a point, else 0).
     5. A ``final`` task polishes the best point with what is left: the
-       epigraph form, then rounds of the coalescence polish
+       epigraph form (without user constraints), then rounds of the coalescence polish
        (:mod:`~ggopt.optimizers.coalesce`) and four minimax restarts, until
        a whole round improves it by no more than 1e-9 (relative). That is
        the convergence test: when it passes within the budget the run ends
@@ -83,7 +85,7 @@ class GlobalStrategy(Algorithm):
     name = "global"
     capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="global", stochastic=True)
     defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
-                "keep": 1, "basin": 0.03, "restart_share": 0.9, "hops": 6, "halvings": 1,
+                "keep": 1, "basin": 0.03, "restart_share": 0.9, "final_share": None, "hops": 6, "halvings": 1,
                 "local": None}
     default_budget = (40000, None)
 
@@ -103,6 +105,8 @@ class GlobalStrategy(Algorithm):
         polished = self._stage(run, journal, "polish", [allU[i] for i in chosen], share)
         basins = self._basins(problem, polished, start_first=chosen[0] == 0)
         left = run.remaining()
+        if np.isfinite(left):  # the final polish's reserve is kept out of the restarts' shares
+            left = left * (1.0 - self._final_share(problem))
         share = int(float(o["restart_share"]) * left / max(1, len(basins))) if np.isfinite(left) else None
         restarted = self._stage(run, journal, "restart", basins, share)
         left = run.remaining()
@@ -115,6 +119,14 @@ class GlobalStrategy(Algorithm):
         if run.max_evals is not None and run.nfev >= run.max_evals:
             return 1, f"max_evals {run.max_evals} reached ({summary})"
         return 1, f"the final polish used up its budget ({summary})"
+
+    def _final_share(self, problem) -> float:
+        """The share of what the polish leaves that is kept for the final polish: ``final_share``, by
+        default 0.25 with user constraints (their gradients cost 2n evaluations a point), else 0."""
+        share = self.options["final_share"]
+        if share is None:
+            share = 0.25 if problem.constraints else 0.0
+        return float(share)
 
     def _basins(self, problem, polished: list, start_first: bool) -> list:
         """The start's own polished end (a narrow basin can hold the optimum: docs/optimize-global.md)

@@ -1,0 +1,26 @@
+"""The global search's sample (docs/optimize-global.md step 1): scipy's Latin hypercube, seeded."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ggopt.optimizers.global_ import latin_hypercube
+
+
+@pytest.mark.parametrize("n, d", [(1, 1), (7, 3), (200, 5)])
+def test_one_point_per_stratum_of_every_axis(n, d):
+    """The defining invariant of a Latin hypercube: each axis's n strata hold one point each."""
+    u = latin_hypercube(np.random.default_rng(3), n, d)
+    assert u.shape == (n, d) and np.all((u >= 0) & (u < 1))
+    for j in range(d):
+        assert np.array_equal(np.sort(np.floor(u[:, j] * n)), np.arange(n))
+
+
+def test_same_seed_same_sample_and_scipy_is_the_sampler():
+    a = latin_hypercube(np.random.default_rng(11), 40, 4)
+    assert np.array_equal(a, latin_hypercube(np.random.default_rng(11), 40, 4))
+    assert not np.array_equal(a, latin_hypercube(np.random.default_rng(12), 40, 4))
+    from scipy.stats import qmc
+
+    assert np.array_equal(a, qmc.LatinHypercube(d=4, rng=np.random.default_rng(11)).random(40))
