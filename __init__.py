@@ -25,14 +25,14 @@ __version__ = "0.1.0"
 
 #: Public name -> the module that defines it (imported on first use).
 _LAZY = {
-    "Evaluation": "ggopt.core.evaluate",
-    "Mode": "ggopt.core.evaluate",
+    "Evaluation": "ggopt.core.analysis.evaluate",
+    "Mode": "ggopt.core.analysis.evaluate",
     "Objective": "ggopt.core.objectives",
     "OBJECTIVES": "ggopt.core.objectives",
     "get_objective": "ggopt.core.objectives",
     "objectives_for": "ggopt.core.objectives",
-    "GROUPS": "ggopt.core.params",
-    "KEYS": "ggopt.core.params",
+    "GROUPS": "ggopt.core.spacecraft.params",
+    "KEYS": "ggopt.core.spacecraft.params",
     "GGoptError": "ggopt.core.errors",
     "DesignError": "ggopt.core.errors",
     "ConfigError": "ggopt.core.errors",
@@ -63,9 +63,9 @@ __all__ = sorted(["__version__", "evaluate", "optimize", "sweep", "objectives", 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from ggopt.configs import load_preset, load_start, preset_names, resolve_design
     from ggopt.core.errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveError
-    from ggopt.core.evaluate import Evaluation, Mode
+    from ggopt.core.analysis.evaluate import Evaluation, Mode
     from ggopt.core.objectives import OBJECTIVES, Objective, get_objective, objectives_for
-    from ggopt.core.params import GROUPS, KEYS
+    from ggopt.core.spacecraft.params import GROUPS, KEYS
     from ggopt.optimizers import Constraint, OptimizeError, OptimizeResult, Problem, method_names, minimize
     from ggopt.studies import (DesignList, Grid, GridAxis, LatinHypercube, SweepError, SweepResult, SweepSpec,
                                run_sweep)
@@ -146,8 +146,8 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset: str
     import numpy as np
 
     from ggopt.configs import DEFAULT_PRESETS
-    from ggopt.core.evaluate import evaluate as core_evaluate
-    from ggopt.core.params import check_group, check_keys
+    from ggopt.core.analysis.evaluate import evaluate as core_evaluate
+    from ggopt.core.spacecraft.params import check_group, check_keys
 
     check_group(group)
     given = {**(design or {}), **overrides}

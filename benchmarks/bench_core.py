@@ -26,7 +26,7 @@ import scipy.linalg
 
 from ggopt.configs import load_preset
 from ggopt.core import as_batch, evaluate, inertias, lateral_system
-from ggopt.core.modal import _state_matrices
+from ggopt.core.analysis.modal import _state_matrices
 
 
 def random_lateral(n: int, seed: int = 0) -> dict[str, np.ndarray]:

@@ -4,10 +4,10 @@ In one process, alternating the two paths so that a shared machine's load
 hits both alike:
 
   (a) derivation time per description: generating the linear equations
-      (core/linear.py: the traced mass-moment formulas, compiled) from scratch;
+      (core/spacecraft/linear.py: the traced mass-moment formulas, compiled) from scratch;
   (b) building the SecondOrderSystems of N designs: the general path
-      (``core.model.systems``, production) vs Eqs. (26)-(27) typed in
-      (``core.model.paper_systems``, the oracle);
+      (``core.spacecraft.model.systems``, production) vs Eqs. (26)-(27) typed in
+      (``core.spacecraft.model.paper_systems``, the oracle);
   (c) ``evaluate`` end to end (t_half of every design) through each path;
   (d) ``run_sweep`` of a lateral grid to CSV through each path (the
       ``ggopt sweep`` of bench_sweep.py, with the paper's equations swapped
@@ -32,12 +32,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from ggopt.configs.spacecraft import description_names, load_spacecraft  # noqa: E402
 from ggopt.configs import preset_names  # noqa: E402
-from ggopt.core import model  # noqa: E402
-from ggopt.core.linear import LinearModel  # noqa: E402
+from ggopt.core.spacecraft import model  # noqa: E402
+from ggopt.core.spacecraft.linear import LinearModel  # noqa: E402
 
-import ggopt.core.evaluate  # noqa: E402,F401
-
-ev_module = sys.modules["ggopt.core.evaluate"]  # the module (ggopt.core.evaluate is also the function)
+from ggopt.core.analysis import evaluate as ev_module  # noqa: E402  (the module; ggopt.core.evaluate is the function)
 
 
 def best(f, repeat):

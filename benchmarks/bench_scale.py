@@ -12,7 +12,7 @@ The two files are compared by SHA-256. The load average is printed: on a
 shared machine the ratio means more than the rates.
 
 In this process the evaluator already splits a large batch's eigenvalue
-solves over one thread per CPU (``core/modal.py``, LAPACK releases the GIL),
+solves over one thread per CPU (``core/analysis/modal.py``, LAPACK releases the GIL),
 so on 2 cores the in-process baseline already uses both cores for the
 dominant part; 2 local workers can only add the parts that run on one thread
 in-process (design columns, objectives, CSV encoding), and each worker's

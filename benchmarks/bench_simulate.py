@@ -1,7 +1,7 @@
 """Benchmark of the nonlinear simulation and the Floquet analysis.
 
 In one process, for the paper's spacecraft through the multibody nonlinear
-equations (ggopt.core.simulate.group_equations), at rtol 1e-10:
+equations (ggopt.core.analysis.simulate.group_equations), at rtol 1e-10:
 
   (a) orbits simulated per second, one three-axis design (7 coordinates);
   (b) design-orbits per second, N three-axis designs stacked in one solve_ivp
@@ -27,8 +27,8 @@ import numpy as np
 
 from ggopt.configs import load_preset
 from ggopt.core import as_batch, evaluate, validate
-from ggopt.core.floquet import floquet
-from ggopt.core.simulate import group_equations, linearize, mode_state, simulate
+from ggopt.core.analysis.floquet import floquet
+from ggopt.core.analysis.simulate import group_equations, linearize, mode_state, simulate
 
 BASE = dict(b_a=3.0, bp_a=1.5, gamma1=0.3, gamma2=1.5, i_hat=0.1)
 

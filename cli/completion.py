@@ -42,7 +42,7 @@ def complete_objective(ctx, param, incomplete):
 
 def complete_key_value(ctx, param, incomplete):
     """``KEY=``: the design keys, with their '=' (for --set, --grid, --bounds)."""
-    from ggopt.core.params import KEYS
+    from ggopt.core.spacecraft.params import KEYS
 
     if "=" in incomplete:
         return []
@@ -51,7 +51,7 @@ def complete_key_value(ctx, param, incomplete):
 
 def complete_keys(ctx, param, incomplete):
     """A comma-separated list of design keys (--free): completes the last one."""
-    from ggopt.core.params import KEYS
+    from ggopt.core.spacecraft.params import KEYS
 
     head, _, last = incomplete.rpartition(",")
     given = set(head.split(",")) if head else set()

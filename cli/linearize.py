@@ -7,8 +7,8 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.core.errors import GroupError
-from ggopt.core.etkin import ETKIN
-from ggopt.core.linear import GROUP_NAMES, groups, linearize as linearize_design
+from ggopt.core.spacecraft.etkin import ETKIN
+from ggopt.core.spacecraft.linear import GROUP_NAMES, groups, linearize as linearize_design
 
 from .options import design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table

@@ -9,9 +9,9 @@ import click
 
 from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
 from ggopt.core import GROUPS, OBJECTIVES, evaluate
-from ggopt.core.documents import forced_document, modes_document, objectives_document, parameter_text
-from ggopt.core.params import KEYS
-from ggopt.core.evaluate import Evaluation
+from ggopt.studies.documents import forced_document, modes_document, objectives_document, parameter_text
+from ggopt.core.spacecraft.params import KEYS
+from ggopt.core.analysis.evaluate import Evaluation
 
 __all__ = ["modes", "forced", "objectives", "presets", "modes_document"]
 

@@ -15,7 +15,7 @@ def _read(path: Path) -> dict:
     """Columns of a sweep's CSV or Parquet output as numpy arrays."""
     import pyarrow as pa
 
-    from ggopt.core.params import KEYS
+    from ggopt.core.spacecraft.params import KEYS
 
     try:
         raw = path.read_bytes()
@@ -48,7 +48,7 @@ def swept_keys(cols: dict) -> list[str]:
     """The design keys that take more than one value, the one with most values first."""
     import numpy as np
 
-    from ggopt.core.params import KEYS
+    from ggopt.core.spacecraft.params import KEYS
 
     keys = [k for k in KEYS if k in cols and np.unique(cols[k]).size > 1]
     return sorted(keys, key=lambda k: -np.unique(cols[k]).size)  # the finest axis first: the curves' x

@@ -1,6 +1,6 @@
 """``ggopt simulate`` and ``ggopt check``; the Floquet report of ``ggopt modes --eccentricity``.
 
-A thin layer over :mod:`ggopt.core.simulate` and :mod:`ggopt.core.floquet`
+A thin layer over :mod:`ggopt.core.analysis.simulate` and :mod:`ggopt.core.analysis.floquet`
 (docs/simulate.md): parse the options, run, write the files atomically, print.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 from ggopt.configs import resolve_design
 from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, write_text_atomic
 from ggopt.core import GROUPS
-from ggopt.core.simulate import METHODS, MODELS, design_params, run as run_simulation
+from ggopt.core.analysis.simulate import METHODS, MODELS, design_params, run as run_simulation
 
 from .errors import EXIT_FAILED, UsageError
 from .options import FiniteFloat, design_options
@@ -130,7 +130,7 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
     values = parse_initial(initial) if initial else None
     k = None
     if mode is not None:
-        from ggopt.core.simulate import _pair_index, group_equations, linearize
+        from ggopt.core.analysis.simulate import _pair_index, group_equations, linearize
 
         eqs, p = group_equations(group, params, model, spacecraft=r.spacecraft)
         k = _mode_index(mode, _pair_index(linearize(eqs, p).eigenvalues).shape[1])
@@ -285,8 +285,8 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     --tolerance (the decay rate's relative to |s|).
     """
     from ggopt.core import evaluate
-    from ggopt.core.floquet import floquet
-    from ggopt.core.simulate import group_equations
+    from ggopt.core.analysis.floquet import floquet
+    from ggopt.core.analysis.simulate import group_equations
 
     r = resolve_design(group, preset, start, sets, descriptions=True)
     params = design_params(r.design, r.spacecraft)
@@ -327,8 +327,8 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
 def floquet_document(group: str, r, ecc: float) -> dict:
     """The Floquet analysis of one design's periodic motion at eccentricity ``ecc`` (``ggopt modes -e``)."""
     from ggopt.core import evaluate
-    from ggopt.core.floquet import floquet
-    from ggopt.core.simulate import group_equations
+    from ggopt.core.analysis.floquet import floquet
+    from ggopt.core.analysis.simulate import group_equations
 
     params = design_params(r.design, r.spacecraft)
     eqs, p = group_equations(group, params, spacecraft=r.spacecraft)

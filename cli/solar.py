@@ -1,6 +1,6 @@
 """``ggopt solar trim`` and ``ggopt solar ceiling``: solar radiation pressure (docs/solar.md).
 
-A thin layer over :mod:`ggopt.core.solar`: parse the options, run, print or write
+A thin layer over :mod:`ggopt.core.environment.solar`: parse the options, run, print or write
 atomically. The spacecraft must have a ``[physical]`` table (docs/solar.md section 5);
 the default is the shipped ``typical-rod``.
 """
@@ -15,8 +15,8 @@ import numpy as np
 from ggopt.configs import resolve_design
 from ggopt.configs.files import write_bytes_atomic
 from ggopt.configs.solar import physical_of
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.solar import (SolarEquations, ceiling as solar_ceiling, orbit_rate, pointing_error, solar_params,
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.solar import (SolarEquations, ceiling as solar_ceiling, orbit_rate, pointing_error, solar_params,
                               trim as solar_trim, worst_trim)
 
 from .errors import UsageError
@@ -102,7 +102,7 @@ def _png_path(ctx, param, value):
 
 
 def _setup(preset, start, sets, spring=None):
-    from ggopt.core.solar import SolarError
+    from ggopt.core.environment.solar import SolarError
 
     r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets, descriptions=True)
     if r.spacecraft is None:
@@ -246,7 +246,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     With --spring, each spring's ceiling beside what it costs: t_half
     (orbits) and the forced pitch per unit eccentricity, at 500 km and at
     the ceiling."""
-    from ggopt.core.evaluate import evaluate
+    from ggopt.core.analysis.evaluate import evaluate
 
     try:
         lo, hi = (float(x) for x in hrange.split(":"))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import click
 
-from ggopt.core.units import (NEAR_REAL_FACTOR, Orbit, mode_figures, near_real, orbit_document,  # noqa: F401 (re-exported)
+from ggopt.core.environment.units import (NEAR_REAL_FACTOR, Orbit, mode_figures, near_real, orbit_document,  # noqa: F401 (re-exported)
                               orbit_from_altitude, orbit_from_period)
 
 from .errors import UsageError

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 from ggopt.core.errors import ConfigError, DesignError
-from ggopt.core.params import KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
+from ggopt.core.spacecraft.params import KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
 
 __all__ = [
     "Preset",
@@ -232,7 +232,7 @@ def load_start(name_or_path: str) -> Start:
         raise ConfigError(f"{source}: no [design] keys (the file sets nothing); valid: a [design] table "
                           f"of one or more of {', '.join(KEYS)}, or SI values in [units]")
     design = _design_table(data, source)
-    from ggopt.core.units import SI_KEYS
+    from ggopt.core.environment.units import SI_KEYS
 
     for k in si:
         if SI_KEYS[k][0] in design:
@@ -241,13 +241,13 @@ def load_start(name_or_path: str) -> Start:
     return Start(name, str(data.get("description", "")), bool(data.get("reconstructed", False)), design, si, units)
 
 
-#: The [units] table's own keys (the rest are SI design values, :data:`ggopt.core.units.SI_KEYS`).
+#: The [units] table's own keys (the rest are SI design values, :data:`ggopt.core.environment.units.SI_KEYS`).
 UNITS_KEYS = ("body_mass_kg", "a_m", "altitude_km", "orbit_period_min")
 
 
 def _units_table(data: dict, source: str) -> tuple[dict, dict]:
     """({body_mass_kg, a_m, altitude_km | orbit_period_min}, {SI key: value}) of a start file's [units]."""
-    from ggopt.core.units import SI_KEYS
+    from ggopt.core.environment.units import SI_KEYS
 
     table = data.get("units", {})
     if not isinstance(table, dict):
@@ -282,7 +282,7 @@ def si_conversions(start: Start, base: dict[str, float]) -> tuple[dict[str, floa
         The design it is laid over (the preset with the start's [design]),
         for A_b0 and B_b0 in the damping and coupler normalizations.
     """
-    from ggopt.core.units import SI_KEYS, orbit_from_altitude, orbit_from_period, si_to_design
+    from ggopt.core.environment.units import SI_KEYS, orbit_from_altitude, orbit_from_period, si_to_design
 
     if not start.si:
         return {}, []
@@ -389,7 +389,7 @@ def resolve_design(
     Parameters
     ----------
     group : str
-        One of :data:`ggopt.core.params.GROUPS`.
+        One of :data:`ggopt.core.spacecraft.params.GROUPS`.
     preset : str, optional
         Defaults to the group's (:data:`DEFAULT_PRESETS`).
     start : str, optional

@@ -1,9 +1,9 @@
-"""Spacecraft description files (TOML) into :class:`ggopt.core.spacecraft.Spacecraft`.
+"""Spacecraft description files (TOML) into :class:`ggopt.core.spacecraft.description.Spacecraft`.
 
 The format is documented in docs/spacecraft.md. Strings end here: expressions
 are parsed with :mod:`ast` (numbers, parameter names, ``+ - * / **``, unary
 minus, parentheses and ``sqrt``; nothing is ever ``eval``-ed) into the trees
-that :func:`ggopt.core.spacecraft.evaluate_expr` evaluates for N designs.
+that :func:`ggopt.core.spacecraft.description.evaluate_expr` evaluates for N designs.
 Every error is a :class:`~ggopt.core.errors.ConfigError` naming the file, the
 body and the field.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ggopt.core.errors import ConfigError
-from ggopt.core.spacecraft import (
+from ggopt.core.spacecraft.description import (
     HUB_COORDINATES,
     JOINT_DOF,
     Body,
@@ -52,7 +52,7 @@ def parse_expression(text, names, where: str):
     Returns
     -------
     float or tuple
-        See :mod:`ggopt.core.spacecraft`.
+        See :mod:`ggopt.core.spacecraft.description`.
     """
     if isinstance(text, bool):
         raise ConfigError(f"{where}: {text!r} is not a number or an expression")
@@ -373,7 +373,7 @@ def spacecraft_from_dict(data: dict, source: str, name: str | None = None) -> Sp
 
 def _check_mass(sc: Spacecraft, source: str) -> None:
     """M must be positive definite: every coordinate must move some mass (docs/spacecraft.md)."""
-    from ggopt.core.multibody import nonlinear_equations
+    from ggopt.core.spacecraft.multibody import nonlinear_equations
 
     eq = nonlinear_equations(sc)
     p = {k: np.array([v]) for k, v in sc.defaults.items()}
@@ -412,7 +412,7 @@ def find_description(name_or_path: str) -> Path:
         return config_path("presets", f"{name_or_path}.toml")
     if path.suffix == ".toml":
         raise ConfigError(f"spacecraft description {name_or_path}: file not found")
-    from ggopt.core.params import suggest
+    from ggopt.core.spacecraft.params import suggest
 
     names = preset_names() + description_names()
     if path.is_dir():
@@ -464,8 +464,8 @@ def resolve_spacecraft_design(group: str, preset: str, start: str | None = None,
         With ``spacecraft`` set.
     """
     from ggopt.core.errors import DesignError
-    from ggopt.core.linear import design_batch
-    from ggopt.core.params import suggest
+    from ggopt.core.spacecraft.linear import design_batch
+    from ggopt.core.spacecraft.params import suggest
 
     from . import ResolvedDesign, parse_finite, read_toml
 

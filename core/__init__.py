@@ -5,13 +5,13 @@ response and the objective registry.
 """
 
 from .errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveError
-from .evaluate import Evaluation, Mode, evaluate
-from .forced import ForcedResponse, forced_response
-from .modal import GroupModes, solve_modes, t_half_orbits, period_orbits
-from .model import inertias, lateral_system, longitudinal_system, systems
+from .analysis.evaluate import Evaluation, Mode, evaluate
+from .analysis.forced import ForcedResponse, forced_response
+from .analysis.modal import GroupModes, solve_modes, t_half_orbits, period_orbits
+from .spacecraft.model import inertias, lateral_system, longitudinal_system, systems
 from .objectives import OBJECTIVES, Objective, compute, default_objectives, get_objective, objectives_for
-from .params import GROUP_KEYS, GROUPS, KEYS, PARAMS, as_batch, check_group, validate
-from .system import Block, SecondOrderSystem
+from .spacecraft.params import GROUP_KEYS, GROUPS, KEYS, PARAMS, as_batch, check_group, validate
+from .spacecraft.system import Block, SecondOrderSystem
 
 __all__ = [
     "ConfigError", "DesignError", "GGoptError", "GroupError", "ObjectiveError",

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from ggopt.core.objectives import get_objective
-from ggopt.core.params import suggest
+from ggopt.core.spacecraft.params import suggest
 
 from .problem import FEASIBILITY_TOL, STABILITY_MARGIN, Evaluated, OptimizeError, Problem
 from .result import STATUS, History, OptimizeResult

@@ -23,7 +23,7 @@ import functools
 
 import nlopt
 import numpy as np
-from ggopt.core.params import suggest
+from ggopt.core.spacecraft.params import suggest
 
 from .base import Algorithm, Capabilities, LocalStop, Method, Run, Stop, register_prefix
 from .problem import OptimizeError

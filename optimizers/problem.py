@@ -46,9 +46,9 @@ import numpy as np
 
 from ggopt.configs import ResolvedDesign, resolve_design
 from ggopt.core.errors import GGoptError
-from ggopt.core.evaluate import Evaluation, evaluate
+from ggopt.core.analysis.evaluate import Evaluation, evaluate
 from ggopt.core.objectives import STABILITY_MARGIN, Objective, get_objective
-from ggopt.core.params import GROUP_KEYS, KEYS, PARAMS, check_group, suggest
+from ggopt.core.spacecraft.params import GROUP_KEYS, KEYS, PARAMS, check_group, suggest
 
 __all__ = [
     "OptimizeError",
@@ -411,7 +411,7 @@ def description_bounds(param) -> tuple[float, float] | str:
 
     Parameters
     ----------
-    param : ggopt.core.spacecraft.Parameter
+    param : ggopt.core.spacecraft.description.Parameter
 
     Returns
     -------
@@ -442,9 +442,9 @@ def description_free(spacecraft) -> tuple[str, ...]:
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     """
-    from ggopt.core.spacecraft import expr_names
+    from ggopt.core.spacecraft.description import expr_names
 
     def names(e):
         return expr_names(e) if isinstance(e, tuple) else set()
@@ -493,7 +493,7 @@ class Problem:
         ``[("forced_pitch", "<=", 2.5)]``; the limit in the objective's unit.
     free : sequence of str, optional
         Free keys; default :data:`DEFAULT_FREE` of the group. Each must enter
-        the group's equations (:data:`ggopt.core.params.GROUP_KEYS`; any key
+        the group's equations (:data:`ggopt.core.spacecraft.params.GROUP_KEYS`; any key
         of a description).
     bounds : mapping key -> (lo, hi), optional
         Overrides of :data:`DEFAULT_BOUNDS`; required for free keys without a default.

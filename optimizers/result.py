@@ -9,7 +9,7 @@ from typing import Any
 
 from scipy.optimize import OptimizeResult as _ScipyResult
 
-from ggopt.core.params import KEYS
+from ggopt.core.spacecraft.params import KEYS
 from ggopt.configs.files import jsonable, write_text_atomic
 
 __all__ = ["OptimizeResult", "STATUS", "History"]

@@ -8,7 +8,7 @@ simple eigenvalue with respect to a parameter p is
     ds_i/dp = y_i (dS/dp) v_i.
 
 dS/dp comes from the model's closed-form matrices (for a spacecraft
-description, the generated matrices of :mod:`ggopt.core.linear`, one-sided
+description, the generated matrices of :mod:`ggopt.core.spacecraft.linear`, one-sided
 where a key sits on its bound) by a central difference
 (the matrices are smooth rational functions of the design, so the error is
 about h^2 ~ 1e-12 relative); the eigenvalue derivative itself is analytic, so
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ggopt.core.model import systems
-from ggopt.core.params import as_batch
+from ggopt.core.spacecraft.model import systems
+from ggopt.core.spacecraft.params import as_batch
 
 __all__ = ["mode_gradients", "state_matrices"]
 
@@ -85,8 +85,8 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     if sc is None:
         params, _ = as_batch(designs)
         group_systems = systems(problem.group, params)
-    else:  # the description's generated matrices (ggopt.core.linear), differenced the same way
-        from ggopt.core.linear import design_batch, systems as general_systems
+    else:  # the description's generated matrices (ggopt.core.spacecraft.linear), differenced the same way
+        from ggopt.core.spacecraft.linear import design_batch, systems as general_systems
 
         params, _ = design_batch(sc, designs)
         group_systems = general_systems(sc, problem.group, params)
@@ -171,7 +171,7 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
     design : dict of str to float
         Every design key.
     keys : sequence of str, optional
-        Default: the group's keys (:data:`ggopt.core.params.GROUP_KEYS`).
+        Default: the group's keys (:data:`ggopt.core.spacecraft.params.GROUP_KEYS`).
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
 
@@ -182,7 +182,7 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
         of the key: 1/rad per unit, orbits per unit); ``step``: key -> h.
     """
     from ggopt.core import evaluate
-    from ggopt.core.params import GROUP_KEYS, PARAMS
+    from ggopt.core.spacecraft.params import GROUP_KEYS, PARAMS
 
     keys = tuple(keys or GROUP_KEYS[group])
     base = {k: float(v) for k, v in design.items()}

@@ -25,7 +25,7 @@ from scipy.stats import norm, qmc
 from ggopt.configs import parse_set, resolve_design
 from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
-from ggopt.core.params import KEYS, PARAMS, suggest
+from ggopt.core.spacecraft.params import KEYS, PARAMS, suggest
 
 from .executor import Executor, InProcess, get_executor
 from .problem import Constraint, OptimizeError, StabilityConstraint

@@ -162,7 +162,7 @@ def fig4_modes():
     Returns
     -------
     design : dict of str to float
-    modes : list of :class:`ggopt.core.evaluate.Mode`, least damped first, with shapes
+    modes : list of :class:`ggopt.core.analysis.evaluate.Mode`, least damped first, with shapes
     """
     design = _design("longitudinal", "fig5")
     ev = evaluate("longitudinal", design, vectors=True)
@@ -379,7 +379,7 @@ def figure_facts(d5: dict, d7: dict, d89: dict) -> dict:
         the largest b_a of Fig. 7; ``fig9_best`` (t_half, b_a, bp_a, gamma2).
     """
     from ggopt.core import as_batch
-    from ggopt.core.model import rigid_forced_pitch
+    from ggopt.core.spacecraft.model import rigid_forced_pitch
 
     i = int(np.argmin(d5["t_half_antisymmetric"]))
     out = {"fig5_best": (float(d5["t_half_antisymmetric"][i]), float(d5["b_a"][i]), float(d5["gamma1"][i]))}

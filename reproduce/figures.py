@@ -222,7 +222,7 @@ def rigid_resonance(lo: float = 1.0, hi: float = 10.0) -> float | None:
     None when there is no such b/a in [lo, hi].
     """
     from ggopt.core import as_batch
-    from ggopt.core.model import rigid_pitch_detuning
+    from ggopt.core.spacecraft.model import rigid_pitch_detuning
 
     base = _design("longitudinal")
 
@@ -462,14 +462,14 @@ def plot_optimization(opt: OptimizationPath, h: dict, path: Path) -> Path:
 # -- the rigid-body stability chart (docs/simulate.md; docs/model.md section 8) ---------------
 
 def chart_data(quick: bool = False):
-    """Beletsky's rigid-body pitch chart over (sigma_p, e): a batched Floquet (ggopt.core.floquet).
+    """Beletsky's rigid-body pitch chart over (sigma_p, e): a batched Floquet (ggopt.core.analysis.floquet).
 
     Parameters
     ----------
     quick : bool
         A coarse grid (for tests).
     """
-    from ggopt.core.floquet import stability_chart
+    from ggopt.core.analysis.floquet import stability_chart
 
     if quick:
         return stability_chart(np.linspace(0.1, 1.0, 10), np.linspace(0.0, 0.5, 11))
@@ -481,7 +481,7 @@ def plot_stability_chart(chart, path: Path) -> Path:
 
     Parameters
     ----------
-    chart : ggopt.core.floquet.Chart
+    chart : ggopt.core.analysis.floquet.Chart
     path : Path
         The PNG to write (atomically).
     """

@@ -2,8 +2,8 @@
 
 docs/solar.md sections 4, 7 and 9. The spacecraft is the shipped ``typical-rod`` description
 (Etkin's three-axis spacecraft with 30.5 m STEM-type rods of 12.7 mm diameter). Every number is
-computed by :func:`ggopt.core.solar.trim` (the light across the undeflected rods) and
-:func:`ggopt.core.solar.worst_trim` (the worst of 24 in-plane sun directions); the only literals
+computed by :func:`ggopt.core.environment.solar.trim` (the light across the undeflected rods) and
+:func:`ggopt.core.environment.solar.worst_trim` (the worst of 24 in-plane sun directions); the only literals
 are the paper's statements (:data:`ggopt.reproduce.data.PAPER`) and the grids.
 """
 
@@ -19,9 +19,9 @@ from scipy.optimize import brentq
 
 from ggopt.configs import resolve_design
 from ggopt.configs.solar import physical_of
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.radiation import Optics
-from ggopt.core.solar import EPS_KEY, GEO_ALTITUDE_KM, OBJECTIVE_ALTITUDE_KM, SolarEquations, solar_params, trim, worst_trim
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.radiation import Optics
+from ggopt.core.environment.solar import EPS_KEY, GEO_ALTITUDE_KM, OBJECTIVE_ALTITUDE_KM, SolarEquations, solar_params, trim, worst_trim
 
 from .data import PAPER, _csv
 

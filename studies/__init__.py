@@ -19,7 +19,7 @@ its keys:
 * :class:`LatinHypercube` -- N points in a box, one in each of the N strata of
   every axis, reproducible from a seed and addressable by row index.
 
-Each design row holds every key of :data:`ggopt.core.params.KEYS`, in that
+Each design row holds every key of :data:`ggopt.core.spacecraft.params.KEYS`, in that
 order, then the objectives (from :mod:`ggopt.core.objectives`).
 
 Integrity. Rows are produced chunk by chunk, by index range, so memory does not

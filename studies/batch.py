@@ -15,7 +15,7 @@ import numpy as np
 from ggopt import __version__
 from ggopt.configs import config_path, read_toml, resolve_design
 from ggopt.core.errors import GGoptError
-from ggopt.core.params import check_group, suggest
+from ggopt.core.spacecraft.params import check_group, suggest
 from ggopt.configs.files import ensure_dir, versions, write_json, write_text_atomic
 
 

@@ -10,9 +10,9 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ggopt.core import evaluate
-from ggopt.core.documents import forced_document, modes_document
+from ggopt.studies.documents import forced_document, modes_document
 from ggopt.core.objectives import compute, objectives_for
-from ggopt.core.params import GROUPS, KEYS, suggest
+from ggopt.core.spacecraft.params import GROUPS, KEYS, suggest
 from ggopt.configs.files import write_json
 
 

@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from ggopt.configs import parse_finite
-from ggopt.core.params import GROUP_KEYS, KEYS, PARAMS, check_keys, suggest
+from ggopt.core.spacecraft.params import GROUP_KEYS, KEYS, PARAMS, check_keys, suggest
 from .errors import MAX_DESIGNS, SweepError
 
 

@@ -13,10 +13,10 @@ import numpy as np
 
 from ggopt.configs import ResolvedDesign, check_unique_sets, config_path, read_toml, resolve_design
 from ggopt.core.errors import GGoptError
-from ggopt.core.documents import sweep_row_schema
-from ggopt.core.evaluate import evaluate
+from ggopt.studies.documents import sweep_row_schema
+from ggopt.core.analysis.evaluate import evaluate
 from ggopt.core.objectives import compute, default_objectives, get_objective
-from ggopt.core.params import GROUPS, KEYS, check_group, suggest
+from ggopt.core.spacecraft.params import GROUPS, KEYS, check_group, suggest
 
 
 
@@ -127,7 +127,7 @@ class SweepSpec:
         return self.keys + self.objective_names
 
     def row_schema(self) -> list[dict]:
-        """Each output column's name, kind, unit and description (:func:`ggopt.core.documents.sweep_row_schema`)."""
+        """Each output column's name, kind, unit and description (:func:`ggopt.studies.documents.sweep_row_schema`)."""
         return sweep_row_schema(self.group, self.objective_names)
 
     def design_columns(self, lo: int, hi: int) -> dict[str, np.ndarray]:
@@ -293,7 +293,7 @@ def evaluate_designs(group: str, design_columns: Mapping[str, object], objective
         Registry names; default the group's default objectives.
     row_offset : int
         The first design's row in the sweep (for error messages).
-    spacecraft : ggopt.core.spacecraft.Spacecraft, optional
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft, optional
         A spacecraft description whose keys the columns hold (docs/spacecraft.md).
 
     Returns

@@ -11,7 +11,7 @@ import pytest
 
 import ggopt
 from ggopt.configs import load_preset
-from ggopt.core.evaluate import evaluate as core_evaluate
+from ggopt.core.analysis.evaluate import evaluate as core_evaluate
 from ggopt.optimizers import Constraint, OptimizeError, Problem
 
 #: The public names; a change here is a change of the API (and of docs/api).
@@ -177,7 +177,7 @@ def test_cli_translates_parameter_names_to_flags():
     ("decay_rate", ">=", 0.05), ("stable", ">=", 1.0), ("stable", "<=", 0.0),
 ])
 def test_constraint_form_is_feasible_exactly_where_the_value_satisfies_it(name, op, limit):
-    """The defining invariant of a continuous constraint form (core/objectives.py docstring): g <= 0 iff value op limit."""
+    """The defining invariant of a continuous constraint form (core/objectives/ docstring): g <= 0 iff value op limit."""
     gamma2 = np.linspace(0.02, 3.0, 60)
     ev = core_evaluate("lateral", dict(load_preset("etkin-lateral").design, gamma2=gamma2, i_hat=0.15))
     obj = ggopt.get_objective(name)

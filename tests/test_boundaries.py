@@ -18,7 +18,17 @@ FORBIDDEN_CALLS = {"print", "open", "input"}
 ALLOWED_OS = {"cpu_count", "sched_getaffinity"}  # core may ask how many CPUs it has, nothing else
 
 
-@pytest.mark.parametrize("path", sorted(CORE.glob("*.py")), ids=lambda p: p.name)
+#: Every module of core/, its topic subpackages (spacecraft/, analysis/, environment/, objectives/) included.
+CORE_FILES = sorted(CORE.rglob("*.py"))
+
+
+def test_core_walk_reaches_the_subpackages():
+    """The purity check below sees every room of core/, not only its top level."""
+    rooms = {p.parent.relative_to(CORE).as_posix() for p in CORE_FILES}
+    assert {".", "spacecraft", "analysis", "environment", "objectives"} <= rooms, rooms
+
+
+@pytest.mark.parametrize("path", CORE_FILES, ids=lambda p: p.relative_to(CORE).as_posix())
 def test_core_is_pure(path):
     tree = ast.parse(path.read_text())
     for node in ast.walk(tree):
@@ -30,12 +40,12 @@ def test_core_is_pure(path):
             names = []
         for name in names:
             root = name.split(".")[0]
-            assert root not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
-            assert not name.startswith("ggopt.") or name.startswith("ggopt.core"), f"{path.name} imports {name}"
+            assert root not in FORBIDDEN_MODULES, f"{path.relative_to(CORE)} imports {name}"
+            assert not name.startswith("ggopt.") or name.startswith("ggopt.core"), f"{path.relative_to(CORE)} imports {name}"
         if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "os":
-            assert node.attr in ALLOWED_OS, f"{path.name} uses os.{node.attr}"
+            assert node.attr in ALLOWED_OS, f"{path.relative_to(CORE)} uses os.{node.attr}"
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-            assert node.func.id not in FORBIDDEN_CALLS, f"{path.name} calls {node.func.id}()"
+            assert node.func.id not in FORBIDDEN_CALLS, f"{path.relative_to(CORE)} calls {node.func.id}()"
 
 
 def test_every_core_parameter_is_documented():

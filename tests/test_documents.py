@@ -1,4 +1,4 @@
-"""The JSON documents (ggopt.core.documents): one builder for the CLI, batch and the library.
+"""The JSON documents (ggopt.studies.documents): one builder for the CLI, batch and the library.
 
 The contract is README "Scripts and exit codes"; the numbers are docs/model.md section 7's."""
 
@@ -12,10 +12,10 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
-from ggopt.core.documents import forced_document, modes_document, objectives_document, sweep_row_schema
-from ggopt.core.evaluate import evaluate
+from ggopt.studies.documents import forced_document, modes_document, objectives_document, sweep_row_schema
+from ggopt.core.analysis.evaluate import evaluate
 from ggopt.core.objectives import OBJECTIVES
-from ggopt.core.params import KEYS, PARAMS
+from ggopt.core.spacecraft.params import KEYS, PARAMS
 
 #: README "Scripts and exit codes": the keys of ggopt modes --format json, and of each mode.
 MODES_KEYS = {"group", "preset", "start", "design", "stable", "stability", "t_half_orbits", "period_orbits",
@@ -47,7 +47,7 @@ def test_cli_modes_is_the_library_document():
 
 
 def test_batch_writes_the_same_documents_as_the_cli(tmp_path):
-    """batch used to drop `groups` from modes.json; both now come from core.documents."""
+    """batch used to drop `groups` from modes.json; both now come from studies.documents."""
     f = tmp_path / "b.toml"
     f.write_text('[[study]]\nname = "m"\nkind = "modes"\ngroup = "three-axis"\nstart = "A"\n'
                  '[[study]]\nname = "f"\nkind = "forced"\ngroup = "longitudinal"\nstart = "fig5"\n')

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from ggopt.core import as_batch, evaluate, systems, validate
-from ggopt.core.floquet import FloquetError, floquet, periodic_solution, stability_chart
-from ggopt.core.simulate import LinearEquations, RigidBodyEquations, rigid_params
+from ggopt.core.analysis.floquet import FloquetError, floquet, periodic_solution, stability_chart
+from ggopt.core.analysis.simulate import LinearEquations, RigidBodyEquations, rigid_params
 
 from .conftest import design
 
@@ -119,7 +119,7 @@ def test_elliptic_objectives_are_registered_and_not_in_every_objective(monkeypat
     objective" (they integrate the equations). Through the linear equations (monkeypatched, for speed) the
     pitch amplitude is docs/model.md section 3's forced response |theta0|/e times e, in degrees (1e-5), and
     t_half_elliptic the circular orbit's t_half (the first-order equations' monodromy does not depend on e)."""
-    import ggopt.core.simulate as sim_mod
+    import ggopt.core.analysis.simulate as sim_mod
     from ggopt.core import evaluate, get_objective, objectives_for
 
     names = [o.name for o in objectives_for("longitudinal")]

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ggopt.core import KEYS, as_batch, evaluate, inertias, lateral_system, longitudinal_system, systems
-from ggopt.core.modal import solve_modes
+from ggopt.core.analysis.modal import solve_modes
 
 from .conftest import design
 
@@ -250,8 +250,8 @@ def test_rigid_forced_pitch_is_the_limit_of_stiff_hinges(b_a):
     """docs/model.md section 3: as gamma1 -> inf, |theta0|/e -> 2/(3 sigma_p - 1), sigma_p = B4/B.
 
     The full model's forced response at gamma1 = 1e7 is an independent formulation of the limit."""
-    from ggopt.core.model import rigid_forced_pitch
-    from ggopt.core.params import as_batch
+    from ggopt.core.spacecraft.model import rigid_forced_pitch
+    from ggopt.core.spacecraft.params import as_batch
 
     d = design("etkin-longitudinal", b_a=b_a, gamma1=1e7)
     full = evaluate("longitudinal", d).forced.amplitude[0, 0]

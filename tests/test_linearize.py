@@ -1,7 +1,7 @@
-"""The general linearizer (core/linear.py, core/multibody.py; docs/spacecraft.md).
+"""The general linearizer (core/spacecraft/linear.py, core/spacecraft/multibody.py; docs/spacecraft.md).
 
 Sources: the paper's Eqs. (26)-(27) (docs/model.md section 3, kept as the
-oracle in core/model.py: paper_systems); invariants of a conservative
+oracle in core/spacecraft/model.py: paper_systems); invariants of a conservative
 gyroscopic system; classical rigid-body limits (docs/model.md section 8); the
 complex-step Jacobian of the nonlinear equations (an independent formulation).
 """
@@ -18,12 +18,12 @@ from ggopt.cli.main import cli
 from ggopt.configs.spacecraft import description_names, load_spacecraft, spacecraft_from_dict
 from ggopt.core import evaluate, model
 from ggopt.core.errors import GGoptError, GroupError
-from ggopt.core.etkin import ETKIN
-from ggopt.core.forced import forced_response
-from ggopt.core.linear import groups, linearize, systems
-from ggopt.core.modal import solve_modes
-from ggopt.core.multibody import TrimError, linearize as linearize_numeric, nonlinear_equations
-from ggopt.core.spacecraft import Body, Parameter, Part, Spacecraft
+from ggopt.core.spacecraft.etkin import ETKIN
+from ggopt.core.analysis.forced import forced_response
+from ggopt.core.spacecraft.linear import groups, linearize, systems
+from ggopt.core.analysis.modal import solve_modes
+from ggopt.core.spacecraft.multibody import TrimError, linearize as linearize_numeric, nonlinear_equations
+from ggopt.core.spacecraft.description import Body, Parameter, Part, Spacecraft
 
 PRESETS = ("etkin-longitudinal", "etkin-lateral", "three-axis")
 
@@ -74,7 +74,7 @@ def test_paper_spacecraft_matches_eqs_26_27(group):
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_preset_files_are_the_production_spacecraft(name):
-    """The shipped preset descriptions linearize exactly as core/etkin.py (the production tree)."""
+    """The shipped preset descriptions linearize exactly as core/spacecraft/etkin.py (the production tree)."""
     sc = load_spacecraft(name)
     p = _random_paper(20, seed=5)
     a, b = linearize(sc, p), linearize(ETKIN, p)
@@ -355,7 +355,7 @@ def test_every_shipped_description_loads():
 @pytest.mark.parametrize("key", ["b_a", "bp_a", "gamma1", "gamma2", "i_hat", "mu", "A_b0"])
 def test_matrix_derivatives_by_complex_step(key):
     """dM, d(D+G), dK of the generated code equal central differences of Eqs. (26)-(27) (docs/model.md 3)."""
-    from ggopt.core.linear import matrix_derivatives
+    from ggopt.core.spacecraft.linear import matrix_derivatives
 
     p = _random_paper(10, seed=8)
     d = matrix_derivatives(ETKIN, p, key)

@@ -43,7 +43,7 @@ def test_every_option_has_help_and_is_in_the_readme(name, cmd):
             assert long[0] in text, f"README and docs/ never mention {long[0]} of ggopt {name}"
 
 
-PUBLIC_MODULES = ["ggopt", "ggopt.core", "ggopt.core.objectives", "ggopt.core.units", "ggopt.configs",
+PUBLIC_MODULES = ["ggopt", "ggopt.core", "ggopt.core.objectives", "ggopt.core.environment.units", "ggopt.configs",
                   "ggopt.configs.files", "ggopt.studies", "ggopt.optimizers", "ggopt.optimizers.text",
                   "ggopt.studies.batch", "ggopt.reproduce"]
 

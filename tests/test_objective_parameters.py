@@ -20,7 +20,7 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.core import evaluate, get_objective
 from ggopt.core.errors import GGoptError, ObjectiveError
-from ggopt.core.floquet import ELLIPTIC_E
+from ggopt.core.analysis.floquet import ELLIPTIC_E
 from ggopt.core.objectives import OBJECTIVES
 from ggopt.optimizers.text import parse_constraint
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ggopt.core.errors import DesignError
-from ggopt.core.radiation import (ABSORBING, SOLAR_PRESSURE, Optics, cylinder_force_per_length,
+from ggopt.core.environment.radiation import (ABSORBING, SOLAR_PRESSURE, Optics, cylinder_force_per_length,
                                   in_cylindrical_shadow, plate_force, rod_trim, rod_trim_closed_form,
                                   sphere_force)
 

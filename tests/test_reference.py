@@ -11,7 +11,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from ggopt.core import evaluate, inertias, as_batch
-from ggopt.core.modal import t_half_orbits
+from ggopt.core.analysis.modal import t_half_orbits
 
 from .conftest import design
 

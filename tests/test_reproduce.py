@@ -240,8 +240,8 @@ def test_report_records_versions_and_seed(out):
 def _typical_rod():
     from ggopt.configs.solar import parse_physical
     from ggopt.configs.spacecraft import load_spacecraft
-    from ggopt.core.multibody import nonlinear_equations
-    from ggopt.core.solar import SolarEquations
+    from ggopt.core.spacecraft.multibody import nonlinear_equations
+    from ggopt.core.environment.solar import SolarEquations
 
     sc = load_spacecraft("typical-rod")
     ph = parse_physical(sc)
@@ -249,9 +249,9 @@ def _typical_rod():
 
 
 def test_solar_rows_are_the_core_trim(out):
-    """The Section IV rows against core.solar.trim / worst_trim called here (the same model: to 1e-9 deg), the
+    """The Section IV rows against core.environment.solar.trim / worst_trim called here (the same model: to 1e-9 deg), the
     report's table showing them, and each row's verdict following from its numbers and the paper's 20 and 80 deg."""
-    from ggopt.core.solar import solar_params, trim, worst_trim
+    from ggopt.core.environment.solar import solar_params, trim, worst_trim
 
     sc, ph, eqs = _typical_rod()
     p = solar_params(sc.defaults, ph, [6437.0, 35786.0], shadow=False)
@@ -274,8 +274,8 @@ def test_solar_rows_are_the_core_trim(out):
 
 
 def test_solar_library_values_match_core_trim():
-    """The data function itself (the library side of ggopt reproduce), to 1e-9 deg of core.solar.trim."""
-    from ggopt.core.solar import solar_params, trim
+    """The data function itself (the library side of ggopt reproduce), to 1e-9 deg of core.environment.solar.trim."""
+    from ggopt.core.environment.solar import solar_params, trim
     from ggopt.reproduce.solar import solar_trim_data
 
     d = solar_trim_data(quick=True)
@@ -284,7 +284,7 @@ def test_solar_library_values_match_core_trim():
     np.testing.assert_allclose([d.low_deg, d.geo_deg], ref, rtol=0, atol=1e-9)
     assert np.all(np.diff(d.across_deg) > 0)  # the trim grows with altitude (eps grows as r^3, Eq. (5.1))
     # The headroom on d / (mu L): the radiation strength times it (Eq. (5.1)) puts the trim at 6,437 km at 20 deg.
-    from ggopt.core.solar import EPS_KEY
+    from ggopt.core.environment.solar import EPS_KEY
     from ggopt.reproduce.solar import headroom
 
     f = headroom()
@@ -309,7 +309,7 @@ def test_solar_sensitivity_csv(out):
     assert np.all(val("wall (so mass per length) halved") > base) and np.all(val("wall (so mass per length) doubled") < base)
     # The closed form Eq. (4.4) scales tan(delta) by the d / (mu L) factor: exact for the shipped row.
     np.testing.assert_allclose(float(rows["as shipped"]["closed_form_6437_km_deg"]), base[1], rtol=1e-12)
-    from ggopt.core.solar import solar_params, trim
+    from ggopt.core.environment.solar import solar_params, trim
 
     sc, ph, eqs = _typical_rod()
     ref = np.degrees(trim(eqs, solar_params(sc.defaults, ph, [500.0, 6437.0, 35786.0], shadow=False)).angle)

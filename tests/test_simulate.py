@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ggopt.core import evaluate, systems, as_batch, validate
-from ggopt.core.simulate import (
+from ggopt.core.analysis.simulate import (
     LinearEquations, RigidBodyEquations, SimulationError, group_equations, linearize, measure_decay, mode_state,
     named_state,
     rigid_params, simulate, state_jacobian, steady_amplitude,

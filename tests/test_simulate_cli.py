@@ -99,7 +99,7 @@ def test_simulate_bad_input_exits_2_in_one_line(args, word):
 def linear_equations(monkeypatch):
     """The CLI's plumbing through the paper's linear equations (fast); the nonlinear equations are
     checked in tests/test_simulate.py and test_floquet.py."""
-    import ggopt.core.simulate as sim_mod
+    import ggopt.core.analysis.simulate as sim_mod
 
     real = sim_mod.group_equations
     monkeypatch.setattr(sim_mod, "group_equations", lambda g, p, model="nonlinear", **kw: real(g, p, "linear", damped=kw.get("damped", True)))

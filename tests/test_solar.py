@@ -12,9 +12,9 @@ from ggopt.cli.main import cli
 from ggopt.configs.solar import parse_physical
 from ggopt.configs.spacecraft import load_spacecraft, spacecraft_from_dict
 from ggopt.core.errors import ConfigError, GGoptError
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.radiation import SOLAR_PRESSURE, in_cylindrical_shadow, rod_trim, rod_trim_closed_form
-from ggopt.core.solar import (LAMBDA_KEY, R_EARTH, SolarEquations, SolarError, in_earth_shadow, orbit_rate,
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.radiation import SOLAR_PRESSURE, in_cylindrical_shadow, rod_trim, rod_trim_closed_form
+from ggopt.core.environment.solar import (LAMBDA_KEY, R_EARTH, SolarEquations, SolarError, in_earth_shadow, orbit_rate,
                               pointing_error, solar_params, sun_direction, trim)
 
 RNG = np.random.default_rng(13)
@@ -72,7 +72,7 @@ def test_orbit_rate_is_keplerian():
 @pytest.mark.parametrize("hinge", [0.0, 1.0])
 def test_trim_of_one_rod_matches_the_si_rod_formula(hinge):
     """Independent formulation and units: the multibody trim (nondimensional, docs/solar.md Eq. (5.1)) of a rod on a
-    massive body equals core.radiation.rod_trim (SI, Eqs. (4.1)-(4.3)); with the hinge at the mass centre, the closed
+    massive body equals core.environment.radiation.rod_trim (SI, Eqs. (4.1)-(4.3)); with the hinge at the mass centre, the closed
     form (4.4). The rod's mass fraction 6e-9 bounds the difference (the mass centre's motion)."""
     sc = one_rod(hinge=hinge, body_mass=0.0167 * 5.0 / 1e-9)  # mu = 0.0167 kg/m on a body of 8e7 kg
     ph = parse_physical(sc)
@@ -209,7 +209,7 @@ def test_typical_rod_reproduces_the_paper_statement():
 
 def test_worst_direction_blows_the_rods_over_at_high_altitude():
     """docs/solar.md section 4.1 on the whole spacecraft: some in-plane sun direction leaves no equilibrium at GEO."""
-    from ggopt.core.solar import worst_trim
+    from ggopt.core.environment.solar import worst_trim
 
     sc = load_spacecraft("typical-rod")
     _, worst = worst_trim(equations(sc), solar_params(sc.defaults, parse_physical(sc), [500.0, 35786.0]), 8)
@@ -285,8 +285,8 @@ def test_library_altitude_error_names_the_parameter():
 def test_ceiling_search_finds_the_crossing_of_a_known_error_law(monkeypatch):
     """docs/solar.md section 8's search on an error law with a closed-form crossing: error = c r^3 (the radiation to
     gravity-gradient ratio, eps ~ r^3) crosses the budget at r = (budget / c)^(1/3); found to 0.3% in altitude."""
-    import ggopt.core.solar as solar
-    from ggopt.core.solar import Pointing, ceiling
+    import ggopt.core.environment.solar as solar
+    from ggopt.core.environment.solar import Pointing, ceiling
 
     c = 1e-3 / (R_EARTH + 1e6) ** 3  # 1 mrad at 1000 km
 

@@ -10,8 +10,8 @@ import pytest
 from ggopt.configs import resolve_design
 from ggopt.configs.solar import parse_physical
 from ggopt.core.errors import GGoptError
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.solar import SolarEquations, SolarError, ceiling_search, pointing_error, solar_params
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.solar import SolarEquations, SolarError, ceiling_search, pointing_error, solar_params
 
 BUDGET = math.radians(5.0)
 LO, HI = 500.0, 40_000.0
@@ -126,7 +126,7 @@ def test_ceiling_km_is_the_ceiling_command(monkeypatch):
 
     from click.testing import CliRunner
 
-    import ggopt.core.solar as solar
+    import ggopt.core.environment.solar as solar
     from ggopt.cli.main import cli
     from ggopt.core import evaluate, get_objective
 
@@ -151,7 +151,7 @@ def test_ceiling_km_is_the_ceiling_command(monkeypatch):
 def test_ceiling_km_forms_clip_to_the_range(monkeypatch):
     """inf (never over budget) clips to the range's top and nan (always over) to its bottom, so that
     `ceiling_km@B>=V` is continuous and finite (docs/solar.md, "Objectives"); the value keeps inf and nan."""
-    import ggopt.core.solar as solar
+    import ggopt.core.environment.solar as solar
     from ggopt.core import evaluate, get_objective
 
     r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
@@ -253,7 +253,7 @@ def test_optimize_takes_a_ceiling_constraint(monkeypatch):
 
     from click.testing import CliRunner
 
-    import ggopt.core.solar as solar
+    import ggopt.core.environment.solar as solar
     from ggopt.cli.main import cli
 
     monkeypatch.setattr(solar, "ceiling_km",

@@ -16,8 +16,8 @@ from ggopt.configs import resolve_design
 from ggopt.configs.solar import parse_physical
 from ggopt.core import evaluate, get_objective, objectives_for
 from ggopt.core.errors import ObjectiveError
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.solar import BLOWN_OVER_DEG, SolarEquations, solar_params, trim
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.solar import BLOWN_OVER_DEG, SolarEquations, solar_params, trim
 
 
 @pytest.fixture(scope="module")

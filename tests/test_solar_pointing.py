@@ -1,16 +1,16 @@
-"""The pointing error under the turning sun (``core.solar.pointing_error``, the objective ``pointing_error@ALT``)
+"""The pointing error under the turning sun (``core.environment.solar.pointing_error``, the objective ``pointing_error@ALT``)
 against an independent formulation: the linear model driven by the radiation's generalized forces.
 
 docs/solar.md section 6 says what is first and what is second order in the radiation pressure P. On the
 undeflected spacecraft the light gives generalized forces Q1(gamma) proportional to P. With two equal rods up and
 down their moments about the mass centre cancel, so the hub's part of Q1 vanishes and the body's motion is second
 order (P^2). With unequal rods it does not vanish: the body's motion is first order, and the linear model
-(``core.linear.linearize``: M q'' + (D + G) q' + K q = Q1(gamma)) gives its steady periodic response by harmonic
+(``core.spacecraft.linear.linearize``: M q'' + (D + G) q' + K q = Q1(gamma)) gives its steady periodic response by harmonic
 balance, one complex solve per harmonic of the sun turning once per orbit (Eq. (5.2)). The nonlinear periodic
 motion (trim, simulation, shooting, peak over the orbit) must approach P times that response as P -> 0, with a
 relative difference of order P (the second-order effects).
 
-Here Q1 is built by hand from the rods' midpoints and the force law per unit length (``core.radiation``, Eq. (2.2),
+Here Q1 is built by hand from the rods' midpoints and the force law per unit length (``core.environment.radiation``, Eq. (2.2),
 itself tested against a facet mesh in tests/test_radiation.py), not by ``SolarEquations``: the generalized force of
 a point force F at p is F . (dp/dq - dc/dq) (Eq. (6.1)), with dp/dq = e x (p - pivot) for a rotation about e.
 """
@@ -24,10 +24,10 @@ import pytest
 
 from ggopt.configs.solar import parse_physical
 from ggopt.configs.spacecraft import spacecraft_from_dict
-from ggopt.core.linear import linearize
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.radiation import SOLAR_PRESSURE, cylinder_force_per_length
-from ggopt.core.solar import SolarEquations, orbit_rate, pointing_error, solar_params, sun_direction
+from ggopt.core.spacecraft.linear import linearize
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.radiation import SOLAR_PRESSURE, cylinder_force_per_length
+from ggopt.core.environment.solar import SolarEquations, orbit_rate, pointing_error, solar_params, sun_direction
 
 HALF = 6.0  # rod length, a (the rods run from the hinges at z = -1 and +1 out to z = -7 and +7)
 MU = 0.0025  # rod mass per length, m_b / a

@@ -11,8 +11,8 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.configs.solar import parse_physical
 from ggopt.configs.spacecraft import spacecraft_from_dict
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.solar import SolarEquations, body_shadow_interval, solar_params, trim
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.solar import SolarEquations, body_shadow_interval, solar_params, trim
 
 LENGTH, HUB = 5.0, 2.0  # a = 5 m and a hub sphere of 2 m: R = 0.4 a
 R = HUB / LENGTH

@@ -142,8 +142,8 @@ def test_sweep_of_a_description_uses_its_keys(tmp_path):
 
     import numpy as np
 
-    from ggopt.core import model
-    from ggopt.core.modal import solve_modes, t_half_orbits
+    from ggopt.core.spacecraft import model
+    from ggopt.core.analysis.modal import solve_modes, t_half_orbits
 
     out = tmp_path / "s.csv"
     r = CliRunner().invoke(cli, ["sweep", "lateral", "--preset", "etkin-tip-masses", "--set", "m_tip=0",

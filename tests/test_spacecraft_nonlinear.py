@@ -1,4 +1,4 @@
-"""The nonlinear equations of core/multibody.py (docs/spacecraft.md, docs/model.md section 8).
+"""The nonlinear equations of core/spacecraft/multibody.py (docs/spacecraft.md, docs/model.md section 8).
 
 Independent checks: the Jacobi integral is conserved along an undamped
 trajectory integrated by scipy (an invariant of the exact equations); the
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ggopt.core import model
-from ggopt.core.multibody import linearize, nonlinear_equations
-from ggopt.core.etkin import etkin_spacecraft
-from ggopt.core.spacecraft import Spacecraft
+from ggopt.core.spacecraft import model
+from ggopt.core.spacecraft.multibody import linearize, nonlinear_equations
+from ggopt.core.spacecraft.etkin import etkin_spacecraft
+from ggopt.core.spacecraft.description import Spacecraft
 
 
 def paper_spacecraft() -> Spacecraft:

@@ -1,4 +1,4 @@
-"""Batched modal analysis of a :class:`~ggopt.core.system.SecondOrderSystem`.
+"""Batched modal analysis of a :class:`~ggopt.core.spacecraft.system.SecondOrderSystem`.
 
 For each block of the symmetry split (or the whole system when split=False)
 the eigenvalues s of ``(M s^2 + D s + K) q = 0`` are found at once for all N
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .system import SecondOrderSystem
+from ..spacecraft.system import SecondOrderSystem
 
 __all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2"]
 

@@ -16,12 +16,12 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import DesignError
+from ..errors import DesignError
 from .forced import ForcedResponse, forced_response
 from .modal import GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
-from .model import systems
-from .params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
-from .system import SecondOrderSystem
+from ..spacecraft.model import systems
+from ..spacecraft.params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
+from ..spacecraft.system import SecondOrderSystem
 
 __all__ = ["Mode", "Evaluation", "evaluate"]
 
@@ -265,7 +265,7 @@ def evaluate(
     group : {"longitudinal", "lateral", "three-axis"}
         Which equations; three-axis evaluates both groups of one spacecraft.
     design : mapping of str to float or (N,) array
-        Every key of :data:`ggopt.core.params.KEYS`.
+        Every key of :data:`ggopt.core.spacecraft.params.KEYS`.
     vectors : bool
         Also compute mode shapes (for :meth:`Evaluation.modes`).
     split : bool
@@ -278,7 +278,7 @@ def evaluate(
         sweep chunk's first row.
     scalar : bool
         One design (N = 1) whose (N,) results come back as Python scalars.
-    spacecraft : ggopt.core.spacecraft.Spacecraft, optional
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft, optional
         A spacecraft description (docs/spacecraft.md); ``design`` then holds
         its own design keys. Default: the paper's spacecraft, with the keys of
         docs/model.md section 4.
@@ -300,14 +300,14 @@ def evaluate(
         params, n = as_batch(design)
         validate(params)
     else:
-        from .linear import design_batch
+        from ..spacecraft.linear import design_batch
 
         params, n = design_batch(spacecraft, design)
     with np.errstate(all="ignore"):
         if spacecraft is None:
             syss = systems(group, params)
         else:
-            from .linear import systems as general_systems
+            from ..spacecraft.linear import systems as general_systems
 
             syss = general_systems(spacecraft, group, params)
         bad = np.zeros(n, dtype=bool)

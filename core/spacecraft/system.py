@@ -5,8 +5,8 @@ A model turns N designs into a batched linear second-order system
     M q'' + D q' + K q = e * Im(F exp(i gamma)),                 (docs/model.md eq. 26, 27)
 
 with primes d/d(gamma), the orbit angle. Anything that produces such a system
-(the Etkin model of :mod:`ggopt.core.model`, or a general multibody
-linearizer later) is evaluated by :func:`ggopt.core.modal.solve_modes`.
+(the Etkin model of :mod:`ggopt.core.spacecraft.model`, or a general multibody
+linearizer later) is evaluated by :func:`ggopt.core.analysis.modal.solve_modes`.
 
 An optional exact symmetry split names the invariant subspaces: for each
 block a constant matrix T (n, n_block) whose columns span a subspace that

@@ -4,15 +4,15 @@ The production path of evaluate/sweep/optimize (docs/spacecraft.md):
 
 1. :class:`LinearModel` generates, once per description, the exact linear
    equations about q = 0 in a circular orbit by running closed-form
-   mass-moment formulas on a :class:`~ggopt.core.tape.Tape` (a traced,
+   mass-moment formulas on a :class:`~ggopt.core.spacecraft.tape.Tape` (a traced,
    constant-folded, common-subexpression-shared program), then replays it for
    N designs at once. Every entry is an integral of the mass distribution,
    ``int (r - a)^T A (r - b) dm = tr(A S) - a^T A F - F^T A b + m a^T A b``
    with the body's mass m, first moment F and second moment S about the
    frame's origin, with the constant matrices A of the kinematics of
-   :mod:`ggopt.core.multibody` (dr/dq_i = u_i x (r - o_i), d2r/dq_i dq_j =
+   :mod:`ggopt.core.spacecraft.multibody` (dr/dq_i = u_i x (r - o_i), d2r/dq_i dq_j =
    u_i x (u_j x (r - o_j))), minus the motion of the whole mass centre.
-2. Where q = 0 is not an equilibrium, :func:`ggopt.core.multibody.linearize`
+2. Where q = 0 is not an equilibrium, :func:`ggopt.core.spacecraft.multibody.linearize`
    finds the trim and linearizes there (numeric kinematics, the same formulas).
 3. :func:`groups` splits the pitch-plane coordinates from the others where they
    decouple, and :func:`symmetry_map` finds the mirror symmetry (a half turn
@@ -27,9 +27,9 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import GroupError
+from ..errors import GroupError
 from .multibody import Linearization, _Compiled, linearize as _linearize_numeric
-from .spacecraft import Spacecraft, evaluate_expr
+from .description import Spacecraft, evaluate_expr
 from .system import Block, SecondOrderSystem
 from .tape import Tape
 
@@ -416,7 +416,7 @@ class LinearModel:
 
 def linear_model(spacecraft: Spacecraft) -> LinearModel:
     """The :class:`LinearModel` of a description, generated once and cached in memory."""
-    from .spacecraft import derived
+    from .description import derived
 
     return derived(spacecraft, "linear", LinearModel)
 
@@ -426,8 +426,8 @@ def linearize(spacecraft: Spacecraft, params: Mapping[str, object], *, trim_tol:
     """Exact linear equations about the equilibrium (docs/model.md section 8), N designs.
 
     q = 0 through the generated code where it is an equilibrium; otherwise the
-    trim of :func:`ggopt.core.multibody.linearize` (Newton on the generalized
-    forces), which raises :class:`~ggopt.core.multibody.TrimError` when there
+    trim of :func:`ggopt.core.spacecraft.multibody.linearize` (Newton on the generalized
+    forces), which raises :class:`~ggopt.core.spacecraft.multibody.TrimError` when there
     is none nearby.
 
     Parameters
@@ -805,7 +805,7 @@ def design_batch(spacecraft: Spacecraft, design: Mapping[str, object]) -> tuple[
         For an unknown or missing key, a non-number, or a value outside the
         key's bounds (named, with the valid range).
     """
-    from .errors import DesignError
+    from ..errors import DesignError
     from .params import suggest
 
     keys = spacecraft.keys

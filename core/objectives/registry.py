@@ -2,7 +2,7 @@
 groups, definition and continuous forms live. Sweeps, optimizers, batch and
 the CLI all read it.
 
-Each objective maps an :class:`~ggopt.core.evaluate.Evaluation` of N designs
+Each objective maps an :class:`~ggopt.core.analysis.evaluate.Evaluation` of N designs
 to an (N,) float array. Lookup is case-insensitive.
 
 Optimizers never see t_half itself: it is infinite past the stability
@@ -43,10 +43,10 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .errors import ObjectiveError
-from .evaluate import Evaluation
-from .modal import LN2
-from .params import check_group, suggest
+from ..errors import ObjectiveError
+from ..analysis.evaluate import Evaluation
+from ..analysis.modal import LN2
+from ..spacecraft.params import check_group, suggest
 
 __all__ = ["Objective", "Parameter", "OBJECTIVES", "STABILITY_MARGIN", "get_objective", "objectives_for",
            "default_objectives", "compute", "ECCENTRICITY", "ALTITUDE", "BUDGET", "format_value"]
@@ -328,10 +328,10 @@ OBJECTIVES: dict[str, Objective] = {
     )
 }
 
-# The exact-orbit objectives (docs/simulate.md), at the paper's e = 0.012: see ggopt.core.floquet.
-from .floquet import elliptic_objectives as _elliptic_objectives  # noqa: E402
+# The exact-orbit objectives (docs/simulate.md), at the paper's e = 0.012: see ggopt.core.analysis.floquet.
+from ..analysis.floquet import elliptic_objectives as _elliptic_objectives  # noqa: E402
 
-from .floquet import ELLIPTIC_E as _ELLIPTIC_E  # noqa: E402
+from ..analysis.floquet import ELLIPTIC_E as _ELLIPTIC_E  # noqa: E402
 
 #: The eccentricity parameter of the exact-orbit objectives (docs/simulate.md, "Objectives").
 ECCENTRICITY = Parameter("e", "-", 0.0, 1.0, _ELLIPTIC_E, "orbit eccentricity")
@@ -346,8 +346,8 @@ OBJECTIVES.update({o.name: replace(o, parameter=ECCENTRICITY, factory=_elliptic_
 
 
 # The solar radiation objectives (docs/solar.md, "Objectives"), at a circular altitude in km.
-from .solar import MIN_ALTITUDE_KM as _MIN_ALT, OBJECTIVE_ALTITUDE_KM as _SOLAR_ALT  # noqa: E402
-from .solar import OBJECTIVE_MAX_ALTITUDE_KM as _MAX_ALT, solar_objectives as _solar_objectives  # noqa: E402
+from ..environment.solar import MIN_ALTITUDE_KM as _MIN_ALT, OBJECTIVE_ALTITUDE_KM as _SOLAR_ALT  # noqa: E402
+from ..environment.solar import OBJECTIVE_MAX_ALTITUDE_KM as _MAX_ALT, solar_objectives as _solar_objectives  # noqa: E402
 
 #: The altitude parameter of trim_angle and pointing_error (docs/solar.md, "Objectives").
 ALTITUDE = Parameter("ALT", "km", _MIN_ALT, _MAX_ALT, _SOLAR_ALT, "circular orbit altitude")
@@ -360,8 +360,8 @@ def _solar_factory(index: int) -> Callable[[float], Objective]:
 OBJECTIVES.update({o.name: replace(o, parameter=ALTITUDE, factory=_solar_factory(i))
                    for i, o in enumerate(_solar_objectives())})
 
-from .solar import CEILING_BUDGET_DEG as _BUDGET, CEILING_MAX_BUDGET_DEG as _MAX_BUDGET  # noqa: E402
-from .solar import CEILING_MIN_BUDGET_DEG as _MIN_BUDGET, ceiling_objectives as _ceiling_objectives  # noqa: E402
+from ..environment.solar import CEILING_BUDGET_DEG as _BUDGET, CEILING_MAX_BUDGET_DEG as _MAX_BUDGET  # noqa: E402
+from ..environment.solar import CEILING_MIN_BUDGET_DEG as _MIN_BUDGET, ceiling_objectives as _ceiling_objectives  # noqa: E402
 
 #: The budget parameter of ceiling_km (docs/solar.md, "Objectives").
 BUDGET = Parameter("BUDGET", "deg", _MIN_BUDGET, _MAX_BUDGET, _BUDGET, "peak pointing error budget")
@@ -467,7 +467,7 @@ def default_objectives(group: str) -> list[str]:
     Parameters
     ----------
     group : str
-        One of :data:`ggopt.core.params.GROUPS`.
+        One of :data:`ggopt.core.spacecraft.params.GROUPS`.
     """
     names = ["t_half", "period", "stable", "decay_rate"]  # decay_rate: finite where t_half is inf
     if "forced_pitch" in [o.name for o in objectives_for(group)]:

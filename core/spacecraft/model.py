@@ -1,8 +1,8 @@
 """The Etkin two-rod gravity-gradient satellite (docs/model.md sections 2-3, 6).
 
 Production goes through one path: :func:`systems` linearizes the paper's
-spacecraft description (:data:`ggopt.core.etkin.ETKIN`) with the general
-linearizer of :mod:`ggopt.core.linear`. The paper's Eqs. (26)-(27), typed in
+spacecraft description (:data:`ggopt.core.spacecraft.etkin.ETKIN`) with the general
+linearizer of :mod:`ggopt.core.spacecraft.linear`. The paper's Eqs. (26)-(27), typed in
 below (:func:`longitudinal_system`, :func:`lateral_system`, :func:`inertias`),
 are kept as the test oracle the general path is checked against (to 1e-12,
 tests/test_linearize.py), and for the figures' derived constants (sigma_p).
@@ -10,7 +10,7 @@ tests/test_linearize.py), and for the figures' derived constants (sigma_p).
 Nondimensional units: masses in m_b, lengths in a, inertias in m_b a^2, the
 orbit angle gamma as the independent variable (omega_0 = 1). Every function
 is batch-first: it takes a dict of (N,) arrays (see
-:func:`ggopt.core.params.as_batch`) and returns (N, ...) arrays.
+:func:`ggopt.core.spacecraft.params.as_batch`) and returns (N, ...) arrays.
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def inertias(p: dict[str, np.ndarray]) -> Inertias:
     Parameters
     ----------
     p : dict of str to ndarray, shape (N,)
-        Every design key (:data:`ggopt.core.params.KEYS`), already validated.
+        Every design key (:data:`ggopt.core.spacecraft.params.KEYS`), already validated.
 
     Returns
     -------

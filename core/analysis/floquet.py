@@ -1,7 +1,7 @@
 """Floquet stability of the forced periodic motion in an elliptic orbit (docs/simulate.md).
 
 For e > 0 the equilibrium of the nonlinear equations (the contract of
-:mod:`ggopt.core.simulate`) becomes a 2 pi-periodic motion in true anomaly,
+:mod:`ggopt.core.analysis.simulate`) becomes a 2 pi-periodic motion in true anomaly,
 the forced pitching. This module finds it by shooting with Newton's method
 (the Jacobian of the shot from the variational equations, continued in e
 from the circular orbit), and from the monodromy matrix Phi(2 pi) gives the
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import GGoptError
+from ..errors import GGoptError
 from .simulate import (METHODS, TWO_PI, RigidBodyEquations, _e_batch, _n_of, rhs_and_jacobian, rigid_params,
                        state_rhs)
 
@@ -91,9 +91,9 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     e : float or ndarray (N,)
     rtol : float
         Relative tolerance of solve_ivp (atol = rtol * 1e-3); divided by
-        sqrt(N) for the stacked batch, as in :func:`ggopt.core.simulate.simulate`.
+        sqrt(N) for the stacked batch, as in :func:`ggopt.core.analysis.simulate.simulate`.
     jacobian : {"auto", "complex", "central"}
-        See :func:`ggopt.core.simulate.state_jacobian`.
+        See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     samples : int
         Also return the state at this many anomalies over the orbit.
     """
@@ -467,7 +467,7 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     method : {"DOP853", "Radau"}
         solve_ivp's integrator.
     jacobian : {"auto", "complex", "central"}
-        See :func:`ggopt.core.simulate.state_jacobian`.
+        See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     tol : float
         Newton converges when max |x(2 pi) - x(0)| <= tol (1 + max |x|) (rad).
     max_iter : int
@@ -748,7 +748,7 @@ def elliptic_objectives(e: float = ELLIPTIC_E) -> list:
         (:func:`ggopt.core.objectives.get_objective`).
     """
     from .modal import LN2
-    from .objectives import Objective, _positive, _sign
+    from ..objectives.registry import Objective, _positive, _sign
 
     def t_half_g(ev, op, limit):
         return _sign(op) * (floquet_rate(ev, e) + LN2 / (2.0 * np.pi * limit))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DesignError
+from ..errors import DesignError
 
 __all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "Orbit", "orbit_from_altitude", "orbit_from_period",
            "damping_ratio", "natural_frequency", "time_to_double", "si_to_design", "SI_KEYS"]

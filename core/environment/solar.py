@@ -1,9 +1,9 @@
 """Solar radiation pressure on a whole spacecraft description: trim, pointing error, ceiling.
 
-docs/solar.md sections 5-8. The force laws are those of :mod:`ggopt.core.radiation`
+docs/solar.md sections 5-8. The force laws are those of :mod:`ggopt.core.environment.radiation`
 (docs/solar.md section 2); this module puts them on every rod part of a
-:class:`~ggopt.core.spacecraft.Spacecraft` and into its nonlinear equations
-(:mod:`ggopt.core.multibody`), in the model's units (docs/model.md section 1:
+:class:`~ggopt.core.spacecraft.description.Spacecraft` and into its nonlinear equations
+(:mod:`ggopt.core.spacecraft.multibody`), in the model's units (docs/model.md section 1:
 masses in m_b, lengths in a, omega_0 = 1, forces in m_b a omega_0^2).
 
 Nondimensional radiation strength. A rod of diameter d (m) and nondimensional
@@ -34,9 +34,9 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import GGoptError
+from ..errors import GGoptError
 from .radiation import ABSORBING, SOLAR_PRESSURE, Optics
-from .spacecraft import evaluate_expr
+from ..spacecraft.description import evaluate_expr
 
 __all__ = [
     "MU_EARTH",
@@ -302,13 +302,13 @@ def _cyl_shape(u, t, optics: Optics):
 class SolarEquations:
     """A description's nonlinear equations with solar radiation forces added (docs/solar.md section 6).
 
-    Implements the simulator's contract (:mod:`ggopt.core.simulate`): ``coordinates``,
+    Implements the simulator's contract (:mod:`ggopt.core.analysis.simulate`): ``coordinates``,
     ``n``, ``mass_matrix``, ``forces``, ``jacobi``. The design parameters carry, per
     design, the keys of :data:`SOLAR_KEYS` (see :func:`solar_params`).
 
     Parameters
     ----------
-    base : ggopt.core.multibody.NonlinearEquations
+    base : ggopt.core.spacecraft.multibody.NonlinearEquations
     physical : Physical
     """
 
@@ -365,7 +365,7 @@ class SolarEquations:
         return np.stack([np.broadcast_to(evaluate_expr(e, p), (N,)).astype(float) for e in v], -1)
 
     def mass_matrix(self, q, params):
-        """M(q), as :meth:`ggopt.core.multibody.NonlinearEquations.mass_matrix`."""
+        """M(q), as :meth:`ggopt.core.spacecraft.multibody.NonlinearEquations.mass_matrix`."""
         return self._state(q, params)[-1]
 
     def jacobi(self, q, qd, params):
@@ -425,7 +425,7 @@ class SolarEquations:
 
     def forces(self, gamma, q, qd, params, e=0.0):
         """Everything but M q'': NonlinearEquations.forces (the same terms, one kinematics) plus Q / nu^2."""
-        from .multibody import _Y
+        from ..spacecraft.multibody import _Y
 
         p, N, dtype, q, props, kin, M = self._state(q, params)
         cc = self.base._c
@@ -741,7 +741,7 @@ def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.nd
     """|theta0|/e of each case's design, rad per unit eccentricity (docs/model.md sections 3.2 and 8.2).
 
     The linearized spacecraft's steady pitch under the first-order eccentricity forcing
-    (:meth:`ggopt.core.evaluate.Evaluation.forced_pitch`), with the case's own design
+    (:meth:`ggopt.core.analysis.evaluate.Evaluation.forced_pitch`), with the case's own design
     keys (a spring given in N m/rad is the model's k at that altitude, Eq. (5.3)).
 
     Parameters
@@ -750,7 +750,7 @@ def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.nd
     params : mapping of str to ndarray (N,)
         From :func:`solar_params`.
     """
-    from .evaluate import evaluate
+    from ..analysis.evaluate import evaluate
 
     design = {k: np.atleast_1d(np.asarray(v, float)) for k, v in eqs._split(params).items()}
     return np.asarray(evaluate("three-axis", design, spacecraft=eqs.spacecraft).forced_pitch(), float)
@@ -758,7 +758,7 @@ def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.nd
 
 def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
     """Newton on x(2 pi; x) = x from the simulation's end state (docs/solar.md section 8), where it helps."""
-    from .floquet import FloquetError, shoot
+    from ..analysis.floquet import FloquetError, shoot
 
     idx = np.flatnonzero(ok)
     sub = {k: v[idx] for k, v in p.items()}
@@ -791,7 +791,7 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
 
     Starts from the joints' trim with the sun where it is at gamma = 0 and the hub at rest,
     integrates ``orbits`` orbits of the nonlinear equations with radiation (and the shadow
-    if on) by :func:`ggopt.core.simulate.simulate`, and measures the last orbit. The
+    if on) by :func:`ggopt.core.analysis.simulate.simulate`, and measures the last orbit. The
     damping removes the start's transient; ``periodicity`` says how well.
 
     Parameters
@@ -808,7 +808,7 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
         inf): a result, and what keeps a ceiling search cheap. The joints' limit is 90 deg
         (a rod blown over), whatever this is: a rod's trim is not a pointing error.
     shoot : int
-        Newton iterations of shooting for the periodic motion (:func:`ggopt.core.floquet.shoot`)
+        Newton iterations of shooting for the periodic motion (:func:`ggopt.core.analysis.floquet.shoot`)
         from the simulation's end; kept where they make the last orbit more periodic.
     eccentricity : float
         0 <= E < 1: the orbit's forced pitch E |theta0|/e (:func:`forced_pitch`) is added to
@@ -819,7 +819,7 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
     -------
     Pointing
     """
-    from .simulate import simulate
+    from ..analysis.simulate import simulate
 
     ecc = check_eccentricity(eccentricity)
 
@@ -1052,8 +1052,8 @@ def _objective_setup(ev, name: str, altitude_km: float):
 
 def _objective_scale(ev, name: str):
     """(description, Physical, SolarEquations) of an Evaluation (ObjectiveError without a [physical] table)."""
-    from .errors import ObjectiveError
-    from .multibody import nonlinear_equations
+    from ..errors import ObjectiveError
+    from ..spacecraft.multibody import nonlinear_equations
 
     sc = getattr(ev, "spacecraft", None)
     if sc is None:
@@ -1093,7 +1093,7 @@ def ceiling_km(ev, budget_deg: float = CEILING_BUDGET_DEG, name: str = "ceiling_
         km; inf where the error stays within the budget up to the range's top, NaN where it
         exceeds it over the whole range (docs/solar.md section 8).
     """
-    from .spacecraft import derived
+    from ..spacecraft.description import derived
 
     sc, ph, eqs = _objective_scale(ev, name)
     cache = derived(sc, "ceiling_km", lambda _: {})
@@ -1123,7 +1123,7 @@ def ceiling_objectives(budget_deg: float = CEILING_BUDGET_DEG) -> list:
     budget_deg : float
         deg (CEILING_MIN_BUDGET_DEG <= budget < CEILING_MAX_BUDGET_DEG).
     """
-    from .objectives import Objective, _positive, _sign
+    from ..objectives.registry import Objective, _positive, _sign
 
     lo, hi = CEILING_OBJECTIVE["lo_km"], CEILING_OBJECTIVE["hi_km"]
 
@@ -1189,7 +1189,7 @@ def solar_objectives(altitude_km: float = OBJECTIVE_ALTITUDE_KM) -> list:
     altitude_km : float
         Circular orbit altitude, km (MIN_ALTITUDE_KM <= altitude < OBJECTIVE_MAX_ALTITUDE_KM).
     """
-    from .objectives import Objective, _positive, _sign
+    from ..objectives.registry import Objective, _positive, _sign
 
     groups = ("longitudinal", "lateral", "three-axis")
 

@@ -15,10 +15,10 @@ from typing import Iterable
 
 import numpy as np
 
-from .evaluate import Evaluation, Mode
-from .objectives import OBJECTIVES, get_objective
-from .params import KEYS, PARAMS
-from .units import Orbit, mode_figures, orbit_document
+from ggopt.core.analysis.evaluate import Evaluation, Mode
+from ggopt.core.objectives.registry import OBJECTIVES, get_objective
+from ggopt.core.spacecraft.params import KEYS, PARAMS
+from ggopt.core.environment.units import Orbit, mode_figures, orbit_document
 
 __all__ = ["modes_document", "mode_document", "forced_document", "objectives_document", "sweep_row_schema"]
 
@@ -83,7 +83,7 @@ def modes_document(ev: Evaluation, preset: str | None = None, start: str | None 
         The start point's label (e.g. ``A (reconstructed)``), reported as given.
     i : int
         Which design of the batch.
-    orbit : ggopt.core.units.Orbit, optional
+    orbit : ggopt.core.environment.units.Orbit, optional
         Also give each mode's times and rates in SI (``si``) and the orbit (``orbit``).
 
     Returns

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DesignError
+from ..errors import DesignError
 
 __all__ = [
     "SOLAR_FLUX_1AU",

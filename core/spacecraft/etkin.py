@@ -3,7 +3,7 @@
 The same tree as the shipped preset files (configs/presets/*.toml; a test
 checks they agree): a body with the roll-yaw coupler and two yaw stabilizers,
 and two universally hinged, damped pitch-roll rods. Its parameters are the
-design keys of docs/model.md section 4 (:data:`ggopt.core.params.PARAMS`).
+design keys of docs/model.md section 4 (:data:`ggopt.core.spacecraft.params.PARAMS`).
 core cannot read files, so the production path for the presets uses this.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from .params import PARAMS
-from .spacecraft import Body, Parameter, Part, Spacecraft
+from .description import Body, Parameter, Part, Spacecraft
 
 __all__ = ["etkin_spacecraft", "ETKIN"]
 

@@ -1,6 +1,6 @@
 """The ``[physical]`` table of a spacecraft description (docs/solar.md section 5).
 
-A pure mapping -> :class:`~ggopt.core.solar.Physical` parser (no file I/O), in core so that the
+A pure mapping -> :class:`~ggopt.core.environment.solar.Physical` parser (no file I/O), in core so that the
 registry objectives ``trim_angle`` and ``pointing_error`` can read an Evaluation's spacecraft;
 ``ggopt.configs.solar`` re-exports it.
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import ConfigError, DesignError
+from ..errors import ConfigError, DesignError
 from .radiation import ABSORBING, Optics
 from .solar import Physical, RodSurface, SolarError
 
@@ -68,11 +68,11 @@ def _rod_table(t, where):
 
 
 def parse_physical(sc) -> Physical:
-    """The :class:`~ggopt.core.solar.Physical` scale of a description from its raw ``[physical]`` table.
+    """The :class:`~ggopt.core.environment.solar.Physical` scale of a description from its raw ``[physical]`` table.
 
     Parameters
     ----------
-    sc : ggopt.core.spacecraft.Spacecraft
+    sc : ggopt.core.spacecraft.description.Spacecraft
 
     Raises
     ------

@@ -128,7 +128,7 @@ class Parameter:
 
     @property
     def range_text(self) -> str:
-        """The valid range in words, e.g. ``"> 0 and finite"`` (as :class:`ggopt.core.params.Param`)."""
+        """The valid range in words, e.g. ``"> 0 and finite"`` (as :class:`ggopt.core.spacecraft.params.Param`)."""
         lo = "" if not np.isfinite(self.lo) else f"{'>' if self.lo_open else '>='} {self.lo:g}"
         hi = "" if not np.isfinite(self.hi) else f"<= {self.hi:g}"
         return " and ".join(x for x in (lo, hi, "finite") if x)

@@ -14,7 +14,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import DesignError, GroupError
+from ..errors import DesignError, GroupError
 
 __all__ = [
     "Param",

@@ -1,6 +1,6 @@
 """Equations of motion of any tree of rigid bodies in orbit (docs/model.md section 8).
 
-One derivation, two products, from a :class:`~ggopt.core.spacecraft.Spacecraft`:
+One derivation, two products, from a :class:`~ggopt.core.spacecraft.description.Spacecraft`:
 
 - :class:`NonlinearEquations`: ``M(q) q'' = forces(gamma, q, q', e)`` for any
   0 <= e < 1, the true anomaly gamma as the independent variable (primes are
@@ -34,8 +34,8 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import GGoptError
-from .spacecraft import Spacecraft, evaluate_expr
+from ..errors import GGoptError
+from .description import Spacecraft, evaluate_expr
 
 __all__ = [
     "NonlinearEquations",
@@ -450,7 +450,7 @@ class NonlinearEquations:
 
 def nonlinear_equations(spacecraft: Spacecraft) -> NonlinearEquations:
     """The :class:`NonlinearEquations` of a description, cached per description."""
-    from .spacecraft import derived
+    from .description import derived
 
     return derived(spacecraft, "nonlinear", NonlinearEquations)
 

@@ -16,7 +16,7 @@ variation omega^2/omega_0^2 = (1 + e cos gamma)^4, (g_0/R)/omega_0^2 =
 This module gives two implementations of that contract that need no
 multibody derivation: :class:`RigidBodyEquations` (a single rigid body, in
 pitch or in three axes, hand-derived) and :class:`LinearEquations` (any
-linear :class:`~ggopt.core.system.SecondOrderSystem` with its first-order
+linear :class:`~ggopt.core.spacecraft.system.SecondOrderSystem` with its first-order
 eccentricity forcing, docs/model.md section 3), and the simulation itself:
 :func:`simulate` (a batch of designs or initial states integrated at once by
 :func:`scipy.integrate.solve_ivp`), initial states, tumbling detection, the
@@ -34,7 +34,7 @@ from typing import Mapping, Protocol, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import GGoptError
+from ..errors import GGoptError
 
 __all__ = [
     "NonlinearEquations",
@@ -686,7 +686,7 @@ def named_state(coordinates: Sequence[str], values: Mapping[str, float], n_desig
             if name.endswith(suf):
                 base, rate = name[: -len(suf)], True
         if base not in coordinates:
-            from .params import suggest
+            from ..spacecraft.params import suggest
 
             raise SimulationError(f"initial coordinate '{name}'{suggest(base, coordinates)} is not known; "
                                   f"valid: {', '.join(coordinates)} (a rate with a trailing ')")
@@ -1157,7 +1157,7 @@ def undamped(spacecraft):
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     """
     from dataclasses import replace
 
@@ -1175,12 +1175,12 @@ def design_params(design: Mapping[str, object], spacecraft=None) -> dict[str, np
         A description (docs/spacecraft.md); default the paper's spacecraft.
     """
     if spacecraft is None:
-        from .params import as_batch, validate
+        from ..spacecraft.params import as_batch, validate
 
         params, _ = as_batch(design)
         validate(params)
         return params
-    from .linear import design_batch
+    from ..spacecraft.linear import design_batch
 
     return design_batch(spacecraft, design)[0]
 
@@ -1196,7 +1196,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
         Validated design keys (:func:`design_params`).
     model : {"nonlinear", "rigid", "linear"}
         ``"nonlinear"``: the multibody equations of the whole spacecraft
-        (:func:`ggopt.core.multibody.nonlinear_equations`), restricted to the
+        (:func:`ggopt.core.spacecraft.multibody.nonlinear_equations`), restricted to the
         group's coordinates (:class:`RestrictedEquations`); ``"rigid"``: the
         paper's spacecraft with its hinges locked, one rigid body with the
         total inertias A, B, C (docs/model.md section 3's rigid limit; pitch
@@ -1204,7 +1204,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
         equations (:class:`LinearEquations`).
     spacecraft : Spacecraft, optional
         A description (docs/spacecraft.md); default the paper's
-        (:data:`ggopt.core.etkin.ETKIN`). Descriptions: nonlinear only.
+        (:data:`ggopt.core.spacecraft.etkin.ETKIN`). Descriptions: nonlinear only.
     damped : bool
         False removes every damper (the self-check).
 
@@ -1213,7 +1213,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
     eqs : NonlinearEquations
     eq_params : dict of str to ndarray (N,)
     """
-    from .model import inertias, systems
+    from ..spacecraft.model import inertias, systems
 
     if model not in MODELS:
         raise SimulationError(f"model = {model!r} is not known; valid: {', '.join(MODELS)}")
@@ -1230,14 +1230,14 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
         if group == "lateral":
             eqs = RestrictedEquations(eqs, ("phi", "psi"))
         return eqs, rigid_params(c.A, c.B, c.C)
-    from .multibody import nonlinear_equations
+    from ..spacecraft.multibody import nonlinear_equations
 
     if spacecraft is None:
-        from .etkin import ETKIN
+        from ..spacecraft.etkin import ETKIN
 
         sc, coords = ETKIN, GROUP_COORDINATES[group]
     else:
-        from .linear import systems as general_systems
+        from ..spacecraft.linear import systems as general_systems
 
         sc = spacecraft
         coords = tuple(c for s_ in general_systems(sc, group, params) for c in s_.coords)
@@ -1319,7 +1319,7 @@ def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e:
     ----------
     group : str
     params : mapping of str to ndarray (1,)
-        One validated design (:func:`ggopt.core.params.as_batch`).
+        One validated design (:func:`ggopt.core.spacecraft.params.as_batch`).
     orbits : float
     e : float
         0 <= e < 1.
@@ -1332,7 +1332,7 @@ def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e:
     initial : mapping, optional
         Named angles and rates (rad, rad/rad), see :func:`named_state`.
     steady : bool
-        Start on the periodic solution (:func:`ggopt.core.floquet.periodic_solution`).
+        Start on the periodic solution (:func:`ggopt.core.analysis.floquet.periodic_solution`).
     method, rtol, samples_per_orbit
         As :func:`simulate`.
     spacecraft : Spacecraft, optional

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .system import SecondOrderSystem
+from ..spacecraft.system import SecondOrderSystem
 
 __all__ = ["ForcedResponse", "forced_response"]
 
