@@ -16,7 +16,8 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 from ggopt.configs.spacecraft import description_names, load_spacecraft, spacecraft_from_dict
-from ggopt.core import evaluate, model
+from ggopt.core import evaluate
+from ggopt.core.spacecraft import model
 from ggopt.core.errors import GGoptError, GroupError
 from ggopt.core.spacecraft.etkin import ETKIN
 from ggopt.core.analysis.forced import forced_response
