@@ -38,6 +38,7 @@ COMMANDS = (
     ("ggopt.cli.pareto", "pareto", "The Pareto front of two objectives (t_half against forced_pitch)."),
     ("ggopt.cli.yield_", "yield", "The fraction of built spacecraft that meet a requirement."),
     ("ggopt.cli.solar", "solar", "Solar radiation pressure: rod trim and the altitude ceiling."),
+    ("ggopt.cli.report", "report", "One design's report: HTML (self-contained) and Markdown, figures and commands."),
 )
 
 
@@ -248,7 +249,7 @@ def _report_unexpected(exc: Exception) -> int:
 
 
 #: OSError numbers that mean "a path the user gave cannot be used" (exit 2); any other (a full disk
-#: ENOSPC, EIO, EDQUOT) is the environment failing (exit 70). docs/interface.md, "Exit codes".
+#: ENOSPC, EIO, EDQUOT) is the environment failing (exit 70). docs/conventions.md, "Exit codes".
 _USAGE_ERRNOS = {errno.EACCES, errno.EPERM, errno.ENOENT, errno.EISDIR, errno.ENOTDIR, errno.EEXIST,
                  errno.ENAMETOOLONG, errno.EROFS}
 
@@ -278,9 +279,14 @@ def cli():
     Exit codes: 0 success; 1 a check failed (a batch expectation); 2 a usage
     error (one line on stderr); 70 an internal or I/O error (a full disk);
     130 interrupted (Ctrl-C); 143 terminated (SIGTERM); 141 stdout closed
-    early (| head). Conventions: docs/interface.md. Shell completion:
+    early (| head). Conventions: docs/conventions.md. Shell completion:
     eval "$(_GGOPT_COMPLETE=bash_source ggopt)" (zsh_source, fish_source).
     """
+    import importlib.util
+
+    if importlib.util.find_spec("numba") is None:  # the compiled equations need it (ggopt.core.analysis.compiled)
+        click.echo("ggopt: note: numba is not installed; the nonlinear equations run on the slower numpy path "
+                   "(pip install numba)", err=True)
 
 
 if _cli_package._PREVIOUS_SIGINT is not None:  # loaded: Ctrl-C is KeyboardInterrupt again (exit 130)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ggopt.configs import ResolvedDesign, check_unique_sets, config_path, read_toml, resolve_design
 from ggopt.core.errors import GGoptError
-from ggopt.studies.documents import sweep_row_schema
+from ggopt.configs.documents import sweep_row_schema
 from ggopt.core.analysis.evaluate import evaluate
 from ggopt.core.objectives import compute, default_objectives, get_objective
 from ggopt.core.spacecraft.params import GROUPS, KEYS, check_group, suggest
@@ -127,7 +127,7 @@ class SweepSpec:
         return self.keys + self.objective_names
 
     def row_schema(self) -> list[dict]:
-        """Each output column's name, kind, unit and description (:func:`ggopt.studies.documents.sweep_row_schema`)."""
+        """Each output column's name, kind, unit and description (:func:`ggopt.configs.documents.sweep_row_schema`)."""
         return sweep_row_schema(self.group, self.objective_names)
 
     def design_columns(self, lo: int, hi: int) -> dict[str, np.ndarray]:
