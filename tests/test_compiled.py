@@ -17,7 +17,7 @@ import pytest
 
 from ggopt.configs import load_preset, preset_names
 from ggopt.configs.spacecraft import description_names, load_spacecraft
-from ggopt.core import compiled
+from ggopt.core.analysis import compiled
 from ggopt.core.analysis.floquet import shoot
 from ggopt.core.spacecraft.multibody import nonlinear_equations
 from ggopt.core.analysis.simulate import (RestrictedEquations, design_params, group_equations, rhs_and_jacobian,
@@ -171,7 +171,7 @@ def test_without_numba_the_numpy_path_runs():
     """numba unimportable: the flag says so, no error, and the equations come from the numpy path."""
     code = ("import sys; sys.modules['numba'] = None\n"
             "import numpy as np\n"
-            "from ggopt.core import compiled\n"
+            "from ggopt.core.analysis import compiled\n"
             "from ggopt.configs.spacecraft import load_spacecraft\n"
             "from ggopt.core.spacecraft.multibody import nonlinear_equations\n"
             "from ggopt.core.analysis.simulate import state_rhs\n"
