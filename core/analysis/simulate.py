@@ -420,8 +420,8 @@ class RestrictedEquations:
 def state_rhs(eqs, params, e):
     """x' = f(gamma, x) for the stacked state x = (q, q'), shape (N, 2n) -> (N, 2n).
 
-    Multibody equations (:func:`ggopt.core.multibody.nonlinear_equations`, possibly
-    restricted) use the compiled kernel (:mod:`ggopt.core.compiled`) when it is
+    Multibody equations (:func:`ggopt.core.spacecraft.multibody.nonlinear_equations`, possibly
+    restricted) use the compiled kernel (:mod:`ggopt.core.analysis.compiled`) when it is
     enabled; the numpy expressions below are the reference and the fallback.
     """
     from . import compiled
@@ -981,7 +981,7 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
 
 
 def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress):
-    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.compiled.integrate`), one design at a time.
+    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.analysis.compiled.integrate`), one design at a time.
 
     Each design has its own step control at ``rtol`` and ``atol`` (as if
     integrated alone) and stops at its own tumble; None when the equations

@@ -73,7 +73,7 @@ MU_EARTH = 398_600.4418e9
 R_EARTH = 6_378_137.0
 #: Synchronous altitude, km.
 GEO_ALTITUDE_KM = 35_786.0
-#: The altitudes a radiation command accepts, km: one range for every command (core/units.py).
+#: The altitudes a radiation command accepts, km: one range for every command (core/environment/units.py).
 from .units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM  # noqa: E402
 
 #: Keys that :class:`SolarEquations` adds to a design's parameters (per design, shape (N,)).
@@ -154,7 +154,7 @@ class Physical:
 
 
 def check_altitudes(altitude_km) -> np.ndarray:
-    """Validate circular-orbit altitudes: MIN_ALTITUDE_KM <= h < MAX_ALTITUDE_KM (core/units.py); returns them as an (N,) float array.
+    """Validate circular-orbit altitudes: MIN_ALTITUDE_KM <= h < MAX_ALTITUDE_KM (core/environment/units.py); returns them as an (N,) float array.
 
     Raises
     ------
