@@ -12,6 +12,7 @@ from ggopt.core.linear import GROUP_NAMES, groups, linearize as linearize_design
 
 from .options import design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
+from .units import si_lines
 
 
 @click.command(short_help="M, D, G, K and the eccentricity forcing of a spacecraft, linearized.")
@@ -55,10 +56,14 @@ def linearize(group, preset, start, sets, fmt):
         "forcing_sin": [float(lin.forcing_sin[0, i]) for i in idx],
         "forcing_cos": [float(lin.forcing_cos[0, i]) for i in idx],
     }
+    si = _si_matrices(r.spacecraft, doc)
+    if si is not None:
+        doc["si"] = si
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
     lines = [f"linearize {group}   preset {r.preset}", "design  " + design_line(r.design),
+             *si_lines(r.spacecraft, r.design),
              "groups  " + "   ".join(f"{g}: {', '.join(c)}" for g, c in found.items())]
     if not gr.decoupled:
         lines.append(f"        pitch and roll-yaw are coupled ({gr.coupling})")
@@ -73,4 +78,40 @@ def linearize(group, preset, start, sets, fmt):
                                               [[c, fmt_num(a, 6), fmt_num(b, 6)]
                                                for c, a, b in zip(coords, doc["forcing_sin"], doc["forcing_cos"])],
                                               right=[False, True, True])]
+    if si is not None:
+        lines += ["", f"in SI (time in s: d/dt = omega_0 d/d(gamma), omega_0 = {si['omega_0_rad_s']:.6g} rad/s):"
+                  if "omega_0_rad_s" in si else "in SI (no orbit in [physical]: M only):"]
+        for name, unit in _SI_UNITS.items():
+            if name in si:
+                lines += ["", f"{name} [{unit}]:", table([""] + coords, [[c] + [fmt_num(x, 6) for x in row]
+                                                                      for c, row in zip(coords, si[name])],
+                                                          right=[False] + [True] * len(coords))]
     click.echo("\n".join(lines))
+
+
+#: The SI unit of each matrix: coordinates are angles (rad), so M is an inertia, D and G a torque per
+#: unit rate, K a torque per angle and the forcing a torque per unit e (docs/model.md section 1).
+_SI_UNITS = {"M": "kg m^2", "D": "N m s/rad", "G": "N m s/rad", "K": "N m/rad"}
+
+
+def _si_matrices(spacecraft, doc: dict) -> dict | None:
+    """M, D, G, K and the forcing in SI from the description's [physical] scale (None without one).
+
+    M is in m_b a^2, D and G in m_b a^2 omega_0, K and the forcing in m_b a^2 omega_0^2
+    (the equation M q'' + (D + G) q' + K q = e f in the orbit angle, times omega_0^2, is the
+    one in time, docs/model.md section 1).
+    """
+    scale = getattr(spacecraft, "scale", None)
+    if scale is None:
+        return None
+    inertia = scale.body_mass * scale.length ** 2
+    out = {"body_mass_kg": scale.body_mass, "length_m": scale.length, "units": dict(_SI_UNITS),
+           "M": [[x * inertia for x in row] for row in doc["M"]]}
+    if scale.orbit is not None:
+        w = scale.orbit.rate
+        out["omega_0_rad_s"] = w
+        for name, f in (("D", w), ("G", w), ("K", w * w)):
+            out[name] = [[x * inertia * f for x in row] for row in doc[name]]
+        out["forcing_sin_N_m"] = [x * inertia * w * w for x in doc["forcing_sin"]]
+        out["forcing_cos_N_m"] = [x * inertia * w * w for x in doc["forcing_cos"]]
+    return out

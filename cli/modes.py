@@ -17,7 +17,7 @@ __all__ = ["modes", "forced", "objectives", "presets", "modes_document"]
 
 from .errors import UsageError
 from .options import FiniteFloat, design_options
-from .units import echo_conversions, orbit_line, orbit_of, units_options
+from .units import echo_conversions, orbit_line, orbit_of, si_document, si_lines, units_options
 from .output import csv_text, design_line, dumps_json, fmt_num, format_option, table
 
 group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
@@ -27,7 +27,7 @@ group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitiv
 def _header(command: str, r, ev: Evaluation) -> list[str]:
     lines = [f"{command} {r.group}   preset {r.preset}" + (f"   start {r.start_label}" if r.start else "")]
     lines.append("design  " + design_line(r.design))
-    return lines
+    return lines + si_lines(r.spacecraft, r.design)
 
 
 def mode_rows(modes, coords=(), orbit=None, label=None):
@@ -97,8 +97,8 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     error. With --orbit-period or --altitude, times are also in min or h
     and rates in rad/s.
     """
-    orbit = orbit_of(orbit_min, altitude_km)
     r = resolve_design(group, preset, start, sets, descriptions=True)
+    orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)  # else the description's [physical] orbit
     echo_conversions(r)
     if ecc is not None:  # Floquet (ggopt.cli.simulate)
         from .simulate import floquet_document, floquet_text
@@ -108,6 +108,8 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)
     doc = modes_document(ev, r.preset, r.start_label, orbit=orbit)
+    if si_document(r.spacecraft, r.design) is not None:
+        doc["si"] = si_document(r.spacecraft, r.design)
     if sensitivity and r.spacecraft is not None:
         raise UsageError("--sensitivity: not yet for a spacecraft description; valid: one of the paper's presets")
     if sensitivity:

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import click
 
-from ggopt.core.units import (NEAR_REAL_FACTOR, Orbit, mode_figures, near_real, orbit_document,  # noqa: F401 (re-exported)
-                              orbit_from_altitude, orbit_from_period)
+from ggopt.core.units import (NEAR_REAL_FACTOR, Orbit, design_si, mode_figures, near_real,  # noqa: F401 (re-exported)
+                              orbit_document, orbit_from_altitude, orbit_from_period)
 
 from .errors import UsageError
 from .options import FiniteFloat
@@ -30,15 +30,38 @@ def units_options(f):
     return f
 
 
-def orbit_of(orbit_min: float | None, altitude_km: float | None) -> Orbit | None:
-    """The orbit the user gave, or None (nondimensional only)."""
+def orbit_of(orbit_min: float | None, altitude_km: float | None, spacecraft=None) -> Orbit | None:
+    """The orbit the user gave, else the description's ``[physical]`` orbit, or None (nondimensional only)."""
     if orbit_min is not None and altitude_km is not None:
         raise UsageError("--orbit-period and --altitude are both given; valid: at most one of them")
     if orbit_min is not None:
         return orbit_from_period(orbit_min)
     if altitude_km is not None:
         return orbit_from_altitude(altitude_km)
-    return None
+    scale = getattr(spacecraft, "scale", None)
+    return None if scale is None else scale.orbit
+
+
+def si_lines(spacecraft, design) -> list[str]:
+    """``scale`` (m_b, a from [physical]) and ``SI`` (the keys given with units, in them) lines, if any."""
+    scale = getattr(spacecraft, "scale", None)
+    if scale is None:
+        return []
+    lines = [f"scale   m_b = {scale.body_mass:g} kg, a = {scale.length:g} m ([physical]): masses in m_b, "
+             "lengths in a, inertias in m_b a^2"]
+    si = design_si(spacecraft, design)
+    if si:
+        lines.append("SI      " + "  ".join(f"{k}={v:.6g} {u}" for k, (v, u) in si.items()))
+    return lines
+
+
+def si_document(spacecraft, design) -> dict | None:
+    """JSON: the scale and the keys given with units, in them (None without a [physical] table)."""
+    scale = getattr(spacecraft, "scale", None)
+    if scale is None:
+        return None
+    return {"body_mass_kg": scale.body_mass, "length_m": scale.length,
+            "design": {k: {"value": v, "unit": u} for k, (v, u) in design_si(spacecraft, design).items()}}
 
 
 

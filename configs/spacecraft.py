@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import ast
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ggopt.core.errors import ConfigError
+from ggopt.core.physical import parse_scale, read_physical
 from ggopt.core.spacecraft import (
     HUB_COORDINATES,
     JOINT_DOF,
@@ -25,7 +27,9 @@ from ggopt.core.spacecraft import (
     Part,
     Spacecraft,
     evaluate_expr,
+    expr_names,
 )
+from ggopt.core.units import QUANTITIES, UnitError, check_fits, dims_text, parse_quantity
 
 __all__ = ["parse_expression", "spacecraft_from_dict", "load_spacecraft", "description_names", "find_description"]
 
@@ -37,17 +41,29 @@ _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
-def parse_expression(text, names, where: str):
-    """Parse a number or an expression string into an expression tree.
+class _Names(dict):
+    """The parameters an expression may use (name -> Parameter), and the file's physical scale."""
+
+    def __init__(self, params: dict, scale=None):
+        super().__init__(params)
+        self.scale = scale
+
+
+def parse_expression(text, names, where: str, quantity: str | None = None):
+    """Parse a number, a value with a unit or an expression string into an expression tree.
 
     Parameters
     ----------
     text : int, float or str
-        A TOML number, or an expression of the parameters.
+        A TOML number (model units), a value with a unit (``"30.5 m"``, made nondimensional by the
+        file's ``[physical]`` scale), or an expression of the parameters.
     names : collection of str
-        The parameter names it may use.
+        The parameter names it may use (with their units and the scale when a ``_Names``).
     where : str
         The start of an error message (file, body, field).
+    quantity : str, optional
+        What the field is (a key of :data:`ggopt.core.units.QUANTITIES`): a unit or parameters
+        with units that do not fit it are an error.
 
     Returns
     -------
@@ -62,6 +78,9 @@ def parse_expression(text, names, where: str):
         return float(text)
     if not isinstance(text, str):
         raise ConfigError(f"{where}: {text!r} is not a number or an expression")
+    q = parse_quantity(text, where)
+    if q is not None:
+        return _model_value(q, getattr(names, "scale", None), where, quantity)
     try:
         tree = ast.parse(text.strip(), mode="eval").body
     except SyntaxError:
@@ -89,10 +108,80 @@ def parse_expression(text, names, where: str):
         raise ConfigError(f"{where}: '{text}' is not allowed; valid: numbers, names, + - * / **, sqrt")
 
     out = conv(tree)
+    if quantity is not None and isinstance(names, _Names):
+        _check_dims(out, names, where, quantity, text)
     return out[1] if out[0] == "num" else out
 
 
-def _parameters(table, where: str) -> dict:
+def _model_value(q, scale, where: str, quantity: str | None) -> float:
+    """The model value of a value with a unit in a field of ``quantity`` (docs/spacecraft.md, "Units")."""
+    if quantity is None:
+        raise UnitError(f"{where} = \"{q.text}\": a value with a unit is not allowed here; valid: a number")
+    check_fits(q, quantity, where)
+    if scale is None:
+        raise UnitError(f"{where} = \"{q.text}\": a value with a unit needs the physical scale; valid: a "
+                        "[physical] table with body_mass (kg) and length (a, m), and altitude or orbit_period "
+                        "for dampings and springs")
+    return scale.to_model(q, where)
+
+
+_LIT = "numbers"  # the dimension of a literal: a pure number in products, the other side's in sums
+
+
+def _dims(e, params):
+    """The dimension of an expression: exponents of kg, m, s; None where it uses a key in model units."""
+    if not isinstance(e, tuple) or e[0] == "num":
+        return _LIT
+    op = e[0]
+    if op == "name":
+        return params[e[1]].dims
+    if op == "neg":
+        return _dims(e[1], params)
+    a = _dims(e[1], params)
+    if op == "sqrt":
+        return a if a in (None, _LIT) else tuple(x / 2 for x in a)
+    b = _dims(e[2], params)
+    if op in ("+", "-"):
+        if a is _LIT or a is None:
+            return b if b is not _LIT else a
+        if b is _LIT or b is None or tuple(a) == tuple(b):
+            return a
+        raise _Mismatch(f"it adds {dims_text(a)} and {dims_text(b)}")
+    if op == "**":
+        if b is not _LIT:
+            return a if a is _LIT or a is None or not any(a) else None
+        if a in (None, _LIT):
+            return a
+        return tuple(x * float(evaluate_expr(e[2], {})) for x in a)
+    if a is None or b is None:
+        return None
+    if a is _LIT and b is _LIT:
+        return _LIT
+    a, b = (0, 0, 0) if a is _LIT else a, (0, 0, 0) if b is _LIT else b
+    return tuple(x + y if op == "*" else x - y for x, y in zip(a, b))
+
+
+class _Mismatch(Exception):
+    pass
+
+
+def _check_dims(tree, names, where: str, quantity: str, text: str) -> None:
+    """A UnitError if the parameters with units in ``tree`` do not make a ``quantity``."""
+    want, accepted = QUANTITIES[quantity]
+    used = [names[n] for n in sorted(expr_names(tree)) if names[n].dims is not None]
+    if not used:
+        return
+    given = ", ".join(f"{p.name} in {p.unit}" for p in used)
+    try:
+        d = _dims(tree, names)
+    except _Mismatch as exc:
+        raise UnitError(f"{where} = '{text}': {exc} ({given}); valid: {dims_text(want)}, {accepted}") from None
+    if d not in (None, _LIT) and tuple(d) != tuple(want):
+        raise UnitError(f"{where} = '{text}' is {dims_text(d)} ({given}), not {dims_text(want)}; "
+                        f"valid: {accepted}")
+
+
+def _parameters(table, where: str, scale=None) -> dict:
     """The [parameters] table ({} when the file has none: every value is then a number)."""
     if not isinstance(table, dict):
         raise ConfigError(f"{where}: [parameters] must be a table of name = value or name = {{ value = ... }}")
@@ -125,19 +214,47 @@ def _parameters(table, where: str) -> dict:
             lo_open = bool(spec.get("min_open", False))
         else:
             value, lo, hi, desc, lo_open = spec, -math.inf, math.inf, "", False
+        value, lo, hi, unit, per_unit, dims = _with_units(value, lo, hi, w, scale)
         for field, v in (("value", value), ("min", lo), ("max", hi)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or (field == "value" and not math.isfinite(v)):
-                raise ConfigError(f"{w}: {field} = {v!r} is not a finite number")
+                raise ConfigError(f"{w}: {field} = {v!r} is not a finite number, or a value with a unit "
+                                  "(\"30.5 m\")")
         if not lo <= value <= hi or (lo_open and value == lo):
             raise ConfigError(f"{w}: value = {value!r} is outside min..max = {lo!r}..{hi!r}")
-        out[name] = Parameter(name, float(value), float(lo), float(hi), desc, lo_open)
+        out[name] = Parameter(name, float(value), float(lo), float(hi), desc, lo_open, unit, per_unit, dims)
     return out
 
 
-def _vector(v, names, where, n=3):
+def _with_units(value, lo, hi, w: str, scale):
+    """(value, min, max) in model units, and (unit, per_unit, dims) of a parameter given with a unit."""
+    unit, per_unit, dims = "", 1.0, None
+    q = parse_quantity(value, f"{w}: value")
+    if q is not None:  # a value with a unit (docs/spacecraft.md, "Units")
+        if scale is None:
+            raise UnitError(f"{w}: value = \"{q.text}\" has a unit, which needs the physical scale; valid: a "
+                            "[physical] table with body_mass (kg) and length (a, m), and altitude or "
+                            "orbit_period for quantities with time")
+        unit, dims = q.unit, q.dims
+        per_unit = scale.unit_si(dims, f"{w}: value = \"{q.text}\"") / q.factor
+        value = q.si / q.factor / per_unit
+    bounds = []
+    for field, v in (("min", lo), ("max", hi)):
+        qb = parse_quantity(v, f"{w}: {field}")
+        if qb is not None:
+            if dims is None or tuple(qb.dims) != tuple(dims):
+                raise UnitError(f"{w}: {field} = \"{qb.text}\" is {dims_text(qb.dims)}, but value is "
+                                f"{'a number in model units' if dims is None else dims_text(dims)}; "
+                                f"valid: {field} in the value's units{' (' + unit + ')' if unit else ''}, "
+                                "or a number in model units")
+            v = qb.si / qb.factor / per_unit
+        bounds.append(v)
+    return value, bounds[0], bounds[1], unit, per_unit, dims
+
+
+def _vector(v, names, where, n=3, quantity=None):
     if not isinstance(v, list) or len(v) != n:
         raise ConfigError(f"{where}: {v!r} must be a list of {n} numbers or expressions")
-    return tuple(parse_expression(x, names, f"{where}[{i}]") for i, x in enumerate(v))
+    return tuple(parse_expression(x, names, f"{where}[{i}]", quantity) for i, x in enumerate(v))
 
 
 def _axis(v, where):
@@ -173,13 +290,14 @@ def _part(spec, names, where):
         if key not in body and key != "mass" or (key == "mass" and kind == "point" and key not in body):
             raise ConfigError(f"{where}: missing field '{key}'")
     if kind == "rod":
-        return Part("rod", _vector(body["from"], names, f"{where}: from"), _vector(body["to"], names, f"{where}: to"),
-                    parse_expression(body["mass_per_length"], names, f"{where}: mass_per_length"))
-    at = _vector(body["at"], names, f"{where}: at")
-    mass = parse_expression(body.get("mass", 0.0), names, f"{where}: mass")
+        return Part("rod", _vector(body["from"], names, f"{where}: from", quantity="length"),
+                    _vector(body["to"], names, f"{where}: to", quantity="length"),
+                    parse_expression(body["mass_per_length"], names, f"{where}: mass_per_length", "mass per length"))
+    at = _vector(body["at"], names, f"{where}: at", quantity="length")
+    mass = parse_expression(body.get("mass", 0.0), names, f"{where}: mass", "mass")
     if kind == "point":
         return Part("point", at, mass=mass)
-    return Part("solid", at, mass=mass, inertia=_vector(body["inertia"], names, f"{where}: inertia"))
+    return Part("solid", at, mass=mass, inertia=_vector(body["inertia"], names, f"{where}: inertia", quantity="inertia"))
 
 
 def _list(v, where, n=None):
@@ -332,11 +450,11 @@ def _body(b: dict, names: tuple, coords: set, source: str) -> Body:
     dof = JOINT_DOF[joint]
     axes = _joint_axes(b, joint, w)
     cnames = _joint_coordinates(b, dof, coords, w)
-    damping = tuple(parse_expression(x, names, f"{w}: damping[{i}]")
+    damping = tuple(parse_expression(x, names, f"{w}: damping[{i}]", "damping")
                     for i, x in enumerate(_list(b.get("damping", [0] * dof), f"{w}: damping", dof)))
-    stiffness = tuple(parse_expression(x, names, f"{w}: stiffness[{i}]")
+    stiffness = tuple(parse_expression(x, names, f"{w}: stiffness[{i}]", "stiffness")
                       for i, x in enumerate(_list(b.get("stiffness", [0] * dof), f"{w}: stiffness", dof)))
-    hinge = _vector(b.get("hinge", [0, 0, 0]), names, f"{w}: hinge")
+    hinge = _vector(b.get("hinge", [0, 0, 0]), names, f"{w}: hinge", quantity="length")
     return Body(b["name"], b["parent"], hinge, joint, axes, tuple(cnames), damping, stiffness, parts)
 
 
@@ -355,8 +473,10 @@ def spacecraft_from_dict(data: dict, source: str, name: str | None = None) -> Sp
     for key in data:
         if key not in _TOP:
             raise ConfigError(f"{source}: unknown field '{key}'; valid: {', '.join(_TOP)}")
-    params = _parameters(data.get("parameters", {}), source)
-    names = tuple(params)
+    raw_physical = data.get("physical")
+    scale = parse_scale(raw_physical, f"{source}: physical")  # m_b, a, orbit: for values with units
+    params = _parameters(data.get("parameters", {}), source, scale)
+    names = _Names(params, scale)
     raw = data.get("body")
     seen_bodies = _bodies_by_name(raw, source)
     _check_tree(raw, seen_bodies, source)
@@ -376,11 +496,8 @@ def spacecraft_from_dict(data: dict, source: str, name: str | None = None) -> Sp
         raise ConfigError(f"{source}: description: must be a string")
     sc = Spacecraft(name or source, desc, params, tuple(bodies), group, source)
     _check_values(sc, source)
-    if "physical" in data:  # solar radiation's physical scale (ggopt.configs.solar, docs/solar.md section 5)
-        from .solar import parse_physical
-
-        sc = Spacecraft(sc.name, desc, params, tuple(bodies), group, source, data["physical"])
-        parse_physical(sc)
+    if scale is not None:  # the [physical] table, parsed once (docs/solar.md section 5)
+        sc = replace(sc, physical=read_physical(raw_physical, sc, scale), scale=scale)
     _check_mass(sc, source)
     return sc
 
@@ -491,21 +608,15 @@ def resolve_spacecraft_design(group: str, preset: str, start: str | None = None,
         if k not in sc.parameters:
             raise DesignError(f"{where}unknown design key '{k}'{suggest(k, keys)} for {sc.name}; valid: {', '.join(keys) or 'none (no [parameters] table)'}")
 
-    start_name = None
+    start_name, conversions = None, []
     if start is not None:
         path = Path(start)
         if not path.is_file():
             raise ConfigError(f"--start {start}: file not found; valid: a FILE.toml with a [design] table "
                               f"of {sc.name}'s keys")
         data = read_toml(path)
-        table = data.get("design", {})
-        if not isinstance(table, dict):
-            raise ConfigError(f"start {start}: [design] must be a table of key = number")
-        for k, v in table.items():
-            key_ok(k, f"start {start}: ")
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise DesignError(f"start {start}: {k} = {v!r} is not a finite number")
-            design[k] = float(v)
+        values, conversions = _start_values(data, sc, f"start {start}", design, key_ok)
+        design.update(values)
         start_name = str(start)
     overrides = {}
     for item in sets:
@@ -513,15 +624,82 @@ def resolve_spacecraft_design(group: str, preset: str, start: str | None = None,
             k, sep, v = item.partition("=")
             k, v = k.strip(), v.strip()
             if not sep or not k or not v:
-                raise DesignError(f"malformed --set '{item}': expected KEY=VALUE, e.g. {keys[0]}=1.0")
+                raise DesignError(f"malformed --set '{item}': expected KEY=VALUE, e.g. {(keys or ('L',))[0]}=1.0")
             key_ok(k, "")
-            overrides[k] = parse_finite(v, f"{k} =", DesignError)
+            q = parse_quantity(v, f"--set {k}")
+            overrides[k] = (_key_value(sc, k, q, f"--set {k}") if q is not None
+                            else parse_finite(v, f"{k} =", DesignError))
         else:
             key_ok(item[0], "")
             overrides[item[0]] = float(item[1])
     design.update(overrides)
     design_batch(sc, design)
-    return ResolvedDesign(group, sc.name, start_name, design, False, overrides, spacecraft=sc)
+    return ResolvedDesign(group, sc.name, start_name, design, False, overrides, conversions, spacecraft=sc)
+
+
+def _key_value(sc: Spacecraft, key: str, q, where: str) -> float:
+    """The model value of a value with a unit for a design key that the description gave with a unit."""
+    p = sc.parameters[key]
+    if p.dims is None:
+        raise UnitError(f"{where} = \"{q.text}\": {sc.name} gives {key} in model units (no unit), so its "
+                        "quantity is unknown; valid: a number in model units")
+    if tuple(q.dims) != tuple(p.dims):
+        accepted = next((acc for d, acc in QUANTITIES.values() if tuple(d) == tuple(p.dims)), p.unit)
+        raise UnitError(f"{where} = \"{q.text}\": '{q.unit}' is {dims_text(q.dims)}, not {dims_text(p.dims)} "
+                        f"({sc.name} gives {key} in {p.unit}); valid: {accepted}, or a number in model units")
+    return q.si / sc.scale.unit_si(q.dims, where)
+
+
+def _start_values(data: dict, sc: Spacecraft, source: str, base: dict, key_ok) -> tuple[dict, list[str]]:
+    """The design values of a start file laid over a description, and the conversion lines of its [units].
+
+    ``[design]`` holds numbers (model units) or values with units (for keys the description gives
+    with units). A ``[units]`` table (the paper's SI keys, docs/interface.md "Units") applies where
+    the description has the paper's keys it sets, at its own physical scale; otherwise it is refused.
+    """
+    from ggopt.core.errors import DesignError
+    from ggopt.core.units import SI_KEYS
+
+    from . import Start, _check_top, _units_table, si_conversions
+
+    _check_top(data, ("description", "reconstructed", "design", "units"), source)
+    table = data.get("design", {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: [design] must be a table of key = number")
+    out = {}
+    for k, v in table.items():
+        key_ok(k, f"{source}: ")
+        q = parse_quantity(v, f"{source}: {k}")
+        if q is not None:
+            out[k] = _key_value(sc, k, q, f"{source}: {k}")
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise DesignError(f"{source}: {k} = {v!r} is not a finite number, or a value with a unit")
+        out[k] = float(v)
+    units, si = _units_table(data, source)
+    if not si:
+        return out, []
+    for k in si:  # the paper's SI keys: they apply to a description that has the keys they set
+        target = SI_KEYS[k][0]
+        needs = [target] + (["A_b0"] if k in ("I_kg_m2", "c2_N_m_s") else ["B_b0"] if k == "c1_N_m_s" else [])
+        lacking = [n for n in needs if n not in sc.parameters]
+        if lacking:
+            raise ConfigError(f"{source}: [units] {k} sets the paper's key {target}, but {sc.name} has no key "
+                              f"{lacking[0]}; valid: values with units in [design] (e.g. "
+                              f"{(sc.keys or ('L',))[0]} = \"30.5 m\", docs/spacecraft.md \"Units\")")
+        if target in out:
+            raise ConfigError(f"{source}: {target} is given twice, in [design] and as [units] {k}; valid: one of them")
+    scale = sc.scale
+    if scale is not None:
+        for key, mine in (("body_mass_kg", scale.body_mass), ("a_m", scale.length)):
+            if abs(units[key] - mine) > 1e-9 * mine:
+                raise ConfigError(f"{source}: [units] {key} = {units[key]:g} differs from {sc.name}'s [physical] "
+                                  f"{'body_mass' if key == 'body_mass_kg' else 'length'} = {mine:g}; valid: "
+                                  "the description's scale, or values with units in [design]")
+        if scale.orbit is not None and "altitude_km" not in units and "orbit_period_min" not in units:
+            units = {**units, "orbit_period_min": scale.orbit.period_s / 60.0}
+    values, lines = si_conversions(Start(source, "", False, {}, si, units), {**base, **out})
+    return {**out, **values}, lines
 
 
 def description_table(preset: str | None):

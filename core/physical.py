@@ -7,15 +7,17 @@ registry objectives ``trim_angle`` and ``pointing_error`` can read an Evaluation
 ::
 
     [physical]
-    body_mass  = 32.5        # m_b, kg
-    length     = 5.08        # a, m
+    body_mass  = 32.5        # m_b, kg (or "32.5 kg")
+    length     = 5.08        # a, m (or "5.08 m")
+    altitude   = 700         # optional: a circular Earth orbit, km (or orbit_period, min), for values with units
     spring     = "k_h"       # optional: the design key that is the hinge spring
     hub_radius = 0.0         # optional: a sphere at the root's origin that catches light, m
     rod = { diameter = 0.0127, absorbed = 1.0, specular = 0.0, diffuse = 0.0 }   # every rod part
     [physical.bodies."upper rod"]   # optional: other values for the rod parts of one body
     diameter = 0.0127
 
-Optics default to a black surface (absorbed = 1). Errors name the field, the value and the
+Parsed once, when the description is loaded (:func:`parse_scale`, :func:`read_physical`); the
+Spacecraft carries the result. Optics default to a black surface (absorbed = 1). Errors name the field, the value and the
 valid range, and subclass :class:`ggopt.core.errors.ConfigError`.
 """
 
@@ -26,18 +28,13 @@ import math
 from .errors import ConfigError, DesignError
 from .radiation import ABSORBING, Optics
 from .solar import Physical, RodSurface, SolarError
+from .units import Scale, orbit_from_altitude, orbit_from_period, si_number
 
-__all__ = ["parse_physical", "physical_of"]
+__all__ = ["parse_physical", "physical_of", "parse_scale", "read_physical"]
 
-_FIELDS = ("body_mass", "length", "spring", "hub_radius", "hub_optics", "rod", "bodies")
+_FIELDS = ("body_mass", "length", "altitude", "orbit_period", "spring", "hub_radius", "hub_optics", "rod", "bodies")
 _ROD = ("diameter", "absorbed", "specular", "diffuse")
 _OPTICS = ("absorbed", "specular", "diffuse")
-
-
-def _number(v, where, *, positive=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
-        raise ConfigError(f"{where} = {v!r} is out of range; valid: a finite number {'> 0' if positive else '>= 0'}")
-    return float(v)
 
 
 def _optics(table, where, default: Optics) -> Optics:
@@ -67,40 +64,61 @@ def _rod_table(t, where):
     return t
 
 
-def parse_physical(sc) -> Physical:
-    """The :class:`~ggopt.core.solar.Physical` scale of a description from its raw ``[physical]`` table.
+def parse_scale(raw, where: str) -> Scale | None:
+    """The scale m_b, a and orbit of a raw ``[physical]`` table (docs/spacecraft.md, "Units"), None without one.
+
+    ``body_mass`` (kg), ``length`` (a, m), and optionally ``altitude`` (km, a circular Earth orbit)
+    or ``orbit_period`` (min): bare numbers in those units, or values with units (``"32.5 kg"``).
 
     Parameters
     ----------
-    sc : ggopt.core.spacecraft.Spacecraft
-
-    Raises
-    ------
-    ConfigError
-        A malformed table: unknown field, non-positive mass or length, negative diameter,
-        fractions negative or not summing to 1, an unknown body or spring key.
-    SolarError
-        No ``[physical]`` table (a radiation command needs the physical scale).
+    raw : dict or None
+        The table as read.
+    where : str
+        The start of an error message (the file, ``: physical``).
     """
-    raw = sc.physical
-    w = f"{sc.name}: physical"
     if raw is None or (isinstance(raw, dict) and not raw):
-        raise SolarError(f"{sc.name}: no [physical] table; valid: a description with [physical] body_mass, length "
-                         "and rod diameter (e.g. the shipped typical-rod)")
+        return None
     if not isinstance(raw, dict):
-        raise ConfigError(f"{w} must be a table")
+        raise ConfigError(f"{where} must be a table")
     for k in raw:
         if k not in _FIELDS:
-            raise ConfigError(f"{w}: unknown field '{k}'; valid: {', '.join(_FIELDS)}")
+            raise ConfigError(f"{where}: unknown field '{k}'; valid: {', '.join(_FIELDS)}")
     for k in ("body_mass", "length"):
         if k not in raw:
-            raise SolarError(f"{w}: missing field '{k}'; valid: {k} in {'kg' if k == 'body_mass' else 'm'}, a finite number > 0")
-    mb = _number(raw["body_mass"], f"{w}.body_mass", positive=True)
-    a = _number(raw["length"], f"{w}.length", positive=True)
+            raise SolarError(f"{where}: missing field '{k}'; valid: {k} in {'kg' if k == 'body_mass' else 'm'}, a finite number > 0")
+    mb = si_number(raw["body_mass"], "mass", "kg", f"{where}.body_mass", positive=True)
+    a = si_number(raw["length"], "length", "m", f"{where}.length", positive=True)
+    if "altitude" in raw and "orbit_period" in raw:
+        raise ConfigError(f"{where}: altitude and orbit_period are both given; valid: one of them")
+    orbit = None
+    if "altitude" in raw:
+        orbit = orbit_from_altitude(si_number(raw["altitude"], "length", "km", f"{where}.altitude"))
+    elif "orbit_period" in raw:
+        orbit = orbit_from_period(si_number(raw["orbit_period"], "time", "min", f"{where}.orbit_period", positive=True))
+    return Scale(mb, a, orbit)
+
+
+def read_physical(raw, sc, scale: Scale) -> Physical:
+    """The :class:`~ggopt.core.solar.Physical` model of a raw ``[physical]`` table, once, at load.
+
+    Rod diameters are needed by the radiation commands only: without them the result's
+    ``missing`` says so (and :func:`parse_physical` raises it), so a table that gives only the
+    scale (for values with units) loads.
+
+    Parameters
+    ----------
+    raw : dict
+        The table as read (checked by :func:`parse_scale`, which gave ``scale``).
+    sc : ggopt.core.spacecraft.Spacecraft
+        The description (its parameters and bodies).
+    scale : Scale
+    """
+    w = f"{sc.name}: physical"
     spring = raw.get("spring")
     if spring is not None and spring not in sc.parameters:
-        raise ConfigError(f"{w}.spring = {spring!r} is not a design key; valid: {', '.join(sc.keys)}")
-    hub_r = _number(raw.get("hub_radius", 0.0), f"{w}.hub_radius")
+        raise ConfigError(f"{w}.spring = {spring!r} is not a design key; valid: {', '.join(sc.keys) or 'none (no [parameters] table)'}")
+    hub_r = si_number(raw.get("hub_radius", 0.0), "length", "m", f"{w}.hub_radius")
     hub_opt = _optics(_rod_table(raw.get("hub_optics", {}), f"{w}.hub_optics"), f"{w}.hub_optics", ABSORBING)
     default = _rod_table(raw.get("rod", {}), f"{w}.rod")
     bodies = raw.get("bodies", {})
@@ -110,7 +128,7 @@ def parse_physical(sc) -> Physical:
     for bname in bodies:
         if bname not in names:
             raise ConfigError(f"{w}.bodies: unknown body '{bname}'; valid: {', '.join(names)}")
-    rods = []
+    rods, missing = [], ""
     for i, body in enumerate(sc.bodies):
         own = _rod_table(bodies.get(body.name, {}), f"{w}.bodies.{body.name}")
         for part in body.parts:
@@ -119,13 +137,40 @@ def parse_physical(sc) -> Physical:
             t = {**default, **own}
             where = f"{w}.bodies.{body.name}" if own else f"{w}.rod"
             if "diameter" not in t:
-                raise SolarError(f"{where}: missing field 'diameter' for the rod parts of body '{body.name}'; "
-                                 "valid: a diameter in m, a finite number >= 0")
-            d = _number(t["diameter"], f"{where}.diameter")
+                missing = missing or (f"{where}: missing field 'diameter' for the rod parts of body '{body.name}'; "
+                                      "valid: a diameter in m, a finite number >= 0")
+                continue
+            d = si_number(t["diameter"], "length", "m", f"{where}.diameter")
             base = _optics(default, f"{w}.rod", ABSORBING)
             opt = _optics(own, f"{w}.bodies.{body.name}", base) if any(k in own for k in _OPTICS) else base
             rods.append(RodSurface(i, part.a, part.b, d, opt))
-    return Physical(mb, a, tuple(rods), hub_r, hub_opt, spring)
+    return Physical(scale.body_mass, scale.length, tuple(rods), hub_r, hub_opt, spring, missing=missing)
+
+
+def parse_physical(sc) -> Physical:
+    """The :class:`~ggopt.core.solar.Physical` scale of a description, as parsed when it was loaded.
+
+    Parameters
+    ----------
+    sc : ggopt.core.spacecraft.Spacecraft
+
+    Raises
+    ------
+    ConfigError
+        A malformed table (for a Spacecraft built in code with a raw table).
+    SolarError
+        No ``[physical]`` table, or one without the rod diameters (a radiation command needs them).
+    """
+    ph = sc.physical
+    if isinstance(ph, dict):  # a Spacecraft built in code with the raw table
+        scale = parse_scale(ph, f"{sc.name}: physical")
+        ph = None if scale is None else read_physical(ph, sc, scale)
+    if ph is None:
+        raise SolarError(f"{sc.name}: no [physical] table; valid: a description with [physical] body_mass, length "
+                         "and rod diameter (e.g. the shipped typical-rod)")
+    if ph.missing:
+        raise SolarError(ph.missing)
+    return ph
 
 
 def physical_of(sc) -> Physical:

@@ -139,6 +139,8 @@ class Physical:
     spring: str | None = None
     pressure: float = SOLAR_PRESSURE
     notes: dict = field(default_factory=dict, compare=False)
+    #: Why the radiation commands cannot use it ("" if they can): a rod part without a diameter.
+    missing: str = field(default="", compare=False)
 
     def spring_value(self, stiffness_si, omega0) -> np.ndarray:
         """A hinge spring in N m/rad as the model's k = K / (m_b a^2 omega_0^2) (docs/solar.md Eq. (5.3)).
@@ -1059,15 +1061,11 @@ def _objective_scale(ev, name: str):
     if sc is None:
         raise ObjectiveError(f"objective '{name}' needs a spacecraft description with a [physical] table; "
                              "the paper's preset has no physical scale (valid: e.g. the shipped typical-rod)")
-    if not getattr(sc, "physical", None):
-        raise ObjectiveError(f"objective '{name}': {sc.name} has no [physical] table; valid: a description "
-                             "with [physical] body_mass, length and rod diameter (e.g. the shipped typical-rod)")
-    from .physical import parse_physical  # it imports this module
-
-    try:
-        ph = parse_physical(sc)
-    except GGoptError as exc:
-        raise ObjectiveError(f"objective '{name}': {exc}") from None
+    ph = sc.physical  # parsed once, when the description was loaded
+    if ph is None or ph.missing:
+        why = f"{sc.name} has no [physical] table" if ph is None else ph.missing
+        raise ObjectiveError(f"objective '{name}': {why}; valid: a description with [physical] body_mass, "
+                             "length and rod diameter (e.g. the shipped typical-rod)")
     return sc, ph, SolarEquations(nonlinear_equations(sc), ph)
 
 

@@ -117,6 +117,13 @@ class Parameter:
     lo, hi : float
         Valid range (``-inf``/``inf`` when open); ``lo_open`` excludes ``lo``.
     description : str
+    unit : str
+        The unit its value was given in (``"m"``, ``"N m s/rad"``; docs/spacecraft.md, "Units"),
+        "" for a number in model units.
+    per_unit : float
+        The value in ``unit`` of one model unit (the model value times it is the SI value in ``unit``).
+    dims : tuple of 3 int or None
+        Exponents of kg, m, s of ``unit``; None for a number in model units.
     """
 
     name: str
@@ -125,6 +132,9 @@ class Parameter:
     hi: float = np.inf
     description: str = ""
     lo_open: bool = False
+    unit: str = ""
+    per_unit: float = 1.0
+    dims: tuple | None = None
 
     @property
     def range_text(self) -> str:
@@ -223,8 +233,11 @@ class Spacecraft:
     bodies: tuple
     group: str = "three-axis"
     source: str = field(default="", compare=False)
-    #: The raw ``[physical]`` table (docs/solar.md section 5), parsed by ggopt.configs.solar; {} if none.
-    physical: dict = field(default_factory=dict, compare=False)
+    #: The ``[physical]`` table parsed once at load (a ``ggopt.core.solar.Physical``, docs/solar.md
+    #: section 5), or None without one.
+    physical: object = field(default=None, compare=False)
+    #: Its scale m_b, a and orbit (a :class:`ggopt.core.units.Scale`, docs/spacecraft.md "Units"), or None.
+    scale: object = field(default=None, compare=False)
 
     @property
     def keys(self) -> tuple[str, ...]:

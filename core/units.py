@@ -18,14 +18,17 @@ Pure numerics: no I/O, no printing.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DesignError
+from .errors import ConfigError, DesignError
 
 __all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "Orbit", "orbit_from_altitude", "orbit_from_period",
-           "damping_ratio", "natural_frequency", "time_to_double", "si_to_design", "SI_KEYS"]
+           "damping_ratio", "natural_frequency", "time_to_double", "si_to_design", "SI_KEYS",
+           "Quantity", "Scale", "UnitError", "QUANTITIES", "parse_quantity", "parse_unit", "check_fits", "si_number",
+           "design_si"]
 
 #: Earth's gravitational parameter, km^3/s^2 (docs/model.md section 8).
 EARTH_MU_KM3_S2 = 398600.4418
@@ -131,6 +134,224 @@ def time_to_double(s):
         return np.where(re > 0, math.log(2.0) / (2.0 * math.pi * np.where(re > 0, re, 1.0)), np.inf)
 
 
+# -- values with units in description files (docs/spacecraft.md, "Units") ---------------------------
+
+#: Unit symbols: (SI value of one unit, exponents of kg, m, s). The radian is 1 (SI); deg is pi/180.
+UNIT_SYMBOLS = {
+    "kg": (1.0, (1, 0, 0)), "g": (1e-3, (1, 0, 0)),
+    "m": (1.0, (0, 1, 0)), "km": (1e3, (0, 1, 0)), "cm": (1e-2, (0, 1, 0)), "mm": (1e-3, (0, 1, 0)),
+    "s": (1.0, (0, 0, 1)), "min": (60.0, (0, 0, 1)), "h": (3600.0, (0, 0, 1)),
+    "N": (1.0, (1, 1, -2)), "rad": (1.0, (0, 0, 0)), "deg": (math.pi / 180.0, (0, 0, 0)),
+}
+
+#: What each field of a description is: (exponents of kg, m, s; the units accepted, in words).
+QUANTITIES = {
+    "length": ((0, 1, 0), "m, cm, mm, km"),
+    "mass": ((1, 0, 0), "kg, g"),
+    "mass per length": ((1, -1, 0), "kg/m, g/m"),
+    "inertia": ((1, 2, 0), "kg m^2"),
+    "damping": ((1, 2, -1), "N m s/rad (torque per unit rate)"),
+    "stiffness": ((1, 2, -2), "N m/rad, N m/deg (torque per angle)"),
+    "time": ((0, 0, 1), "s, min, h"),
+}
+
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s+([A-Za-z].*?)\s*$")
+
+
+class UnitError(ConfigError):
+    """A value's unit is unknown, or does not fit the quantity, or needs a scale the file does not give."""
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A value with a unit, as written in a file (``"30.5 m"``).
+
+    Attributes
+    ----------
+    si : float
+        The value in SI base units (kg, m, s; rad = 1).
+    dims : tuple of 3 int
+        Exponents of kg, m, s.
+    text : str
+        As written.
+    unit : str
+        The unit as written (``"N m s/rad"``).
+    factor : float
+        SI value of one ``unit``.
+    """
+
+    si: float
+    dims: tuple
+    text: str
+    unit: str
+    factor: float
+
+
+def parse_unit(unit: str) -> tuple[float, tuple]:
+    """(SI value of one unit, exponents of kg, m, s) of a unit such as ``"N m s/rad"`` or ``"kg m^2"``.
+
+    Factors are separated by spaces or ``*``; one ``/`` puts every factor after it in the
+    denominator; a factor may carry an integer power (``m^2``, ``m**2``, ``s^-1``).
+
+    Raises
+    ------
+    UnitError
+        An unknown symbol or a malformed unit (the message names the units known).
+    """
+    num, sep, den = unit.partition("/")
+    if "/" in den or not num.strip() or (sep and not den.strip()):
+        raise UnitError(f"malformed unit '{unit}'; valid: factors separated by spaces, at most one /, e.g. N m s/rad")
+    factor, dims = 1.0, [0, 0, 0]
+    for sign, part in ((1, num), (-1, den)):
+        for tok in part.replace("*", " ").replace(" ^ ", "^").split():
+            sym, power = tok, 1
+            for op in ("**", "^"):
+                if op in tok:
+                    sym, _, p = tok.partition(op)
+                    try:
+                        power = int(p)
+                    except ValueError:
+                        raise UnitError(f"malformed unit '{unit}': power '{p}' is not an integer") from None
+                    break
+            if sym not in UNIT_SYMBOLS:
+                raise UnitError(f"unknown unit '{sym}' in '{unit}'; valid: {', '.join(UNIT_SYMBOLS)}")
+            f, d = UNIT_SYMBOLS[sym]
+            factor *= f ** (sign * power)
+            dims = [x + sign * power * y for x, y in zip(dims, d)]
+    return factor, tuple(dims)
+
+
+def parse_quantity(text, where: str = "") -> Quantity | None:
+    """A :class:`Quantity` if ``text`` is a string ``"NUMBER UNIT"``, else None (a number or an expression).
+
+    ``"NUMBER NAME"`` is never a valid expression, so the two cannot be confused.
+
+    Parameters
+    ----------
+    text : object
+    where : str
+        The key or field, the start of an error message for an unknown unit.
+    """
+    if not isinstance(text, str):
+        return None
+    m = _QUANTITY.match(text)
+    if m is None:
+        return None
+    value = float(m.group(1))
+    try:
+        factor, dims = parse_unit(m.group(2))
+    except UnitError as exc:
+        raise UnitError(f"{where} = \"{text.strip()}\": {exc}" if where else str(exc)) from None
+    return Quantity(value * factor, dims, text.strip(), m.group(2), factor)
+
+
+def dims_text(dims) -> str:
+    """The dimension in words: a quantity's name (``"a length"``) or its SI base units (``"kg m^-1 s"``)."""
+    for name, (d, _) in QUANTITIES.items():
+        if tuple(d) == tuple(dims):
+            return f"{'an' if name[0] in 'aeiou' else 'a'} {name}"
+    if not any(dims):
+        return "a pure number"
+    parts = [f"{u}" if p == 1 else f"{u}^{p:g}" for u, p in zip(("kg", "m", "s"), dims) if p]
+    return "a quantity in " + " ".join(parts)
+
+
+def check_fits(q: Quantity, quantity: str, where: str) -> None:
+    """UnitError unless ``q`` has the dimension of ``quantity``.
+
+    Parameters
+    ----------
+    q : Quantity
+    quantity : str
+        A key of :data:`QUANTITIES`.
+    where : str
+        The key or field, the start of the message.
+    """
+    d, accepted = QUANTITIES[quantity]
+    if tuple(q.dims) != tuple(d):
+        raise UnitError(f"{where} = \"{q.text}\": '{q.unit}' is {dims_text(q.dims)}, not {dims_text(d)}; "
+                        f"valid: {accepted}, or a number in model units")
+
+
+def si_number(v, quantity: str, unit: str, where: str, *, positive: bool = False) -> float:
+    """A scale's value in ``unit``: a bare number (already in ``unit``) or a quantity that fits ``quantity``.
+
+    Parameters
+    ----------
+    v : int, float or str
+    quantity : str
+        A key of :data:`QUANTITIES`.
+    unit : str
+        The unit a bare number is in (``"kg"``, ``"m"``, ``"km"``, ``"min"``).
+    where : str
+        The start of an error message.
+    positive : bool
+        > 0 (else >= 0).
+    """
+    q = parse_quantity(v, where)
+    if q is not None:
+        check_fits(q, quantity, where)
+        v = q.si / UNIT_SYMBOLS[unit][0]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise ConfigError(f"{where} = {v!r} is out of range; valid: a finite number {'> 0' if positive else '>= 0'} "
+                          f"in {unit}, or a value with a unit ({QUANTITIES[quantity][1]})")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """The physical scale of a description: m_b, a and the orbit (docs/model.md sections 1 and 4).
+
+    One model unit of a quantity with exponents (M, L, T) of kg, m, s is m_b^M a^L omega_0^-T
+    in SI: masses in m_b, lengths in a, inertias in m_b a^2, times in 1/omega_0 (a radian of
+    orbit angle), so a damping in m_b a^2 omega_0 and a spring in m_b a^2 omega_0^2 per rad.
+
+    Attributes
+    ----------
+    body_mass : float
+        m_b, kg.
+    length : float
+        a, m.
+    orbit : Orbit or None
+        Needed for quantities that involve time.
+    """
+
+    body_mass: float
+    length: float
+    orbit: Orbit | None = None
+
+    def unit_si(self, dims, where: str = "") -> float:
+        """The SI value of one model unit of dimension ``dims`` (UnitError if it needs a missing orbit)."""
+        m, length, t = dims
+        if t and self.orbit is None:
+            raise UnitError(f"{where}: {dims_text(dims)} needs the orbit rate to be made "
+                            "nondimensional; valid: [physical] altitude (km) or orbit_period (min)")
+        rate = self.orbit.rate if t else 1.0
+        return self.body_mass ** m * self.length ** length * rate ** (-t)
+
+    def to_model(self, q: Quantity, where: str = "") -> float:
+        """The model value of a quantity: its SI value over one model unit."""
+        return q.si / self.unit_si(q.dims, where)
+
+
+def design_si(spacecraft, design) -> dict[str, tuple[float, str]]:
+    """The design keys that the description gave with units, in those units (docs/spacecraft.md, "Units").
+
+    Parameters
+    ----------
+    spacecraft : ggopt.core.spacecraft.Spacecraft
+    design : mapping of str to float
+        Model values of its keys.
+
+    Returns
+    -------
+    dict of str to (float, str)
+        key -> (value in its unit, the unit as written), in the description's order.
+    """
+    return {k: (float(design[k]) * p.per_unit, p.unit) for k, p in spacecraft.parameters.items()
+            if p.unit and k in design}
+
+
 #: SI keys of a [si] table -> (design key, description). Dampings need the orbit rate.
 SI_KEYS = {
     "b_m": ("b_a", "half-length of a pitch-roll rod, m"),
@@ -171,30 +392,32 @@ def si_to_design(si: dict[str, float], mass_kg: float, a_m: float, base: dict[st
     for name, v in (("mass_kg", mass_kg), ("a_m", a_m)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise DesignError(f"[units] {name} = {v!r} is invalid; valid: a finite number > 0")
-    unit_inertia = mass_kg * a_m ** 2
+    scale = Scale(float(mass_kg), float(a_m), orbit)
     out: dict[str, float] = {}
     for key, value in si.items():
         if key not in SI_KEYS:
             raise DesignError(f"unknown SI key '{key}'; valid: {', '.join(SI_KEYS)}")
         if not (isinstance(value, (int, float)) and math.isfinite(value)):
             raise DesignError(f"{key} = {value!r} is not a finite number")
-    conv = {"b_m": lambda v: v / a_m, "bp_m": lambda v: v / a_m, "mu_kg_per_m": lambda v: v * a_m / mass_kg,
-            "A_b0_kg_m2": lambda v: v / unit_inertia, "B_b0_kg_m2": lambda v: v / unit_inertia,
-            "C_b0_kg_m2": lambda v: v / unit_inertia}
-    for key, f in conv.items():
-        if key in si:
-            out[SI_KEYS[key][0]] = float(f(float(si[key])))
+    for key in ("b_m", "bp_m", "mu_kg_per_m", "A_b0_kg_m2", "B_b0_kg_m2", "C_b0_kg_m2"):
+        if key in si:  # the model value of the quantity (docs/model.md section 4)
+            out[SI_KEYS[key][0]] = float(si[key]) / scale.unit_si(QUANTITIES[_SI_QUANTITY[key]][0])
     a_b0 = out.get("A_b0", base.get("A_b0"))
     b_b0 = out.get("B_b0", base.get("B_b0"))
-    if "I_kg_m2" in si:
-        out["i_hat"] = float(si["I_kg_m2"]) / (a_b0 * unit_inertia)
+    if "I_kg_m2" in si:  # i_hat = I / A_b0
+        out["i_hat"] = float(si["I_kg_m2"]) / scale.unit_si(QUANTITIES["inertia"][0]) / a_b0
     for key, inertia in (("c1_N_m_s", b_b0), ("c2_N_m_s", a_b0)):
-        if key in si:
+        if key in si:  # gamma1 = c1 / (omega_0 B_b), gamma2 = c2 / (omega_0 A_b0)
             if orbit is None:
                 raise DesignError(f"{key} needs the orbit (altitude_km or orbit_period_min in [units]) "
                                   "to be made nondimensional, Gamma = c / omega_0")
-            out[SI_KEYS[key][0]] = float(si[key]) / (orbit.rate * inertia * unit_inertia)
+            out[SI_KEYS[key][0]] = float(si[key]) / scale.unit_si(QUANTITIES["damping"][0]) / inertia
     return out
+
+
+#: The quantity of each SI key of :data:`SI_KEYS` (the others are per inertia).
+_SI_QUANTITY = {"b_m": "length", "bp_m": "length", "mu_kg_per_m": "mass per length", "A_b0_kg_m2": "inertia",
+                "B_b0_kg_m2": "inertia", "C_b0_kg_m2": "inertia"}
 
 
 #: A complex pair whose amplitude changes by more than this factor within one period is

@@ -259,8 +259,8 @@ def test_physical_table_errors(physical, needle):
                       "coordinates": ["alpha"], "parts": [{"rod": {"from": [0, 0, 0], "to": [0, 0, "L"],
                                                                    "mass_per_length": "mu"}}]}],
             "physical": physical}
-    with pytest.raises(GGoptError) as exc:
-        spacecraft_from_dict(data, "bad")
+    with pytest.raises(GGoptError) as exc:  # a missing diameter when a radiation command reads the table
+        parse_physical(spacecraft_from_dict(data, "bad"))
     assert isinstance(exc.value, ValueError)
     assert needle in str(exc.value) and "\n" not in str(exc.value)
     assert sc is not None
