@@ -92,10 +92,14 @@ def parse_scale(raw, where: str) -> Scale | None:
     if "altitude" in raw and "orbit_period" in raw:
         raise ConfigError(f"{where}: altitude and orbit_period are both given; valid: one of them")
     orbit = None
-    if "altitude" in raw:
-        orbit = orbit_from_altitude(si_number(raw["altitude"], "length", "km", f"{where}.altitude"))
-    elif "orbit_period" in raw:
-        orbit = orbit_from_period(si_number(raw["orbit_period"], "time", "min", f"{where}.orbit_period", positive=True))
+    try:
+        if "altitude" in raw:
+            orbit = orbit_from_altitude(si_number(raw["altitude"], "length", "km", f"{where}.altitude"))
+        elif "orbit_period" in raw:
+            orbit = orbit_from_period(si_number(raw["orbit_period"], "time", "min", f"{where}.orbit_period",
+                                                positive=True))
+    except DesignError as exc:  # the range of an altitude or a period, named with the file
+        raise ConfigError(f"{where}: {exc}") from None
     return Scale(mb, a, orbit)
 
 
