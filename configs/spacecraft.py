@@ -134,7 +134,7 @@ def _dims(e, params):
         return _LIT
     op = e[0]
     if op == "name":
-        return params[e[1]].dims
+        return params[e[1]].si_dims
     if op == "neg":
         return _dims(e[1], params)
     a = _dims(e[1], params)
@@ -168,10 +168,10 @@ class _Mismatch(Exception):
 def _check_dims(tree, names, where: str, quantity: str, text: str) -> None:
     """A UnitError if the parameters with units in ``tree`` do not make a ``quantity``."""
     want, accepted = QUANTITIES[quantity]
-    used = [names[n] for n in sorted(expr_names(tree)) if names[n].dims is not None]
+    used = [names[n] for n in sorted(expr_names(tree)) if names[n].si_dims is not None]
     if not used:
         return
-    given = ", ".join(f"{p.name} in {p.unit}" for p in used)
+    given = ", ".join(f"{p.name} in {p.si_unit}" for p in used)
     try:
         d = _dims(tree, names)
     except _Mismatch as exc:
@@ -221,7 +221,8 @@ def _parameters(table, where: str, scale=None) -> dict:
                                   "(\"30.5 m\")")
         if not lo <= value <= hi or (lo_open and value == lo):
             raise ConfigError(f"{w}: value = {value!r} is outside min..max = {lo!r}..{hi!r}")
-        out[name] = Parameter(name, float(value), float(lo), float(hi), desc, lo_open, unit, per_unit, dims)
+        out[name] = Parameter(name, float(value), float(lo), float(hi), desc, lo_open,
+                                si_unit=unit, si_per_unit=per_unit, si_dims=dims)
     return out
 
 
@@ -640,13 +641,13 @@ def resolve_spacecraft_design(group: str, preset: str, start: str | None = None,
 def _key_value(sc: Spacecraft, key: str, q, where: str) -> float:
     """The model value of a value with a unit for a design key that the description gave with a unit."""
     p = sc.parameters[key]
-    if p.dims is None:
+    if p.si_dims is None:
         raise UnitError(f"{where} = \"{q.text}\": {sc.name} gives {key} in model units (no unit), so its "
                         "quantity is unknown; valid: a number in model units")
-    if tuple(q.dims) != tuple(p.dims):
-        accepted = next((acc for d, acc in QUANTITIES.values() if tuple(d) == tuple(p.dims)), p.unit)
-        raise UnitError(f"{where} = \"{q.text}\": '{q.unit}' is {dims_text(q.dims)}, not {dims_text(p.dims)} "
-                        f"({sc.name} gives {key} in {p.unit}); valid: {accepted}, or a number in model units")
+    if tuple(q.dims) != tuple(p.si_dims):
+        accepted = next((acc for d, acc in QUANTITIES.values() if tuple(d) == tuple(p.si_dims)), p.si_unit)
+        raise UnitError(f"{where} = \"{q.text}\": '{q.unit}' is {dims_text(q.dims)}, not {dims_text(p.si_dims)} "
+                        f"({sc.name} gives {key} in {p.si_unit}); valid: {accepted}, or a number in model units")
     return q.si / sc.scale.unit_si(q.dims, where)
 
 

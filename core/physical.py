@@ -170,7 +170,7 @@ def parse_physical(sc) -> Physical:
         scale = parse_scale(ph, f"{sc.name}: physical")
         ph = None if scale is None else read_physical(ph, sc, scale)
     if ph is None:
-        raise SolarError(f"{sc.name}: no [physical] table; valid: a description with [physical] body_mass, length "
+        raise SolarError(f"{sc.name} has no [physical] table; valid: a description with [physical] body_mass, length "
                          "and rod diameter (e.g. the shipped typical-rod)")
     if ph.missing:
         raise SolarError(ph.missing)

@@ -1061,11 +1061,12 @@ def _objective_scale(ev, name: str):
     if sc is None:
         raise ObjectiveError(f"objective '{name}' needs a spacecraft description with a [physical] table; "
                              "the paper's preset has no physical scale (valid: e.g. the shipped typical-rod)")
-    ph = sc.physical  # parsed once, when the description was loaded
-    if ph is None or ph.missing:
-        why = f"{sc.name} has no [physical] table" if ph is None else ph.missing
-        raise ObjectiveError(f"objective '{name}': {why}; valid: a description with [physical] body_mass, "
-                             "length and rod diameter (e.g. the shipped typical-rod)")
+    from .physical import parse_physical  # it imports this module
+
+    try:
+        ph = parse_physical(sc)  # the table parsed once, when the description was loaded
+    except GGoptError as exc:
+        raise ObjectiveError(f"objective '{name}': {exc}") from None
     return sc, ph, SolarEquations(nonlinear_equations(sc), ph)
 
 

@@ -117,13 +117,13 @@ class Parameter:
     lo, hi : float
         Valid range (``-inf``/``inf`` when open); ``lo_open`` excludes ``lo``.
     description : str
-    unit : str
-        The unit its value was given in (``"m"``, ``"N m s/rad"``; docs/spacecraft.md, "Units"),
+    si_unit : str
+        The SI unit its value was given in (``"m"``, ``"N m s/rad"``; docs/spacecraft.md, "Units"),
         "" for a number in model units.
-    per_unit : float
-        The value in ``unit`` of one model unit (the model value times it is the SI value in ``unit``).
-    dims : tuple of 3 int or None
-        Exponents of kg, m, s of ``unit``; None for a number in model units.
+    si_per_unit : float
+        The value in ``si_unit`` of one model unit (the model value times it is the value in ``si_unit``).
+    si_dims : tuple of 3 int or None
+        Exponents of kg, m, s of ``si_unit``; None for a number in model units.
     """
 
     name: str
@@ -132,9 +132,9 @@ class Parameter:
     hi: float = np.inf
     description: str = ""
     lo_open: bool = False
-    unit: str = ""
-    per_unit: float = 1.0
-    dims: tuple | None = None
+    si_unit: str = ""
+    si_per_unit: float = 1.0
+    si_dims: tuple | None = None
 
     @property
     def range_text(self) -> str:

@@ -355,8 +355,8 @@ def design_si(spacecraft, design) -> dict[str, tuple[float, str]]:
     dict of str to (float, str)
         key -> (value in its unit, the unit as written), in the description's order.
     """
-    return {k: (float(design[k]) * p.per_unit, p.unit) for k, p in spacecraft.parameters.items()
-            if p.unit and k in design}
+    return {k: (float(design[k]) * p.si_per_unit, p.si_unit) for k, p in spacecraft.parameters.items()
+            if p.si_unit and k in design}
 
 
 #: SI keys of a [si] table -> (design key, description). Dampings need the orbit rate.
