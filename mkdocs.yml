@@ -34,6 +34,7 @@ nav:
       - ggopt solar: guide/solar.md
       - ggopt plot: guide/plot.md
       - ggopt reproduce: guide/reproduce.md
+      - ggopt report: guide/report.md
       - ggopt batch: guide/batch.md
       - ggopt objectives: guide/objectives.md
       - ggopt presets: guide/presets.md

@@ -110,12 +110,10 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     doc = modes_document(ev, r.preset, r.start_label, orbit=orbit)
     if si_document(r.spacecraft, r.design) is not None:
         doc["si"] = si_document(r.spacecraft, r.design)
-    if sensitivity and r.spacecraft is not None:
-        raise UsageError("--sensitivity: not yet for a spacecraft description; valid: one of the paper's presets")
     if sensitivity:
         from ggopt.optimizers.sensitivity import design_sensitivity
 
-        doc["sensitivity"] = design_sensitivity(group, r.design)
+        doc["sensitivity"] = design_sensitivity(group, r.design, spacecraft=r.spacecraft)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
