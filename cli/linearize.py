@@ -10,17 +10,19 @@ from ggopt.core.errors import GroupError
 from ggopt.core.etkin import ETKIN
 from ggopt.core.linear import GROUP_NAMES, groups, linearize as linearize_design
 
+from .errors import UsageError
 from .options import design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
-from .units import si_lines
+from .units import orbit_of, si_lines, units_options
 
 
 @click.command(short_help="M, D, G, K and the eccentricity forcing of a spacecraft, linearized.")
 @click.argument("group", required=False, default="three-axis",
                 type=click.Choice(GROUP_NAMES, case_sensitive=False), metavar="[" + "|".join(GROUP_NAMES) + "]")
 @design_options
+@units_options
 @format_option(("table", "json"))
-def linearize(group, preset, start, sets, fmt):
+def linearize(group, preset, start, sets, orbit_min, altitude_km, fmt):
     """The linear equations about the equilibrium in a circular orbit:
 
     M q'' + (D + G) q' + K q = e (f_sin sin(gamma) + f_cos cos(gamma)),
@@ -29,7 +31,9 @@ def linearize(group, preset, start, sets, fmt):
     (skew), K stiffness (gravity gradient, centrifugal, springs), in
     m_b a^2 (omega_0 = 1). The trim is the equilibrium (rad) where q = 0 is
     not one. GROUP picks the pitch-plane (longitudinal) or roll-yaw (lateral)
-    coordinates where they decouple.
+    coordinates where they decouple. Where the description has a [physical]
+    scale, the matrices are also printed in SI, with the time of its orbit
+    (or of --altitude / --orbit-period).
     """
     r = resolve_design(group, preset, start, sets, descriptions=True)
     sc = r.spacecraft if r.spacecraft is not None else ETKIN
@@ -56,7 +60,12 @@ def linearize(group, preset, start, sets, fmt):
         "forcing_sin": [float(lin.forcing_sin[0, i]) for i in idx],
         "forcing_cos": [float(lin.forcing_cos[0, i]) for i in idx],
     }
-    si = _si_matrices(r.spacecraft, doc)
+    orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)
+    if (orbit_min is not None or altitude_km is not None) and getattr(r.spacecraft, "scale", None) is None:
+        raise UsageError(f"--{'altitude' if altitude_km is not None else 'orbit-period'}: {r.preset} has no "
+                         "[physical] scale (m_b, a) to put its matrices in SI; valid: a description with "
+                         "[physical] body_mass and length (docs/spacecraft.md, \"Units\")")
+    si = _si_matrices(r.spacecraft, doc, orbit)
     if si is not None:
         doc["si"] = si
     if fmt == "json":
@@ -80,7 +89,7 @@ def linearize(group, preset, start, sets, fmt):
                                               right=[False, True, True])]
     if si is not None:
         lines += ["", f"in SI (time in s: d/dt = omega_0 d/d(gamma), omega_0 = {si['omega_0_rad_s']:.6g} rad/s):"
-                  if "omega_0_rad_s" in si else "in SI (no orbit in [physical]: M only):"]
+                  if "omega_0_rad_s" in si else "in SI (no orbit in [physical] or --altitude: M only):"]
         for name, unit in _SI_UNITS.items():
             if name in si:
                 lines += ["", f"{name} [{unit}]:", table([""] + coords, [[c] + [fmt_num(x, 6) for x in row]
@@ -94,7 +103,7 @@ def linearize(group, preset, start, sets, fmt):
 _SI_UNITS = {"M": "kg m^2", "D": "N m s/rad", "G": "N m s/rad", "K": "N m/rad"}
 
 
-def _si_matrices(spacecraft, doc: dict) -> dict | None:
+def _si_matrices(spacecraft, doc: dict, orbit) -> dict | None:
     """M, D, G, K and the forcing in SI from the description's [physical] scale (None without one).
 
     M is in m_b a^2, D and G in m_b a^2 omega_0, K and the forcing in m_b a^2 omega_0^2
@@ -107,8 +116,8 @@ def _si_matrices(spacecraft, doc: dict) -> dict | None:
     inertia = scale.body_mass * scale.length ** 2
     out = {"body_mass_kg": scale.body_mass, "length_m": scale.length, "units": dict(_SI_UNITS),
            "M": [[x * inertia for x in row] for row in doc["M"]]}
-    if scale.orbit is not None:
-        w = scale.orbit.rate
+    if orbit is not None:
+        w = orbit.rate
         out["omega_0_rad_s"] = w
         for name, f in (("D", w), ("G", w), ("K", w * w)):
             out[name] = [[x * inertia * f for x in row] for row in doc[name]]

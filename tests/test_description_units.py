@@ -226,3 +226,18 @@ def test_physical_is_parsed_once_at_load():
     assert si.physical.missing and si.scale.orbit.altitude_km == 700.0
     r = CliRunner().invoke(cli, ["solar", "trim", "--preset", "damped-boom-si", "--altitude", "700"])
     assert r.exit_code == 2 and "missing field 'diameter'" in r.output, r.output
+
+
+def test_linearize_altitude_puts_typical_rod_in_si():
+    """typical-rod has m_b and a but no orbit: --altitude gives D, K in SI by the hand omega_0 (docs/model.md 8)."""
+    import json
+
+    r = CliRunner().invoke(cli, ["linearize", "longitudinal", "--preset", "typical-rod", "--altitude", "6437",
+                                 "--format", "json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.output)
+    w, inertia = _omega0(6437.0), 33.98 * 5.083**2
+    np.testing.assert_allclose(doc["si"]["K"], np.array(doc["K"]) * inertia * w * w, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(doc["si"]["M"], np.array(doc["M"]) * inertia, rtol=1e-12, atol=0)
+    bad = CliRunner().invoke(cli, ["linearize", "--preset", "damped-boom", "--altitude", "700"])
+    assert bad.exit_code == 2 and "no [physical] scale" in bad.output and len(bad.output.strip().splitlines()) == 1
