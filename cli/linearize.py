@@ -13,7 +13,7 @@ from ggopt.core.linear import GROUP_NAMES, groups, linearize as linearize_design
 from .errors import UsageError
 from .options import design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
-from .units import orbit_of, si_lines, units_options
+from .units import echo_conversions, orbit_of, si_lines, units_options
 
 
 @click.command(short_help="M, D, G, K and the eccentricity forcing of a spacecraft, linearized.")
@@ -36,6 +36,7 @@ def linearize(group, preset, start, sets, orbit_min, altitude_km, fmt):
     (or of --altitude / --orbit-period).
     """
     r = resolve_design(group, preset, start, sets, descriptions=True)
+    echo_conversions(r)
     sc = r.spacecraft if r.spacecraft is not None else ETKIN
     lin = linearize_design(sc, {k: np.array([v]) for k, v in r.design.items()})
     gr = groups(lin)

@@ -263,7 +263,7 @@ def dims_text(dims) -> str:
     return "a quantity in " + " ".join(parts)
 
 
-def check_fits(q: Quantity, quantity: str, where: str) -> None:
+def check_fits(q: Quantity, quantity: str, where: str, bare: str = "a number in model units") -> None:
     """UnitError unless ``q`` has the dimension of ``quantity``.
 
     Parameters
@@ -273,11 +273,13 @@ def check_fits(q: Quantity, quantity: str, where: str) -> None:
         A key of :data:`QUANTITIES`.
     where : str
         The key or field, the start of the message.
+    bare : str
+        What a bare number is there, the last valid choice.
     """
     d, accepted = QUANTITIES[quantity]
     if tuple(q.dims) != tuple(d):
         raise UnitError(f"{where} = \"{q.text}\": '{q.unit}' is {dims_text(q.dims)}, not {dims_text(d)}; "
-                        f"valid: {accepted}, or a number in model units")
+                        f"valid: {accepted}, or {bare}")
 
 
 def si_number(v, quantity: str, unit: str, where: str, *, positive: bool = False) -> float:
@@ -297,7 +299,7 @@ def si_number(v, quantity: str, unit: str, where: str, *, positive: bool = False
     """
     q = parse_quantity(v, where)
     if q is not None:
-        check_fits(q, quantity, where)
+        check_fits(q, quantity, where, f"a number in {unit}")
         v = q.si / UNIT_SYMBOLS[unit][0]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
         raise ConfigError(f"{where} = {v!r} is out of range; valid: a finite number {'> 0' if positive else '>= 0'} "
