@@ -52,9 +52,27 @@ def style(i: int) -> dict:
             "marker": MARKERS[i % len(MARKERS)], "markevery": 0.1, "ms": 4}
 
 
-def label(key: str) -> str:
-    """The axis label of a column (the key itself when unknown)."""
-    return LABELS.get(key, key.replace("_", r"\_"))
+def label(key: str, spacecraft=None) -> str:
+    """The axis label of a column: the paper's symbol and unit, a description's own words and unit, or the key.
+
+    A description's parameter ``L = { ..., description = "boom length, a" }``
+    is labelled ``boom length L [a]`` (the text after the last comma is the
+    unit, docs/spacecraft.md). Text outside ``$...$`` is plain: an underscore
+    is drawn as an underscore (``c_h``), never as ``c\\_h``.
+    """
+    if key in LABELS and (spacecraft is None or key not in getattr(spacecraft, "parameters", {})
+                          or key in _PAPER_KEYS):
+        return LABELS[key]
+    p = getattr(spacecraft, "parameters", {}).get(key) if spacecraft is not None else None
+    desc = " ".join(str(getattr(p, "description", "") or "").split()).replace("$", r"\$")
+    if not desc:
+        return key
+    meaning, _, unit = desc.rpartition(", ") if ", " in desc else (desc, "", "")
+    return f"{meaning} {key}" + (f" [{unit}]" if unit else "")
+
+
+#: The paper's design keys: their symbols hold in every description that uses the name (docs/model.md 4).
+_PAPER_KEYS = ("b_a", "bp_a", "gamma1", "gamma2", "i_hat", "mu", "A_b0", "B_b0", "C_b0")
 
 
 def log_axis(ax, axis: str = "y") -> None:

@@ -1,0 +1,144 @@
+"""Figures fit to publish (issue 20, items 6-9): format by extension, resolution, facets, labels, contour
+maps, simulation overlays, Pareto and ceiling presentation. Each test names the old behaviour it replaces."""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from ggopt.cli.main import cli
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def _png_size_and_dpi(data: bytes) -> tuple[tuple[int, int], float]:
+    """(width, height) from IHDR and the dots per inch from the pHYs chunk (PNG specification 11.2.2, 11.3.5.3)."""
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    w, h = struct.unpack(">II", data[16:24])
+    i = data.index(b"pHYs")
+    ppm_x, _, unit = struct.unpack(">IIB", data[i + 4:i + 13])
+    assert unit == 1  # per metre
+    return (w, h), ppm_x * 0.0254
+
+
+@pytest.fixture(scope="module")
+def sweeps(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweeps")
+    # Fig. 9's three swept keys (b_a, bp_a, gamma2), coarse
+    assert run("sweep", "lateral", "--set", "i_hat=0", "--grid", "b_a=2:4:3", "--grid", "bp_a=1.5:3.5:5",
+               "--grid", "gamma2=0.1:2:12", "-o", d / "fig9.parquet", "--quiet").exit_code == 0
+    # a description sweep: its own keys L and c_hinge
+    assert run("sweep", "three-axis", "--preset", "damped-boom", "--grid", "L=4:8:3", "--grid", "c_hinge=0.1:0.5:3",
+               "-o", d / "boom.csv", "--quiet").exit_code == 0
+    # a 2-D grid crossing the stability boundary (typical-rod: b'/a above about 1.59 loses pitch stability)
+    assert run("sweep", "three-axis", "--preset", "typical-rod", "--grid", "bp_a=1:2:9", "--grid",
+               "i_hat=0.1:0.3:7", "-o", d / "grid.csv", "--quiet").exit_code == 0
+    return d
+
+
+# -- item 6: format follows the extension, --dpi, --size ---------------------------------------------------
+
+def test_figure_format_follows_the_extension(sweeps, tmp_path):
+    """Old: ``ggopt plot -o x.jpg`` wrote PNG bytes into x.jpg. Now: .svg is SVG, .pdf is PDF, .jpg a one-line
+    usage error before the file is read (exit 2), nothing written."""
+    src = sweeps / "boom.csv"
+    for ext, magic in ((".svg", b"<?xml"), (".pdf", b"%PDF")):
+        res = run("plot", src, "-o", tmp_path / f"f{ext}")
+        assert res.exit_code == 0, res.output
+        assert (tmp_path / f"f{ext}").read_bytes().startswith(magic)
+    res = run("plot", tmp_path / "missing.csv", "-o", tmp_path / "x.jpg")
+    assert res.exit_code == 2 and res.output.strip() == (
+        f"Error: -o {tmp_path / 'x.jpg'}: unknown figure format '.jpg'; valid: .png, .svg, .pdf")
+    assert not (tmp_path / "x.jpg").exists()
+
+
+def test_png_is_300_dpi_by_default_and_dpi_size_are_honoured(sweeps, tmp_path):
+    """Old: 150 dpi, fixed 6.4 x 4.4 in. Now 300 dpi by default; --dpi and --size WxH (inches) set pixels =
+    inches x dpi (the pHYs chunk records the dpi)."""
+    src = sweeps / "boom.csv"
+    assert run("plot", src, "-o", tmp_path / "a.png").exit_code == 0
+    (w, h), dpi = _png_size_and_dpi((tmp_path / "a.png").read_bytes())
+    assert (w, h) == (1920, 1320) and dpi == pytest.approx(300, abs=0.5)
+    assert run("plot", src, "-o", tmp_path / "b.png", "--dpi", "100", "--size", "3.5x2.5").exit_code == 0
+    (w, h), dpi = _png_size_and_dpi((tmp_path / "b.png").read_bytes())
+    assert (w, h) == (350, 250) and dpi == pytest.approx(100, abs=0.5)
+    res = run("plot", src, "-o", tmp_path / "c.png", "--size", "big")
+    assert res.exit_code == 2 and "--size 'big' is invalid; valid: WxH in inches" in res.output
+
+
+# -- item 7: a third key faceted, description keys, labels, colours, contour ------------------------------
+
+def _axes_of(monkeypatch, *args):
+    """Run ``ggopt plot`` and return the Figure it saved (the save is intercepted, nothing written)."""
+    import ggopt.reproduce.style as style
+
+    seen = {}
+
+    def fake_save(fig, path, dpi=None, option="-o"):
+        seen["fig"] = fig
+        return Path(path)
+
+    monkeypatch.setattr(style, "save_figure", fake_save)
+    res = run("plot", *args)
+    assert res.exit_code == 0, res.output
+    return seen["fig"], res.output
+
+
+def test_third_swept_key_is_faceted_not_zigzagged(sweeps, monkeypatch, tmp_path):
+    """Old: fig9.parquet plotted t_half against gamma2 by b'/a and joined the points of all three b/a into one
+    zig-zag per curve. Now one panel per b/a, and each curve is a function of gamma2 (x strictly increasing)."""
+    fig, out = _axes_of(monkeypatch, sweeps / "fig9.parquet", "-o", tmp_path / "f.png")
+    assert "a panel per b_a" in out
+    axes = [a for a in fig.axes if a.get_visible() and a.get_label() != "<colorbar>"]
+    assert [a.get_title() for a in axes] == ["$b/a$ = 2", "$b/a$ = 3", "$b/a$ = 4"]
+    for ax in axes:
+        lines = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 1]
+        assert len(lines) == 5
+        for ln in lines:
+            assert np.all(np.diff(ln.get_xdata()) > 0)
+    res = run("plot", sweeps / "fig9.parquet", "--where", "b_a=3", "-o", tmp_path / "g.png")
+    assert res.exit_code == 0 and "a panel per" not in res.output
+
+
+def test_description_sweep_finds_its_keys_and_labels_them_in_words(sweeps, monkeypatch, tmp_path):
+    """Old: "no design key varies" for a description sweep (L, c_hinge), and a literal "c\\_h" label. Now the
+    keys are found and labelled with the description's words and unit (damped-boom: "boom length, a")."""
+    fig, out = _axes_of(monkeypatch, sweeps / "boom.csv", "-o", tmp_path / "b.png")
+    assert "t_half against L, by c_hinge" in out
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "boom length L [a]"
+    assert all("\\_" not in t.get_text() for t in ax.get_legend().get_texts())
+
+
+def test_more_than_eight_curves_never_share_colour_and_marker():
+    """Old: six colours and six markers cycled together, so curve 7 looked like curve 1. Now 8 colours and 7
+    markers (coprime): the first 56 curves each have their own pair."""
+    from ggopt.reproduce.style import style
+
+    pairs = [(style(i)["color"], style(i)["marker"]) for i in range(56)]
+    assert len(set(pairs)) == 56
+
+
+def test_contour_map_marks_the_stable_region(sweeps, monkeypatch, tmp_path):
+    """--contour: filled contours of t_half over the grid, the unstable region hatched, and the boundary drawn
+    where decay_rate (-max Re s, docs/model.md section 1) is zero: between b'/a 1.5 and 1.625 at i_hat 0.1."""
+    fig, out = _axes_of(monkeypatch, sweeps / "grid.csv", "--contour", "-o", tmp_path / "c.png")
+    assert "contour map" in out
+    ax = fig.axes[0]
+    hatched = [c for c in ax.collections if "////" in (list(getattr(c, "hatches", None) or []) + [c.get_hatch()])]
+    assert hatched, "the unstable region is hatched"
+    boundary = [c for c in ax.collections if c not in hatched and not getattr(c, "filled", True)]
+    assert boundary
+    verts = np.concatenate([p.vertices for c in boundary for p in c.get_paths() if len(p.vertices)])
+    at_bottom = verts[np.isclose(verts[:, 1], 0.1)]
+    assert np.any((1.5 < at_bottom[:, 0]) & (at_bottom[:, 0] < 1.625)), at_bottom
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["not asymptotically stable",
+                                                                  "stability boundary (black line)"]
