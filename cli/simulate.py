@@ -139,7 +139,7 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
                              progress=tick)
     doc = summary_document(res, r, orbits, method, rtol)
     if outdir is not None:
-        doc["files"] = [str(p) for p in write_outputs(res, outdir, series, doc)]
+        doc["files"] = [str(p) for p in write_outputs(res, outdir, series, doc, steady)]
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
@@ -201,7 +201,7 @@ def summary_text(doc: dict, r) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(res, outdir: Path, series: str, doc: dict) -> list[Path]:
+def write_outputs(res, outdir: Path, series: str, doc: dict, steady: bool = False) -> list[Path]:
     """series.csv|parquet, simulate.png and summary.json, each atomically."""
     sim = res.sim
     n = len(sim.coordinates)
@@ -225,38 +225,19 @@ def write_outputs(res, outdir: Path, series: str, doc: dict) -> list[Path]:
         arr = np.column_stack([cols[k] for k in keys])
         body += [",".join("" if not np.isfinite(v) else repr(float(v)) for v in row) for row in arr]
         files.append(write_text_atomic(outdir / "series.csv", "\n".join(body) + "\n"))
-    files.append(plot_simulation(res, outdir / "simulate.png"))
+    files.append(plot_simulation(res, outdir / "simulate.png", steady))
     files.append(outdir / "summary.json")
     write_json(outdir / "summary.json", {**doc, "files": [str(f) for f in files]})
     return files
 
 
-def plot_simulation(res, path: Path) -> Path:
-    """Angles against orbits (solid), the linear prediction (dashed), the decay envelope (dotted)."""
-    from ggopt.reproduce.figures import _figure, _save
+def plot_simulation(res, path: Path, steady: bool = False) -> Path:
+    """Angles against orbits, the simulation beside the linear theory (:func:`ggopt.reproduce.plots.simulation_figure`),
+    300 dpi PNG, written atomically."""
+    from ggopt.reproduce.plots import simulation_figure
+    from ggopt.reproduce.style import save_figure
 
-    sim = res.sim
-    fig = _figure(8.0, 4.5)
-    ax = fig.subplots()
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink")
-    for i, c in enumerate(sim.coordinates):
-        col = colors[i % len(colors)]
-        ax.plot(sim.orbits, np.degrees(sim.x[0, :, i]), color=col, lw=1.3, label=f"{c}")
-        ax.plot(sim.orbits, np.degrees(res.linear_x[:, i]), color=col, lw=0.9, ls="--")
-    if res.decay is not None and np.isfinite(res.decay.envelope[0]).any():
-        env = np.degrees(res.decay.envelope[0])
-        ax.plot(sim.orbits, env, color="k", lw=0.9, ls=":", label="decay envelope (least-damped mode)")
-        ax.plot(sim.orbits, -env, color="k", lw=0.9, ls=":")
-    if sim.tumbled[0]:
-        ax.axvline(sim.tumble_orbit[0], color="k", lw=0.8)
-        ax.text(sim.tumble_orbit[0], ax.get_ylim()[1], " tumbled", va="top")
-    ax.plot([], [], color="gray", ls="--", lw=0.9, label="linear theory")
-    ax.set_xlabel("orbits")
-    ax.set_ylabel("angle [deg]")
-    ax.set_title(f"ggopt simulate {res.group} ({res.model}), e = {res.e:g}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    return _save(fig, path)
+    return save_figure(simulation_figure(res, steady=steady), path)
 
 
 # -- ggopt check ---------------------------------------------------------------

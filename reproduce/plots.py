@@ -158,7 +158,7 @@ def simulation_figure(res, *, steady: bool = False, size=(8.0, 4.5), title: str 
     motion's range (the linear theory is clipped to it, not the reverse) and
     the tumble line names the angle that tumbled. With ``steady`` the linear
     overlay is the linear periodic motion (the forced response), as the
-    simulation starts on the nonlinear one. The legend sits outside the axes.
+    simulation starts on the nonlinear one. The legend sits below the axes.
     """
     from .style import style as curve_style
 
@@ -193,7 +193,7 @@ def simulation_figure(res, *, steady: bool = False, size=(8.0, 4.5), title: str 
         ax.axvline(sim.tumble_orbit[0], color="k", lw=0.8)
         ax.text(sim.tumble_orbit[0], hi + pad * 0.5,
                 f" tumbled: {worst} reached {sim.tumble_deg:g} deg at orbit {sim.tumble_orbit[0]:.3f}",
-                va="top", ha="right" if sim.tumble_orbit[0] > 0.6 * t[-1] else "left", fontsize=8)
+                va="top", ha="right", fontsize=8, bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8})
         ax.plot([], [], color="gray", ls=(0, (4, 2)), lw=1.0, label="linear theory (clipped to the simulated range)")
     else:
         ax.plot([], [], color="gray", ls=(0, (4, 2)), lw=1.0,
@@ -202,10 +202,12 @@ def simulation_figure(res, *, steady: bool = False, size=(8.0, 4.5), title: str 
             else "simulation (linear equations)")
     ax.set_xlabel("time [orbits]")
     ax.set_ylabel("angle [deg]")
-    ax.set_xlim(t[0], t[-1])
+    end = t[-1] if not tumbled else min(t[-1], 1.15 * float(sim.tumble_orbit[0]))
+    ax.set_xlim(t[0], end)
     ax.grid(alpha=0.3)
     ax.set_title(title or f"ggopt simulate {res.group} ({res.model}), e = {res.e:g}", fontsize=10)
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside right upper", fontsize=8, frameon=False)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(5, len(labels)), fontsize=8, frameon=False)
     return fig
 
 

@@ -142,3 +142,71 @@ def test_contour_map_marks_the_stable_region(sweeps, monkeypatch, tmp_path):
     assert np.any((1.5 < at_bottom[:, 0]) & (at_bottom[:, 0] < 1.625)), at_bottom
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["not asymptotically stable",
                                                                   "stability boundary (black line)"]
+
+
+# -- item 8: the simulate figure ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def tumble_run():
+    """A rigid body with C > A tumbles in pitch (docs/model.md section 3: pitch needs A_b > C_b); the linear
+    theory grows without bound (5.6e6 deg at 2 orbits)."""
+    from ggopt.configs import resolve_design
+    from ggopt.core.simulate import design_params, run as simulate_run
+
+    r = resolve_design("longitudinal", None, None, ["b_a=0.2", "C_b0=1.0", "A_b0=0.4", "B_b0=1.2"])
+    return simulate_run("longitudinal", design_params(r.design), orbits=2, model="rigid")
+
+
+@pytest.fixture(scope="module")
+def steady_run():
+    from ggopt.configs import resolve_design
+    from ggopt.core.simulate import design_params, run as simulate_run
+
+    r = resolve_design("longitudinal", None, None, [])
+    return simulate_run("longitudinal", design_params(r.design), orbits=1, e=0.1, steady=True)
+
+
+def test_after_a_tumble_the_linear_overlay_is_clipped_to_the_motion(tumble_run):
+    """Old: the angle axis ran to the linear theory's 2.5e6 deg and flattened the real motion. Now the axis is
+    the simulated range (+-8 %), and the tumble line's text names the angle that tumbled."""
+    from ggopt.reproduce.plots import simulation_figure
+
+    res = tumble_run
+    assert res.sim.tumbled[0] and np.nanmax(np.abs(np.degrees(res.linear_x))) > 1e5  # the old axis
+    x = np.degrees(res.sim.x[0][:, :3])
+    lo, hi = np.nanmin(x), np.nanmax(x)
+    ax = simulation_figure(res).axes[0]
+    y0, y1 = ax.get_ylim()
+    span = hi - lo
+    assert lo - 0.1 * span <= y0 <= lo and hi <= y1 <= hi + 0.1 * span
+    texts = [t.get_text() for t in ax.texts]
+    assert any(t.startswith(" tumbled: theta reached 85 deg at orbit 0.60") for t in texts), texts
+
+
+def test_coinciding_curves_stay_visible_and_steady_overlay_is_periodic(steady_run):
+    """Old: alpha and beta (equal in the forced motion) were one line; the linear overlay under --steady
+    started from the nonlinear state, with a transient; the legend covered the curve. Now each coordinate has
+    its own marker at staggered samples, the linear line is thinner and on top, the legend is outside the
+    axes, and the linear overlay is the linear periodic motion: equal one orbit later (docs/model.md
+    section 3, q = e Im(Q e^{i gamma}))."""
+    from ggopt.reproduce.plots import simulation_figure
+
+    res = steady_run
+    fig = simulation_figure(res, steady=True)
+    ax = fig.axes[0]
+    assert ax.get_legend() is None and len(fig.legends) == 1
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    a, b = lines["alpha"], lines["beta"]
+    assert np.allclose(a.get_ydata(), b.get_ydata(), atol=1e-6)  # they coincide
+    assert a.get_marker() != b.get_marker() and a.get_markevery()[0] != b.get_markevery()[0]
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() not in ("-", "None") and len(ln.get_xdata()) > 2
+              and ln.get_label().startswith("_")]
+    assert len(dashed) == 3
+    for ln in dashed:
+        assert ln.get_zorder() > a.get_zorder() and ln.get_linewidth() < a.get_linewidth()
+        t, y = np.asarray(ln.get_xdata()), np.asarray(ln.get_ydata())
+        assert np.interp(t[0] + 1.0, t, y) == pytest.approx(y[0], abs=1e-6 * max(1.0, np.max(np.abs(y))))
+    Q = res.lin.forced()[0]
+    theta = [ln for ln in dashed if ln.get_color() == lines["theta"].get_color()][0]
+    assert theta.get_ydata()[0] == pytest.approx(math.degrees(res.e * np.imag(Q[0] * np.exp(1j * res.sim.gamma[0]))),
+                                                 rel=1e-9)
