@@ -225,9 +225,13 @@ def _design(ctx) -> Section:
         desc = p.description if p is not None else ""
         rows.append([k, _num(v, 6), desc, "" if p is None else p.range_text])
     notes = []
-    ph = getattr(sc, "physical", None) or {}
-    if ph:
+    ph = getattr(sc, "physical", None)
+    if isinstance(ph, dict) and ph:
         notes.append("physical scale: " + ", ".join(f"{k} = {v}" for k, v in ph.items() if not isinstance(v, dict)))
+    elif ph is not None and getattr(ph, "length", None):
+        notes.append(f"physical scale ([physical]): body mass m_b = {ph.body_mass:g} kg, a = {ph.length:g} m"
+                     + (f", hinge spring key {ph.spring}" if ph.spring else "")
+                     + (f", {len(ph.rods)} rods with their diameters" if ph.rods else ""))
     if r.overrides:
         notes.append("overridden: " + ", ".join(f"{k} = {v:g}" for k, v in r.overrides.items()))
     return Section("design", _TITLES["design"], _cmd("modes", ctx["args"], "--format", "json"),
