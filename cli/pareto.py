@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import click
@@ -96,15 +95,7 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     elif fmt == "csv":
         click.echo(df.to_csv(index=False), nl=False)
     else:
-        f1, f2 = front.objectives
-        rows = [[p.kind, fmt_num(p.values[0]), fmt_num(p.values[1]), fmt_num(p.t_half)]
-                + [fmt_num(p.design[k]) for k in front.free] for p in front.points]
-        click.echo(f"pareto {group}   {f1} against {f2}   {len(front.points)} points "
-                   f"({front.dropped} dropped), {front.evaluations} evaluations")
-        click.echo(f"hypervolume {front.hypervolume:.6g} against the reference "
-                   f"({front.reference[0]:.6g}, {front.reference[1]:.6g})")
-        click.echo(table(["point", f1, f2, "t_half [orbits]", *front.free], rows,
-                         right=[False] + [True] * (3 + len(front.free))))
+        click.echo(front_text(front))
     return 0
 
 
@@ -143,35 +134,98 @@ def _front(group, names, start, preset, sets, constraints, free, bnds, points, s
                         scheduler=scheduler, workers=workers, checkpoint=out, resume=resume, on_task=on_task)
 
 
-def _plot(front, group, preset, path: Path, compare=None) -> Path:
-    """The front, the single-objective optima and the paper's designs, on matplotlib's Agg canvas;
-    ``compare`` = (label, F (N, 2)) adds another front (the benchmark's NSGA-II), its hypervolume
-    against the same reference in the title."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+def _unit(name: str) -> str:
+    from ggopt.core.objectives import get_objective
 
-    fig = Figure(figsize=(6.4, 4.6), dpi=100, layout="constrained")
-    FigureCanvasAgg(fig)
+    try:
+        return get_objective(name).unit
+    except GGoptError:
+        return "-"
+
+
+def _header(name: str) -> str:
+    """An objective's column: its name once, with its unit (``t_half [orbits]``)."""
+    u = _unit(name)
+    return name if u in ("", "-") else f"{name} [{u}]"
+
+
+def round_column(values, digits: int = 5) -> list[str]:
+    """A design column at the precision of its own scale: ``digits`` significant digits of its largest value,
+    the same decimals on every row, so a value 1e-15 times smaller (an optimizer's 9.502e-20 at a zero
+    bound) prints as 0."""
+    import math
+
+    finite = [abs(float(v)) for v in values if v is not None and math.isfinite(float(v))]
+    scale = max(finite, default=0.0)
+    if scale == 0.0:
+        return ["0" if v is not None and math.isfinite(float(v)) else fmt_num(v) for v in values]
+    decimals = max(0, digits - 1 - math.floor(math.log10(scale)))
+    out = []
+    for v in values:
+        if v is None or not math.isfinite(float(v)):
+            out.append(fmt_num(v))
+            continue
+        text = f"{round(float(v), decimals):.{decimals}f}"
+        out.append("0" if float(text) == 0.0 else text)
+    return out
+
+
+def front_text(front) -> str:
+    """The table of ``ggopt pareto``: each objective once with its unit, then t_half unless it is one of them,
+    the free keys at the precision of their column."""
+    f1, f2 = front.objectives
+    cols = [[p.kind for p in front.points], [fmt_num(p.values[0]) for p in front.points],
+            [fmt_num(p.values[1]) for p in front.points]]
+    headers = ["point", _header(f1), _header(f2)]
+    if "t_half" not in (f1, f2):
+        cols.append([fmt_num(p.t_half) for p in front.points])
+        headers.append("t_half [orbits]")
+    for k in front.free:
+        cols.append(round_column([p.design[k] for p in front.points]))
+        headers.append(k)
+    rows = [list(r) for r in zip(*cols)] if front.points else []
+    lines = [f"pareto {front.group}   {f1} against {f2}   {len(front.points)} points "
+             f"({front.dropped} dropped), {front.evaluations} evaluations",
+             f"hypervolume {front.hypervolume:.6g} against the reference "
+             f"({front.reference[0]:.6g}, {front.reference[1]:.6g})",
+             table(headers, rows, right=[False] + [True] * (len(headers) - 1))]
+    return "\n".join(lines)
+
+
+#: front.png: one column of a two-column page is about 3.5 in; this is 1.5 columns, at 300 dpi.
+FRONT_SIZE = (5.2, 3.8)
+
+
+def _plot(front, group, preset, path: Path, compare=None) -> Path:
+    """The front, the single-objective optima and the paper's designs, at publication size (300 dpi);
+    labels in words with units, the hypervolume in the caption below the axes (no title).
+    ``compare`` = (label, F (N, 2)) adds another front (the benchmark's NSGA-II) and its hypervolume
+    against the same reference to the caption."""
+    import numpy as np
+
+    from ggopt.reproduce.style import COLORS, label, new_figure, save_figure
+
+    fig = new_figure(FRONT_SIZE)
     ax = fig.add_subplot()
     f1, f2 = front.objectives
     x = [p.values[0] for p in front.points]
     y = [p.values[1] for p in front.points]
-    ax.plot(x, y, "o-", color="tab:blue", label="front (verified designs)")
-    title = f"hypervolume {front.hypervolume:.4g}"
+    ax.plot(x, y, "o-", color=COLORS[0], ms=3.5, lw=1.2, label="front (verified designs)", zorder=3)
+    caption = (f"{group}: hypervolume {front.hypervolume:.4g} against the reference "
+               f"({front.reference[0]:.3g}, {front.reference[1]:.3g})")
     if compare is not None:
-        import numpy as np
-
         from ggopt.optimizers.pareto import hypervolume_2d
 
-        label, other = compare[0], np.asarray(compare[1]).reshape(-1, 2)
+        name, other = compare[0], np.asarray(compare[1]).reshape(-1, 2)
         other = other[np.all(other < np.asarray(front.reference), axis=1)]  # the points that count
         other = other[np.argsort(other[:, 0])]
-        ax.plot(other[:, 0], other[:, 1], "x", color="tab:gray", label=label)
-        title = f"hypervolume {front.hypervolume:.4g} (NSGA-II {hypervolume_2d(other, front.reference):.4g})"
-    for p in front.points:
-        if p.kind == "anchor":
-            ax.plot(*p.values, "*", ms=14, color="tab:red")
-    ax.plot([], [], "*", ms=14, color="tab:red", label="single-objective optima")
+        ax.plot(other[:, 0], other[:, 1], "x", color="0.45", ms=4, label=name, zorder=2)
+        caption += f"; {name} {hypervolume_2d(other, front.reference):.4g}"
+    anchors = [p.values for p in front.points if p.kind == "anchor"]
+    if anchors:
+        ax.plot(*np.asarray(anchors).T, "*", ms=11, mfc="none", mec=COLORS[1], mew=1.3, zorder=4,
+                label="single-objective optima")
+    marks = ("s", "D", "^")
     for k, name in enumerate(_MARKED):
         try:
             design = resolve_design(group, preset, name, []).design
@@ -180,15 +234,18 @@ def _plot(front, group, preset, path: Path, compare=None) -> Path:
             continue
         a, b = float(v[f1][0]), float(v[f2][0])
         if a == a and b == b and abs(a) < float("inf") and abs(b) < float("inf"):
-            ax.plot(a, b, "s", color=("tab:green", "tab:orange", "tab:purple")[k], label=f"{name} (paper)")
-    if len(x) and min(x) > 0 and max(x) / min(x) > 100:
+            ax.plot(a, b, marks[k], color=COLORS[2 + k], ms=5, zorder=5, label=f"{name} (paper)")
+    if len(x) and min(x) > 0 and max(x) / min(x) > 20:
         ax.set_xscale("log")  # one end of the front can be nearly undamped: thousands of orbits
-    ax.set_xlabel(f1 + (" [orbits]" if f1.startswith("t_half") else ""))
-    ax.set_ylabel(f2 + (" [abs(theta0)/e]" if f2 == "forced_pitch" else ""))
-    ax.set_title(f"{group}: {title} vs reference "
-                 f"({front.reference[0]:.3g}, {front.reference[1]:.3g})", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    return write_bytes_atomic(path, buf.getvalue())
+    ax.set_xlabel(label(f1) if f1 in _LABELLED else _header(f1), fontsize=9)
+    ax.set_ylabel(label(f2) if f2 in _LABELLED else _header(f2), fontsize=9)
+    ax.tick_params(labelsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="best", framealpha=0.9)
+    fig.supxlabel(caption, fontsize=7, color="0.25")
+    return save_figure(fig, path)
+
+
+#: Objectives whose axis label is the style's words and unit (the others: name [unit]).
+_LABELLED = ("t_half", "t_half_symmetric", "t_half_antisymmetric", "t_half_longitudinal", "t_half_lateral",
+             "period", "forced_pitch", "decay_rate")

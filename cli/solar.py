@@ -317,23 +317,8 @@ def _ceiling_row(spring, c):
 
 
 def _figure(path, rows, budget):
-    """Ceiling and t_half against spring stiffness, PNG, written atomically."""
-    import io
+    """The ceiling figure (:func:`ggopt.reproduce.plots.ceiling_figure`), 300 dpi PNG, written atomically."""
+    from ggopt.reproduce.plots import ceiling_figure
+    from ggopt.reproduce.style import save_figure
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    ks = [x["spring_N_m_per_rad"] or 0.0 for x in rows]
-    fig = Figure(figsize=(6.4, 4.2))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(111)
-    ax.plot(ks, [x["ceiling_km"] for x in rows], "o-", color="C0")
-    ax.set_xlabel("hinge spring, N m/rad")
-    ax.set_ylabel(f"ceiling for {budget:g} deg, km", color="C0")
-    ax2 = ax.twinx()
-    ax2.plot(ks, [x["t_half_500km"] for x in rows], "s--", color="C1")
-    ax2.set_ylabel("t_half at 500 km, orbits", color="C1")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    write_bytes_atomic(path, buf.getvalue())
+    return save_figure(ceiling_figure(rows, budget), path, option="--figure")

@@ -221,3 +221,73 @@ def _linear_overlay(res, steady: bool) -> np.ndarray:
     z = res.e * Q * np.exp(1j * res.sim.gamma[0])
     x0 = np.concatenate([np.imag(z), np.real(z)])
     return linear_prediction(res.lin, x0, res.sim.gamma, res.e)[0]
+
+
+# -- the solar ceiling ---------------------------------------------------------------------------------
+
+def ceiling_figure(rows: list, budget: float, size=(6.4, 4.2)):
+    """The ceiling search (``ggopt solar ceiling --figure``), readable with one spring or several.
+
+    One case: the peak pointing error of the periodic motion against altitude (log), the budget, the
+    ceiling with its bracket shaded, windows below it, and the altitudes where the error passed twice
+    the budget (the search stops those) marked at the top. Several springs: the ceiling against the
+    spring stiffness with its bracket as error bars, and t_half at 500 km on a second axis (hollow
+    markers, so neither hides the other). ``rows`` as cli/solar.py's ``_ceiling_row``.
+    """
+    from .style import COLORS, log_axis
+
+    fig = new_figure(size)
+    ax = fig.subplots()
+    if len(rows) == 1:
+        row = rows[0]
+        g = row["grid"]
+        h = np.array([p["altitude_km"] for p in g])
+        e = np.array([np.nan if p["over_limit"] else p["error_deg"] for p in g], float)
+        o = np.argsort(h)
+        ax.plot(h[o], e[o], "o-", color=COLORS[0], ms=4, lw=1.2, label="peak pointing error (simulated altitudes)")
+        over = np.array([p["over_limit"] for p in g], bool)
+        top = max(2.0 * budget, float(np.nanmax(e)) if np.isfinite(e).any() else 2.0 * budget)
+        if over.any():
+            ax.plot(h[over], np.full(over.sum(), top * 1.02), "^", color=COLORS[1], ms=6, mfc="none",
+                    label=f"over {2 * budget:g} deg (search stopped)")
+        ax.axhline(budget, color="k", ls="--", lw=1.0, label=f"budget {budget:g} deg")
+        c, (b0, b1) = row["ceiling_km"], row["bracket_km"]
+        if np.isfinite(c):
+            ax.axvspan(b0, b1, color=COLORS[2], alpha=0.25, lw=0, label=f"bracket {b0:,.0f}-{b1:,.0f} km")
+            ax.axvline(c, color=COLORS[2], lw=1.4, label=f"ceiling {c:,.0f} km")
+        for w0, w1 in row.get("windows_km", []):
+            ax.axvspan(w0, w1, color=COLORS[1], alpha=0.15, lw=0, label="over budget below the ceiling")
+        ax.set_ylim(0, top * 1.08)
+        ax.set_xlim(h.min() / 1.15, h.max() * 1.15)
+        log_axis(ax, "x")
+        ax.set_xlabel("altitude [km]")
+        ax.set_ylabel("peak body roll, pitch or yaw [deg]")
+        k = row.get("spring_N_m_per_rad")
+        ax.set_title(f"ceiling for {budget:g} deg" + ("" if k is None else f", hinge spring {k:g} N m/rad"),
+                     fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7.5, loc="upper left", framealpha=0.9)
+        return fig
+    ks = np.array([r["spring_N_m_per_rad"] or 0.0 for r in rows], float)
+    c = np.array([r["ceiling_km"] for r in rows], float)
+    lo = np.array([r["bracket_km"][0] for r in rows], float)
+    hi = np.array([r["bracket_km"][1] for r in rows], float)
+    o = np.argsort(ks)
+    ax.errorbar(ks[o], c[o], yerr=[np.maximum(c - lo, 0)[o], np.maximum(hi - c, 0)[o]], fmt="o-", color=COLORS[0],
+                ms=5, capsize=3, label=f"ceiling for {budget:g} deg (bar: bracket)")
+    ax.set_xlabel("hinge spring [N m/rad]")
+    ax.set_ylabel("ceiling [km]", color=COLORS[0])
+    span = float(ks.max() - ks.min()) or max(abs(float(ks.max())), 1e-6)
+    ax.set_xlim(ks.min() - 0.06 * span, ks.max() + 0.06 * span)
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
+    ax.grid(True, alpha=0.3)
+    th = np.array([np.nan if r.get("t_half_500km") is None else r["t_half_500km"] for r in rows], float)
+    handles, labels = ax.get_legend_handles_labels()
+    if np.isfinite(th).any():
+        ax2 = ax.twinx()
+        ln = ax2.plot(ks[o], th[o], "s--", color=COLORS[1], ms=7, mfc="none", mew=1.3, label="t_half at 500 km")
+        ax2.set_ylabel("t_half at 500 km [orbits]", color=COLORS[1])
+        handles += ln
+        labels += [ln[0].get_label()]
+    fig.legend(handles, labels, fontsize=8, loc="outside lower center", ncol=2, frameon=False)
+    return fig

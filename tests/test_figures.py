@@ -210,3 +210,88 @@ def test_coinciding_curves_stay_visible_and_steady_overlay_is_periodic(steady_ru
     theta = [ln for ln in dashed if ln.get_color() == lines["theta"].get_color()][0]
     assert theta.get_ydata()[0] == pytest.approx(math.degrees(res.e * np.imag(Q[0] * np.exp(1j * res.sim.gamma[0]))),
                                                  rel=1e-9)
+
+
+# -- item 9: the Pareto table and figure, the ceiling figure ------------------------------------------------
+
+def _front():
+    from ggopt.optimizers.pareto import ParetoFront, ParetoPoint
+
+    pts = [ParetoPoint({"b_a": 3.0 + 0.5 * i, "gamma1": 0.4, "i_hat": v}, (0.3 + 0.1 * i, 4.0 - 0.5 * i),
+                       0.3 + 0.1 * i, None if i in (0, 4) else 4.0 - 0.5 * i, "anchor" if i in (0, 4) else "epsilon")
+           for i, v in enumerate([9.502e-20, 0.05, 0.123456789, 0.2, 0.3])]
+    return ParetoFront("longitudinal", ("t_half", "forced_pitch"), pts, (0.77, 4.4), 1.234, 500,
+                       free=("b_a", "i_hat"))
+
+
+def test_pareto_table_names_each_objective_once_with_its_unit_and_rounds():
+    """Old header: "point  t_half  forced_pitch  t_half [orbits]  b_a  i_hat" (t_half twice, units once) and
+    i_hat printed as 9.502e-20. Now "t_half [orbits]" and "forced_pitch [rad/e]" once each (the registry's
+    units), the free keys at the precision of their column: 9.502e-20 beside 0.3 is 0."""
+    from ggopt.cli.pareto import front_text, round_column
+
+    text = front_text(_front())
+    header = text.splitlines()[2].split()
+    assert header == ["point", "t_half", "[orbits]", "forced_pitch", "[rad/e]", "b_a", "i_hat"]
+    body = [ln.split() for ln in text.splitlines()[4:]]
+    assert [r[-1] for r in body] == ["0", "0.05000", "0.12346", "0.20000", "0.30000"]
+    assert round_column([1234.5678, 1e-9]) == ["1234.6", "0"]
+
+
+def test_front_png_at_publication_size_with_words_units_and_caption(tmp_path):
+    """Old: 640 x 460 px at 100 dpi, axes "t_half" and "forced_pitch [abs(theta0)/e]", hypervolume in the title.
+    Now 5.2 x 3.8 in at 300 dpi, the axes in words with units, no title, the hypervolume in the caption."""
+    from ggopt.cli import pareto as cp
+
+    seen = {}
+    import ggopt.reproduce.style as style
+
+    real = style.save_figure
+
+    def keep(fig, path, dpi=None, option="-o"):
+        seen["fig"] = fig
+        return real(fig, path, dpi, option)
+
+    style.save_figure = keep
+    try:
+        cp._plot(_front(), "longitudinal", None, tmp_path / "front.png")
+    finally:
+        style.save_figure = real
+    (w, h), dpi = _png_size_and_dpi((tmp_path / "front.png").read_bytes())
+    assert (w, h) == (1560, 1140) and dpi == pytest.approx(300, abs=0.5)
+    ax = seen["fig"].axes[0]
+    assert ax.get_title() == "" and "[orbits]" in ax.get_xlabel() and "forced pitch" in ax.get_ylabel()
+    assert "hypervolume 1.234" in seen["fig"]._supxlabel.get_text()
+
+
+def _ceiling_rows(springs):
+    """Rows as ``ggopt solar ceiling`` makes them (cli/solar.py _ceiling_row), from a made-up error law."""
+    rows = []
+    for k, top in zip(springs, (6756.0, 9262.0, 14416.0)):
+        alts = np.geomspace(500, 40000, 8)
+        err = 5.0 * (alts / top) ** 1.5
+        rows.append({"spring_N_m_per_rad": k, "ceiling_km": top, "bracket_km": [top * 0.98, top * 1.02],
+                     "crossings": [{"altitude_km": top, "direction": "up"}], "windows_km": [],
+                     "grid": [{"altitude_km": float(a), "error_deg": float(e) if e < 10 else float("nan"),
+                               "periodicity": 1e-6, "over_limit": bool(e >= 10)} for a, e in zip(alts, err)],
+                     "t_half_500km": 4.4 - k * 1e4 if k else 4.4})
+    return rows
+
+
+def test_ceiling_figure_with_one_spring_is_readable(tmp_path):
+    """Old: one spring drew one point on a -0.04..0.04 N m/rad axis, the t_half marker over the ceiling's, no
+    legend, no bracket. Now one spring draws the pointing error against altitude with the budget, the ceiling
+    and its bracket, and a legend; several springs draw the ceiling (bracket as error bars) against the spring."""
+    from ggopt.reproduce.plots import ceiling_figure
+
+    fig = ceiling_figure(_ceiling_rows([None]), 5.0)
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "log" and ax.get_xlim()[0] >= 100
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("budget 5 deg" in t for t in labels) and any("bracket" in t for t in labels)
+    assert any("ceiling 6,756 km" in t for t in labels)
+    fig = ceiling_figure(_ceiling_rows([0.0, 3e-5, 1e-4]), 5.0)
+    ax = fig.axes[0]
+    lo, hi = ax.get_xlim()
+    assert lo <= 0.0 and hi >= 1e-4 and hi - lo < 2e-4
+    assert ax.get_legend() is not None or fig.legends
