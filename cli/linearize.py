@@ -61,12 +61,7 @@ def linearize(group, preset, start, sets, orbit_min, altitude_km, fmt):
         "forcing_sin": [float(lin.forcing_sin[0, i]) for i in idx],
         "forcing_cos": [float(lin.forcing_cos[0, i]) for i in idx],
     }
-    orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)
-    if (orbit_min is not None or altitude_km is not None) and getattr(r.spacecraft, "scale", None) is None:
-        raise UsageError(f"--{'altitude' if altitude_km is not None else 'orbit-period'}: {r.preset} has no "
-                         "[physical] scale (m_b, a) to put its matrices in SI; valid: a description with "
-                         "[physical] body_mass and length (docs/spacecraft.md, \"Units\")")
-    si = _si_matrices(r.spacecraft, doc, orbit)
+    si = _si_matrices(r, doc, orbit_min, altitude_km)
     if si is not None:
         doc["si"] = si
     if fmt == "json":
@@ -88,15 +83,21 @@ def linearize(group, preset, start, sets, orbit_min, altitude_km, fmt):
                                               [[c, fmt_num(a, 6), fmt_num(b, 6)]
                                                for c, a, b in zip(coords, doc["forcing_sin"], doc["forcing_cos"])],
                                               right=[False, True, True])]
-    if si is not None:
-        lines += ["", f"in SI (time in s: d/dt = omega_0 d/d(gamma), omega_0 = {si['omega_0_rad_s']:.6g} rad/s):"
-                  if "omega_0_rad_s" in si else "in SI (no orbit in [physical] or --altitude: M only):"]
-        for name, unit in _SI_UNITS.items():
-            if name in si:
-                lines += ["", f"{name} [{unit}]:", table([""] + coords, [[c] + [fmt_num(x, 6) for x in row]
-                                                                      for c, row in zip(coords, si[name])],
-                                                          right=[False] + [True] * len(coords))]
-    click.echo("\n".join(lines))
+    click.echo("\n".join(lines + _si_text(si, coords)))
+
+
+def _si_text(si: dict | None, coords) -> list[str]:
+    """The SI matrices as text lines (none without a [physical] scale)."""
+    if si is None:
+        return []
+    lines = ["", f"in SI (time in s: d/dt = omega_0 d/d(gamma), omega_0 = {si['omega_0_rad_s']:.6g} rad/s):"
+             if "omega_0_rad_s" in si else "in SI (no orbit in [physical] or --altitude: M only):"]
+    for name, unit in _SI_UNITS.items():
+        if name in si:
+            lines += ["", f"{name} [{unit}]:", table([""] + coords, [[c] + [fmt_num(x, 6) for x in row]
+                                                                  for c, row in zip(coords, si[name])],
+                                                      right=[False] + [True] * len(coords))]
+    return lines
 
 
 #: The SI unit of each matrix: coordinates are angles (rad), so M is an inertia, D and G a torque per
@@ -104,16 +105,21 @@ def linearize(group, preset, start, sets, orbit_min, altitude_km, fmt):
 _SI_UNITS = {"M": "kg m^2", "D": "N m s/rad", "G": "N m s/rad", "K": "N m/rad"}
 
 
-def _si_matrices(spacecraft, doc: dict, orbit) -> dict | None:
+def _si_matrices(r, doc: dict, orbit_min, altitude_km) -> dict | None:
     """M, D, G, K and the forcing in SI from the description's [physical] scale (None without one).
 
     M is in m_b a^2, D and G in m_b a^2 omega_0, K and the forcing in m_b a^2 omega_0^2
     (the equation M q'' + (D + G) q' + K q = e f in the orbit angle, times omega_0^2, is the
     one in time, docs/model.md section 1).
     """
-    scale = getattr(spacecraft, "scale", None)
+    scale = getattr(r.spacecraft, "scale", None)
     if scale is None:
+        if orbit_min is not None or altitude_km is not None:
+            raise UsageError(f"--{'altitude' if altitude_km is not None else 'orbit-period'}: {r.preset} has no "
+                             "[physical] scale (m_b, a) to put its matrices in SI; valid: a description with "
+                             "[physical] body_mass and length (docs/spacecraft.md, \"Units\")")
         return None
+    orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)
     inertia = scale.body_mass * scale.length ** 2
     out = {"body_mass_kg": scale.body_mass, "length_m": scale.length, "units": dict(_SI_UNITS),
            "M": [[x * inertia for x in row] for row in doc["M"]]}

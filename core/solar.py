@@ -74,7 +74,7 @@ R_EARTH = 6_378_137.0
 #: Synchronous altitude, km.
 GEO_ALTITUDE_KM = 35_786.0
 #: The altitudes a radiation command accepts, km: one range for every command (core/units.py).
-from .units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM  # noqa: E402
+from .units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM, QUANTITIES, model_unit  # noqa: E402
 
 #: Keys that :class:`SolarEquations` adds to a design's parameters (per design, shape (N,)).
 EPS_KEY, RADIUS_KEY, BETA_KEY, LAMBDA_KEY, SHADOW_KEY = "srp_eps", "srp_radius", "srp_beta", "srp_lambda0", "srp_shadow"
@@ -152,7 +152,8 @@ class Physical:
         omega0 : float or ndarray
             rad/s.
         """
-        return np.asarray(stiffness_si, float) / (self.body_mass * self.length**2 * np.asarray(omega0, float) ** 2)
+        return np.asarray(stiffness_si, float) / model_unit(QUANTITIES["stiffness"][0], self.body_mass, self.length,
+                                                            omega0)
 
 
 def check_altitudes(altitude_km) -> np.ndarray:

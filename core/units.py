@@ -28,7 +28,7 @@ from .errors import ConfigError, DesignError
 __all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "MIN_ALTITUDE_KM", "MAX_ALTITUDE_KM", "ALTITUDE_RANGE_TEXT", "Orbit",
            "orbit_from_altitude", "orbit_from_period", "damping_ratio", "natural_frequency", "time_to_double",
            "si_to_design", "SI_KEYS", "Quantity", "Scale", "UnitError", "QUANTITIES", "parse_quantity", "parse_unit",
-           "check_fits", "si_number", "design_si"]
+           "check_fits", "si_number", "design_si", "model_unit"]
 
 #: Earth's gravitational parameter, km^3/s^2 (docs/model.md section 8).
 EARTH_MU_KM3_S2 = 398600.4418
@@ -307,6 +307,22 @@ def si_number(v, quantity: str, unit: str, where: str, *, positive: bool = False
     return float(v)
 
 
+def model_unit(dims, body_mass, length, rate=1.0):
+    """The SI value of one model unit of a quantity: m_b^M a^L omega_0^-T (docs/model.md sections 1, 4).
+
+    Parameters
+    ----------
+    dims : tuple of 3 int
+        Exponents M, L, T of kg, m, s (a key of :data:`QUANTITIES` gives them).
+    body_mass, length : float
+        m_b (kg) and a (m).
+    rate : float or ndarray
+        omega_0, rad/s (an array for several orbits).
+    """
+    m, n, t = dims
+    return body_mass ** m * length ** n * np.asarray(rate, dtype=float) ** (-t)
+
+
 @dataclass(frozen=True)
 class Scale:
     """The physical scale of a description: m_b, a and the orbit (docs/model.md sections 1 and 4).
@@ -331,12 +347,10 @@ class Scale:
 
     def unit_si(self, dims, where: str = "") -> float:
         """The SI value of one model unit of dimension ``dims`` (UnitError if it needs a missing orbit)."""
-        m, length, t = dims
-        if t and self.orbit is None:
+        if dims[2] and self.orbit is None:
             raise UnitError(f"{where}: {dims_text(dims)} needs the orbit rate to be made "
                             "nondimensional; valid: [physical] altitude (km) or orbit_period (min)")
-        rate = self.orbit.rate if t else 1.0
-        return self.body_mass ** m * self.length ** length * rate ** (-t)
+        return float(model_unit(dims, self.body_mass, self.length, self.orbit.rate if dims[2] else 1.0))
 
     def to_model(self, q: Quantity, where: str = "") -> float:
         """The model value of a quantity: its SI value over one model unit."""
