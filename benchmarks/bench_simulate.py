@@ -1,9 +1,9 @@
 """Benchmark of the nonlinear simulation and the Floquet analysis: compiled path against the numpy path.
 
 In one process, for the paper's three-axis spacecraft through the multibody
-nonlinear equations (ggopt.core.simulate.group_equations), rtol 1e-10, the
-compiled kernels (ggopt.core.compiled, numba) against the numpy reference
-path (ggopt.core.compiled.use(False): core/multibody.py's vectorized numpy
+nonlinear equations (ggopt.core.analysis.simulate.group_equations), rtol 1e-10, the
+compiled kernels (ggopt.core.analysis.compiled, numba) against the numpy reference
+path (ggopt.core.analysis.compiled.use(False): core/spacecraft/multibody.py's vectorized numpy
 equations driven by scipy.integrate.solve_ivp):
 
   (a) one orbit of one design;
@@ -38,9 +38,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ggopt.configs import load_preset
-from ggopt.core import compiled
-from ggopt.core.floquet import floquet
-from ggopt.core.simulate import design_params, group_equations, linearize, mode_state, simulate
+from ggopt.core.analysis import compiled
+from ggopt.core.analysis.floquet import floquet
+from ggopt.core.analysis.simulate import design_params, group_equations, linearize, mode_state, simulate
 
 BASE = dict(b_a=3.0, bp_a=1.5, gamma1=0.3, gamma2=1.5, i_hat=0.1)
 E = 0.1

@@ -2,9 +2,9 @@
 
 A thin layer over the library: :func:`ggopt.core.evaluate` (modes, forced
 pitch, margins), :func:`ggopt.optimizers.sensitivity.design_sensitivity`,
-:func:`ggopt.core.simulate.run` (a short free decay beside the linear
-prediction), :func:`ggopt.core.floquet.floquet` (t_half in an elliptic
-orbit) and :mod:`ggopt.core.solar` (trim and ceiling, for a description with
+:func:`ggopt.core.analysis.simulate.run` (a short free decay beside the linear
+prediction), :func:`ggopt.core.analysis.floquet.floquet` (t_half in an elliptic
+orbit) and :mod:`ggopt.core.environment.solar` (trim and ceiling, for a description with
 a ``[physical]`` table). Every section names the ``ggopt`` command that
 reproduces its numbers. Nothing here computes physics of its own.
 
@@ -225,9 +225,13 @@ def _design(ctx) -> Section:
         desc = p.description if p is not None else ""
         rows.append([k, _num(v, 6), desc, "" if p is None else p.range_text])
     notes = []
-    ph = getattr(sc, "physical", None) or {}
-    if ph:
+    ph = getattr(sc, "physical", None)
+    if isinstance(ph, dict) and ph:
         notes.append("physical scale: " + ", ".join(f"{k} = {v}" for k, v in ph.items() if not isinstance(v, dict)))
+    elif ph is not None and getattr(ph, "length", None):
+        notes.append(f"physical scale ([physical]): body mass m_b = {ph.body_mass:g} kg, a = {ph.length:g} m"
+                     + (f", hinge spring key {ph.spring}" if ph.spring else "")
+                     + (f", {len(ph.rods)} rods with their diameters" if ph.rods else ""))
     if r.overrides:
         notes.append("overridden: " + ", ".join(f"{k} = {v:g}" for k, v in r.overrides.items()))
     return Section("design", _TITLES["design"], _cmd("modes", ctx["args"], "--format", "json"),
@@ -235,7 +239,7 @@ def _design(ctx) -> Section:
 
 
 def _modes(ctx) -> Section:
-    from ggopt.core.documents import modes_document
+    from ggopt.configs.documents import modes_document
 
     ev = ctx["ev"]
     doc = modes_document(ev)
@@ -250,7 +254,7 @@ def _modes(ctx) -> Section:
 
 
 def _forced(ctx) -> Section | None:
-    from ggopt.core.documents import forced_document
+    from ggopt.configs.documents import forced_document
 
     ev = ctx["ev"]
     if ev.pitch_group is None:
@@ -399,7 +403,7 @@ def _sensitivity(ctx) -> Section:
 
 
 def _simulation(ctx) -> Section:
-    from ggopt.core.simulate import design_params, run
+    from ggopt.core.analysis.simulate import design_params, run
 
     from .plots import simulation_figure
     from .style import figure_bytes
@@ -423,8 +427,8 @@ def _simulation(ctx) -> Section:
 
 
 def _floquet(ctx) -> Section:
-    from ggopt.core.floquet import floquet
-    from ggopt.core.simulate import design_params, group_equations
+    from ggopt.core.analysis.floquet import floquet
+    from ggopt.core.analysis.simulate import design_params, group_equations
 
     r, e = ctx["r"], ctx["opts"]["eccentricity"]
     eqs, p = group_equations(ctx["group"], design_params(r.design, r.spacecraft), spacecraft=r.spacecraft)
@@ -443,8 +447,8 @@ def _floquet(ctx) -> Section:
 
 def _solar_setup(ctx):
     from ggopt.configs.solar import physical_of
-    from ggopt.core.multibody import nonlinear_equations
-    from ggopt.core.solar import SolarEquations
+    from ggopt.core.spacecraft.multibody import nonlinear_equations
+    from ggopt.core.environment.solar import SolarEquations
 
     sc = ctx["sc"]
     if not getattr(sc, "physical", None) or ctx["r"].spacecraft is None:
@@ -458,7 +462,7 @@ def _solar_args(ctx) -> list:
 
 
 def _solar(ctx) -> Section | None:
-    from ggopt.core.solar import solar_params, trim
+    from ggopt.core.environment.solar import solar_params, trim
 
     from .style import figure_bytes, new_figure
 
@@ -486,7 +490,7 @@ def _solar(ctx) -> Section | None:
 
 
 def _ceiling(ctx) -> Section | None:
-    from ggopt.core.solar import ceiling
+    from ggopt.core.environment.solar import ceiling
 
     setup = _solar_setup(ctx)
     if setup is None:
