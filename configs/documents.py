@@ -16,7 +16,7 @@ from typing import Iterable
 import numpy as np
 
 from ggopt.core.analysis.evaluate import Evaluation, Mode
-from ggopt.core.objectives.registry import OBJECTIVES, get_objective
+from ggopt.core.objectives import OBJECTIVES, get_objective
 from ggopt.core.spacecraft.params import KEYS, PARAMS
 from ggopt.core.environment.units import Orbit, mode_figures, orbit_document
 

@@ -43,7 +43,7 @@ __all__ = [
     "ELLIPTIC_E",
     "t_half_elliptic",
     "pitch_amplitude",
-    "elliptic_objectives",
+    "floquet_rate",
 ]
 
 #: |rho| within this of 1 counts as on the unit circle (marginal), from the integration's accuracy.
@@ -790,10 +790,10 @@ def stability_chart(sigma, e, *, rtol: float = 1e-9, tol: float = 1e-8) -> Chart
     return Chart(sigma, e, trace, stable, amp)
 
 
-# -- objectives (registered in ggopt.core.objectives) ----------------------------------
+# -- the exact-orbit figures of an Evaluation (the objectives of ggopt.core.objectives.elliptic) --------
 
-#: The eccentricity of the registered objectives: the paper's example, 100 miles between apogee and
-#: perigee of a low orbit (docs/model.md section 3's discussion of Fig. 7).
+#: The eccentricity of the registered objectives (ggopt.core.objectives.elliptic): the paper's example,
+#: 100 miles between apogee and perigee of a low orbit (docs/model.md section 3's discussion of Fig. 7).
 ELLIPTIC_E = 0.012
 
 
@@ -861,48 +861,6 @@ def floquet_rate(ev, e: float = ELLIPTIC_E) -> np.ndarray:
     fl = _floquet_of(ev, e)
     rate = np.max(np.log(np.abs(fl.multipliers)), axis=1) / (2.0 * np.pi)
     return np.where(np.isfinite(rate), rate, 1.0)
-
-
-#: The pitch amplitude (deg) the optimizers see where no stable periodic motion exists.
-_NO_PERIODIC_DEG = 180.0
-
-
-def elliptic_objectives(e: float = ELLIPTIC_E) -> list:
-    """The exact-orbit objectives at eccentricity ``e``, as registry entries (docs/simulate.md).
-
-    Each carries its continuous forms, as the linear objectives do: t_half_elliptic
-    works on :func:`floquet_rate` (t_half <= V  <=>  rate <= -ln2/(2 pi V)), and
-    pitch_amplitude on the amplitude itself, capped at 180 degrees where no stable
-    periodic motion exists.
-
-    Parameters
-    ----------
-    e : float
-        Eccentricity of both objectives, 0 <= e < 1. The registry holds them at
-        :data:`ELLIPTIC_E` and builds them at any e for ``NAME@e``
-        (:func:`ggopt.core.objectives.get_objective`).
-    """
-    from .modal import LN2
-    from ..objectives.registry import Objective, _positive, _sign
-
-    def t_half_g(ev, op, limit):
-        return _sign(op) * (floquet_rate(ev, e) + LN2 / (2.0 * np.pi * limit))
-
-    def pitch_form(ev):
-        a = pitch_amplitude(ev, e)
-        return np.where(np.isfinite(a), a, _NO_PERIODIC_DEG)
-
-    return [
-        Objective("t_half_elliptic", "orbits", ("longitudinal", "lateral", "three-axis"),
-                  f"t_half of the periodic motion in an exact orbit of e = {e:g} (Floquet, nonlinear equations); "
-                  "inf unless asymptotically stable", lambda ev: t_half_elliptic(ev, e), expensive=True,
-                  form=lambda ev: floquet_rate(ev, e), constraint_form=t_half_g, limit_range=_positive),
-        Objective("pitch_amplitude", "deg", ("longitudinal", "three-axis"),
-                  f"steady pitch amplitude of the periodic motion at e = {e:g}, degrees (nonlinear, exact orbit); "
-                  "inf unless stable", lambda ev: pitch_amplitude(ev, e), expensive=True,
-                  form=pitch_form, constraint_form=lambda ev, op, limit: _sign(op) * (pitch_form(ev) - limit),
-                  limit_range=_positive),
-    ]
 
 
 def trace_crossings(chart: Chart, level: float = -2.0) -> list[list[float]]:

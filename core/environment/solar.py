@@ -1028,7 +1028,7 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)
 
 
-# -- registry objectives (docs/solar.md, "Objectives") --------------------------------
+# -- the figures of an Evaluation that ggopt.core.objectives.solar registers (docs/solar.md, "Objectives") --
 
 #: The default altitude of ``trim_angle`` and ``pointing_error``, km (4000 statute miles, the paper's figure).
 OBJECTIVE_ALTITUDE_KM = 6437.0
@@ -1111,34 +1111,6 @@ def ceiling_km(ev, budget_deg: float = CEILING_BUDGET_DEG, name: str = "ceiling_
     return out
 
 
-def ceiling_objectives(budget_deg: float = CEILING_BUDGET_DEG) -> list:
-    """``ceiling_km`` at ``budget_deg`` as a registry entry (docs/solar.md, "Objectives").
-
-    Larger is better. Its continuous form (minimized) is minus the ceiling clipped to the
-    search's range (inf -> its top, NaN -> its bottom), and ``ceiling_km >= V`` is
-    ``V - clipped <= 0`` (``<=`` reversed). ``expensive``: asked for by name only.
-
-    Parameters
-    ----------
-    budget_deg : float
-        deg (CEILING_MIN_BUDGET_DEG <= budget < CEILING_MAX_BUDGET_DEG).
-    """
-    from ..objectives.registry import Objective, _positive, _sign
-
-    lo, hi = CEILING_OBJECTIVE["lo_km"], CEILING_OBJECTIVE["hi_km"]
-
-    def clipped(ev):
-        c = ceiling_km(ev, budget_deg)
-        return np.clip(np.where(np.isnan(c), lo, c), lo, hi)
-
-    return [Objective("ceiling_km", "km", ("longitudinal", "lateral", "three-axis"),
-                      f"altitude above which the peak pointing error exceeds {budget_deg:g} deg, searched over "
-                      f"{lo:g}-{hi:g} km (solar ceiling, docs/solar.md section 8); inf if never, nan if always; "
-                      "needs a [physical] table", lambda ev: ceiling_km(ev, budget_deg), "max", expensive=True,
-                      form=lambda ev: -clipped(ev),
-                      constraint_form=lambda ev, op, v: _sign(op) * (clipped(ev) - v), limit_range=_positive)]
-
-
 def trim_angle_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "trim_angle") -> np.ndarray:
     """The largest rod trim angle, deg, light across the rods (``ggopt solar trim``, docs/solar.md section 7).
 
@@ -1172,49 +1144,3 @@ def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str
     eqs, p = _objective_setup(ev, name, altitude_km)
     p = {**p, SHADOW_KEY: np.ones_like(p[SHADOW_KEY])}
     return np.degrees(pointing_error(eqs, p).error)
-
-
-def solar_objectives(altitude_km: float = OBJECTIVE_ALTITUDE_KM) -> list:
-    """``trim_angle`` and ``pointing_error`` at ``altitude_km`` as registry entries (docs/solar.md, "Objectives").
-
-    trim_angle's value is inf where the rods are blown over; its continuous form and
-    constraint form (``trim_angle <= V`` is ``angle - V <= 0``) use the angle capped at
-    :data:`BLOWN_OVER_DEG` there. pointing_error (a nonlinear simulation, seconds per
-    design) has forms that use the error capped at the simulator's tumble limit, 90 deg.
-    Both are ``expensive`` (asked for by name only): they need a ``[physical]`` table, which
-    the paper's presets lack, so "every objective" of a group must not include them.
-
-    Parameters
-    ----------
-    altitude_km : float
-        Circular orbit altitude, km (MIN_ALTITUDE_KM <= altitude < OBJECTIVE_MAX_ALTITUDE_KM).
-    """
-    from ..objectives.registry import Objective, _positive, _sign
-
-    groups = ("longitudinal", "lateral", "three-axis")
-
-    def trim_value(ev):
-        a = trim_angle_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), a, np.inf)
-
-    def trim_form(ev):
-        a = trim_angle_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), a, BLOWN_OVER_DEG)
-
-    def point_form(ev):
-        a = pointing_error_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), np.minimum(a, 90.0), 90.0)
-
-    return [
-        Objective("trim_angle", "deg", groups,
-                  f"largest rod trim angle at {altitude_km:g} km, light across the rods (solar trim, docs/solar.md); "
-                  "inf where blown over; needs a [physical] table", trim_value, expensive=True,
-                  form=trim_form, constraint_form=lambda ev, op, v: _sign(op) * (trim_form(ev) - v),
-                  limit_range=_positive),
-        Objective("pointing_error", "deg", groups,
-                  f"peak body roll/pitch/yaw over an orbit at {altitude_km:g} km under the turning sun "
-                  "(nonlinear simulation, docs/solar.md section 8); inf where it tumbles; needs a [physical] table",
-                  lambda ev: pointing_error_deg(ev, altitude_km), expensive=True,
-                  form=point_form, constraint_form=lambda ev, op, v: _sign(op) * (point_form(ev) - v),
-                  limit_range=_positive),
-    ]

@@ -33,23 +33,27 @@ Parametrized objectives: a registry entry may declare one :class:`Parameter`
 value; the plain ``NAME`` is the entry itself, at the default. The canonical
 name (a sweep's column, a result's key) is ``NAME@VALUE`` with VALUE written
 as the shortest text that reads back as the same float (``@.10`` -> ``@0.1``).
+
+An objective is registered by the decorator :func:`register` on the function that gives its
+value; the topic modules of this package register theirs when it is imported, in registry
+order: the circular orbit's eigenvalue objectives (:mod:`.eigen`), the exact elliptic orbit's
+(:mod:`.elliptic`) and the solar radiation objectives (:mod:`.solar`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import Callable, Iterable
 
 import numpy as np
 
 from ..errors import ObjectiveError
 from ..analysis.evaluate import Evaluation
-from ..analysis.modal import LN2
 from ..spacecraft.params import check_group, suggest
 
-__all__ = ["Objective", "Parameter", "OBJECTIVES", "STABILITY_MARGIN", "get_objective", "objectives_for",
-           "default_objectives", "compute", "ECCENTRICITY", "ALTITUDE", "BUDGET", "format_value"]
+__all__ = ["Objective", "Parameter", "OBJECTIVES", "STABILITY_MARGIN", "register", "get_objective", "objectives_for",
+           "default_objectives", "compute", "format_value"]
 
 #: max Re s (1/rad) that counts as "stable" for the implicit and ``stable`` constraints.
 STABILITY_MARGIN = 1e-6
@@ -226,148 +230,79 @@ class Objective:
         return np.asarray(self.constraint_form(ev, op, float(limit)), dtype=float)
 
 
-def _sign(op: str) -> float:
+#: The three groups, for an objective that applies to every one.
+ALL_GROUPS = ("longitudinal", "lateral", "three-axis")
+
+OBJECTIVES: dict[str, Objective] = {}
+
+#: The forms that take a parametrized objective's value as their last argument (:func:`register`).
+_BOUND = ("form", "constraint_form")
+
+
+def register(name: str, unit: str, groups: Iterable[str], description: str, *,
+             parameter: Parameter | None = None, **forms) -> Callable:
+    """Register the decorated function, ``Evaluation -> (N,) array``, as the objective ``name``.
+
+    Parameters
+    ----------
+    name, unit, groups, description
+        As :class:`Objective`'s (``groups`` any iterable of group names).
+    parameter : Parameter, optional
+        The parameter ``NAME@VALUE`` sets. Then the function, ``form`` and ``constraint_form``
+        take its value as their last argument (``f(ev, value)``, ``g(ev, op, limit, value)``),
+        ``description`` may hold ``{value:g}``, and the entry is the objective at the default.
+    **forms
+        The other fields of :class:`Objective` (``sense``, ``form``, ``constraint_form``,
+        ``limit_range``, ``modes``, ``requires_stable``, ``expensive``).
+
+    Returns
+    -------
+    callable
+        The decorator; it returns the function unchanged.
+    """
+    def decorate(func: Callable) -> Callable:
+        if name in OBJECTIVES:
+            raise ValueError(f"objective {name!r} is registered twice")
+        if parameter is None:
+            OBJECTIVES[name] = Objective(name, unit, tuple(groups), description, func, **forms)
+        else:
+            factory = partial(_bound, name, unit, tuple(groups), description, func, forms)
+            OBJECTIVES[name] = replace(factory(parameter.default), parameter=parameter, factory=factory)
+        return func
+
+    return decorate
+
+
+def _bound(name: str, unit: str, groups: tuple, description: str, func: Callable, forms: dict,
+           value: float) -> Objective:
+    """A parametrized objective at ``value``: its callables with the value bound last."""
+    at = {k: partial(_last, f, value) if k in _BOUND and f is not None else f for k, f in forms.items()}
+    return Objective(name, unit, groups, description.format(value=value), partial(_last, func, value), **at)
+
+
+def _last(f: Callable, value: float, *args):
+    return f(*args, value)
+
+
+def sign(op: str) -> float:
+    """+1 for ``<=``, -1 for ``>=``: a ``>=`` constraint is the ``<=`` form reversed.
+
+    Parameters
+    ----------
+    op : {"<=", ">="}
+    """
     return 1.0 if op == "<=" else -1.0
 
 
-def _positive(op: str, limit: float) -> str | None:
+def positive(op: str, limit: float) -> str | None:
+    """A ``limit_range``: None when ``limit > 0``, else the valid range as text.
+
+    Parameters
+    ----------
+    op : {"<=", ">="}
+    limit : float
+    """
     return None if limit > 0 else "VALUE > 0"
-
-
-def _stable_range(op: str, limit: float) -> str | None:
-    if op == ">=":
-        return None if 0 < limit <= 1 else "0 < VALUE <= 1"
-    return None if 0 <= limit < 1 else "0 <= VALUE < 1"
-
-
-def _t_half_objective(name: str, groups, description: str, group: str | None, symmetry: str | None) -> Objective:
-    """A t_half objective of the selected modes, with its max Re s forms (module docstring)."""
-    def g(ev, op, limit):  # t_half <= V  <=>  max Re s <= -ln2/(2 pi V)   (docs/model.md section 5)
-        return _sign(op) * (ev.max_real(group=group, symmetry=symmetry) + LN2 / (2 * np.pi * limit))
-
-    return Objective(name, "orbits", groups, description, lambda ev: ev.t_half(group=group, symmetry=symmetry),
-                     form=lambda ev: ev.max_real(group=group, symmetry=symmetry), constraint_form=g,
-                     limit_range=_positive, modes=(group, symmetry))
-
-
-def _stable_g(ev, op, limit):
-    m = ev.max_real()
-    return m + STABILITY_MARGIN if op == ">=" else -m
-
-
-def _minus_frequency(ev):
-    return -np.abs(np.imag(ev.least_damped()))
-
-
-def _raw_pitch(ev):
-    return ev.forced.amplitude[:, 0]
-
-
-_ALL = ("longitudinal", "lateral", "three-axis")
-
-OBJECTIVES: dict[str, Objective] = {
-    o.name: o
-    for o in (
-        _t_half_objective(
-            "t_half", _ALL,
-            "orbits to half amplitude of the least-damped mode (three-axis: of both groups); "
-            "inf unless every mode decays", None, None,
-        ),
-        _t_half_objective(
-            "t_half_symmetric", _ALL,
-            "t_half of the least-damped symmetric mode (rods opposite, body still)", None, "symmetric",
-        ),
-        _t_half_objective(
-            "t_half_antisymmetric", _ALL,
-            "t_half of the least-damped antisymmetric mode (rods together, body rotates)", None, "antisymmetric",
-        ),
-        Objective(
-            "period", "orbits", _ALL,
-            "period of the least-damped mode, 1/|Im s|; inf if it is aperiodic",
-            lambda ev: ev.period(),
-            form=_minus_frequency,
-            constraint_form=lambda ev, op, v: _sign(op) * (1.0 / v + _minus_frequency(ev)),
-            limit_range=_positive,
-        ),
-        Objective(
-            "decay_rate", "1/rad", _ALL,
-            "-max Re s, the least-damped decay rate per radian of orbit angle; "
-            "negative when unstable (continuous across the stability boundary)",
-            lambda ev: -ev.max_real(),
-            "max",
-            form=lambda ev: ev.max_real(),
-            constraint_form=lambda ev, op, v: _sign(op) * (-ev.max_real() - v),
-            modes=(None, None),
-        ),
-        Objective(
-            "stable", "0/1", _ALL,
-            "1 when every mode decays (asymptotically stable), else 0",
-            lambda ev: ev.stable().astype(float),
-            "max",
-            form=lambda ev: ev.max_real(),
-            constraint_form=_stable_g,
-            limit_range=_stable_range,
-            modes=(None, None),
-        ),
-        Objective(
-            "forced_pitch", "rad/e", ("longitudinal", "three-axis"),
-            "steady pitch amplitude forced by orbit eccentricity, |theta0|/e; "
-            "inf when pitch is not stable (no steady state)",
-            lambda ev: ev.forced_pitch(),
-            form=_raw_pitch,
-            constraint_form=lambda ev, op, v: _sign(op) * (_raw_pitch(ev) - v),
-            limit_range=_positive,
-            requires_stable="longitudinal",
-        ),
-        _t_half_objective(
-            "t_half_longitudinal", ("three-axis",), "t_half of the least-damped pitch mode", "longitudinal", None,
-        ),
-        _t_half_objective(
-            "t_half_lateral", ("three-axis",), "t_half of the least-damped roll-yaw mode", "lateral", None,
-        ),
-    )
-}
-
-# The exact-orbit objectives (docs/simulate.md), at the paper's e = 0.012: see ggopt.core.analysis.floquet.
-from ..analysis.floquet import elliptic_objectives as _elliptic_objectives  # noqa: E402
-
-from ..analysis.floquet import ELLIPTIC_E as _ELLIPTIC_E  # noqa: E402
-
-#: The eccentricity parameter of the exact-orbit objectives (docs/simulate.md, "Objectives").
-ECCENTRICITY = Parameter("e", "-", 0.0, 1.0, _ELLIPTIC_E, "orbit eccentricity")
-
-
-def _elliptic_factory(index: int) -> Callable[[float], Objective]:
-    return lambda e: _elliptic_objectives(e)[index]
-
-
-OBJECTIVES.update({o.name: replace(o, parameter=ECCENTRICITY, factory=_elliptic_factory(i))
-                   for i, o in enumerate(_elliptic_objectives())})
-
-
-# The solar radiation objectives (docs/solar.md, "Objectives"), at a circular altitude in km.
-from ..environment.solar import MIN_ALTITUDE_KM as _MIN_ALT, OBJECTIVE_ALTITUDE_KM as _SOLAR_ALT  # noqa: E402
-from ..environment.solar import OBJECTIVE_MAX_ALTITUDE_KM as _MAX_ALT, solar_objectives as _solar_objectives  # noqa: E402
-
-#: The altitude parameter of trim_angle and pointing_error (docs/solar.md, "Objectives").
-ALTITUDE = Parameter("ALT", "km", _MIN_ALT, _MAX_ALT, _SOLAR_ALT, "circular orbit altitude")
-
-
-def _solar_factory(index: int) -> Callable[[float], Objective]:
-    return lambda h: _solar_objectives(h)[index]
-
-
-OBJECTIVES.update({o.name: replace(o, parameter=ALTITUDE, factory=_solar_factory(i))
-                   for i, o in enumerate(_solar_objectives())})
-
-from ..environment.solar import CEILING_BUDGET_DEG as _BUDGET, CEILING_MAX_BUDGET_DEG as _MAX_BUDGET  # noqa: E402
-from ..environment.solar import CEILING_MIN_BUDGET_DEG as _MIN_BUDGET, ceiling_objectives as _ceiling_objectives  # noqa: E402
-
-#: The budget parameter of ceiling_km (docs/solar.md, "Objectives").
-BUDGET = Parameter("BUDGET", "deg", _MIN_BUDGET, _MAX_BUDGET, _BUDGET, "peak pointing error budget")
-
-OBJECTIVES.update({o.name: replace(o, parameter=BUDGET, factory=lambda b: _ceiling_objectives(b)[0])
-                   for o in _ceiling_objectives()})
 
 
 def format_value(value: float) -> str:
