@@ -94,8 +94,9 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     omega_n = |s| in units of the orbit rate. A growing mode shows its time
     to double, ln2/(2 pi Re s). The least-damped mode comes first. A design
     with a growing mode is reported as unstable (t_half inf), not as an
-    error. With --orbit-period or --altitude, times are also in min or h
-    and rates in rad/s.
+    error. With --orbit-period or --altitude (or a description's [physical]
+    orbit), times are also in min or h and rates in rad/s; a description
+    with a [physical] scale also shows its keys in the SI units it gives.
     """
     r = resolve_design(group, preset, start, sets, descriptions=True)
     orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)  # else the description's [physical] orbit

@@ -50,7 +50,8 @@ def design_options(f=None, *, preset_help: str = _PRESET_HELP, start_help: str =
         "--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets, shell_complete=complete_key_value,
         help="Override one design key (repeatable, each key once), e.g. --set b_a=3.2. Applied last. "
         "Units: lengths b_a, bp_a in a; inertias A_b0, B_b0, C_b0 in m_b a^2; mu in m_b/a; "
-        "gamma1, gamma2, i_hat nondimensional (see README).",
+        "gamma1, gamma2, i_hat nondimensional (see README); a description's key that it gives with a unit "
+        "also takes a value with a unit, e.g. --set \"L=14 m\" (docs/spacecraft.md, Units).",
     )(f)
     f = click.option(
         "--start", metavar="NAME|FILE.toml", shell_complete=complete_start,
