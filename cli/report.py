@@ -70,7 +70,7 @@ def report(group, preset, start, sets, out, sections, no_floquet, ecc, orbits, b
     from ggopt import __version__
 
     files = write_report(rep, outdir, __version__)
-    click.echo(f"wrote {files[-1]} and {files[-2]} ({len(rep.figures)} figures, {len(chosen)} sections) "
+    click.echo(f"wrote {files[-1]} and {files[-2]} ({len(rep.figures)} figures, {len(rep.pages[0].sections)} sections) "
                f"in {rep.seconds:.1f} s")
 
 

@@ -216,3 +216,28 @@ def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -
     except OSError as exc:
         raise error(f"{option} {out} is not writable: {exc.strerror}; valid: a folder you can write to") from None
     return out
+
+
+def fmt_num(x: Any, digits: int = 4) -> str:
+    """A number for a table: ``digits`` significant digits, 'inf', 'nan', or '-' for None.
+
+    Fixed notation for 1e-3 <= |x| < 1e6, exponent form otherwise, so that
+    a small growth rate (Re s = +3e-7) never prints as ``0.00000``; a signed
+    zero prints as ``0`` (docs/conventions.md, "Numbers").
+    """
+    if x is None:
+        return "-"
+    x = float(x)
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    if x == 0:
+        return "0"
+    e = math.floor(math.log10(abs(x)))
+    if -3 <= e < 6:
+        e = math.floor(math.log10(abs(float(f"{x:.{digits - 1}e}"))))  # after rounding: 0.99999 is 1.00, not 1.000
+        text = f"{x:.{max(digits - 1 - e, 0)}f}"
+    else:
+        text = f"{x:.{digits - 1}e}"
+    return text

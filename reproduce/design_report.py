@@ -107,17 +107,10 @@ def parse_sections(text: str | None) -> tuple[str, ...]:
 
 
 def _num(x, digits: int = 4) -> str:
-    """A number for a table: 4 significant digits, ``inf``, ``-`` for None."""
-    if x is None:
-        return "-"
-    x = float(x)
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if x == 0:
-        return "0"
-    return f"{x:.{digits}g}"
+    """A number as the commands print it (:func:`ggopt.configs.files.fmt_num`, docs/conventions.md "Numbers")."""
+    from ggopt.configs.files import fmt_num
+
+    return fmt_num(x, digits)
 
 
 def _cmd(command: str, args: list, *extra: str) -> str:
@@ -285,10 +278,32 @@ _REFINE = (16, 3)  # points per bracket, rounds
 
 
 def _stable_batch(ctx, rows: list[dict]) -> np.ndarray:
+    """Asymptotic stability of each row (one batch); a row the model refuses (not physical) counts as None."""
     from ggopt.core import evaluate
+    from ggopt.core.errors import DesignError
 
-    batch = {k: np.array([r[k] for r in rows], float) for k in ctx["r"].design}
-    return np.asarray(evaluate(ctx["group"], batch, spacecraft=ctx["r"].spacecraft).stable(), bool)
+    def one(batch_rows):
+        batch = {k: np.array([r[k] for r in batch_rows], float) for k in ctx["r"].design}
+        return np.asarray(evaluate(ctx["group"], batch, spacecraft=ctx["r"].spacecraft).stable(), object)
+
+    try:
+        return one(rows)
+    except DesignError:  # some row is not a physical body: evaluate row by row, those rows None
+        out = np.empty(len(rows), object)
+        for i, r in enumerate(rows):
+            try:
+                out[i] = bool(one([r])[0])
+            except DesignError:
+                out[i] = None
+        return out
+
+
+def _physical(ctx, row: dict) -> bool:
+    """The paper's body: each principal moment at most the sum of the other two (docs/model.md section 4)."""
+    if ctx["r"].spacecraft is not None or not {"A_b0", "B_b0", "C_b0"} <= set(row):
+        return True
+    a, b, c = row["A_b0"], row["B_b0"], row["C_b0"]
+    return a <= b + c and b <= a + c and c <= a + b
 
 
 def stability_limits(ctx) -> dict:
@@ -311,18 +326,22 @@ def stability_limits(ctx) -> dict:
         vals = (x * _SCAN) if x != 0 else np.concatenate([-_SCAN[::-1] * 0.1, _SCAN * 0.1])
         vals = vals[np.asarray(p.ok(vals), bool) & (vals != x)]
         cand[k] = (np.sort(vals[vals < x])[::-1], np.sort(vals[vals > x]))
+    for k in keys:  # only physical bodies (the scan stops at the triangle inequality)
+        cand[k] = tuple(np.array([v for v in seq if _physical(ctx, {**base, k: float(v)})]) for seq in cand[k])
     rows, where = [], []
     for k in keys:
         for side in (0, 1):
             for v in cand[k][side]:
                 rows.append({**base, k: float(v)})
                 where.append((k, side, float(v)))
-    st = _stable_batch(ctx, rows) if rows else np.zeros(0, bool)
-    brackets = {}
+    st = _stable_batch(ctx, rows) if rows else np.zeros(0, object)
+    brackets, stopped = {}, set()
     for (k, side, v), ok in zip(where, st):
-        if (k, side) in brackets:
+        if (k, side) in brackets or (k, side) in stopped:
             continue
-        if ok != here:
+        if ok is None:  # the model refuses this value: the scan on this side ends here
+            stopped.add((k, side))
+        elif ok != here:
             brackets[(k, side)] = v
     # the bracket of each change: from the last value still like the design to the first that differs
     out = {k: [None, None] for k in keys}
@@ -346,7 +365,7 @@ def stability_limits(ctx) -> dict:
             grid = [(v, ok) for (kk, ss, v), ok in zip(where, st) if (kk, ss) == (k, side)]
             lo = a
             for v, ok in grid:
-                if ok != here:
+                if ok is not None and ok != here:
                     new[(k, side)] = (lo, v)
                     break
                 lo = v
@@ -437,12 +456,20 @@ def _floquet(ctx) -> Section:
     rows = [["stability", str(fl.stability[0]), "-"],
             ["t_half [orbits]", _num(float(fl.t_half[0])), _num(float(ctx["ev"].t_half()[0]))],
             ["largest |multiplier|", _num(float(np.max(np.abs(fl.multipliers[0]))), 6), "-"]]
+    notes = ["t_half from the largest Floquet multiplier of the periodic motion (docs/simulate.md)"]
     if math.isfinite(amp):
+        fp = float(ctx["ev"].forced_pitch()[0]) if ctx["ev"].pitch_group else float("nan")
         rows.append(["periodic pitch amplitude [deg]", _num(math.degrees(amp)),
-                     _num(math.degrees(float(ctx["ev"].forced_pitch()[0]) * e)) if ctx["ev"].pitch_group else "-"])
+                     _num(math.degrees(fp * e)) if math.isfinite(fp) else "-"])
+        if str(fl.stability[0]) == "marginal":
+            notes.append("the periodic motion is marginal: motions near it neither decay nor grow (no damping)")
+        elif str(fl.stability[0]) != "stable":
+            notes.append("the periodic motion exists but is unstable: the spacecraft does not stay on it")
+        if ctx["ev"].pitch_group and not math.isfinite(fp):
+            notes.append("first order in e: no steady state (pitch is not asymptotically stable)")
     return Section("floquet", _TITLES["floquet"], _cmd("modes", ctx["args"], "--eccentricity", f"{e:g}"),
                    ["quantity", f"e = {e:g} (Floquet, exact orbit)", "circular orbit / first order in e"], rows,
-                   ["t_half from the largest Floquet multiplier of the periodic motion (docs/simulate.md)"])
+                   notes)
 
 
 def _solar_setup(ctx):

@@ -91,22 +91,25 @@ def test_report_numbers_are_the_librarys_and_its_commands_reproduce_them(typical
     assert "(figures/drawing.svg)" in md
 
 
-def test_stability_limits_bracket_a_change_of_stability(typical_report):
-    """Each limit of the margins table: the design is stable on its side and not beyond (evaluate, both sides)."""
+@pytest.mark.parametrize("group,preset,expect", [("three-axis", "typical-rod", ("bp_a", 1)),
+                                                  ("lateral", None, ("B_b0", 0))])
+def test_stability_limits_bracket_a_change_of_stability(group, preset, expect):
+    """Each limit of the margins table: the design is stable on its side and not beyond (evaluate, both sides).
+    On the paper's preset the scan stops at the body's triangle inequality (it raised for A_b0 > B_b0 + C_b0)."""
     from ggopt.configs import resolve_design
     from ggopt.configs.spacecraft import load_spacecraft
     from ggopt.core import evaluate
     from ggopt.reproduce.design_report import stability_limits
 
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
-    ev = evaluate("three-axis", r.design, spacecraft=r.spacecraft)
-    ctx = {"group": "three-axis", "r": r, "sc": load_spacecraft("typical-rod"), "ev": ev}
+    r = resolve_design(group, preset, None, (), descriptions=True)
+    ev = evaluate(group, r.design, spacecraft=r.spacecraft)
+    ctx = {"group": group, "r": r, "sc": load_spacecraft(r.preset), "ev": ev}
     lim = stability_limits(ctx)
     found = [(k, side, v) for k, pair in lim["limits"].items() for side, v in enumerate(pair) if v is not None]
-    assert any(k == "bp_a" and side == 1 for k, side, _ in found)  # yaw rods longer: pitch goes unstable (B vs A-C)
+    assert any((k, side) == expect for k, side, _ in found)  # typical-rod: longer yaw rods lose pitch (B vs A-C)
     for k, side, (mid, err) in found:
         inner, outer = (mid + err, mid - err) if side == 0 else (mid - err, mid + err)
-        st = evaluate("three-axis", {**r.design, k: np.array([inner, outer])}, spacecraft=r.spacecraft).stable()
+        st = evaluate(group, {**r.design, k: np.array([inner, outer])}, spacecraft=r.spacecraft).stable()
         assert bool(st[0]) and not bool(st[1]), (k, side, mid, err)
 
 
