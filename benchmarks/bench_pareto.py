@@ -1,27 +1,46 @@
-"""Benchmark: ggopt's epsilon-constraint front against pymoo's NSGA-II at the same evaluations.
+"""Benchmark: ggopt's front against the reference front (the global search at each level) and NSGA-II.
 
-Both fronts are scored by hypervolume against one reference point (ggopt's default:
-1.1 x the worst of each objective on ggopt's front), with pymoo's indicator
-(``pymoo.indicators.hv.HV``) and, for ggopt's, with ggopt's own exact 2-D
-formula as a cross-check. NSGA-II (population 40, seeded) gets exactly as many
-design evaluations as ggopt's front used; its designs must be stable (constraint
-max Re s + 1e-6 <= 0, docs/model.md section 1). Needs the ``bench`` extra
-(``pip install "ggopt[bench]"``). No timed assertion.
+The reference (``benchmarks/pareto_reference.py``, cached as data in
+``benchmarks/data/pareto_reference_GROUP.json`` with the commands that made
+it) is one full global search (``ggopt optimize GROUP --method global --seed
+0 --constraint "F2<=LEVEL"``, with ``stable>=1``) per level. For ggopt's front
+this reports, at each of its levels, the relative gap in F1 from the
+reference at the same level (``(ggopt - reference) / reference``, positive
+when ggopt's point is worse), the largest of them, and the hypervolume ratio
+of ggopt's front to the reference front (every reference entry, its
+non-dominated subset) against one reference point (ggopt's default: 1.1 x
+the worst of each objective on ggopt's front), computed by pymoo's indicator
+(``pymoo.indicators.hv.HV``) and by ggopt's exact 2-D formula. A level of
+ggopt's front with no reference entry is reported as such (``--compute-missing``
+solves it, by the global search, and adds it to the cache). NSGA-II (pymoo,
+population 40, seeded, as many evaluations as ggopt's front used) stays as a
+second comparison. Needs the ``bench`` extra (``pip install "ggopt[bench]"``).
+No timed assertion; the time is wall and CPU (``time.process_time``) of the
+front in this process.
 
-Run: ``python benchmarks/bench_pareto.py [--group longitudinal|three-axis] [--points 41]
-[--seed 0] [--anchor-evals N] [--evals-per-point N] [--batch 4] [--nsga-seeds 0,1,2] [--png FILE]``.
+Run: ``python benchmarks/bench_pareto.py [--group three-axis] [--points N] [--resolution D] [--seed 0]
+[--compute-missing] [--nsga-seeds 0] [--png FILE] [--markdown FILE] [--front-json FILE]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str = "A"):
-    """NSGA-II's final non-dominated set (F: (k, 2) of t_half, forced_pitch) after ``n_evals`` evaluations,
+import pareto_reference as refmod  # noqa: E402
+
+
+def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str = "A",
+                names=("t_half", "forced_pitch")):
+    """NSGA-II's final non-dominated set (F: (k, 2) of the two objectives) after ``n_evals`` evaluations,
     over the same free keys and base design (``start``) as ggopt's front."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem as MooProblem
@@ -39,8 +58,8 @@ def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str =
 
         def _evaluate(self, X, out, *args, **kwargs):
             b = p.evaluate(X)
-            v = compute(evaluate(group, p.designs(X)), ["t_half", "forced_pitch"])
-            F = np.column_stack([v["t_half"], v["forced_pitch"]])
+            v = compute(evaluate(group, p.designs(X)), list(names))
+            F = np.column_stack([v[names[0]], v[names[1]]])
             out["F"] = np.where(np.isfinite(F), F, 1e6)
             out["G"] = (b.max_real + 1e-6)[:, None]
 
@@ -49,17 +68,112 @@ def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str =
     return F[np.all(F < 1e5, axis=1)], int(res.algorithm.evaluator.n_eval)
 
 
+def compare(front, ref: dict) -> list[dict]:
+    """Per point of ggopt's front: its level, its values, the reference's F1 at the same level and the gap.
+
+    The F1 anchor is compared with the reference's F1 optimum (level None); F2's anchor, by F2, with
+    the reference's F2 optimum.
+    """
+    f1, f2 = front.objectives
+    rows = []
+    anchors = [p for p in front.points if p.kind == "anchor"]
+    pitch = min(anchors, key=lambda p: p.values[1]) if len(anchors) == 2 else None
+    for p in front.points:
+        row = {"kind": p.kind, "level": p.epsilon, f1: p.values[0], f2: p.values[1], "converged": p.converged,
+               "reference": None, "gap": None}
+        if p is pitch:
+            e = next((e for e in ref["entries"] if e["kind"] == "f2-anchor"), None)
+            if e is not None:
+                row.update(reference=e[f2], gap=(p.values[1] - e[f2]) / abs(e[f2]), by=f2)
+        else:
+            e = refmod.at_level(ref, p.epsilon)
+            if e is not None:
+                row.update(reference=e[f1], gap=(p.values[0] - e[f1]) / abs(e[f1]), by=f1)
+        rows.append(row)
+    return rows
+
+
+def reference_F(ref: dict, names) -> np.ndarray:
+    """Every feasible reference entry's (F1, F2)."""
+    F = np.array([[e[names[0]], e[names[1]]] for e in ref["entries"] if e["feasible"]]).reshape(-1, 2)
+    return F[np.all(np.isfinite(F), axis=1)]
+
+
+def markdown(front, rows, ref_F, hv_ours, hv_ref, seconds, cpu, load) -> str:
+    f1, f2 = front.objectives
+    out = [f"| point | level ({f2} <=) | {f1} (ggopt) | {f2} (ggopt) | converged | reference (global search) | gap |",
+           "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lv = "-" if r["level"] is None else f"{r['level']:.4f}"
+        refv = "-" if r["reference"] is None else f"{r['reference']:.6g}" + (f" ({r['by']})" if r.get("by") == f2
+                                                                           else "")
+        gap = "no reference at this level" if r["gap"] is None else f"{100 * r['gap']:+.3f} %"
+        out.append(f"| {r['kind']} | {lv} | {r[f1]:.6g} | {r[f2]:.6g} | {'yes' if r['converged'] else 'budget'} "
+                   f"| {refv} | {gap} |")
+    for d in front.dropped:
+        out.append(f"| dropped | {'-' if d['epsilon'] is None else format(d['epsilon'], '.4f')} | | | | | "
+                   f"{d['reason']} |")
+    gaps = [r["gap"] for r in rows if r["gap"] is not None]
+    out.append("")
+    out.append(f"{len(front.points)} points, {front.evaluations} evaluations, {seconds:.1f} s wall, {cpu:.1f} s CPU "
+               f"(load {load}); largest gap {100 * max(gaps):+.3f} % ({len(gaps)} of {len(rows)} points with a "
+               f"reference); hypervolume {hv_ours:.6g} against the reference front's {hv_ref:.6g}, ratio "
+               f"{hv_ours / hv_ref:.5f}, reference point ({front.reference[0]:.6g}, {front.reference[1]:.6g}).")
+    return "\n".join(out)
+
+
+def plot(front, ref_F, nsga, path) -> None:
+    """ggopt's front beside the reference front (and NSGA-II's points), matplotlib's Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ggopt.configs.files import write_bytes_atomic
+
+    f1, f2 = front.objectives
+    fig = Figure(figsize=(6.4, 4.6), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    R = ref_F[np.argsort(ref_F[:, 0])]
+    inside = np.all(R <= np.asarray(front.reference), axis=1)
+    ax.plot(R[inside, 0], R[inside, 1], "s", ms=9, mfc="none", color="tab:orange",
+            label="reference: global search at each level")
+    if nsga is not None and len(nsga):
+        G = nsga[np.all(nsga < np.asarray(front.reference), axis=1)]
+        ax.plot(G[:, 0], G[:, 1], "x", color="tab:gray", label="NSGA-II, same evaluations")
+    x = [p.values[0] for p in front.points]
+    y = [p.values[1] for p in front.points]
+    ax.plot(x, y, "o-", ms=4, color="tab:blue", label="ggopt pareto (verified designs)")
+    ax.set_xscale("log")
+    ax.set_xlabel(f1 + (" [orbits]" if f1.startswith("t_half") else ""))
+    ax.set_ylabel(f2 + (" [abs(theta0)/e]" if f2 == "forced_pitch" else ""))
+    ax.set_title(f"{front.group}: the front beside the reference", fontsize=9)
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    write_bytes_atomic(Path(path), buf.getvalue())
+
+
 def _args(argv):
+    from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--group", default="longitudinal")
-    ap.add_argument("--start", default=None)
-    ap.add_argument("--points", type=int, default=41)
+    ap.add_argument("--group", default="three-axis")
+    ap.add_argument("--start", default="A")
+    ap.add_argument("--points", type=int, default=DEFAULT_POINTS)
+    ap.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--anchor-evals", type=int, default=10000)
-    ap.add_argument("--evals-per-point", type=int, default=1000)
-    ap.add_argument("--batch", type=int, default=4, help="levels per adaptive round")
-    ap.add_argument("--nsga-seeds", default=None, help="NSGA-II seeds, comma-separated (default: --seed)")
-    ap.add_argument("--png", help="also draw ggopt's front beside NSGA-II's (first seed) to this PNG")
+    ap.add_argument("--anchor-evals", type=int, default=None)
+    ap.add_argument("--evals-per-point", type=int, default=DEFAULT_LEVEL_EVALS)
+    ap.add_argument("--batch", type=int, default=4, help="levels per round")
+    ap.add_argument("--reference", default=None, help="the reference cache (default benchmarks/data/...)")
+    ap.add_argument("--compute-missing", action="store_true", help="solve the reference at levels it lacks")
+    ap.add_argument("--nsga-seeds", default="0", help="NSGA-II seeds, comma-separated ('' for none)")
+    ap.add_argument("--png", help="draw ggopt's front beside the reference to this PNG")
+    ap.add_argument("--markdown", help="write the comparison table to this file")
+    ap.add_argument("--front-json", help="write ggopt's front (front.json's document) to this file")
     return ap.parse_args(argv)
 
 
@@ -69,42 +183,57 @@ def main(argv=None) -> None:
     from ggopt.optimizers.pareto import hypervolume_2d, pareto_front
 
     a = _args(argv)
-    start = a.start or ("fig5" if a.group == "longitudinal" else "A")
-    t = time.perf_counter()
-    front = pareto_front(a.group, start=start, points=a.points, seed=a.seed, anchor_evals=a.anchor_evals,
-                         evals_per_point=a.evals_per_point, batch=a.batch)
-    t_ours = time.perf_counter() - t
-    F = np.array([pt.values for pt in front.points])
-    ref = np.array(front.reference)
-    hv = HV(ref_point=ref)
-    ours = float(hv(F))
-    print(f"{a.group}, start {start}, reference point (t_half, forced_pitch) = ({ref[0]:.6g}, {ref[1]:.6g})")
-    print(f"ggopt epsilon-constraint: {len(F)} points, {front.evaluations} evaluations, {t_ours:.1f} s, "
-          f"hypervolume {ours:.6g} (pymoo HV), {hypervolume_2d(F, ref):.6g} (ggopt's exact 2-D)")
-    print("ggopt front (t_half, forced_pitch): " + ", ".join(f"({x:.4g}, {y:.4g})" for x, y in F))
-    seeds = [int(x) for x in (a.nsga_seeds or str(a.seed)).split(",")]
-    first = None
-    for seed in seeds:
+    load = os.getloadavg()[0]
+    t, c = time.perf_counter(), time.process_time()
+    front = pareto_front(a.group, start=a.start, points=a.points, resolution=a.resolution, seed=a.seed,
+                         anchor_evals=a.anchor_evals, evals_per_point=a.evals_per_point, batch=a.batch)
+    seconds, cpu = time.perf_counter() - t, time.process_time() - c
+    load = f"{load:.1f} to {os.getloadavg()[0]:.1f}"
+    if a.front_json:
+        Path(a.front_json).write_text(json.dumps(front.document(), indent=1, default=float))
+    names = front.objectives
+    path = Path(a.reference) if a.reference else refmod.default_path(a.group)
+    ref = refmod.load(path)
+    if ref is None:
+        sys.exit(f"no reference front in {path}: python benchmarks/pareto_reference.py --group {a.group}")
+    if a.compute_missing:
+        for p in front.points:
+            if p.epsilon is not None and refmod.at_level(ref, p.epsilon) is None:
+                e = refmod.solve(a.group, names, p.epsilon, start=a.start, seed=a.seed)
+                ref["entries"].append(e)
+                refmod._write(path, ref)
+    rows = compare(front, ref)
+    F = np.array([p.values for p in front.points])
+    R = reference_F(ref, names)
+    rp = np.array(front.reference)
+    hv = HV(ref_point=rp)
+    ours, theirs = float(hv(F)), float(hv(R)) if len(R) else 0.0
+    print(f"{a.group}, start {a.start}, reference point ({rp[0]:.6g}, {rp[1]:.6g}); reference front: {path}")
+    print(f"ggopt: {len(F)} points, {front.evaluations} evaluations, {seconds:.1f} s wall, {cpu:.1f} s CPU "
+          f"(load {load}), hypervolume {ours:.6g} (pymoo HV), {hypervolume_2d(F, rp):.6g} (ggopt's exact 2-D)")
+    for r in rows:
+        gap = "no reference at this level" if r["gap"] is None else f"gap {100 * r['gap']:+.3f} % (by {r['by']})"
+        print(f"  {r['kind']:7s} level {'-' if r['level'] is None else format(r['level'], '.6g'):>9s}  "
+              f"{names[0]} {r[names[0]]:.6g}  {names[1]} {r[names[1]]:.6g}  "
+              f"{'converged' if r['converged'] else 'BUDGET'}  {gap}")
+    for d in front.dropped:
+        print(f"  dropped level {d['epsilon']}: {d['reason']}")
+    gaps = [r["gap"] for r in rows if r["gap"] is not None]
+    print(f"largest gap {100 * max(gaps):+.3f} % over {len(gaps)} of {len(rows)} points; "
+          f"hypervolume ratio ggopt / reference {ours / theirs:.5f} ({ours:.6g} / {theirs:.6g})")
+    nsga = None
+    for seed in [int(x) for x in a.nsga_seeds.split(",") if x.strip()]:
         t = time.perf_counter()
-        G, n_moo = nsga2_front(a.group, front.evaluations, seed, start=start)
-        t_moo = time.perf_counter() - t
-        first = G if first is None else first
-        theirs = float(hv(G)) if len(G) else 0.0
-        print(f"pymoo NSGA-II (pop 40, seed {seed}): {len(G)} points, {n_moo} evaluations, {t_moo:.1f} s, "
-              f"hypervolume {theirs:.6g}; ratio ggopt / NSGA-II: "
-              + (f"{ours / theirs:.4f}" if theirs > 0 else "NSGA-II found no stable design"))
-    inside = first[np.all(first < ref, axis=1)]
-    print(f"NSGA-II (seed {seeds[0]}) inside the reference: "
-          + ", ".join(f"({x:.4g}, {y:.4g})" for x, y in inside[np.argsort(inside[:, 0])]))
-    free = [g for g in inside if not np.any(np.all(F <= g, axis=1))]  # not weakly dominated by ggopt's front
-    print(f"of these, {len(free)} not dominated by ggopt's front"
-          + (f", t_half {min(g[0] for g in free):.4g} to {max(g[0] for g in free):.4g}" if free else ""))
+        G, n_moo = nsga2_front(a.group, front.evaluations, seed, start=a.start, names=names)
+        nsga = G if nsga is None else nsga
+        hg = float(hv(G)) if len(G) else 0.0
+        print(f"pymoo NSGA-II (pop 40, seed {seed}): {len(G)} points, {n_moo} evaluations, "
+              f"{time.perf_counter() - t:.1f} s, hypervolume {hg:.6g}; ratio ggopt / NSGA-II "
+              + (f"{ours / hg:.4f}" if hg > 0 else "(NSGA-II found no stable design)"))
+    if a.markdown:
+        Path(a.markdown).write_text(markdown(front, rows, R, ours, theirs, seconds, cpu, load) + "\n")
     if a.png:
-        from pathlib import Path
-
-        from ggopt.cli.pareto import _plot
-
-        _plot(front, a.group, None, Path(a.png), compare=(f"NSGA-II, same evaluations (seed {seeds[0]})", first))
+        plot(front, R, nsga, a.png)
 
 
 if __name__ == "__main__":

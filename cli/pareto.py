@@ -12,7 +12,7 @@ from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, writ
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
-from ggopt.optimizers.pareto import pareto_front
+from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
 from .options import scheduler_option, unique_sets
@@ -23,26 +23,31 @@ _MARKED = ("A", "paper-optimum", "fig5")
 
 
 @click.command(short_help="The Pareto front of two objectives (t_half against forced_pitch).")
-@click.argument("group", type=click.Choice(["longitudinal", "three-axis"], case_sensitive=False),
-                metavar="{longitudinal|three-axis}")
+@click.argument("group", type=click.Choice(["longitudinal", "lateral", "three-axis"], case_sensitive=False),
+                metavar="{longitudinal|lateral|three-axis}")
 @click.option("--objectives", default="t_half,forced_pitch", show_default=True, metavar="F1,F2",
-              help="Two registry objectives, both minimized; F1 is optimized under levels of F2.")
+              help="Two registry objectives, both minimized (NAME@VALUE for a parametric one, e.g. "
+              "t_half_elliptic@0.1,pitch_amplitude@0.1); F1 is optimized under levels of F2.")
 @click.option("--start", default="A", show_default=True, metavar="NAME|FILE.toml", help="The base design.")
-@click.option("--preset", metavar="NAME", help="The spacecraft (default: the group's own).")
+@click.option("--preset", metavar="NAME|FILE.toml", help="The spacecraft or its description (default: the group's own).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets,
               help="Override a design key (repeatable, each key once).")
 @click.option("--constraint", "constraints", multiple=True, metavar="EXPR",
               help="NAME<=VALUE or NAME>=VALUE on every point (repeatable).")
 @click.option("--free", metavar="KEY,...", help="Free keys (default: the group's, as in optimize).")
 @click.option("--bounds", "bounds", multiple=True, metavar="KEY=LO:HI", help="Bounds of a free key.")
-@click.option("--points", type=click.IntRange(min=2), default=41, show_default=True, metavar="N",
-              help="Points of the front, the two single-objective optima included.")
+@click.option("--points", type=click.IntRange(min=2), default=DEFAULT_POINTS, show_default=True, metavar="N",
+              help="At most this many designs (the two single-objective optima included).")
+@click.option("--resolution", type=click.FloatRange(min=0, min_open=True), default=DEFAULT_RESOLUTION,
+              show_default=True, metavar="D",
+              help="Levels are added until no gap between neighbouring points is longer than D in the "
+              "normalized objective space (each objective scaled to [0, 1], log scale over a decade).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, metavar="N",
-              help="Seed of the single-objective global searches.")
-@click.option("--evals-per-point", type=click.IntRange(min=10), default=1000, show_default=True, metavar="N",
-              help="Evaluation budget of each epsilon level.")
-@click.option("--anchor-evals", type=click.IntRange(min=10), default=10000, show_default=True, metavar="N",
-              help="Evaluation budget of each single-objective optimum.")
+              help="Seed of the global searches and of every level's tasks.")
+@click.option("--evals-per-point", type=click.IntRange(min=10), default=DEFAULT_LEVEL_EVALS, show_default=True,
+              metavar="N", help="Evaluation budget of each level (its solve usually converges well before).")
+@click.option("--anchor-evals", type=click.IntRange(min=10), default=None, metavar="N",
+              help="Evaluation budget of each single-objective optimum [default: the global search's, 40000].")
 @click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
               help="Write DIR/front.csv, front.parquet, front.json and front.png, atomically; finished points "
               "are kept in DIR/.tasks until then (a checkpoint for --resume).")
@@ -51,16 +56,21 @@ _MARKED = ("A", "paper-optimum", "fig5")
 @scheduler_option
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv"], case_sensitive=False), default="table",
               show_default=True, help="An aligned table, JSON or CSV on stdout.")
-def pareto(group, objectives, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
-           anchor_evals, out, resume, scheduler, workers, fmt):
-    """The non-dominated front of two objectives by augmented epsilon-constraint.
+def pareto(group, objectives, start, preset, sets, constraints, free, bounds, points, resolution, seed,
+           evals_per_point, anchor_evals, out, resume, scheduler, workers, fmt):
+    """The non-dominated front of two objectives by epsilon-constraint, each level solved to its optimum.
 
-    Each point is a design optimized for F1 with F2 held at a level (warm
-    started from the neighbouring point), improved in F2 with F1 held,
-    and then verified afresh. Every design is stable (stable>=1). The
-    hypervolume is against the stated reference point (1.1 x the worst of
-    each objective on the front). The anchors and levels are independent
-    tasks (--scheduler runs them on Dask); see docs/pareto.md.
+    The two ends are the single-objective optima of the global search.
+    Each level (F1 minimized with F2 held at a level) is solved by the
+    global search's polishes, warm started from the points on both sides,
+    until its convergence test passes (a level stopped by its budget is
+    flagged "budget"); the levels go to the longest gaps of the front.
+    Every point is verified afresh and checked against every other; a
+    dominated one is solved again from the point that dominates it, and a
+    level that adds no point is listed with the reason. Every design is
+    stable (stable>=1). The hypervolume is against the stated reference
+    point (1.1 x the worst of each objective on the front). See
+    docs/pareto.md.
     """
     names = [s.strip() for s in objectives.split(",")]
     if len(names) != 2:
@@ -72,8 +82,8 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     if out is not None:
         ensure_dir(out, UsageError)
     try:
-        front = _solve(group, names, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
-                       anchor_evals, out, resume, scheduler, workers)
+        front = _solve(group, names, start, preset, sets, constraints, free, bounds, points, resolution, seed,
+                       evals_per_point, anchor_evals, out, resume, scheduler, workers)
     except KeyboardInterrupt as exc:
         if out is None:
             raise
@@ -96,19 +106,29 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     elif fmt == "csv":
         click.echo(df.to_csv(index=False), nl=False)
     else:
-        f1, f2 = front.objectives
-        rows = [[p.kind, fmt_num(p.values[0]), fmt_num(p.values[1]), fmt_num(p.t_half)]
-                + [fmt_num(p.design[k]) for k in front.free] for p in front.points]
-        click.echo(f"pareto {group}   {f1} against {f2}   {len(front.points)} points "
-                   f"({front.dropped} dropped), {front.evaluations} evaluations")
-        click.echo(f"hypervolume {front.hypervolume:.6g} against the reference "
-                   f"({front.reference[0]:.6g}, {front.reference[1]:.6g})")
-        click.echo(table(["point", f1, f2, "t_half [orbits]", *front.free], rows,
-                         right=[False] + [True] * (3 + len(front.free))))
+        click.echo(_table(front))
     return 0
 
 
-def _solve(group, names, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
+def _table(front) -> str:
+    """The front as text: a summary line, the points (with their level and convergence) and the drops."""
+    f1, f2 = front.objectives
+    rows = [[p.kind, "-" if p.epsilon is None else fmt_num(p.epsilon), fmt_num(p.values[0]), fmt_num(p.values[1]),
+             fmt_num(p.t_half), "yes" if p.converged else "budget"]
+            + [fmt_num(p.design[k]) for k in front.free] for p in front.points]
+    budget = sum(not p.converged for p in front.points)
+    lines = [f"pareto {front.group}   {f1} against {f2}   {len(front.points)} points "
+             f"({len(front.dropped)} levels dropped, {budget} stopped on their budget), {front.evaluations} evaluations",
+             f"hypervolume {front.hypervolume:.6g} against the reference "
+             f"({front.reference[0]:.6g}, {front.reference[1]:.6g})",
+             table(["point", "level", f1, f2, "t_half [orbits]", "converged", *front.free], rows,
+                   right=[False] + [True] * 4 + [False] + [True] * len(front.free))]
+    for d in front.dropped:
+        lines.append(f"dropped: level {'-' if d['epsilon'] is None else fmt_num(d['epsilon'])}: {d['reason']}")
+    return "\n".join(lines)
+
+
+def _solve(group, names, start, preset, sets, constraints, free, bounds, points, resolution, seed, evals_per_point,
            anchor_evals, out, resume, scheduler, workers):
     """The front, its tasks journaled in OUT/.tasks when --out is given (options parsed, one-line errors)."""
     from ggopt.optimizers.text import parse_bounds, parse_constraint, parse_free
@@ -123,24 +143,17 @@ def _solve(group, names, start, preset, sets, constraints, free, bounds, points,
 
     def on_task(kind, result):  # progress on a terminal only (docs/interface.md, "Progress")
         done[kind] = done.get(kind, 0) + 1
-        ticker.update(f"{done['anchor']} of 2 anchors, {done['level']} of about {points} levels solved")
+        ticker.update(f"{done['anchor']} of 2 anchors, {done['level']} level solves (at most {points - 2} levels)")
 
     try:
-        return _front(group, names, start, preset, sets, constraints, free, bnds, points, seed, evals_per_point,
-                      anchor_evals, out, resume, scheduler, workers, on_task)
+        return pareto_front(group, objectives=names, points=points, resolution=resolution, start=start,
+                            preset=preset, sets=sets,
+                            constraints=[parse_constraint(c, "--constraint") for c in constraints],
+                            free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
+                            seed=seed, evals_per_point=evals_per_point, anchor_evals=anchor_evals,
+                            scheduler=scheduler, workers=workers, checkpoint=out, resume=resume, on_task=on_task)
     finally:
         ticker.close()
-
-
-def _front(group, names, start, preset, sets, constraints, free, bnds, points, seed, evals_per_point,
-           anchor_evals, out, resume, scheduler, workers, on_task):
-    from ggopt.optimizers.text import parse_constraint, parse_free
-
-    return pareto_front(group, objectives=names, points=points, start=start, preset=preset, sets=sets,
-                        constraints=[parse_constraint(c, "--constraint") for c in constraints],
-                        free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
-                        seed=seed, evals_per_point=evals_per_point, anchor_evals=anchor_evals,
-                        scheduler=scheduler, workers=workers, checkpoint=out, resume=resume, on_task=on_task)
 
 
 def _plot(front, group, preset, path: Path, compare=None) -> Path:

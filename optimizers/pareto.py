@@ -1,41 +1,52 @@
-"""The Pareto front of two registry objectives, by the epsilon-constraint method.
+"""The Pareto front of two registry objectives, by the epsilon-constraint method, each level solved to its optimum.
 
 The paper's design question is a trade-off it never drew: fast damping (small
 t_half, docs/model.md section 1) against small forced pitch (abs(theta0)/e,
 docs/model.md section 3), with the whole design stable. :func:`pareto_front`
-computes it as follows (docs/pareto.md):
+computes the front of any two minimized registry objectives (``F1`` against
+``F2``) of any group and spacecraft description as follows (docs/pareto.md):
 
-1. The anchors: the minimum of each objective alone (``anchor_method``,
-   default ``global``), each with the user's constraints and ``stable>=1``
-   (every mode damped), then made lexicographic: each improved in the other
-   objective with its own held (F2's optimum within 1e-3 of F2, F1's within
-   1e-6 of F1). The two anchors are two independent tasks.
-2. First round of epsilon levels: ``ceil((points - 2) / 2)`` values of the
-   second objective evenly between its values at the two anchors. Each
-   level solves ``min f1 s.t. f2 <= eps`` (plus the user's constraints) with
-   ``method`` (default ``global``: a seeded multi-start whose first start is
-   the given design, each basin polished by the epigraph form and the
-   minimax polish, exact at coalescing roots), started from the second
-   objective's anchor (which meets every level).
-3. Adaptive rounds of at most ``batch`` levels, until ``points - 2`` levels
-   are solved: the gaps of the front so far with the largest hypervolume
-   contribution (the rectangle between two neighbouring points, clipped at
-   the reference) are bisected at the middle of their second objective,
-   each warm-started from the gap's end that meets the new level. The
-   points go where the front is steep (on three-axis t_half rises from 6 to
-   1500 orbits as forced pitch falls from 1.51 to 1.28), where evenly
-   spaced levels left one wide step.
-4. Augmentation (lexicographic): each level's design is then improved in f2
-   with f1 held, ``min f2 s.t. f1 <= f1* (1 + 1e-6)``, so a weakly dominated
-   point (one whose epsilon constraint is slack) moves to the front.
-5. Every point is evaluated afresh (:func:`ggopt.core.evaluate` and the
-   objective registry, no optimizer state); infeasible and dominated points
-   are dropped, and the hypervolume of the rest is computed exactly (2-D)
-   against a reference point, stated in the result.
+1. **Anchors**: the minimum of each objective alone by the global search
+   (``anchor_method``, default ``global`` at its own default budget: the
+   values ``ggopt optimize --method global`` gives), each with the user's
+   constraints and ``stable>=1`` (every mode damped), then made
+   lexicographic: F1's optimum improved in F2 with F1 held within 1e-6
+   (COBYLA), F2's optimum improved in F1 with F2 held within 1e-3 (a level
+   solve, step 2).
+2. **Levels**: ``min F1 s.t. F2 <= eps`` (plus the user's constraints and
+   ``stable>=1``), solved by the pieces of the global search
+   (:mod:`~ggopt.optimizers.global_tasks`), warm-started from the front's
+   points on *both* sides of the level: from each of the two neighbours a
+   ``restart`` task (the epigraph form, the coalescence polish
+   :mod:`~ggopt.optimizers.coalesce` exact where the least-damped roots
+   coalesce, the minimax polish :mod:`~ggopt.optimizers.minimax`, and valley
+   walks of coalesced roots), then the ``final`` task on the better end
+   (rounds of coalescence polish and minimax restarts until a whole round
+   improves it by no more than 1e-9: the global search's own convergence
+   test). A level whose final task stops on its budget is flagged
+   (``converged`` False on the point and in ``levels``), never silently.
+   Each level's design is then improved in F2 with F1 held within 1e-6
+   (the augmentation), so a point whose level is slack moves onto the front.
+3. **Placement where the front bends**: the levels go, in rounds of at most
+   ``batch``, to the largest gaps between neighbouring points in the
+   normalized objective space (each objective scaled to [0, 1] over the
+   front so far, on a log scale when it spans more than a decade: t_half
+   from 1 to 1500 orbits on three-axis), ``m`` levels splitting a gap's F2
+   into ``m + 1`` even steps, until every gap is at most ``resolution``
+   long or ``points`` (a maximum) designs are solved.
+4. **Verification**: every point is evaluated afresh (the core and the
+   objective registry, no optimizer state) and checked against every other
+   and the anchors. A level whose solution another point dominates (that
+   point meets the level, so the level's optimum is at least as good) is
+   solved again from the dominating point, at most twice. A level that
+   adds no point is listed in ``dropped`` with its reason: no feasible
+   design, the same design as another point (the level is slack there: the
+   front jumps), or dominated after its re-solves. The hypervolume of the
+   front is computed exactly (2-D) against a stated reference point.
 
 Every anchor and level is a task, a top-level pure function
 (:func:`solve_anchor`, :func:`solve_level`) of the problem's data, the
-level, the start design and the seed, run through
+level, the warm starts and the seed, run through
 :mod:`ggopt.optimizers.executor` (in this process or on Dask). Which levels
 a round holds depends only on earlier rounds' results, never on the number
 of workers or on the order in which tasks finish, so a run gives the same
@@ -58,10 +69,16 @@ from ggopt.core.objectives import compute, get_objective
 
 from .base import minimize
 from .executor import TaskJournal, get_executor, task_key
+from .global_ import GlobalStrategy
+from .global_tasks import LocalTask, TaskStopped, run_task
 from .problem import Constraint, OptimizeError, Problem
 
 __all__ = ["ParetoPoint", "ParetoFront", "pareto_front", "hypervolume_2d", "nondominated", "best_at", "solve_anchor",
-           "solve_level"]
+           "solve_level", "normalized", "DEFAULT_POINTS", "DEFAULT_RESOLUTION", "DEFAULT_LEVEL_EVALS"]
+
+#: Defaults of :func:`pareto_front`: at most this many designs, gaps refined to this normalized length,
+#: and each level's budget (its tasks usually end on their own test well before it).
+DEFAULT_POINTS, DEFAULT_RESOLUTION, DEFAULT_LEVEL_EVALS = 21, 0.1, 12000
 
 
 @dataclass(frozen=True)
@@ -81,6 +98,8 @@ class ParetoPoint:
         The level of the second objective this point was solved for (None for an anchor).
     kind : str
         ``"anchor"`` or ``"epsilon"``.
+    converged : bool
+        The solve ended on its method's own convergence test (False: it stopped on its budget).
     """
 
     design: dict
@@ -88,6 +107,7 @@ class ParetoPoint:
     t_half: float
     epsilon: float | None
     kind: str
+    converged: bool = True
 
 
 @dataclass
@@ -105,14 +125,15 @@ class ParetoFront:
         The area dominated by the front and bounded by ``reference``.
     evaluations : int
         Design evaluations of every optimization run.
-    dropped : int
-        Points removed as infeasible (afresh) or dominated.
+    dropped : list of dict
+        Levels that added no point: ``epsilon``, ``reason`` (text), ``values`` (None when no
+        feasible design was found).
     free : tuple of str
         The free keys.
     levels : list of dict
-        Per epsilon level: ``epsilon``, ``feasible`` (did the level's solve find a feasible
-        design), ``evaluations``, ``round`` (0: the evenly spaced levels, then the adaptive
-        rounds). An infeasible level adds no point.
+        Per level solve, in order: ``epsilon``, ``feasible``, ``converged``, ``evaluations``,
+        ``round`` (the round of tasks it ran in) and ``resolve`` (0, or 1 and 2 for the solves
+        again from a dominating point).
     journal : TaskJournal or None
         The journal of the run's finished tasks (with ``checkpoint``); clear it once the
         outputs are written. Not part of :meth:`document`.
@@ -124,17 +145,22 @@ class ParetoFront:
     reference: tuple
     hypervolume: float
     evaluations: int
-    dropped: int = 0
+    dropped: list = field(default_factory=list)
     free: tuple = field(default_factory=tuple)
     levels: list = field(default_factory=list)
     journal: object = field(default=None, repr=False, compare=False)
 
+    @property
+    def converged(self) -> bool:
+        """Every point ended on its method's convergence test."""
+        return all(p.converged for p in self.points)
+
     def rows(self) -> list[dict]:
-        """One flat dict per point: the objectives, t_half, kind, epsilon and every design key."""
+        """One flat dict per point: the objectives, t_half, kind, epsilon, converged and every design key."""
         out = []
         for p in self.points:
             row = {self.objectives[0]: p.values[0], self.objectives[1]: p.values[1], "t_half_orbits": p.t_half,
-                   "kind": p.kind, "epsilon": p.epsilon}
+                   "kind": p.kind, "epsilon": p.epsilon, "converged": p.converged}
             row.update(p.design)
             out.append(row)
         return out
@@ -143,8 +169,8 @@ class ParetoFront:
         """A JSON-ready summary (plain Python types)."""
         return {"group": self.group, "objectives": list(self.objectives), "free": list(self.free),
                 "reference": list(self.reference), "hypervolume": self.hypervolume,
-                "evaluations": self.evaluations, "dropped": self.dropped, "levels": self.levels,
-                "points": self.rows()}
+                "evaluations": self.evaluations, "converged": self.converged, "dropped": self.dropped,
+                "levels": self.levels, "points": self.rows()}
 
 
 def nondominated(F: np.ndarray) -> np.ndarray:
@@ -192,6 +218,19 @@ def hypervolume_2d(F: np.ndarray, reference: Sequence[float]) -> float:
     return float(hv)
 
 
+def normalized(F: np.ndarray) -> np.ndarray:
+    """``F`` (N, 2) with each column scaled to [0, 1] over its rows: on a log scale when the column is
+    positive and spans more than a decade (t_half from 1 to 1500 orbits), linearly otherwise."""
+    F = np.asarray(F, dtype=float).reshape(-1, 2).copy()
+    for j in range(2):
+        c = F[:, j]
+        if len(c) and np.all(c > 0) and c.max() > 10 * c.min():
+            c = np.log10(c)
+        span = c.max() - c.min() if len(c) else 0.0
+        F[:, j] = (c - c.min()) / span if span > 0 else 0.0
+    return F
+
+
 #: Every mode damped (the registry's ``stable`` objective, docs/model.md section 1).
 STABLE = Constraint("stable", ">=", 1.0)
 
@@ -199,18 +238,30 @@ STABLE = Constraint("stable", ">=", 1.0)
 #: F2 within 1e-3 at F2's anchor.
 HOLD_F1, HOLD_F2 = 1e-6, 1e-3
 
+#: Two values are the same point to this relative tolerance (a slack level returns its neighbour).
+SAME = 1e-7
 
-def _values(group: str, design: dict, names) -> tuple[float, float, float]:
-    ev = evaluate(group, design)
+#: Solves again of a level whose solution is dominated, each from the dominating point.
+RESOLVES = 2
+
+
+def _values(spec: dict, design: dict) -> tuple[float, float, float]:
+    """F1, F2 and t_half of one design, evaluated afresh by the core and the registry."""
+    names = spec["names"]
+    ev = evaluate(spec["group"], design, spacecraft=_spacecraft(spec))
     v = compute(ev, list(names) + ["t_half"])
     return float(v[names[0]][0]), float(v[names[1]][0]), float(v["t_half"][0])
 
 
-def _paper_only(group: str, preset) -> None:
-    """A one-line error for a spacecraft description with keys of its own (the front takes the paper's keys)."""
-    from ggopt.configs import resolve_design
+_SPACECRAFT: dict = {}
 
-    resolve_design(group, preset)  # descriptions=False: refused with one line, as before
+
+def _spacecraft(spec: dict):
+    """The spec's spacecraft description (None for the paper's), loaded once per process."""
+    key = (spec["group"], spec["preset"], spec["start"])
+    if key not in _SPACECRAFT:
+        _SPACECRAFT[key] = _problem(spec, spec["names"][0], []).spacecraft
+    return _SPACECRAFT[key]
 
 
 def _as_constraint(c) -> tuple:
@@ -247,8 +298,8 @@ def _spec(group, names, start, preset, sets, constraints, free, bounds) -> dict:
             "sets": [(str(k), float(v)) for k, v in (sets.items() if isinstance(sets, dict) else sets)],
             "constraints": [_as_constraint(c) for c in constraints],
             "free": None if free is None else list(free), "bounds": _as_bounds(bounds)}
-    p = _problem(spec, names[0], [])  # every error (a key, a bound, a constraint) here, as one line
-    spec["constraints"] = [(c.name, c.op, float(c.limit)) for c in p.constraints]
+    p = _problem(spec, names[0], [Constraint(names[1], "<=", 1.0)])  # every error here, as one line
+    spec["constraints"] = [(c.name, c.op, float(c.limit)) for c in p.constraints[:-1]]
     spec["free_keys"] = list(p.free)
     return spec
 
@@ -263,26 +314,60 @@ def _problem(spec: dict, objective: str, extra, design=None) -> Problem:
                    constraints=cons, free=spec["free"], bounds=spec["bounds"])
 
 
-def _solve(problem: Problem, method: str, seed: int, budget: int):
+def _solve(problem: Problem, method: str, seed: int, budget):
     """One run of ``method``; an interrupted run raises KeyboardInterrupt (a partial result is never kept)."""
-    r = minimize(problem, method, seed=seed, max_evals=int(budget))
+    r = minimize(problem, method, seed=seed, max_evals=None if budget is None else int(budget))
     if r.status == 4:
         raise KeyboardInterrupt
     return r
 
 
-def _lexicographic(spec, which: int, design: dict, method: str, seed: int, budget: int) -> tuple[dict, int]:
-    """Objective ``1 - which`` improved with objective ``which`` held; returns the better design and the cost."""
-    names = spec["names"]
-    held = _values(spec["group"], design, names)[which]
-    if which == 0:  # F1 held within 1e-6, F2 improved (COBYLA, a fifth of the budget)
-        cons, goal, meth, n = [STABLE, Constraint(names[0], "<=", held * (1 + HOLD_F1))], names[1], \
-            "nlopt:LN_COBYLA", max(20, budget // 5)
-    else:  # F2 held within 1e-3, F1 improved
-        cons, goal, meth, n = [STABLE, Constraint(names[1], "<=", held * (1 + HOLD_F2))], names[0], method, budget
-    r = _solve(_problem(spec, goal, cons, design), meth, seed, n)
-    other = 1 - which
-    if r.feasible and _values(spec["group"], r.design, names)[other] < _values(spec["group"], design, names)[other]:
+def _task(task: LocalTask):
+    """One task of the global search; an interrupted one raises KeyboardInterrupt (never journaled)."""
+    try:
+        return run_task(task)
+    except TaskStopped:
+        raise KeyboardInterrupt from None
+
+
+def _merit(b) -> tuple:
+    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
+
+
+def _polish_at(problem: Problem, starts: list, seed: int, budget: int) -> tuple[dict | None, bool, int]:
+    """``problem`` solved from each of ``starts`` (designs) by a restart task of the global search, then
+    the final task (its convergence test) on the best end. Returns (design or None when no feasible
+    design was found, converged, evaluations)."""
+    options = dict(GlobalStrategy.defaults)
+    xs, seen = [], []
+    for d in starts:
+        u = problem.to_unit(np.array([float(d[k]) for k in problem.free]))
+        if not any(np.array_equal(u, v) for v in seen):
+            seen.append(u)
+    share = max(50, int(budget) // (2 * len(seen)))
+    nfev, ends = 0, []
+    for k, u in enumerate(seen):
+        r = _task(LocalTask(problem, u, share, int(seed), "restart", k, options))
+        nfev += r.nfev
+        ends.append(r.best)
+    best = min(ends, key=_merit)
+    left = max(50, int(budget) - nfev)
+    fin = _task(LocalTask(problem, problem.to_unit(best.x[0]), left, int(seed), "final", 0, options))
+    nfev += fin.nfev
+    best = min([best, fin.best], key=_merit)
+    if not best.feasible[0]:
+        return None, False, nfev
+    return problem.design(best.x[0]), fin.status == 0, nfev
+
+
+def _augment(spec, design: dict, seed: int, budget: int) -> tuple[dict, int]:
+    """``design`` improved in F2 with F1 held within HOLD_F1 (COBYLA), the lexicographic step; returns the
+    better design and the evaluations."""
+    f1, f2 = spec["names"]
+    v1, v2, _ = _values(spec, design)
+    cons = [STABLE, Constraint(f1, "<=", v1 * (1 + HOLD_F1))]
+    r = _solve(_problem(spec, f2, cons, design), "nlopt:LN_COBYLA", seed, max(20, budget // 10))
+    if r.feasible and _values(spec, r.design)[1] < v2:
         return dict(r.design), int(r.nfev)
     return dict(design), int(r.nfev)
 
@@ -294,41 +379,53 @@ def solve_anchor(item: tuple) -> dict:
     ----------
     item : tuple
         ``(spec, which, seed, budgets)``: the problem's data (``_spec``), 0 for the first objective's
-        anchor or 1 for the second's, the seed, and ``(anchor_method, anchor_evals, method,
-        evals_per_point)``.
+        anchor or 1 for the second's, the seed, and ``(anchor_method, anchor_evals, level_evals)``
+        (``anchor_evals`` None: the method's default budget).
 
     Returns
     -------
     dict
-        ``design`` (every key) and ``nfev`` (evaluations of both runs).
+        ``design`` (every key), ``converged`` (both solves ended on their own test) and ``nfev``.
     """
-    spec, which, seed, (anchor_method, anchor_evals, method, evals) = item
+    spec, which, seed, (anchor_method, anchor_evals, evals) = item
+    f1, f2 = spec["names"]
     r = _solve(_problem(spec, spec["names"][which], [STABLE]), anchor_method, seed, anchor_evals)
-    design, n = _lexicographic(spec, which, r.design, method, seed, evals)
-    return {"design": design, "nfev": int(r.nfev) + n}
+    nfev, converged = int(r.nfev), r.status == 0
+    design = dict(r.design)
+    if which == 0:
+        design, n = _augment(spec, design, seed, evals)
+        return {"design": design, "converged": converged, "nfev": nfev + n}
+    held = _values(spec, design)[1] * (1 + HOLD_F2)
+    p = _problem(spec, f1, [STABLE, Constraint(f2, "<=", held)], design)
+    better, conv, n = _polish_at(p, [design], seed, evals)
+    if better is not None and _values(spec, better)[0] < _values(spec, design)[0]:
+        design, converged = better, converged and conv
+    return {"design": design, "converged": converged, "nfev": nfev + n}
 
 
 def solve_level(item: tuple) -> dict:
-    """One epsilon level, a pure task: ``min f1 s.t. f2 <= level`` from ``start``, then augmented.
+    """One epsilon level, a pure task: ``min F1 s.t. F2 <= level`` from its warm starts, then augmented.
 
     Parameters
     ----------
     item : tuple
-        ``(spec, level, start, seed, method, evals)``: the problem's data, the level of the
-        second objective, the start design (a neighbouring point's), the seed, the method and
-        the level's budget (the augmentation gets a fifth of it).
+        ``(spec, level, starts, seed, evals)``: the problem's data, the level of the second
+        objective, the warm starts (designs: the front's points on both sides of the level, or the
+        dominating point of a re-solve), the seed and the level's budget.
 
     Returns
     -------
     dict
-        ``epsilon``, ``feasible``, ``design`` (None when infeasible) and ``nfev``.
+        ``epsilon``, ``feasible``, ``converged``, ``design`` (None when infeasible) and ``nfev``.
     """
-    spec, level, start, seed, method, evals = item
-    names = spec["names"]
-    r = _solve(_problem(spec, names[0], [Constraint(names[1], "<=", float(level))], start), method, seed, evals)
-    out = {"epsilon": float(level), "feasible": bool(r.feasible), "design": None, "nfev": int(r.nfev)}
-    if r.feasible:
-        out["design"], n = _lexicographic(spec, 0, r.design, method, seed, evals)
+    spec, level, starts, seed, evals = item
+    f1, f2 = spec["names"]
+    p = _problem(spec, f1, [STABLE, Constraint(f2, "<=", float(level))], starts[0])
+    design, converged, nfev = _polish_at(p, list(starts), seed, evals)
+    out = {"epsilon": float(level), "feasible": design is not None, "converged": bool(converged),
+           "design": None, "nfev": int(nfev)}
+    if design is not None:
+        out["design"], n = _augment(spec, design, seed, evals)
         out["nfev"] += n
     return out
 
@@ -346,80 +443,40 @@ def _run(executor, journal, fn, items: list, name: str, note) -> list:
     return journal.run(executor, fn, items, keys, name=name, on_result=lambda i, result: note(result))
 
 
-def _current(group, names, designs: list, reference) -> list[tuple]:
-    """The verified, non-dominated ``(f1, f2, design)`` of ``designs``, by f1 (the gaps' ends)."""
-    pts = []
-    for d in designs:
-        v1, v2, th = _values(group, d, names)
-        if np.isfinite(v1) and np.isfinite(v2) and np.isfinite(th):
-            pts.append((v1, v2, d))
-    if not pts:
-        return []
-    keep = nondominated(np.array([p[:2] for p in pts]))
-    return sorted([p for p, k in zip(pts, keep) if k], key=lambda p: p[0])
-
-
-def _gaps(front: list, reference, tried: list, k: int) -> list[tuple[float, dict]]:
-    """``k`` new levels for the gaps of the front, as (level, warm start: the gap's end meeting it).
-
-    Each gap (neighbours a, b) has the area ``A`` of the rectangle between them, clipped at the
-    reference: what a new point in it can add at most. The levels go one at a time to the gap
-    of largest ``A / (m + 1)`` (m: levels it already got this round; m levels split it into m + 1
-    even steps of f2, each leaving about ``A / (m + 1)``). A gap whose middle was tried is closed
-    (the level gave no new point); a level that was tried is not given again.
-    """
-    r1, r2 = reference
-
-    def was_tried(level):
-        return any(abs(level - t) <= 1e-9 * max(1.0, abs(t)) for t in tried)
-
-    gaps = []
-    for (a1, a2, _), (b1, b2, db) in zip(front[:-1], front[1:]):
-        area = max(0.0, min(b1, r1) - a1) * max(0.0, min(a2, r2) - b2)
-        if area > 0 and not was_tried(0.5 * (a2 + b2)):
-            gaps.append([area, a2, b2, db, 0])
-    for _ in range(int(k)):
-        if not gaps:
-            break
-        max(gaps, key=lambda g: g[0] / (g[4] + 1))[4] += 1  # first of equal ones: by f1
-    out = []
-    for area, a2, b2, db, m in gaps:
-        out += [(float(a2 - j * (a2 - b2) / (m + 1)), db) for j in range(1, m + 1)]
-    return [(lv, d) for lv, d in out if not was_tried(lv)]
-
-
-def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"), points: int = 41,
-                 start: str = "A", preset: str | None = None, sets=(), constraints=(), free=None, bounds=None,
-                 seed: int = 0, method: str = "global", evals_per_point: int = 1000,
-                 anchor_method: str = "global", anchor_evals: int = 10000, reference=None, batch: int = 4,
-                 scheduler: str | None = None, workers: int | None = None, checkpoint=None,
-                 resume: bool = False, on_task=None) -> ParetoFront:
-    """The non-dominated front of two objectives by augmented epsilon-constraint (module docs).
+def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"),
+                 points: int = DEFAULT_POINTS, resolution: float = DEFAULT_RESOLUTION, start: str = "A",
+                 preset: str | None = None, sets=(), constraints=(), free=None, bounds=None, seed: int = 0,
+                 evals_per_point: int = DEFAULT_LEVEL_EVALS, anchor_method: str = "global",
+                 anchor_evals: int | None = None, reference=None, batch: int = 4, scheduler: str | None = None,
+                 workers: int | None = None, checkpoint=None, resume: bool = False, on_task=None) -> ParetoFront:
+    """The non-dominated front of two objectives by epsilon-constraint, each level solved to its optimum
+    (module docs).
 
     Parameters
     ----------
     group : str
-        ``longitudinal`` or ``three-axis`` for forced_pitch.
+        ``longitudinal``, ``lateral`` or ``three-axis`` (both objectives must apply to it).
     objectives : (str, str)
-        Registry objectives, both minimized; the first is optimized under levels of the second.
+        Registry objectives (``NAME@VALUE`` for a parametric one), both minimized; the first is
+        optimized under levels of the second.
     points : int
-        Designs solved (the two anchors and ``points - 2`` levels), >= 2.
+        At most this many designs are solved (the two anchors and the levels), >= 2.
+    resolution : float
+        Levels are added until every gap between neighbouring points is at most this long in the
+        normalized objective space (:func:`normalized`; the front's diagonal is about 1.4), > 0.
     start, preset, sets, constraints, free, bounds
-        As :class:`~ggopt.optimizers.problem.Problem` (constraints and bounds may also be text,
-        ``NAME<=VALUE`` and ``KEY=LO:HI``).
+        As :class:`~ggopt.optimizers.problem.Problem` (a spacecraft description as ``preset``;
+        constraints and bounds may also be text, ``NAME<=VALUE`` and ``KEY=LO:HI``).
     seed : int
         Seed of every task (anchors and levels).
-    method : str
-        Method of the epsilon levels (``global``; ``epigraph`` needs a max Re s first objective).
     evals_per_point : int
-        Evaluation budget of each level (and of each augmentation, a fifth of it).
+        Evaluation budget of each level (its tasks end on their own test, usually well before).
     anchor_method, anchor_evals
-        Method and budget of the two anchors.
+        Method and budget of the two anchors (None: the method's default, 40000 for ``global``).
     reference : (float, float), optional
         Hypervolume reference; default 1.1 x the worst value of each objective over the front.
     batch : int
-        Levels per adaptive round (the round's tasks run at once; the front depends on it, not on
-        the workers).
+        Levels per round (the round's tasks run at once; the front depends on it, not on the workers).
     scheduler, workers
         Where the tasks run (:func:`ggopt.optimizers.executor.get_executor`; None: this process).
     checkpoint : path, optional
@@ -434,57 +491,187 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     -------
     ParetoFront
     """
-    _paper_only(group, preset)
     names = _front_objectives(group, objectives, points)
     if isinstance(batch, bool) or int(batch) != batch or batch < 1:
         raise OptimizeError(f"batch = {batch!r} is invalid; valid: an integer >= 1")
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
+        raise OptimizeError(f"resolution = {resolution!r} is invalid; valid: a number > 0")
     spec = _spec(group, names, start, preset, sets, constraints, free, bounds)
-    budgets = (anchor_method, int(anchor_evals), method, int(evals_per_point))
-    identity = {"kind": "pareto", "spec": spec, "points": int(points), "seed": int(seed), "budgets": budgets,
-                "batch": int(batch), "reference": None if reference is None else [float(x) for x in reference]}
+    budgets = (anchor_method, None if anchor_evals is None else int(anchor_evals), int(evals_per_point))
+    identity = {"kind": "pareto-2", "spec": spec, "points": int(points), "resolution": float(resolution),
+                "seed": int(seed), "budgets": budgets, "batch": int(batch),
+                "reference": None if reference is None else [float(x) for x in reference]}
     journal = None if checkpoint is None else TaskJournal(checkpoint, identity, resume=resume)
     with get_executor(scheduler, workers) as ex:
-        front = _front(spec, ex, journal, int(points), int(seed), budgets, reference, int(batch), on_task)
+        front = _Front(spec, ex, journal, int(seed), budgets, on_task).run(int(points), float(resolution),
+                                                                           int(batch), reference)
     front.journal = journal
     return front
 
 
-def _front(spec, ex, journal, points, seed, budgets, reference, batch, on_task) -> ParetoFront:
-    """The rounds of tasks: the anchors, the evenly spaced levels, then the adaptive rounds."""
-    group, names = spec["group"], tuple(spec["names"])
-    note = on_task or (lambda kind, result: None)
-    anchors = _run(ex, journal, solve_anchor, [(spec, w, seed, budgets) for w in (0, 1)], "pareto-anchor",
-                   lambda result: note("anchor", result))
-    d1, d2 = anchors[0]["design"], anchors[1]["design"]
-    nfev = sum(a["nfev"] for a in anchors)
-    hi_v, lo_v = _values(group, d1, names)[1], _values(group, d2, names)[1]
-    ref = reference
-    if ref is None:  # the default reference is known once the anchors are: 1.1 x their worst
-        ends = np.array([_values(group, d, names)[:2] for d in (d1, d2)])
-        ref = tuple(float(1.1 * np.nanmax(np.where(np.isfinite(ends[:, j]), ends[:, j], np.nan)))
-                    if np.isfinite(ends[:, j]).any() else np.inf for j in range(2))
-    n_levels = points - 2
-    first = int(np.ceil(n_levels / 2))
-    todo = [(float(e), d2) for e in np.linspace(hi_v, lo_v, first + 2)[1:-1]] if first else []
-    levels: list = []
-    rnd = 0
-    while todo:
-        items = [(spec, lv, start, seed, budgets[2], budgets[3]) for lv, start in todo]
-        for res in _run(ex, journal, solve_level, items, "pareto-level", lambda result: note("level", result)):
-            levels.append(dict(res, round=rnd))
-            nfev += res["nfev"]
-        rnd += 1
-        left = n_levels - len(levels)
-        if left <= 0:
-            break
-        found = [d1, d2] + [lv["design"] for lv in levels if lv["design"] is not None]
-        todo = _gaps(_current(group, names, found, ref), ref, [lv["epsilon"] for lv in levels], min(batch, left))
-    raw = [(d1, None, "anchor")] + [(lv["design"], lv["epsilon"], "epsilon")
-                                    for lv in sorted(levels, key=lambda lv: -lv["epsilon"])
-                                    if lv["design"] is not None] + [(d2, None, "anchor")]
-    summary = [{"epsilon": lv["epsilon"], "feasible": lv["feasible"], "evaluations": lv["nfev"],
-                "round": lv["round"]} for lv in levels]
-    return _assemble(group, names, raw, reference, nfev, spec["free_keys"], summary)
+class _Front:
+    """The rounds of tasks of one front: the anchors, then rounds of levels and re-solves."""
+
+    def __init__(self, spec, executor, journal, seed, budgets, on_task):
+        self.spec, self.ex, self.journal, self.seed, self.budgets = spec, executor, journal, seed, budgets
+        self.note = on_task or (lambda kind, result: None)
+        self.nfev = 0
+        self.solves: list = []    # every level solve, in order (the result's ``levels``)
+        self.found: dict = {}     # level -> (values, design, converged, solve index) of its latest solve
+        self.dropped: dict = {}   # level -> reason
+        self._cache: dict = {}
+
+    def values(self, design: dict) -> tuple:
+        key = tuple(sorted(design.items()))
+        if key not in self._cache:
+            self._cache[key] = _values(self.spec, design)
+        return self._cache[key]
+
+    def run(self, points: int, resolution: float, batch: int, reference) -> ParetoFront:
+        spec = self.spec
+        anchors = _run(self.ex, self.journal, solve_anchor, [(spec, w, self.seed, self.budgets) for w in (0, 1)],
+                       "pareto-anchor", lambda result: self.note("anchor", result))
+        self.nfev += sum(a["nfev"] for a in anchors)
+        self.anchors = [(self.values(a["design"]), a["design"], bool(a["converged"])) for a in anchors]
+        rnd, resolves = 0, {}
+        while True:
+            todo = self._dominated(resolves)
+            left = points - 2 - len({s["epsilon"] for s in self.solves})
+            if not todo and left > 0:
+                todo = self._gaps(min(batch, left), resolution)
+            if not todo:
+                break
+            items = [(spec, lv, starts, self.seed, self.budgets[2]) for lv, starts, _ in todo]
+            results = _run(self.ex, self.journal, solve_level, items, "pareto-level",
+                           lambda result: self.note("level", result))
+            for (lv, _, again), res in zip(todo, results):
+                self.nfev += res["nfev"]
+                self.solves.append({"epsilon": res["epsilon"], "feasible": res["feasible"],
+                                    "converged": res["converged"], "evaluations": res["nfev"], "round": rnd,
+                                    "resolve": again})
+                if res["design"] is None:
+                    self.found.pop(lv, None)
+                    self.dropped[lv] = "no feasible design found at this level"
+                else:
+                    self.dropped.pop(lv, None)
+                    self.found[lv] = (self.values(res["design"]), res["design"], res["converged"])
+            rnd += 1
+        return self._assemble(reference)
+
+    def _points(self) -> list[tuple]:
+        """Every current candidate: (f1, f2, design, level or None, converged), anchors first."""
+        out = []
+        for (v, d, c) in self.anchors:
+            out.append((v[0], v[1], d, None, c))
+        for lv, (v, d, c) in sorted(self.found.items()):  # the tightest level first: kept of duplicates
+            out.append((v[0], v[1], d, lv, c))
+        return [p for p in out if np.isfinite(p[0]) and np.isfinite(p[1])]
+
+    def _dominated(self, resolves: dict) -> list:
+        """Re-solves of the levels whose solution another point dominates, from the dominating point
+        (at most RESOLVES per level); after those, the level is dropped with the reason."""
+        pts = self._points()
+        todo = []
+        for a in pts:
+            if a[3] is None:
+                continue
+            doms = [b for b in pts if b is not a and b[0] <= a[0] and b[1] <= a[1] and (b[0] < a[0] or b[1] < a[1])
+                    and not _same(a, b)]
+            if not doms:
+                continue
+            best = min(doms, key=lambda b: (b[0], b[1]))
+            n = resolves.get(a[3], 0)
+            if n < RESOLVES:
+                resolves[a[3]] = n + 1
+                todo.append((a[3], [best[2]], n + 1))
+            else:
+                self.found.pop(a[3], None)
+                self.dropped[a[3]] = (f"dominated by the point ({best[0]:.6g}, {best[1]:.6g}) after "
+                                      f"{RESOLVES} solves from it")
+        return todo
+
+    def _front(self) -> list[tuple]:
+        """The current non-dominated points (duplicates once, the anchors kept first), ordered by F1."""
+        pts = self._points()
+        keep = []
+        for a in pts:
+            if any(_same(a, b) for b in keep):
+                continue
+            if any(b[0] <= a[0] and b[1] <= a[1] and (b[0] < a[0] or b[1] < a[1]) for b in pts):
+                continue
+            keep.append(a)
+        return sorted(keep, key=lambda p: (p[0], -p[1]))
+
+    def _gaps(self, k: int, resolution: float) -> list:
+        """``k`` new levels for the longest gaps of the front (normalized objective space), each
+        warm-started from both ends of its gap; gaps at most ``resolution`` long are done."""
+        front = self._front()
+        if len(front) < 2:
+            return []
+        N = normalized(np.array([p[:2] for p in front]))
+        tried = [s["epsilon"] for s in self.solves]
+        gaps = []
+        for i in range(len(front) - 1):
+            a, b = front[i], front[i + 1]  # a: less F1, more F2; the level is between their F2
+            length = float(np.hypot(*(N[i + 1] - N[i])))
+            if length <= resolution or not a[1] > b[1]:
+                continue
+            inside = [t for t in tried if b[1] < t < a[1]]
+            lo = max(inside, default=b[1])  # tried levels inside gave b again (the front jumps there)
+            if (a[1] - lo) <= 1e-6 * max(1.0, abs(a[1])) or len(inside) >= 2:
+                continue
+            gaps.append([length, a, b, lo, 0])
+        for _ in range(int(k)):  # m levels leave a gap's pieces about length / (m + 1) long
+            g = max(gaps, key=lambda g: g[0] / (g[4] + 1), default=None)  # first of equal ones: by F1
+            if g is None or g[0] / (g[4] + 1) <= resolution:
+                break
+            g[4] += 1
+        out = []
+        for length, a, b, lo, m in gaps:
+            for j in range(1, m + 1):
+                lv = float(a[1] - j * (a[1] - lo) / (m + 1))
+                if not any(abs(lv - t) <= 1e-9 * max(1.0, abs(t)) for t in tried):
+                    out.append((lv, [b[2], a[2]], 0))  # b meets the level: first
+        return out
+
+    def _assemble(self, reference) -> ParetoFront:
+        """The front (each point re-evaluated afresh), its drops with their reasons, the hypervolume."""
+        spec = self.spec
+        front = self._front()
+        on = {id(p[2]) for p in front}
+        dropped = dict(self.dropped)
+        for p in self._points():
+            if p[3] is None or id(p[2]) in on:
+                continue
+            twin = next((b for b in front if _same(p, b)), None)
+            dropped[p[3]] = ("the same design as the point " + (f"of level {twin[3]:.6g}" if twin[3] is not None
+                                                                 else "of an anchor")
+                             + " (the level is slack there: the front jumps)") if twin else \
+                "dominated by another point"
+        pts = []
+        for f1, f2, d, lv, conv in front:
+            v1, v2, th = _values(spec, d)  # afresh: no cache
+            pts.append(ParetoPoint(design=dict(d), values=(v1, v2), t_half=th, epsilon=lv,
+                                   kind="anchor" if lv is None else "epsilon", converged=bool(conv)))
+        for (v, d, c) in self.anchors:
+            if not (np.isfinite(v[0]) and np.isfinite(v[1])):
+                dropped[None] = "an anchor has no finite value (no stable design found)"
+        Ff = np.array([p.values for p in pts]).reshape(-1, 2)
+        if reference is None:
+            reference = tuple(float(1.1 * Ff[:, j].max()) for j in range(2)) if len(Ff) else (np.inf, np.inf)
+        reference = (float(reference[0]), float(reference[1]))
+        drops = [{"epsilon": lv, "reason": why,
+                  "values": None if lv not in self.found else list(self.found[lv][0][:2])}
+                 for lv, why in sorted(dropped.items(), key=lambda kv: -np.inf if kv[0] is None else -kv[0])]
+        return ParetoFront(group=spec["group"], objectives=tuple(spec["names"]), points=pts, reference=reference,
+                           hypervolume=hypervolume_2d(Ff, reference) if len(Ff) else 0.0,
+                           evaluations=int(self.nfev), dropped=drops, free=tuple(spec["free_keys"]),
+                           levels=self.solves)
+
+
+def _same(a, b) -> bool:
+    """Two candidates are the same point (both objectives equal to SAME, relative)."""
+    return all(abs(a[j] - b[j]) <= SAME * max(1e-300, abs(b[j])) for j in range(2))
 
 
 def _front_objectives(group: str, objectives, points) -> tuple[str, str]:
@@ -501,42 +688,25 @@ def _front_objectives(group: str, objectives, points) -> tuple[str, str]:
     return names
 
 
-def _assemble(group: str, names, raw: list, reference, nfev: int, free_keys, levels: list) -> ParetoFront:
-    """Every candidate re-evaluated afresh, the dominated and unstable ones dropped, the hypervolume
-    against ``reference`` (default 1.1 x the front's worst value in each objective)."""
-    pts = []
-    for d, eps, kind in raw:
-        v1, v2, th = _values(group, d, names)
-        if np.isfinite(v1) and np.isfinite(v2) and np.isfinite(th):
-            pts.append(ParetoPoint(design=dict(d), values=(v1, v2), t_half=th, epsilon=eps, kind=kind))
-    F = np.array([p.values for p in pts]).reshape(-1, 2)
-    keep = nondominated(F) if len(F) else np.zeros(0, dtype=bool)
-    front = sorted([p for p, k in zip(pts, keep) if k], key=lambda p: p.values[0])
-    Ff = np.array([p.values for p in front]).reshape(-1, 2)
-    if reference is None:
-        reference = tuple(float(1.1 * Ff[:, j].max()) for j in range(2)) if len(Ff) else (np.inf, np.inf)
-    reference = (float(reference[0]), float(reference[1]))
-    return ParetoFront(group=group, objectives=names, points=front, reference=reference,
-                       hypervolume=hypervolume_2d(Ff, reference) if len(Ff) else 0.0, evaluations=int(nfev),
-                       dropped=len(raw) - len(front), free=tuple(free_keys), levels=levels)
-
-
 def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str | None = None, sets=(),
             constraints=(), free=None, bounds=None, seed: int = 0, method: str = "global",
-            max_evals: int = 4000) -> float:
+            max_evals: int = DEFAULT_LEVEL_EVALS) -> float:
     """The least first objective with the second <= ``level``, solved afresh from the front.
 
-    One epsilon-constraint solve at exactly ``level``, warm-started from the front's
-    point that meets the level with the least first objective (or, when none does, the
-    point with the least second objective).
+    One level solve (:func:`solve_level`) at exactly ``level``, warm-started from the front's two
+    points on either side of it (or the nearest one).
 
     Parameters
     ----------
     front : ParetoFront
     level : float
         The level of the second objective (its registry unit).
-    start, preset, sets, constraints, free, bounds, seed, method, max_evals
+    start, preset, sets, constraints, free, bounds, seed
         As :func:`pareto_front` (use the same values).
+    method : str
+        Kept for compatibility: the level solve uses the global search's tasks.
+    max_evals : int
+        The level's budget.
 
     Returns
     -------
@@ -545,15 +715,14 @@ def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str |
     """
     names = front.objectives
     meeting = [p for p in front.points if p.values[1] <= level]
-    near = min(meeting, key=lambda p: p.values[0]) if meeting else min(front.points, key=lambda p: p.values[1])
-    base = Problem(group := front.group, start=start, preset=preset, sets=sets, free=free, bounds=bounds)
-    s = list(sets) + [(k, float(near.design[k])) for k in base.free]
-    prob = Problem(group, start=start, preset=preset, sets=s, free=free, bounds=bounds, objective=names[0],
-                   constraints=list(constraints) + [Constraint(names[1], "<=", float(level))])
-    r = minimize(prob, method, seed=seed, max_evals=int(max_evals))
+    above = [p for p in front.points if p.values[1] > level]
+    starts = ([min(meeting, key=lambda p: p.values[0]).design] if meeting else []) + \
+        ([min(above, key=lambda p: p.values[1]).design] if above else [])
+    spec = _spec(front.group, names, start, preset, sets, constraints, free, bounds)
+    res = solve_level((spec, float(level), starts, int(seed), int(max_evals)))
     best = min([p.values[0] for p in meeting], default=np.inf)
-    if r.feasible:
-        v1, v2, _ = _values(group, r.design, names)
+    if res["design"] is not None:
+        v1, v2, _ = _values(spec, res["design"])
         if v2 <= level:
             best = min(best, v1)
     return float(best)

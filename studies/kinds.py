@@ -285,9 +285,9 @@ def _optimize_run(study: "Study", prepared, folder: Path):
 
 # -- pareto -----------------------------------------------------------------
 
-_PARETO_KEYS = ("objectives", "constraint", "free", "bounds", "points", "seed", "evals_per_point", "anchor_evals",
-                "at")
-_PARETO_FIELDS = {"hypervolume", "n_points", "evaluations", "f1_at"}
+_PARETO_KEYS = ("objectives", "constraint", "free", "bounds", "points", "resolution", "seed", "evals_per_point",
+                "anchor_evals", "at")
+_PARETO_FIELDS = {"hypervolume", "n_points", "evaluations", "f1_at", "n_dropped", "n_budget"}
 
 
 def _pareto_prepare(study: "Study"):
@@ -303,8 +303,14 @@ def _pareto_prepare(study: "Study"):
           "constraints": _strings(t.get("constraint"), "constraint"),
           "free": _strings(t.get("free"), "free", ",") or None, "bounds": _strings(t.get("bounds"), "bounds") or None,
           "seed": seed}
-    for key, default in (("points", 41), ("evals_per_point", 1000), ("anchor_evals", 10000)):
+    from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION
+
+    for key, default in (("points", DEFAULT_POINTS), ("evals_per_point", DEFAULT_LEVEL_EVALS), ("anchor_evals", None)):
         kw[key] = _count(t, key, 2) or default
+    res = t.get("resolution", DEFAULT_RESOLUTION)
+    if isinstance(res, bool) or not isinstance(res, (int, float)) or not (math.isfinite(res) and res > 0):
+        raise BatchError(f"resolution = {res!r} is out of range; valid: a number > 0 (normalized objective space)")
+    kw["resolution"] = float(res)
     return kw, (None if at is None else float(at))
 
 
@@ -325,7 +331,7 @@ def _pareto_run(study: "Study", prepared, folder: Path):
                         constraints=kw["constraints"], free=kw["free"], bounds=kw["bounds"], seed=kw["seed"],
                         max_evals=kw["evals_per_point"])
     measured = {"hypervolume": front.hypervolume, "n_points": len(front.points), "evaluations": front.evaluations,
-                "f1_at": f1_at}
+                "f1_at": f1_at, "n_dropped": len(front.dropped), "n_budget": sum(not p.converged for p in front.points)}
     return measured, [path]
 
 
@@ -340,7 +346,7 @@ KINDS: dict[str, Kind] = {
              "a parameter study (as ggopt sweep); writes sweep.csv or sweep.parquet"),
         Kind("optimize", _OPTIMIZE_KEYS, GROUPS, _optimize_prepare, _optimize_fields, _optimize_run,
              "an optimization (as ggopt optimize); writes result.json and history.csv"),
-        Kind("pareto", _PARETO_KEYS, ("longitudinal", "three-axis"), _pareto_prepare, _pareto_fields, _pareto_run,
+        Kind("pareto", _PARETO_KEYS, GROUPS, _pareto_prepare, _pareto_fields, _pareto_run,
              "a Pareto front of two objectives (as ggopt pareto); writes front.json; f1_at is the best first "
              "objective with the second <= at (one more solve)"),
     )

@@ -28,32 +28,63 @@ def uninterrupted():
     return front
 
 
-def test_gaps_get_levels_by_their_hypervolume_contribution():
-    # three points; the rectangles between neighbours: (2-1)(5-3) = 2 and (9-2)(3-2.5) = 3.5
-    front = [(1.0, 5.0, {"k": 0}), (2.0, 3.0, {"k": 1}), (9.0, 2.5, {"k": 2})]
-    one = pareto._gaps(front, (10.0, 6.0), [], 1)  # the larger gap, bisected at the middle of its f2
-    assert [lv for lv, _ in one] == [pytest.approx(2.75, rel=1e-12)] and one[0][1] == {"k": 2}
-    # three levels: 3.5/1 > 2/1 > 3.5/2 > 2/2: two in the larger gap (f2 split in thirds), one in the other,
-    # each warm-started from its gap's end that meets the level
-    three = pareto._gaps(front, (10.0, 6.0), [], 3)
-    assert [lv for lv, _ in three] == pytest.approx([4.0, 3.0 - 0.5 / 3, 3.0 - 1.0 / 3], rel=1e-12)
-    assert [d["k"] for _, d in three] == [1, 2, 2]
-    # a reference inside the larger rectangle clips it: (4-2)(3-2.5) = 1 < 2, the other gap goes first
-    assert pareto._gaps(front, (4.0, 6.0), [], 1)[0][0] == pytest.approx(4.0, rel=1e-12)
-    # a gap whose middle was already tried is closed (its level would give the same task again)
-    assert [g[0] for g in pareto._gaps(front, (10.0, 6.0), [2.75], 1)] == [pytest.approx(4.0, rel=1e-12)]
+def _fake(anchors, found):
+    """A front's state without solving anything: (f1, f2) values stand for designs ({"k": value})."""
+    f = pareto._Front(None, None, None, 0, None, None)
+    f.anchors = [((a1, a2, a1), {"k": a1}, True) for a1, a2 in anchors]
+    f.found = {lv: ((v1, v2, v1), {"k": v1}, True) for lv, (v1, v2) in found.items()}
+    f.solves = [{"epsilon": lv} for lv in found]
+    return f
+
+
+def test_normalized_space_is_log_over_a_decade():
+    # f1 spans 1 to 100 (two decades): log10 scaled to [0, 1]; f2 spans 1 to 5: linear (docs/pareto.md step 3)
+    N = pareto.normalized(np.array([[1.0, 5.0], [2.0, 3.0], [100.0, 1.0]]))
+    assert N[:, 0] == pytest.approx([0.0, np.log10(2.0) / 2, 1.0], rel=1e-12, abs=1e-15)
+    assert N[:, 1] == pytest.approx([1.0, 0.5, 0.0], rel=1e-12, abs=1e-15)
+
+
+def test_levels_go_to_the_longest_gaps_warm_started_from_both_ends():
+    # normalized: (0, 1), (0.1505, 0.5), (1, 0): gaps of length 0.5222 and 0.9857
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {3.0: (2.0, 3.0)})
+    one = f._gaps(1, 0.1)  # the longer gap, bisected at the middle of its f2, from both ends (the one meeting it first)
+    assert [lv for lv, _, _ in one] == [pytest.approx(2.0, rel=1e-12)]
+    assert [d["k"] for d in one[0][1]] == [100.0, 2.0]
+    # three levels: 0.9857/1 > 0.5222/1 > 0.9857/2: two in the longer gap (f2 in thirds), one in the other
+    three = f._gaps(3, 0.1)
+    assert [lv for lv, _, _ in three] == pytest.approx([4.0, 3.0 - 2.0 / 3, 3.0 - 4.0 / 3], rel=1e-12)
+    # a gap at most the resolution long is done, and a gap gets levels only while its pieces would be longer:
+    # at 0.6 only the longer gap (0.9857 > 0.6 > 0.5222), one level (0.9857 / 2 < 0.6)
+    assert [lv for lv, _, _ in f._gaps(3, 0.6)] == [pytest.approx(2.0, rel=1e-12)]
+    assert f._gaps(3, 1.0) == []  # every gap within the resolution: the front is done
+
+
+def test_a_dominated_level_is_solved_again_from_the_dominating_point_then_dropped_with_its_reason():
+    # the level 3.0's solution (4, 2.9) is dominated by the level 2.5's (3, 2.4), which meets level 3.0 too
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {2.5: (3.0, 2.4), 3.0: (4.0, 2.9)})
+    resolves = {}
+    for n in range(1, pareto.RESOLVES + 1):
+        todo = f._dominated(resolves)
+        assert [(lv, [d["k"] for d in starts], again) for lv, starts, again in todo] == [(3.0, [3.0], n)]
+    assert f._dominated(resolves) == [] and 3.0 not in f.found  # no better after its re-solves: dropped,
+    assert "dominated by the point (3, 2.4)" in f.dropped[3.0]  # with the reason
 
 
 def test_adaptive_rounds_fill_the_front(uninterrupted):
     f = uninterrupted
-    # points - 2 = 3 levels: ceil(3/2) = 2 evenly spaced (round 0), then one adaptive round of batch 1
-    assert [lv["round"] for lv in f.levels] == [0, 0, 1]
-    assert f.tasks_seen == ["anchor", "anchor", "level", "level", "level"]  # on_task: each task as it finished
+    # points - 2 = 3 levels at most, one per round (batch 1), unless the front is within the resolution first
+    assert [lv["round"] for lv in f.levels if not lv["resolve"]] == list(range(len([lv for lv in f.levels
+                                                                                   if not lv["resolve"]])))
+    assert len({lv["epsilon"] for lv in f.levels}) <= 3
+    assert f.tasks_seen[:2] == ["anchor", "anchor"] and f.tasks_seen[2:] == ["level"] * len(f.levels)
     F = np.array([p.values for p in f.points])
     assert pareto.nondominated(F).all() and np.all(np.diff(F[:, 1]) < 0)  # invariant: a non-dominated trade-off
     for p in f.points:
         if p.epsilon is not None:  # each level holds (the epsilon constraint, module docs step 2)
             assert p.values[1] <= p.epsilon * (1 + 1e-9)
+    # no silent drop: every level solved is a point of the front or listed as dropped, with a reason
+    on = {p.epsilon for p in f.points} | {d["epsilon"] for d in f.dropped}
+    assert {lv["epsilon"] for lv in f.levels} <= on and all(d["reason"] for d in f.dropped)
 
 
 def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uninterrupted):
@@ -80,7 +111,7 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
 
     monkeypatch.setattr(pareto, "solve_level", counting)
     resumed = pareto_front("longitudinal", **SMALL, checkpoint=tmp_path, resume=True)
-    assert len(counted) == 2 and calls[0] not in counted  # the finished level is not solved again
+    assert len(counted) == len(uninterrupted.levels) - 1 and calls[0] not in counted  # the finished one is not solved again
     _same(resumed, uninterrupted)
     resumed.journal.clear()
     assert not (tmp_path / ".tasks").exists()
