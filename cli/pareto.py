@@ -28,7 +28,8 @@ _MARKED = ("A", "paper-optimum", "fig5")
 @click.option("--objectives", default="t_half,forced_pitch", show_default=True, metavar="F1,F2",
               help="Two registry objectives, both minimized (NAME@VALUE for a parametric one, e.g. "
               "t_half_elliptic@0.1,pitch_amplitude@0.1); F1 is optimized under levels of F2.")
-@click.option("--start", default="A", show_default=True, metavar="NAME|FILE.toml", help="The base design.")
+@click.option("--start", metavar="NAME|FILE.toml",
+              help="The base design [default: A; a description's own defaults with --preset FILE.toml].")
 @click.option("--preset", metavar="NAME|FILE.toml", help="The spacecraft or its description (default: the group's own).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets,
               help="Override a design key (repeatable, each key once).")

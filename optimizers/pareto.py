@@ -53,8 +53,10 @@ of workers or on the order in which tasks finish, so a run gives the same
 front wherever its tasks ran, and a journal of finished tasks
 (``checkpoint``) lets an interrupted run resume to the same front.
 
-Both objectives are minimized (a registry objective with ``sense == "max"``
-is not accepted here).
+A maximized objective (``sense == "max"``, e.g. ``ceiling_km@BUDGET``)
+enters as its negation (its cost): its levels are lower bounds
+(``ceiling_km >= level``), and the points, levels and reference point are
+reported in its own unit.
 """
 
 from __future__ import annotations
@@ -246,11 +248,23 @@ RESOLVES = 2
 
 
 def _values(spec: dict, design: dict) -> tuple[float, float, float]:
-    """F1, F2 and t_half of one design, evaluated afresh by the core and the registry."""
-    names = spec["names"]
+    """The costs of F1 and F2 (each objective's value, negated for a maximized one: both minimized) and
+    t_half of one design, evaluated afresh by the core and the registry."""
+    names, signs = spec["names"], spec["signs"]
     ev = evaluate(spec["group"], design, spacecraft=_spacecraft(spec))
     v = compute(ev, list(names) + ["t_half"])
-    return float(v[names[0]][0]), float(v[names[1]][0]), float(v["t_half"][0])
+    return signs[0] * float(v[names[0]][0]), signs[1] * float(v[names[1]][0]), float(v["t_half"][0])
+
+
+def _bound(spec: dict, j: int, cost: float) -> Constraint:
+    """Objective ``j``'s cost at most ``cost``: ``F <= cost`` (minimized) or ``F >= -cost`` (maximized)."""
+    name = spec["names"][j]
+    return Constraint(name, "<=", float(cost)) if spec["signs"][j] > 0 else Constraint(name, ">=", -float(cost))
+
+
+def _held(cost: float, rel: float) -> float:
+    """A cost relaxed by ``rel`` of its size (the lexicographic steps' slack)."""
+    return float(cost) + rel * abs(float(cost))
 
 
 _SPACECRAFT: dict = {}
@@ -293,12 +307,16 @@ def _as_bounds(bounds):
 
 
 def _spec(group, names, start, preset, sets, constraints, free, bounds) -> dict:
-    """The problem's data as plain values (picklable, JSON-able, the same on every worker), checked once."""
+    """The problem's data as plain values (picklable, JSON-able, the same on every worker), checked once.
+    ``start`` None: point A on the paper's spacecraft, a description's own defaults on a description."""
+    if start is None and Problem(group, preset=preset, objective=names[0]).spacecraft is None:
+        start = "A"
     spec = {"group": group, "names": list(names), "start": start, "preset": preset,
             "sets": [(str(k), float(v)) for k, v in (sets.items() if isinstance(sets, dict) else sets)],
             "constraints": [_as_constraint(c) for c in constraints],
             "free": None if free is None else list(free), "bounds": _as_bounds(bounds)}
-    p = _problem(spec, names[0], [Constraint(names[1], "<=", 1.0)])  # every error here, as one line
+    spec["signs"] = [1.0 if get_objective(nm, group).sense == "min" else -1.0 for nm in names]
+    p = _problem(spec, names[0], [_bound(spec, 1, spec["signs"][1])])  # every error here, as one line
     spec["constraints"] = [(c.name, c.op, float(c.limit)) for c in p.constraints[:-1]]
     spec["free_keys"] = list(p.free)
     return spec
@@ -365,7 +383,7 @@ def _augment(spec, design: dict, seed: int, budget: int) -> tuple[dict, int]:
     better design and the evaluations."""
     f1, f2 = spec["names"]
     v1, v2, _ = _values(spec, design)
-    cons = [STABLE, Constraint(f1, "<=", v1 * (1 + HOLD_F1))]
+    cons = [STABLE, _bound(spec, 0, _held(v1, HOLD_F1))]
     r = _solve(_problem(spec, f2, cons, design), "nlopt:LN_COBYLA", seed, max(20, budget // 10))
     if r.feasible and _values(spec, r.design)[1] < v2:
         return dict(r.design), int(r.nfev)
@@ -395,8 +413,7 @@ def solve_anchor(item: tuple) -> dict:
     if which == 0:
         design, n = _augment(spec, design, seed, evals)
         return {"design": design, "converged": converged, "nfev": nfev + n}
-    held = _values(spec, design)[1] * (1 + HOLD_F2)
-    p = _problem(spec, f1, [STABLE, Constraint(f2, "<=", held)], design)
+    p = _problem(spec, f1, [STABLE, _bound(spec, 1, _held(_values(spec, design)[1], HOLD_F2))], design)
     better, conv, n = _polish_at(p, [design], seed, evals)
     if better is not None and _values(spec, better)[0] < _values(spec, design)[0]:
         design, converged = better, converged and conv
@@ -410,7 +427,7 @@ def solve_level(item: tuple) -> dict:
     ----------
     item : tuple
         ``(spec, level, starts, seed, evals)``: the problem's data, the level of the second
-        objective, the warm starts (designs: the front's points on both sides of the level, or the
+        objective's cost (its value, negated when it is maximized), the warm starts (designs: the front's points on both sides of the level, or the
         dominating point of a re-solve), the seed and the level's budget.
 
     Returns
@@ -420,7 +437,7 @@ def solve_level(item: tuple) -> dict:
     """
     spec, level, starts, seed, evals = item
     f1, f2 = spec["names"]
-    p = _problem(spec, f1, [STABLE, Constraint(f2, "<=", float(level))], starts[0])
+    p = _problem(spec, f1, [STABLE, _bound(spec, 1, level)], starts[0])
     design, converged, nfev = _polish_at(p, list(starts), seed, evals)
     out = {"epsilon": float(level), "feasible": design is not None, "converged": bool(converged),
            "design": None, "nfev": int(nfev)}
@@ -444,7 +461,7 @@ def _run(executor, journal, fn, items: list, name: str, note) -> list:
 
 
 def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"),
-                 points: int = DEFAULT_POINTS, resolution: float = DEFAULT_RESOLUTION, start: str = "A",
+                 points: int = DEFAULT_POINTS, resolution: float = DEFAULT_RESOLUTION, start: str | None = None,
                  preset: str | None = None, sets=(), constraints=(), free=None, bounds=None, seed: int = 0,
                  evals_per_point: int = DEFAULT_LEVEL_EVALS, anchor_method: str = "global",
                  anchor_evals: int | None = None, reference=None, batch: int = 4, scheduler: str | None = None,
@@ -466,7 +483,8 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
         normalized objective space (:func:`normalized`; the front's diagonal is about 1.4), > 0.
     start, preset, sets, constraints, free, bounds
         As :class:`~ggopt.optimizers.problem.Problem` (a spacecraft description as ``preset``;
-        constraints and bounds may also be text, ``NAME<=VALUE`` and ``KEY=LO:HI``).
+        constraints and bounds may also be text, ``NAME<=VALUE`` and ``KEY=LO:HI``). ``start`` None:
+        point A on the paper's spacecraft, the description's own defaults on a description.
     seed : int
         Seed of every task (anchors and levels).
     evals_per_point : int
@@ -586,7 +604,8 @@ class _Front:
                 todo.append((a[3], [best[2]], n + 1))
             else:
                 self.found.pop(a[3], None)
-                self.dropped[a[3]] = (f"dominated by the point ({best[0]:.6g}, {best[1]:.6g}) after "
+                s1, s2 = self.spec["signs"] if self.spec else (1.0, 1.0)
+                self.dropped[a[3]] = (f"dominated by the point ({s1 * best[0]:.6g}, {s2 * best[1]:.6g}) after "
                                       f"{RESOLVES} solves from it")
         return todo
 
@@ -644,29 +663,35 @@ class _Front:
             if p[3] is None or id(p[2]) in on:
                 continue
             twin = next((b for b in front if _same(p, b)), None)
-            dropped[p[3]] = ("the same design as the point " + (f"of level {twin[3]:.6g}" if twin[3] is not None
+            dropped[p[3]] = ("the same design as the point " + (f"of level {spec['signs'][1] * twin[3]:.6g}"
+                                                                 if twin[3] is not None
                                                                  else "of an anchor")
                              + " (the level is slack there: the front jumps)") if twin else \
                 "dominated by another point"
-        pts = []
+        s1, s2 = spec["signs"]
+        pts, C = [], []
         for f1, f2, d, lv, conv in front:
-            v1, v2, th = _values(spec, d)  # afresh: no cache
-            pts.append(ParetoPoint(design=dict(d), values=(v1, v2), t_half=th, epsilon=lv,
-                                   kind="anchor" if lv is None else "epsilon", converged=bool(conv)))
+            c1, c2, th = _values(spec, d)  # afresh: no cache
+            C.append((c1, c2))
+            pts.append(ParetoPoint(design=dict(d), values=(s1 * c1, s2 * c2), t_half=th,
+                                   epsilon=None if lv is None else s2 * lv, kind="anchor" if lv is None else "epsilon",
+                                   converged=bool(conv)))
         for (v, d, c) in self.anchors:
             if not (np.isfinite(v[0]) and np.isfinite(v[1])):
                 dropped[None] = "an anchor has no finite value (no stable design found)"
-        Ff = np.array([p.values for p in pts]).reshape(-1, 2)
-        if reference is None:
-            reference = tuple(float(1.1 * Ff[:, j].max()) for j in range(2)) if len(Ff) else (np.inf, np.inf)
-        reference = (float(reference[0]), float(reference[1]))
-        drops = [{"epsilon": lv, "reason": why,
-                  "values": None if lv not in self.found else list(self.found[lv][0][:2])}
-                 for lv, why in sorted(dropped.items(), key=lambda kv: -np.inf if kv[0] is None else -kv[0])]
-        return ParetoFront(group=spec["group"], objectives=tuple(spec["names"]), points=pts, reference=reference,
-                           hypervolume=hypervolume_2d(Ff, reference) if len(Ff) else 0.0,
-                           evaluations=int(self.nfev), dropped=drops, free=tuple(spec["free_keys"]),
-                           levels=self.solves)
+        Cf = np.array(C).reshape(-1, 2)
+        if reference is None:  # 1.1 x the worst of each objective (a tenth of the worst cost beyond it)
+            ref = tuple(float(_held(Cf[:, j].max(), 0.1)) for j in range(2)) if len(Cf) else (np.inf, np.inf)
+        else:
+            ref = (s1 * float(reference[0]), s2 * float(reference[1]))
+        drops = [{"epsilon": None if lv is None else s2 * lv, "reason": why,
+                  "values": None if lv not in self.found else [s1 * self.found[lv][0][0], s2 * self.found[lv][0][1]]}
+                 for lv, why in sorted(dropped.items(), key=lambda kv: -np.inf if kv[0] is None else kv[0])]
+        levels = [dict(lv, epsilon=s2 * lv["epsilon"]) for lv in self.solves]
+        return ParetoFront(group=spec["group"], objectives=tuple(spec["names"]), points=pts,
+                           reference=(s1 * ref[0], s2 * ref[1]),
+                           hypervolume=hypervolume_2d(Cf, ref) if len(Cf) else 0.0,
+                           evaluations=int(self.nfev), dropped=drops, free=tuple(spec["free_keys"]), levels=levels)
 
 
 def _same(a, b) -> bool:
@@ -680,18 +705,16 @@ def _front_objectives(group: str, objectives, points) -> tuple[str, str]:
     if len(names) != 2 or names[0] == names[1]:
         raise OptimizeError(f"objectives = {list(objectives)!r} is invalid; valid: two different registry "
                             "objectives, e.g. t_half,forced_pitch")
-    for nm in names:
-        if get_objective(nm, group).sense != "min":
-            raise OptimizeError(f"objective '{nm}' is maximized; valid: objectives that are minimized")
     if isinstance(points, bool) or int(points) != points or points < 2:
         raise OptimizeError(f"points = {points!r} is invalid; valid: an integer >= 2")
     return names
 
 
-def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str | None = None, sets=(),
+def best_at(front: ParetoFront, level: float, *, start: str | None = None, preset: str | None = None, sets=(),
             constraints=(), free=None, bounds=None, seed: int = 0, method: str = "global",
             max_evals: int = DEFAULT_LEVEL_EVALS) -> float:
-    """The least first objective with the second <= ``level``, solved afresh from the front.
+    """The best first objective with the second within ``level`` (``<=``; ``>=`` when it is maximized),
+    solved afresh from the front.
 
     One level solve (:func:`solve_level`) at exactly ``level``, warm-started from the front's two
     points on either side of it (or the nearest one).
@@ -714,15 +737,17 @@ def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str |
         The first objective (inf when no feasible design was found).
     """
     names = front.objectives
-    meeting = [p for p in front.points if p.values[1] <= level]
-    above = [p for p in front.points if p.values[1] > level]
-    starts = ([min(meeting, key=lambda p: p.values[0]).design] if meeting else []) + \
-        ([min(above, key=lambda p: p.values[1]).design] if above else [])
     spec = _spec(front.group, names, start, preset, sets, constraints, free, bounds)
-    res = solve_level((spec, float(level), starts, int(seed), int(max_evals)))
-    best = min([p.values[0] for p in meeting], default=np.inf)
+    s1, s2 = spec["signs"]
+    cost = s2 * float(level)
+    meeting = [p for p in front.points if s2 * p.values[1] <= cost]
+    above = [p for p in front.points if s2 * p.values[1] > cost]
+    starts = ([min(meeting, key=lambda p: s1 * p.values[0]).design] if meeting else []) + \
+        ([min(above, key=lambda p: s2 * p.values[1]).design] if above else [])
+    res = solve_level((spec, cost, starts, int(seed), int(max_evals)))
+    best = min([s1 * p.values[0] for p in meeting], default=np.inf)
     if res["design"] is not None:
-        v1, v2, _ = _values(spec, res["design"])
-        if v2 <= level:
-            best = min(best, v1)
-    return float(best)
+        c1, c2, _ = _values(spec, res["design"])
+        if c2 <= cost:
+            best = min(best, c1)
+    return float(s1 * best)

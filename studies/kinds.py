@@ -299,7 +299,7 @@ def _pareto_prepare(study: "Study"):
     seed = t.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BatchError(f"seed = {seed!r} is out of range; valid: an integer >= 0")
-    kw = {"objectives": names, "start": t.get("start", "A"), "preset": t.get("preset"), "sets": study.sets,
+    kw = {"objectives": names, "start": t.get("start"), "preset": t.get("preset"), "sets": study.sets,
           "constraints": _strings(t.get("constraint"), "constraint"),
           "free": _strings(t.get("free"), "free", ",") or None, "bounds": _strings(t.get("bounds"), "bounds") or None,
           "seed": seed}

@@ -86,3 +86,26 @@ def test_cli_bad_objectives_is_one_line_exit_2():
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "--objectives" in lines[0] and "Traceback" not in res.output
+
+
+def test_a_level_stopped_by_its_budget_says_so():
+    import ggopt.optimizers.pareto as pareto
+    from ggopt.configs import resolve_design
+
+    spec = pareto._spec("longitudinal", ("t_half", "forced_pitch"), "fig5", None, (), (), None, None)
+    fig5 = resolve_design("longitudinal", None, "fig5", []).design  # forced pitch 4.21 (docs/model.md section 7)
+    r = pareto.solve_level((spec, 3.5, [fig5], 0, 60))
+    # 60 evaluations cannot hold the final task's rounds of four minimax restarts (the convergence test,
+    # optimizers/global_tasks.py): the level is flagged, never passed off as converged
+    assert r["feasible"] and r["converged"] is False and r["nfev"] <= 200
+    assert pareto._values(spec, r["design"])[1] <= 3.5 * (1 + 1e-9)  # the level holds all the same
+
+
+def test_a_maximized_objective_enters_as_its_negation():
+    import ggopt.optimizers.pareto as pareto
+
+    spec = pareto._spec("three-axis", ("t_half", "ceiling_km@1"), "A", None, (), (), None, None)
+    assert spec["signs"] == [1.0, -1.0]  # ceiling_km is maximized (its registry sense)
+    c = pareto._bound(spec, 1, -300.0)  # a cost of -300 is a ceiling of at least 300 km
+    assert (c.name, c.op, c.limit) == ("ceiling_km@1", ">=", 300.0)
+    assert pareto._held(-300.0, 1e-3) == pytest.approx(-299.7, rel=1e-12)  # relaxed towards the worse side
