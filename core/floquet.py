@@ -100,6 +100,16 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     N = _n_of(params)
     m = 2 * eqs.n
     e = _e_batch(e, N)
+    if method == "DOP853" and jacobian in ("auto", "complex"):
+        from . import compiled
+
+        r = compiled.shoot(eqs, params, x0, e, rtol=rtol, gamma0=gamma0, samples=samples) if compiled.enabled() else None
+        if r is not None:  # per design, its own step control (as alone), the complex-step Jacobian compiled
+            x_end, mono, tr, S, status, nfev = r
+            if (status != 0).any():
+                raise FloquetError("the variational equations failed over one orbit: the step size fell below the "
+                                   "spacing of floating-point numbers; valid: a smaller rtol or a smaller eccentricity")
+            return Shot(x_end, mono, tr, S, nfev)
     fj, _ = rhs_and_jacobian(eqs, params, e, jacobian)
     size = m + m * m + 1
 
@@ -154,8 +164,65 @@ class PeriodicSolution:
     iterations: int
 
 
-def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0):
-    """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations."""
+def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples):
+    """The chord method on r(x) = x(2 pi; x) - x with the compiled kernels; None without them.
+
+    One shot with the variational equations gives Phi(2 pi) at the start; the
+    iterations then reuse (Phi - I)^-1 and integrate the state alone (about a
+    twentieth of a variational shot); the last shot, from the converged
+    states, is a variational one again (the monodromy of the solution).
+    Designs the chord leaves unconverged go to Newton's method.
+
+    Returns
+    -------
+    x, converged, shot, iterations (as :func:`_newton`) or None.
+    """
+    from . import compiled
+
+    if not compiled.enabled() or compiled.tree_of(eqs) is None or compiled.pack_design(eqs, params) is None:
+        return None
+    N, m = x.shape
+    first = shoot(eqs, params, x, e, rtol=rtol)
+    r = first.x_end - x
+    conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
+    with np.errstate(all="ignore"):
+        try:
+            Ainv = np.linalg.inv(first.monodromy - np.eye(m))
+        except np.linalg.LinAlgError:
+            return None
+    it = 1
+    grid = np.array([0.0, TWO_PI])
+    while not conv.all() and it < max_iter:
+        dx = -np.einsum("nij,nj->ni", Ainv, r)
+        dx[~np.isfinite(dx).all(axis=1)] = 0.0
+        big = np.max(np.abs(dx), axis=1)
+        dx *= np.minimum(1.0, 0.5 / np.maximum(big, 1e-300))[:, None]
+        x = np.where(conv[:, None], x, x + dx)
+        Y, status = compiled.integrate(eqs, params, x, e, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+        it += 1
+        r = np.where((status == 0)[:, None], Y[:, -1] - x, np.nan)
+        conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
+    if not conv.all():
+        rest = np.flatnonzero(~conv)
+        xr, cr, _, itr = _newton(eqs, _sub(params, rest), x[rest], e[rest], rtol=rtol, method="DOP853",
+                                 jacobian="auto", tol=tol, max_iter=max_iter, samples=0, chord=False)
+        x = x.copy()
+        x[rest], conv[rest] = xr, cr
+        it += itr
+    shot = shoot(eqs, params, x, e, rtol=rtol, samples=samples)
+    return x, conv, shot, it + 1
+
+
+def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0, chord=True):
+    """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations.
+
+    With the compiled kernels (DOP853, complex-step Jacobian) the chord method
+    (:func:`_chord`) runs instead, Newton only where it does not converge.
+    """
+    if chord and method == "DOP853" and jacobian in ("auto", "complex"):
+        out = _chord(eqs, params, x, np.asarray(e, float), rtol=rtol, tol=tol, max_iter=max_iter, samples=samples)
+        if out is not None:
+            return out
     N = x.shape[0]
     m = x.shape[1]
     conv = np.zeros(N, dtype=bool)
@@ -389,6 +456,56 @@ def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, m
     return x, frac, failed, done, iters
 
 
+def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacobian, max_iter):
+    """Newton at the target e from the equilibrium plus the linear forced motion (docs/model.md section 3).
+
+    Parameters
+    ----------
+    eqs : NonlinearEquations
+    params : mapping of str to ndarray (N,)
+    x : ndarray, shape (N, 2n)
+        The circular orbit's periodic states (rest or trim).
+    conv : ndarray of bool, shape (N,)
+        Where ``x`` is one.
+    target : ndarray, shape (N,)
+        The eccentricities.
+    fin : dict
+        The final-orbit record (:func:`_empty_record`), filled in place where Newton converged.
+    rtol, tol, method, jacobian, max_iter
+        As :func:`periodic_solution`.
+
+    Returns
+    -------
+    x : ndarray, shape (N, 2n)
+        Updated where Newton converged.
+    direct : ndarray of bool, shape (N,)
+        The designs solved at their target (the others need the continuation).
+    iterations : int
+    """
+    from .simulate import linearize
+
+    N = x.shape[0]
+    rows = np.flatnonzero(conv & (target > 0))
+    direct = np.zeros(N, dtype=bool)
+    if not rows.size:
+        return x, direct, 0
+    sub = _sub(params, rows)
+    with np.errstate(all="ignore"):
+        Q = linearize(eqs, sub).forced()  # q = e Im(Q e^{i gamma}): at gamma = 0, q = e Im Q, q' = e Re Q
+    ok = np.isfinite(Q).all(axis=1)
+    rows, Q = rows[ok], Q[ok]
+    if not rows.size:
+        return x, direct, 0
+    guess = x[rows] + target[rows, None] * np.concatenate([Q.imag, Q.real], axis=1)
+    xs, c, it = _continuation_newton(eqs, params, guess, target[rows], np.ones(rows.size, dtype=bool), fin, rows,
+                                     rtol=rtol, tol=tol, loose_rtol=rtol, loose_tol=tol, method=method,
+                                     jacobian=jacobian, max_iter=max_iter)
+    x = x.copy()
+    x[rows[c]] = xs[c]
+    direct[rows[c]] = True
+    return x, direct, it
+
+
 def _no_solution_error(conv, failed, reached) -> FloquetError:
     """The error naming the first design without a periodic solution and where its continuation stopped.
 
@@ -447,8 +564,9 @@ def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian) -
 
 def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_step: float = 1e-3,
                       rtol: float = 1e-10, method: str = "DOP853", jacobian: str = "auto",
-                      tol: float = 1e-9, max_iter: int = 12, strict: bool = False) -> PeriodicSolution:
-    """The 2 pi-periodic solution by shooting with Newton, continued in e from 0.
+                      tol: float = 1e-9, max_iter: int = 12, strict: bool = False,
+                      start: str = "linear") -> PeriodicSolution:
+    """The 2 pi-periodic solution by shooting with Newton (from the linear forced motion, else continued in e).
 
     Parameters
     ----------
@@ -475,6 +593,12 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     strict : bool
         Raise :class:`FloquetError` (naming the eccentricity where the
         continuation failed) instead of returning converged False.
+    start : {"linear", "continuation"}
+        ``"linear"``: Newton at the target e from the circular orbit's
+        equilibrium plus the first-order forced motion e Im(Q e^{i gamma})
+        of the linearization (docs/model.md section 3); the continuation in e
+        from 0 only for the designs where that Newton fails.
+        ``"continuation"``: the continuation for every design.
 
     Returns
     -------
@@ -482,6 +606,8 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     """
     if method not in METHODS:
         raise FloquetError(f"method = {method!r} is not known; valid: {', '.join(METHODS)}")
+    if start not in ("linear", "continuation"):
+        raise FloquetError(f"start = {start!r} is not known; valid: linear, continuation")
     N = _n_of(params)
     m = 2 * eqs.n
     target = _e_batch(e, N)
@@ -489,8 +615,17 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     newton = {"rtol": rtol, "method": method, "jacobian": jacobian, "tol": tol, "max_iter": max_iter}
     x, conv, iters0 = _circular_start(eqs, params, x, x_guess is None, **newton)
     fin = _empty_record(N, m)
-    x, frac, failed, done, iters = _continue_in_e(eqs, params, x, conv, target, fin, step=step,
+    direct = np.zeros(N, dtype=bool)
+    iters1 = 0
+    if start == "linear" and x_guess is None:
+        x, direct, iters1 = _linear_start(eqs, params, x, conv, target, fin, rtol=rtol, tol=tol, method=method,
+                                          jacobian=jacobian, max_iter=max_iter)
+    x, frac, failed, done, iters = _continue_in_e(eqs, params, x, conv & ~direct, target, fin, step=step,
                                                   min_step=min_step, **newton)
+    frac = np.where(direct, 1.0, frac)
+    failed = np.where(direct, np.nan, failed)
+    done = done | direct
+    iters += iters1
     conv = done & ~np.isfinite(failed)
     reached = frac * target
     if strict and not conv.all():

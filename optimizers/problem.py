@@ -346,7 +346,10 @@ class Evaluated:
 
 def _finite(a: np.ndarray, big: float = 1e6) -> np.ndarray:
     """Replace inf/nan by large finite numbers of the right sign (a singular resonance)."""
-    return np.nan_to_num(np.asarray(a, dtype=float), nan=big, posinf=big, neginf=-big)
+    a = np.asarray(a, dtype=float)
+    if np.isfinite(a).all():
+        return a
+    return np.nan_to_num(a, nan=big, posinf=big, neginf=-big)
 
 
 def _pairs(value, what: str, width: int) -> list[tuple]:
@@ -372,10 +375,10 @@ def _pairs(value, what: str, width: int) -> list[tuple]:
 def _real(value, what: str) -> float:
     """A finite real number, or an OptimizeError naming ``what``."""
     if isinstance(value, (bool, str)) or not isinstance(value, (int, float, np.number)):
-        raise OptimizeError(f"{what} = {value!r} is not a number")
+        raise OptimizeError(f"{what} = '{value}' is not a number")
     x = float(value)
     if not math.isfinite(x):
-        raise OptimizeError(f"{what} = {value!r} must be finite")
+        raise OptimizeError(f"{what} = '{x!r}' is not a finite number")
     return x
 
 
@@ -391,7 +394,7 @@ def _design_key(k, what: str, table=None) -> str:
     table = PARAMS if table is None else table
     if k not in table:
         keys = list(table)
-        raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys)}")
+        raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys) or 'none (no [parameters] table)'}")
     return k
 
 
@@ -537,6 +540,9 @@ class Problem:
         self.table = PARAMS if self.spacecraft is None else self.spacecraft.parameters
         #: Every design key, in order.
         self.keys: tuple[str, ...] = tuple(KEYS) if self.spacecraft is None else tuple(self.spacecraft.keys)
+        if not self.keys:
+            raise OptimizeError(f"{self.spacecraft.name}: no [parameters] table, so no design key to free; valid: a "
+                                "description with [parameters] (docs/spacecraft.md)")
         obj: Objective = get_objective(objective, group)
         if not obj.continuous:
             raise OptimizeError(f"objective '{obj.name}' has no continuous form for optimization")
@@ -934,10 +940,19 @@ class Problem:
                                        or dense.violation[0] > box.violation[0] + CHECK_ROUNDING),
         }
 
+    def _design_space(self):
+        """The :class:`~ggopt.core.fastmodal.DesignSpace` of the free keys: the base validated once."""
+        space = self.__dict__.get("_space")
+        if space is None:
+            from ggopt.core.fastmodal import DesignSpace
+
+            space = self._space = DesignSpace(self.spacecraft, self.group, self.base_design, self.free, self.ties)
+        return space
+
     def _evaluate(self, x: np.ndarray) -> Evaluated:
         """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
-        d = self.designs(x)
-        ev = evaluate(self.group, d, spacecraft=self.spacecraft)
+        ev = self._design_space().evaluate(x)
+        d = ev.params
         with np.errstate(all="ignore"):
             value = self.objective(ev)
             surrogate = self.objective.surrogate(ev)

@@ -78,7 +78,7 @@ def test_critical_damping_is_the_models_double_root_inside_the_box():
 def test_every_method_finds_critical_damping(method, kw, tol):
     r = minimize(sym_problem(), method, **kw)
     # global spends its whole budget, so it ends as a budget stop: not converged, best point returned
-    # (docs/interface.md); every other method here passes its own convergence test
+    # (docs/conventions.md); every other method here passes its own convergence test
     assert r.success or (method == "global" and r.status == 1 and r.feasible), r.message
     # max Re s is sqrt-shaped on the overdamped side, so Re s is the sharp measure:
     # within tol (1/rad) of the double root's; gamma1 within 1 % of critical damping.
@@ -252,8 +252,8 @@ def test_table_output_shows_start_and_best():
     (["lateral", "--start", "A", "--free", "b_x"], "unknown design key 'b_x'"),
     (["three-axis", "--start", "A", "--tie", "b_a=gamma1"], "b_a is a rod length (in a) but gamma1 is a hinge damping"),
     (["lateral", "--start", "A", "--tie", "gamma2"], "malformed --tie"),
-    (["lateral", "--start", "A", "--max-evals", "0"], "Invalid value for '--max-evals': 0 is not in the range x>=1"),
-    (["lateral", "--start", "A", "--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0"),
+    (["lateral", "--start", "A", "--max-evals", "0"], "--max-evals '0' is out of range; valid: N >= 1"),
+    (["lateral", "--start", "A", "--seed", "-1"], "--seed '-1' is out of range; valid: N >= 0"),
     (["lateral", "--start", "nowhere"], "unknown start point 'nowhere'"),
     (["longitudinal", "--start", "fig5", "--objective", "forced_pitch"], "steepest-descent optimizes the damping"),
     (["three-axis", "--start", "A", "--method", "nlopt:G_MLSL:GN_DIRECT"], "not a local NLopt algorithm"),
