@@ -139,10 +139,12 @@ def test_expressions_are_never_evaluated_as_python(tmp_path):
             load_spacecraft(str(f))
 
 
-def test_commands_without_description_support_refuse_cleanly():
-    """pareto takes only the paper's keys today: a one-line error, exit 2 (docs/spacecraft.md, Limits)."""
-    r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom"])
-    assert r.exit_code == 2 and "not supported by this command yet" in r.output and "Traceback" not in r.output
+def test_pareto_of_a_description_speaks_its_keys():
+    """pareto takes descriptions (docs/spacecraft.md, Limits): a paper key on damped-boom is refused with
+    one line naming the description's own keys, exit 2, before any solve."""
+    r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom", "--free", "b_a"])
+    assert r.exit_code == 2 and "unknown design key 'b_a'" in r.output and "k_hinge" in r.output
+    assert len(r.output.strip().splitlines()) == 1 and "Traceback" not in r.output
 
 
 def test_sweep_of_a_description_uses_its_keys(tmp_path):
