@@ -284,7 +284,7 @@ def cli():
     """
     import importlib.util
 
-    if importlib.util.find_spec("numba") is None:  # the compiled equations need it (ggopt.core.compiled)
+    if importlib.util.find_spec("numba") is None:  # the compiled equations need it (ggopt.core.analysis.compiled)
         click.echo("ggopt: note: numba is not installed; the nonlinear equations run on the slower numpy path "
                    "(pip install numba)", err=True)
 
