@@ -31,7 +31,7 @@ def derive(eqs, params):
 
     Parameters
     ----------
-    eqs : ggopt.core.multibody.NonlinearEquations
+    eqs : ggopt.core.spacecraft.multibody.NonlinearEquations
     params : mapping of str to ndarray (1,)
 
     Returns

@@ -11,10 +11,10 @@ from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, writ
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
-from ggopt.optimizers.pareto import pareto_front
+from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
-from .options import Integer, scheduler_option, unique_sets
+from .options import FiniteFloat, Integer, scheduler_option, unique_sets
 from .output import dumps_json, fmt_num, table
 
 #: The paper's named designs marked on the plot, where they apply to the group and are stable.
@@ -22,26 +22,32 @@ _MARKED = ("A", "paper-optimum", "fig5")
 
 
 @click.command(short_help="The Pareto front of two objectives (t_half against forced_pitch).")
-@click.argument("group", type=click.Choice(["longitudinal", "three-axis"], case_sensitive=False),
-                metavar="{longitudinal|three-axis}")
+@click.argument("group", type=click.Choice(["longitudinal", "lateral", "three-axis"], case_sensitive=False),
+                metavar="{longitudinal|lateral|three-axis}")
 @click.option("--objectives", default="t_half,forced_pitch", show_default=True, metavar="F1,F2",
-              help="Two registry objectives, both minimized; F1 is optimized under levels of F2.")
-@click.option("--start", default="A", show_default=True, metavar="NAME|FILE.toml", help="The base design.")
-@click.option("--preset", metavar="NAME", help="The spacecraft (default: the group's own).")
+              help="Two registry objectives, both minimized (NAME@VALUE for a parametric one, e.g. "
+              "t_half_elliptic@0.1,pitch_amplitude@0.1); F1 is optimized under levels of F2.")
+@click.option("--start", metavar="NAME|FILE.toml",
+              help="The base design [default: A; a description's own defaults with --preset FILE.toml].")
+@click.option("--preset", metavar="NAME|FILE.toml", help="The spacecraft or its description (default: the group's own).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets,
               help="Override a design key (repeatable, each key once).")
 @click.option("--constraint", "constraints", multiple=True, metavar="EXPR",
               help="NAME<=VALUE or NAME>=VALUE on every point (repeatable).")
 @click.option("--free", metavar="KEY,...", help="Free keys (default: the group's, as in optimize).")
 @click.option("--bounds", "bounds", multiple=True, metavar="KEY=LO:HI", help="Bounds of a free key.")
-@click.option("--points", type=Integer(2), default=41, show_default=True, metavar="N",
-              help="Points of the front, the two single-objective optima included.")
+@click.option("--points", type=Integer(2), default=DEFAULT_POINTS, show_default=True, metavar="N",
+              help="At most this many designs (the two single-objective optima included).")
+@click.option("--resolution", type=FiniteFloat(0, lo_open=True, metavar="D"), default=DEFAULT_RESOLUTION,
+              show_default=True, metavar="D",
+              help="Levels are added until no gap between neighbouring points is longer than D in the "
+              "normalized objective space (each objective scaled to [0, 1], log scale over a decade).")
 @click.option("--seed", type=Integer(0), default=0, show_default=True, metavar="N",
-              help="Seed of the single-objective global searches.")
-@click.option("--evals-per-point", type=Integer(10), default=1000, show_default=True, metavar="N",
-              help="Evaluation budget of each epsilon level.")
-@click.option("--anchor-evals", type=Integer(10), default=10000, show_default=True, metavar="N",
-              help="Evaluation budget of each single-objective optimum.")
+              help="Seed of the global searches and of every level's tasks.")
+@click.option("--evals-per-point", type=Integer(10), default=DEFAULT_LEVEL_EVALS, show_default=True,
+              metavar="N", help="Evaluation budget of each level (its solve usually converges well before).")
+@click.option("--anchor-evals", type=Integer(10), default=None, metavar="N",
+              help="Evaluation budget of each single-objective optimum [default: the global search's, 40000].")
 @click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
               help="Write DIR/front.csv, front.parquet, front.json and front.png, atomically; finished points "
               "are kept in DIR/.tasks until then (a checkpoint for --resume).")
@@ -50,16 +56,21 @@ _MARKED = ("A", "paper-optimum", "fig5")
 @scheduler_option
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv"], case_sensitive=False), default="table",
               show_default=True, help="An aligned table, JSON or CSV on stdout.")
-def pareto(group, objectives, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
-           anchor_evals, out, resume, scheduler, workers, fmt):
-    """The non-dominated front of two objectives by augmented epsilon-constraint.
+def pareto(group, objectives, start, preset, sets, constraints, free, bounds, points, resolution, seed,
+           evals_per_point, anchor_evals, out, resume, scheduler, workers, fmt):
+    """The non-dominated front of two objectives by epsilon-constraint, each level solved to its optimum.
 
-    Each point is a design optimized for F1 with F2 held at a level (warm
-    started from the neighbouring point), improved in F2 with F1 held,
-    and then verified afresh. Every design is stable (stable>=1). The
-    hypervolume is against the stated reference point (1.1 x the worst of
-    each objective on the front). The anchors and levels are independent
-    tasks (--scheduler runs them on Dask); see docs/pareto.md.
+    The two ends are the single-objective optima of the global search.
+    Each level (F1 minimized with F2 held at a level) is solved by the
+    global search's polishes, warm started from the points on both sides,
+    until its convergence test passes (a level stopped by its budget is
+    flagged "budget"); the levels go to the longest gaps of the front.
+    Every point is verified afresh and checked against every other; a
+    dominated one is solved again from the point that dominates it, and a
+    level that adds no point is listed with the reason. Every design is
+    stable (stable>=1). The hypervolume is against the stated reference
+    point (1.1 x the worst of each objective on the front). See
+    docs/pareto.md.
     """
     names = [s.strip() for s in objectives.split(",")]
     if len(names) != 2:
@@ -71,8 +82,8 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     if out is not None:
         ensure_dir(out, UsageError)
     try:
-        front = _solve(group, names, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
-                       anchor_evals, out, resume, scheduler, workers)
+        front = _solve(group, names, start, preset, sets, constraints, free, bounds, points, resolution, seed,
+                       evals_per_point, anchor_evals, out, resume, scheduler, workers)
     except KeyboardInterrupt as exc:
         if out is None:
             raise
@@ -99,7 +110,7 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     return 0
 
 
-def _solve(group, names, start, preset, sets, constraints, free, bounds, points, seed, evals_per_point,
+def _solve(group, names, start, preset, sets, constraints, free, bounds, points, resolution, seed, evals_per_point,
            anchor_evals, out, resume, scheduler, workers):
     """The front, its tasks journaled in OUT/.tasks when --out is given (options parsed, one-line errors)."""
     from ggopt.optimizers.text import parse_bounds, parse_constraint, parse_free
@@ -114,24 +125,17 @@ def _solve(group, names, start, preset, sets, constraints, free, bounds, points,
 
     def on_task(kind, result):  # progress on a terminal only (docs/conventions.md, "Progress")
         done[kind] = done.get(kind, 0) + 1
-        ticker.update(f"{done['anchor']} of 2 anchors, {done['level']} of about {points} levels solved")
+        ticker.update(f"{done['anchor']} of 2 anchors, {done['level']} level solves (at most {points - 2} levels)")
 
     try:
-        return _front(group, names, start, preset, sets, constraints, free, bnds, points, seed, evals_per_point,
-                      anchor_evals, out, resume, scheduler, workers, on_task)
+        return pareto_front(group, objectives=names, points=points, resolution=resolution, start=start,
+                            preset=preset, sets=sets,
+                            constraints=[parse_constraint(c, "--constraint") for c in constraints],
+                            free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
+                            seed=seed, evals_per_point=evals_per_point, anchor_evals=anchor_evals,
+                            scheduler=scheduler, workers=workers, checkpoint=out, resume=resume, on_task=on_task)
     finally:
         ticker.close()
-
-
-def _front(group, names, start, preset, sets, constraints, free, bnds, points, seed, evals_per_point,
-           anchor_evals, out, resume, scheduler, workers, on_task):
-    from ggopt.optimizers.text import parse_constraint, parse_free
-
-    return pareto_front(group, objectives=names, points=points, start=start, preset=preset, sets=sets,
-                        constraints=[parse_constraint(c, "--constraint") for c in constraints],
-                        free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
-                        seed=seed, evals_per_point=evals_per_point, anchor_evals=anchor_evals,
-                        scheduler=scheduler, workers=workers, checkpoint=out, resume=resume, on_task=on_task)
 
 
 def _unit(name: str) -> str:
@@ -174,21 +178,28 @@ def front_text(front) -> str:
     """The table of ``ggopt pareto``: each objective once with its unit, then t_half unless it is one of them,
     the free keys at the precision of their column."""
     f1, f2 = front.objectives
-    cols = [[p.kind for p in front.points], [fmt_num(p.values[0]) for p in front.points],
-            [fmt_num(p.values[1]) for p in front.points]]
-    headers = ["point", _header(f1), _header(f2)]
+    cols = [[p.kind for p in front.points], ["-" if p.epsilon is None else fmt_num(p.epsilon) for p in front.points],
+            [fmt_num(p.values[0]) for p in front.points], [fmt_num(p.values[1]) for p in front.points]]
+    headers = ["point", "level", _header(f1), _header(f2)]
     if "t_half" not in (f1, f2):
         cols.append([fmt_num(p.t_half) for p in front.points])
         headers.append("t_half [orbits]")
+    cols.append(["yes" if p.converged else "budget" for p in front.points])
+    headers.append("converged")
     for k in front.free:
         cols.append(round_column([p.design[k] for p in front.points]))
         headers.append(k)
     rows = [list(r) for r in zip(*cols)] if front.points else []
+    budget = sum(not p.converged for p in front.points)
     lines = [f"pareto {front.group}   {f1} against {f2}   {len(front.points)} points "
-             f"({front.dropped} dropped), {front.evaluations} evaluations",
+             f"({len(front.dropped)} levels dropped, {budget} stopped on their budget), "
+             f"{front.evaluations} evaluations",
              f"hypervolume {front.hypervolume:.6g} against the reference "
              f"({front.reference[0]:.6g}, {front.reference[1]:.6g})",
-             table(headers, rows, right=[False] + [True] * (len(headers) - 1))]
+             table(headers, rows, right=[False] + [True] * (len(headers) - 2 - len(front.free)) + [False]
+                   + [True] * len(front.free))]
+    for d in front.dropped:  # no silent drop: each level that added no point, with its reason
+        lines.append(f"dropped: level {'-' if d['epsilon'] is None else fmt_num(d['epsilon'])}: {d['reason']}")
     return "\n".join(lines)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import click
 
-from ggopt.core.units import (MAX_ALTITUDE_KM, MIN_ALTITUDE_KM, NEAR_REAL_FACTOR, Orbit,  # noqa: F401 (re-exported)
+from ggopt.core.environment.units import (MAX_ALTITUDE_KM, MIN_ALTITUDE_KM, NEAR_REAL_FACTOR, Orbit,  # noqa: F401 (re-exported)
                               design_si, mode_figures, near_real, orbit_document, orbit_from_altitude,
                               orbit_from_period)
 
@@ -20,7 +20,7 @@ from .options import FiniteFloat
 
 
 
-#: ``--altitude KM`` of every command: one range (core/units.py), 100 <= KM < 1e6.
+#: ``--altitude KM`` of every command: one range (core/environment/units.py), 100 <= KM < 1e6.
 ALTITUDE = FiniteFloat(MIN_ALTITUDE_KM, MAX_ALTITUDE_KM, hi_open=True, metavar="KM")
 
 

@@ -2,9 +2,9 @@
 
 A thin layer over the library: :func:`ggopt.core.evaluate` (modes, forced
 pitch, margins), :func:`ggopt.optimizers.sensitivity.design_sensitivity`,
-:func:`ggopt.core.simulate.run` (a short free decay beside the linear
-prediction), :func:`ggopt.core.floquet.floquet` (t_half in an elliptic
-orbit) and :mod:`ggopt.core.solar` (trim and ceiling, for a description with
+:func:`ggopt.core.analysis.simulate.run` (a short free decay beside the linear
+prediction), :func:`ggopt.core.analysis.floquet.floquet` (t_half in an elliptic
+orbit) and :mod:`ggopt.core.environment.solar` (trim and ceiling, for a description with
 a ``[physical]`` table). Every section names the ``ggopt`` command that
 reproduces its numbers. Nothing here computes physics of its own.
 
@@ -232,7 +232,7 @@ def _design(ctx) -> Section:
 
 
 def _modes(ctx) -> Section:
-    from ggopt.core.documents import modes_document
+    from ggopt.configs.documents import modes_document
 
     ev = ctx["ev"]
     doc = modes_document(ev)
@@ -247,7 +247,7 @@ def _modes(ctx) -> Section:
 
 
 def _forced(ctx) -> Section | None:
-    from ggopt.core.documents import forced_document
+    from ggopt.configs.documents import forced_document
 
     ev = ctx["ev"]
     if ev.pitch_group is None:
@@ -422,7 +422,7 @@ def _sensitivity(ctx) -> Section:
 
 
 def _simulation(ctx) -> Section:
-    from ggopt.core.simulate import design_params, run
+    from ggopt.core.analysis.simulate import design_params, run
 
     from .plots import simulation_figure
     from .style import figure_bytes
@@ -446,8 +446,8 @@ def _simulation(ctx) -> Section:
 
 
 def _floquet(ctx) -> Section:
-    from ggopt.core.floquet import floquet
-    from ggopt.core.simulate import design_params, group_equations
+    from ggopt.core.analysis.floquet import floquet
+    from ggopt.core.analysis.simulate import design_params, group_equations
 
     r, e = ctx["r"], ctx["opts"]["eccentricity"]
     eqs, p = group_equations(ctx["group"], design_params(r.design, r.spacecraft), spacecraft=r.spacecraft)
@@ -474,8 +474,8 @@ def _floquet(ctx) -> Section:
 
 def _solar_setup(ctx):
     from ggopt.configs.solar import physical_of
-    from ggopt.core.multibody import nonlinear_equations
-    from ggopt.core.solar import SolarEquations
+    from ggopt.core.spacecraft.multibody import nonlinear_equations
+    from ggopt.core.environment.solar import SolarEquations
 
     sc = ctx["sc"]
     if not getattr(sc, "physical", None) or ctx["r"].spacecraft is None:
@@ -489,7 +489,7 @@ def _solar_args(ctx) -> list:
 
 
 def _solar(ctx) -> Section | None:
-    from ggopt.core.solar import solar_params, trim
+    from ggopt.core.environment.solar import solar_params, trim
 
     from .style import figure_bytes, new_figure
 
@@ -517,7 +517,7 @@ def _solar(ctx) -> Section | None:
 
 
 def _ceiling(ctx) -> Section | None:
-    from ggopt.core.solar import ceiling
+    from ggopt.core.environment.solar import ceiling
 
     setup = _solar_setup(ctx)
     if setup is None:

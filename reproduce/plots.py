@@ -36,7 +36,7 @@ def spacecraft_geometry(spacecraft, design: dict) -> dict:
         (body, position (3,), mass, inertia (3,)); ``hinges``: list of (body,
         position (3,), joint).
     """
-    from ggopt.core.spacecraft import evaluate_expr
+    from ggopt.core.spacecraft.description import evaluate_expr
 
     params = {k: np.asarray([float(design.get(k, p.value))]) for k, p in spacecraft.parameters.items()}
 
@@ -215,7 +215,7 @@ def _linear_overlay(res, steady: bool) -> np.ndarray:
     """The linear theory's motion, (T, 2n): from the simulation's start, or on its own periodic motion."""
     if not steady or not res.e:
         return res.linear_x
-    from ggopt.core.simulate import linear_prediction
+    from ggopt.core.analysis.simulate import linear_prediction
 
     Q = res.lin.forced()[0]
     z = res.e * Q * np.exp(1j * res.sim.gamma[0])

@@ -1,7 +1,7 @@
-"""The compiled equations and integrator (core/compiled.py) against the numpy reference path.
+"""The compiled equations and integrator (core/analysis/compiled.py) against the numpy reference path.
 
 Independent formulations of the same model (docs/model.md section 8): the
-numba kernels are loops written separately from core/multibody.py's
+numba kernels are loops written separately from core/spacecraft/multibody.py's
 vectorized numpy expressions; the compiled DOP853 is checked against
 scipy.integrate.solve_ivp's DOP853 driving the numpy equations at the same
 tolerance; the compiled complex-step Jacobian against central differences.
@@ -17,10 +17,10 @@ import pytest
 
 from ggopt.configs import load_preset, preset_names
 from ggopt.configs.spacecraft import description_names, load_spacecraft
-from ggopt.core import compiled
-from ggopt.core.floquet import shoot
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.simulate import (RestrictedEquations, design_params, group_equations, rhs_and_jacobian,
+from ggopt.core.analysis import compiled
+from ggopt.core.analysis.floquet import shoot
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.analysis.simulate import (RestrictedEquations, design_params, group_equations, rhs_and_jacobian,
                                  simulate, state_jacobian, state_rhs)
 
 pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
@@ -171,15 +171,15 @@ def test_without_numba_the_numpy_path_runs():
     """numba unimportable: the flag says so, no error, and the equations come from the numpy path."""
     code = ("import sys; sys.modules['numba'] = None\n"
             "import numpy as np\n"
-            "from ggopt.core import compiled\n"
+            "from ggopt.core.analysis import compiled\n"
             "from ggopt.configs.spacecraft import load_spacecraft\n"
-            "from ggopt.core.multibody import nonlinear_equations\n"
-            "from ggopt.core.simulate import state_rhs\n"
+            "from ggopt.core.spacecraft.multibody import nonlinear_equations\n"
+            "from ggopt.core.analysis.simulate import state_rhs\n"
             "assert not compiled.AVAILABLE and not compiled.enabled() and compiled.REASON\n"
             "sc = load_spacecraft('rigid-body'); eqs = nonlinear_equations(sc)\n"
             "p = {k: np.array([v]) for k, v in sc.defaults.items()}\n"
             "f = state_rhs(eqs, p, np.array([0.1]))\n"
-            "assert f.__module__ == 'ggopt.core.simulate'\n"
+            "assert f.__module__ == 'ggopt.core.analysis.simulate'\n"
             "print(f(0.3, np.full((1, 6), 0.1)).shape)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
@@ -189,7 +189,7 @@ def test_without_numba_the_numpy_path_runs():
 def test_floquet_linear_start_equals_the_continuation(rigid):
     """Newton from the linear forced motion and the continuation in e find the same periodic solution:
     multipliers to 1e-8 (the same equations, two paths to the fixed point)."""
-    from ggopt.core.floquet import floquet
+    from ggopt.core.analysis.floquet import floquet
 
     eqs, p = rigid
     lin = floquet(eqs, p, 0.05, rtol=1e-9)
@@ -209,7 +209,7 @@ def test_radiation_forces_equal_the_numpy_path(hub_radius, body_shadow, altitude
     from dataclasses import replace
 
     from ggopt.configs.solar import parse_physical
-    from ggopt.core.solar import SolarEquations, solar_params
+    from ggopt.core.environment.solar import SolarEquations, solar_params
 
     sc = load_spacecraft("typical-rod")
     ph = replace(parse_physical(sc), hub_radius=hub_radius)

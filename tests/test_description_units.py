@@ -13,7 +13,7 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 from ggopt.configs.spacecraft import load_spacecraft
-from ggopt.core.evaluate import evaluate
+from ggopt.core.analysis.evaluate import evaluate
 
 #: configs/descriptions/damped-boom.toml at its defaults, every value a number (no [parameters]).
 PLAIN_BOOM = '''
@@ -217,7 +217,7 @@ def test_start_units_table_applies_or_refuses_on_a_description(tmp_path):
 def test_physical_is_parsed_once_at_load():
     """The loaded description carries its parsed [physical]; the radiation code reads it, never re-parses."""
     from ggopt.configs.solar import parse_physical
-    from ggopt.core.solar import Physical
+    from ggopt.core.environment.solar import Physical
 
     sc = load_spacecraft("typical-rod")
     assert isinstance(sc.physical, Physical) and parse_physical(sc) is sc.physical

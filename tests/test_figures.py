@@ -151,7 +151,7 @@ def tumble_run():
     """A rigid body with C > A tumbles in pitch (docs/model.md section 3: pitch needs A_b > C_b); the linear
     theory grows without bound (5.6e6 deg at 2 orbits)."""
     from ggopt.configs import resolve_design
-    from ggopt.core.simulate import design_params, run as simulate_run
+    from ggopt.core.analysis.simulate import design_params, run as simulate_run
 
     r = resolve_design("longitudinal", None, None, ["b_a=0.2", "C_b0=1.0", "A_b0=0.4", "B_b0=1.2"])
     return simulate_run("longitudinal", design_params(r.design), orbits=2, model="rigid")
@@ -160,7 +160,7 @@ def tumble_run():
 @pytest.fixture(scope="module")
 def steady_run():
     from ggopt.configs import resolve_design
-    from ggopt.core.simulate import design_params, run as simulate_run
+    from ggopt.core.analysis.simulate import design_params, run as simulate_run
 
     r = resolve_design("longitudinal", None, None, [])
     return simulate_run("longitudinal", design_params(r.design), orbits=1, e=0.1, steady=True)
@@ -232,7 +232,7 @@ def test_pareto_table_names_each_objective_once_with_its_unit_and_rounds():
 
     text = front_text(_front())
     header = text.splitlines()[2].split()
-    assert header == ["point", "t_half", "[orbits]", "forced_pitch", "[rad/e]", "b_a", "i_hat"]
+    assert header == ["point", "level", "t_half", "[orbits]", "forced_pitch", "[rad/e]", "converged", "b_a", "i_hat"]
     body = [ln.split() for ln in text.splitlines()[4:]]
     assert [r[-1] for r in body] == ["0", "0.05000", "0.12346", "0.20000", "0.30000"]
     assert round_column([1234.5678, 1e-9]) == ["1234.6", "0"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError, DesignError
+from ..errors import ConfigError, DesignError
 
 __all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "MIN_ALTITUDE_KM", "MAX_ALTITUDE_KM", "ALTITUDE_RANGE_TEXT", "Orbit",
            "orbit_from_altitude", "orbit_from_period", "damping_ratio", "natural_frequency", "time_to_double",
@@ -362,7 +362,7 @@ def design_si(spacecraft, design) -> dict[str, tuple[float, str]]:
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     design : mapping of str to float
         Model values of its keys.
 

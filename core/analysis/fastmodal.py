@@ -1,11 +1,11 @@
 """Generated modal code: design keys to every block's first-order state matrix, for a batch or one design.
 
 The linear equations of a description are generated once as a traced
-program (:class:`~ggopt.core.linear.LinearModel`, docs/spacecraft.md). This
+program (:class:`~ggopt.core.spacecraft.linear.LinearModel`, docs/spacecraft.md). This
 module carries that trace on through the modal analysis of
-:mod:`ggopt.core.modal` (docs/model.md section 6): the symmetry blocks
+:mod:`ggopt.core.analysis.modal` (docs/model.md section 6): the symmetry blocks
 ``T^T X T``, the inverse of each block's inertia matrix (the adjugate, as
-:func:`ggopt.core.modal._inverse`) and the lower half of the state matrix
+:func:`ggopt.core.analysis.modal._inverse`) and the lower half of the state matrix
 
     S = [[0, I], [-M^-1 K, -M^-1 D]],
 
@@ -26,7 +26,7 @@ library call with the same keys evaluates many times: a description, a
 group, a base design (validated once) and the free keys. Per call it checks
 only the free values' ranges (vectorized; a failing batch is handed to the
 full validation for its error message) and skips the broadcasting and
-validation of :func:`ggopt.core.evaluate.evaluate`.
+validation of :func:`ggopt.core.analysis.evaluate.evaluate`.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ class ModalProgram:
     """
 
     def __init__(self, spacecraft, group: str):
-        from .linear import _HUB, _blocks, linear_model
+        from ..spacecraft.linear import _HUB, _blocks, linear_model
 
         lm = linear_model(spacecraft)
         if not lm.structurally_decoupled:
@@ -185,7 +185,7 @@ class ModalProgram:
         """(systems, modes, roots) of one design from :meth:`outputs_one` (Python floats), with as few
         numpy calls as it takes: the same numbers as :meth:`solve` of the same outputs. ``roots`` is
         every root as Python complex numbers, in the order of ``Evaluation.eigenvalues()``."""
-        from .linear import _system
+        from ..spacecraft.linear import _system
 
         if not math.isfinite(sum(out)):
             raise FloatingPointError("non-finite matrices")
@@ -225,7 +225,7 @@ class ModalProgram:
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
         where a matrix or root is not finite (the caller re-evaluates through the general path)."""
-        from .linear import _system
+        from ..spacecraft.linear import _system
 
         N = buf.shape[1]
         if not np.isfinite(buf).all():
@@ -287,7 +287,7 @@ def _top_list(nb: int) -> list:
 
 
 def _quadratic_roots_one(m: float, d: float, k: float) -> tuple:
-    """:func:`ggopt.core.modal._quadratic_roots` of one design in Python floats: the same operations."""
+    """:func:`ggopt.core.analysis.modal._quadratic_roots` of one design in Python floats: the same operations."""
     disc = d * d - 4.0 * m * k
     osc = disc < 0
     re = -d / (2.0 * m)
@@ -324,7 +324,7 @@ def _project(X, T) -> list:
 
 
 def _inverse(M) -> list:
-    """The inverse of a traced 2x2 or 3x3 matrix by its adjugate, as :func:`ggopt.core.modal._inverse`."""
+    """The inverse of a traced 2x2 or 3x3 matrix by its adjugate, as :func:`ggopt.core.analysis.modal._inverse`."""
     n = len(M)
     if n == 2:
         a, b, c, d = M[0][0], M[0][1], M[1][0], M[1][1]
@@ -340,7 +340,7 @@ def modal_program(spacecraft, group: str) -> ModalProgram | None:
     """The :class:`ModalProgram` of a description and group (cached per description), or None where the
     general path is needed (pitch coupled with roll-yaw, a trim, a split checked per batch, a block of
     more than 3 coordinates)."""
-    from .spacecraft import derived
+    from ..spacecraft.description import derived
 
     table = derived(spacecraft, "modal", lambda sc: {})
     if group not in table:
@@ -357,7 +357,7 @@ class DesignSpace:
     Parameters
     ----------
     spacecraft : Spacecraft or None
-        None: the paper's (as :func:`ggopt.core.evaluate.evaluate`).
+        None: the paper's (as :func:`ggopt.core.analysis.evaluate.evaluate`).
     group : str
     base : mapping of str to float
         Every design key of the description (validated here, once).
@@ -373,12 +373,12 @@ class DesignSpace:
 
     def __init__(self, spacecraft, group: str, base: Mapping[str, float], free: Sequence[str],
                  ties: Mapping[str, str] | None = None, coupled: Sequence[str] = ()):
-        from .linear import design_batch
+        from ..spacecraft.linear import design_batch
 
         self._args = (spacecraft, group, dict(base), tuple(free), dict(ties or {}), tuple(coupled))
         self.spacecraft, self.group = spacecraft, group
         if spacecraft is None:  # the paper's spacecraft; its body inertias obey the triangle inequality
-            from .etkin import ETKIN as spacecraft
+            from ..spacecraft.etkin import ETKIN as spacecraft
 
             coupled = tuple(coupled) + ("A_b0", "B_b0", "C_b0")
         self.free = tuple(free)
@@ -458,9 +458,9 @@ class DesignSpace:
         return prog.state_matrices(buf)
 
     def evaluate(self, X: np.ndarray, *, scalar: bool = False):
-        """The :class:`~ggopt.core.evaluate.Evaluation` of free values X (N, n).
+        """The :class:`~ggopt.core.analysis.evaluate.Evaluation` of free values X (N, n).
 
-        The same numbers as :func:`ggopt.core.evaluate.evaluate` of the full designs, to the last bit.
+        The same numbers as :func:`ggopt.core.analysis.evaluate.evaluate` of the full designs, to the last bit.
         """
         from .evaluate import Evaluation, evaluate
 
