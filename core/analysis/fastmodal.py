@@ -82,7 +82,7 @@ class ModalProgram:
         if not lm.structurally_decoupled:
             raise _Unavailable("pitch and roll-yaw couple: the full linearization")
         self.lm = lm
-        e = lm._entries
+        e = lm.entries
         tape = lm._tape
         want = {"longitudinal": ("longitudinal",), "lateral": ("lateral",),
                 "three-axis": ("longitudinal", "lateral")}[group]
@@ -107,7 +107,7 @@ class ModalProgram:
             for a, i in enumerate(idx):
                 DG[a][a] = DG[a][a] + e["c"][i]
             K = [[e["K"][i][j] for j in idx] for i in idx]
-            unforced = all(not hasattr(e[v][i], "traced") and e[v][i] == 0.0 for v in ("Qg", "fy") for i in idx)
+            unforced = lm.unforced(idx)
             sysinfo = {"name": name, "idx": tuple(idx), "m": m, "blocks": [], "unforced": unforced}
             sysinfo["mats"] = len(outs)
             outs += [X[a][b] for X in (M, DG, K) for a in range(m) for b in range(m)]

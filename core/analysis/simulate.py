@@ -35,6 +35,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import GGoptError
+from ..spacecraft.vectors import cross as _cross
 
 __all__ = [
     "NonlinearEquations",
@@ -152,12 +153,6 @@ def _euler_rates(phi, theta):
     Sf = np.stack([np.stack([z, z, z], -1), np.stack([z, -sf, cf * ct], -1), np.stack([z, -cf, -sf * ct], -1)], -2)
     St = np.stack([np.stack([z, z, -ct], -1), np.stack([z, z, -sf * st], -1), np.stack([z, z, -cf * st], -1)], -2)
     return S, Sf, St
-
-
-def _cross(a, b):
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], -1)
 
 
 class RigidBodyEquations:

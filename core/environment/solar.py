@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import GGoptError
 from .radiation import ABSORBING, SOLAR_PRESSURE, Optics
 from ..spacecraft.description import evaluate_expr
+from ..spacecraft.vectors import cross as _cross
 
 __all__ = [
     "MU_EARTH",
@@ -223,13 +224,6 @@ def in_earth_shadow(s, radius_ratio) -> np.ndarray:
     """
     sz = s[..., 2]
     return (sz > 0.0) & (np.asarray(radius_ratio) ** 2 * (1.0 - sz**2) < 1.0)
-
-
-def _cross(a, b):
-    """a x b over the last axis (faster than np.cross for small batches)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
 def _where_less(a, b, x, y):

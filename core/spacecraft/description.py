@@ -28,6 +28,8 @@ from typing import Mapping, Union
 
 import numpy as np
 
+from .tape import sqrt
+
 __all__ = [
     "Expr",
     "evaluate_expr",
@@ -76,7 +78,7 @@ def evaluate_expr(expr: Expr, params: Mapping[str, np.ndarray]):
         return -evaluate_expr(expr[1], params)
     if op == "sqrt":
         x = evaluate_expr(expr[1], params)
-        return x.sqrt() if hasattr(x, "traced") else np.sqrt(x)
+        return sqrt(x)
     a, b = evaluate_expr(expr[1], params), evaluate_expr(expr[2], params)
     if op == "+":
         return a + b

@@ -28,10 +28,11 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import GroupError
-from .multibody import Linearization, _Compiled, linearize as _linearize_numeric
+from .multibody import Linearization, RotationTree, linearize as _linearize_numeric
 from .description import Spacecraft, evaluate_expr
 from .system import Block, SecondOrderSystem
-from .tape import Tape
+from .tape import Tape, is_traced, is_zero, sqrt
+from .vectors import skew as _skew
 
 __all__ = ["LinearModel", "linear_model", "linearize", "groups", "systems", "symmetry_map", "matrix_derivatives",
            "design_batch", "GROUP_NAMES"]
@@ -40,10 +41,6 @@ GROUP_NAMES = ("longitudinal", "lateral", "three-axis")
 _P = np.diag([0.0, 1.0, -3.0])  # V = r^T P r / 2, gravity gradient + centrifugal (docs/model.md section 8)
 _PG = np.diag([1.0, 1.0, -2.0])  # gravity gradient alone
 _Y = np.array([0.0, 1.0, 0.0])
-
-
-def _skew(u):
-    return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
 
 
 _OMEGA = _skew(-_Y)  # the frame's angular velocity (-y, in units of the orbital rate), as a cross product
@@ -94,7 +91,7 @@ def _part_moments(part, o, ev):
         B = [o[i] + ev(part.b[i]) for i in range(3)]
         d = [B[i] - A[i] for i in range(3)]
         L = _dot(d, d)
-        L = L.sqrt() if hasattr(L, "traced") else float(np.sqrt(L))
+        L = sqrt(L) if is_traced(L) else float(np.sqrt(L))
         m = ev(part.mass) * L
         F = [m * (A[i] + B[i]) * 0.5 for i in range(3)]
         S = [[m * ((A[i] * A[j] + B[i] * B[j]) / 3.0 + (A[i] * B[j] + B[i] * A[j]) / 6.0)
@@ -111,7 +108,7 @@ def _part_moments(part, o, ev):
     return m, F, S
 
 
-def _body_moments(spacecraft: Spacecraft, cc: _Compiled, ev):
+def _body_moments(spacecraft: Spacecraft, cc: RotationTree, ev):
     """Every body's origin (its hinge) and :class:`_Moments`, at rest (every body's axes along the frame's).
 
     Returns
@@ -179,7 +176,7 @@ def _first_moment_rates(moments, piv, U, bodies_of) -> list:
     return T
 
 
-def _rotations(cc: _Compiled, origin: list, moments: list) -> _Rotations:
+def _rotations(cc: RotationTree, origin: list, moments: list) -> _Rotations:
     """The shared kinematics of the rotations (:class:`_Rotations`) from the bodies' origins and moments."""
     mt = sum((mo.m for mo in moments), 0.0)
     Fc = [sum((mo.F[i] for mo in moments), 0.0) for i in range(3)]
@@ -240,7 +237,7 @@ def _pair_entries(rot: _Rotations, r: int, s: int) -> tuple:
     return mrs, grs, gsr, krs
 
 
-def _rotation_entries(cc: _Compiled, rot: _Rotations) -> tuple:
+def _rotation_entries(cc: RotationTree, rot: _Rotations) -> tuple:
     """M, G, K (n x n nested lists) and grad, Qg, fy (n) over every coordinate, joints' springs aside."""
     n = cc.n
     M = [[0.0] * n for _ in range(n)]
@@ -275,7 +272,7 @@ class LinearModel:
 
     def __init__(self, spacecraft: Spacecraft):
         self.spacecraft = spacecraft
-        cc = _Compiled(spacecraft)
+        cc = RotationTree(spacecraft)
         self._cc = cc
         self.coordinates = cc.coordinates
         n = self.n = cc.n
@@ -289,7 +286,7 @@ class LinearModel:
         stiffness = [ev(e) for e in cc.stiffness]
         for i in range(n):
             K[i][i] = K[i][i] + stiffness[i]
-        self._entries = dict(M=M, G=G, K=K, grad=grad, Qg=Qg, fy=fy, c=damping, k=stiffness, mass=rot.mt)
+        self.entries = dict(M=M, G=G, K=K, grad=grad, Qg=Qg, fy=fy, c=damping, k=stiffness, mass=rot.mt)
         axes = np.zeros((n, 3))
         axes[cc.rot_coord] = cc.rot_axis
         self.axes = axes
@@ -305,13 +302,24 @@ class LinearModel:
         decouple structurally when every coupling entry folded to the constant
         0 on the tape.
         """
-        e = self._entries
+        e = self.entries
         self.pitch = tuple(int(i) for i in np.flatnonzero(np.abs(self.axes[:, 1]) > 1.0 - 1e-12))
         self.other = tuple(i for i in range(self.n) if i not in self.pitch)
         cross = [X[i][j] for X in (e["M"], e["G"], e["K"]) for i in self.pitch for j in self.other]
         cross += [e["Qg"][j] for j in self.other] + [e["fy"][j] for j in self.other]
         self.structurally_decoupled = bool(self.pitch) and bool(self.other) and all(
-            not hasattr(x, "traced") and x == 0.0 for x in cross)
+            is_zero(x) for x in cross)
+
+    def unforced(self, idx) -> bool:
+        """Whether the coordinates ``idx`` feel no constant force at q = 0 for any design: their gravity-gradient
+        and orbital-rate forces (``Qg``, ``fy``) folded to the constant 0 on the tape.
+
+        Parameters
+        ----------
+        idx : sequence of int
+            Coordinate indices.
+        """
+        return all(is_zero(self.entries[v][i]) for v in ("Qg", "fy") for i in idx)
 
     def symmetry_candidate(self):
         """The half-turn map of :func:`symmetry_map` at the default design (cached).
@@ -359,7 +367,7 @@ class LinearModel:
         """
         key = (idx, lean)
         if key not in self._programs:
-            e = self._entries
+            e = self.entries
             outs = [e[X][i][j] for X in ("M", "G", "K") for i in idx for j in idx]
             if lean:
                 outs += [e["c"][i] for i in idx]
@@ -530,7 +538,7 @@ def symmetry_map(spacecraft: Spacecraft, params: Mapping[str, np.ndarray]):
         such symmetry for these designs (the mass distribution, the hinges, the
         axes, dampers and springs are all compared numerically).
     """
-    cc = _Compiled(spacecraft)
+    cc = RotationTree(spacecraft)
     p, N, dtype = cc.batch(params)
     m, cen, I, hinge = cc.mass_properties(p, N, dtype)
     c, k = cc.joint_values(p, N, dtype)
@@ -690,8 +698,7 @@ def _generated_system(lm: LinearModel, symmap, name: str, idx: tuple, arrays: di
     through the full linearization instead).
     """
     equilibrium, split = lm.identities(idx)
-    e = lm._entries
-    unforced = all(not hasattr(e[v][i], "traced") and e[v][i] == 0.0 for v in ("Qg", "fy") for i in idx)
+    unforced = lm.unforced(idx)
     g = lm.evaluate(arrays, N, idx, lean=equilibrium and unforced)
     if not equilibrium:
         scale = np.abs(np.einsum("nii->n", g["M"]))

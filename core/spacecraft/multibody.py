@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import GGoptError
 from .description import Spacecraft, evaluate_expr
+from .vectors import cross as _cross, skew as _skew
 
 __all__ = [
     "NonlinearEquations",
@@ -43,6 +44,7 @@ __all__ = [
     "Linearization",
     "linearize",
     "TrimError",
+    "RotationTree",
 ]
 
 _Y = np.array([0.0, 1.0, 0.0])
@@ -53,26 +55,6 @@ _P = np.diag([0.0, 1.0, -3.0])
 
 class TrimError(GGoptError, ValueError):
     """No equilibrium near q = 0: names the generalized force that does not vanish."""
-
-
-def _skew(u: np.ndarray) -> np.ndarray:
-    """[u x] for u of shape (..., 3)."""
-    z = np.zeros_like(u[..., 0])
-    return np.stack(
-        [
-            np.stack([z, -u[..., 2], u[..., 1]], -1),
-            np.stack([u[..., 2], z, -u[..., 0]], -1),
-            np.stack([-u[..., 1], u[..., 0], z], -1),
-        ],
-        -2,
-    )
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis, broadcasting (numpy.cross without its axis bookkeeping)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
 def _rot(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -102,7 +84,7 @@ class _Kin:
     Jw: np.ndarray  # (N, B, 3, n) partial angular velocities
 
 
-class _Compiled:
+class RotationTree:
     """The tree flattened to elementary rotations, once per description."""
 
     def __init__(self, sc: Spacecraft):
@@ -353,7 +335,7 @@ class NonlinearEquations:
 
     def __init__(self, spacecraft: Spacecraft):
         self.spacecraft = spacecraft
-        self._c = _Compiled(spacecraft)
+        self._c = RotationTree(spacecraft)
         self.coordinates: tuple[str, ...] = self._c.coordinates
         self.n: int = self._c.n
         self._cache = None

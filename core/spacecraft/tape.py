@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Tape", "Node"]
+__all__ = ["Tape", "Node", "is_traced", "is_zero", "sqrt"]
 
 
 class Node:
     """One recorded value (an index into its tape)."""
 
     __slots__ = ("tape", "i")
-    traced = True
 
     def __init__(self, tape: "Tape", i: int):
         self.tape = tape
@@ -63,6 +62,36 @@ class Node:
 
     def sqrt(self):
         return self.tape.op("sqrt", self, None)
+
+
+def is_traced(x) -> bool:
+    """Whether ``x`` is a recorded value (a :class:`Node`) rather than a plain number or array.
+
+    Parameters
+    ----------
+    x : Node, float or ndarray
+    """
+    return isinstance(x, Node)
+
+
+def is_zero(x) -> bool:
+    """Whether ``x`` folded to the constant 0 on the tape (a structural zero; a traced value is not).
+
+    Parameters
+    ----------
+    x : Node or float
+    """
+    return not isinstance(x, Node) and x == 0.0
+
+
+def sqrt(x):
+    """The square root of a recorded value (recorded) or of a number or array (numpy).
+
+    Parameters
+    ----------
+    x : Node, float or ndarray
+    """
+    return x.sqrt() if isinstance(x, Node) else np.sqrt(x)
 
 
 def _key(x):
