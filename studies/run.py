@@ -380,7 +380,7 @@ def chunk_jobs(spec: SweepSpec, fmt: str, lo: int, chunk_size: int):
         Rows per chunk.
     """
     n = spec.n_designs
-    by_index = spec.sampling.kind != "list"
+    by_index = spec.sampling.kind == "grid"  # a grid row is computed where it runs; list and hypercube rows are sent
     for a in range(lo, n, chunk_size):
         b = min(n, a + chunk_size)
         yield ChunkJob(spec.group, spec.objective_names, spec.base.spacecraft, fmt, a, b,

@@ -8,14 +8,20 @@ import io
 import math
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+import scipy
+from scipy.stats import qmc
 
 from ggopt.configs import parse_finite
 from ggopt.core.spacecraft.params import GROUP_KEYS, KEYS, PARAMS, check_keys, suggest
 from .errors import MAX_DESIGNS, SweepError
+
+#: The most designs of a Latin hypercube (``--random N``): its sample is drawn whole, 8 bytes per key and design.
+MAX_RANDOM = 10**7
 
 
 
@@ -348,61 +354,18 @@ class DesignList:
         return {"kind": "list", "columns": list(self.keys), "rows": self.n, "sha256": self.sha256}
 
 
-_MASK64 = (1 << 64) - 1
-
-
-def _mix(x: np.ndarray) -> np.ndarray:
-    """splitmix64's finalizer on uint64 arrays: a fast, well-mixed bijection."""
-    with np.errstate(over="ignore"):
-        x = x ^ (x >> np.uint64(30))
-        x = x * np.uint64(0xBF58476D1CE4E5B9)
-        x = x ^ (x >> np.uint64(27))
-        x = x * np.uint64(0x94D049BB133111EB)
-        return x ^ (x >> np.uint64(31))
-
-
-def _key(seed: int, *words: int) -> np.uint64:
-    h = np.asarray([seed & _MASK64], dtype=np.uint64)
-    for w in words:
-        h = _mix(h ^ np.uint64(w & _MASK64))
-    return np.uint64(int(h[0]))
-
-
-def _permutation(i: np.ndarray, n: int, keys: Sequence[np.uint64]) -> np.ndarray:
-    """A keyed pseudo-random permutation of range(n), evaluated at indices ``i``.
-
-    A 4-round balanced Feistel network on 2h bits (2^(2h) >= n), restricted
-    to [0, n) by cycle walking: a bijection of range(n) computed per index,
-    without storing it.
-    """
-    bits = max(2, int(n - 1).bit_length())
-    h = (bits + 1) // 2
-    mask, sh = np.uint64((1 << h) - 1), np.uint64(h)
-
-    def f(x):
-        left, right = x >> sh, x & mask
-        for k in keys:
-            left, right = right, left ^ (_mix(right ^ k) & mask)
-        return (left << sh) | right
-
-    out = f(i.astype(np.uint64))
-    bad = out >= np.uint64(n)
-    while bad.any():
-        out[bad] = f(out[bad])
-        bad = out >= np.uint64(n)
-    return out
-
-
 @dataclass(frozen=True)
 class LatinHypercube:
     """N designs in a box, a Latin hypercube: in each swept key the N values
     fall one in each of N equal strata of [LO, HI).
 
-    Row i, key j is ``LO + (HI - LO) (P_j(i) + U_ij) / N`` where P_j is a
-    pseudo-random permutation of range(N) and U_ij a uniform jitter in [0, 1),
-    both derived from (seed, j, i) by a counter-based hash, so any range of
-    rows is computed without the others (streaming, resumable) and the same
-    seed gives the same designs on every machine.
+    Row i, key j is ``LO + (HI - LO) u_ij`` where u is
+    :class:`scipy.stats.qmc.LatinHypercube` (one random permutation of the
+    strata per key, a uniform jitter in each) drawn with
+    ``numpy.random.default_rng(seed)``: the same seed and scipy version give the
+    same designs on every machine (the sweep's recorded sampling names the scipy
+    version, so a resume under another one is refused rather than mixed). The
+    sample is drawn whole, once, on first use: N is at most :data:`MAX_RANDOM`.
 
     Attributes
     ----------
@@ -425,8 +388,9 @@ class LatinHypercube:
         object.__setattr__(self, "bounds", tuple((str(k), float(lo), float(hi)) for k, lo, hi in self.bounds))
         if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 1:
             raise SweepError(f"--random N = {self.n!r} must be an integer >= 1")
-        if self.n > MAX_DESIGNS:
-            raise SweepError(f"--random N = {self.n!r} is too large; valid: 1 to {MAX_DESIGNS} (2**63 - 1)")
+        if self.n > MAX_RANDOM:
+            raise SweepError(f"--random N = {self.n!r} is too large; valid: 1 to {MAX_RANDOM} "
+                             "(the hypercube is drawn whole; a larger study is a --grid or several seeds)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**64:
             raise SweepError(f"--seed {self.seed!r} must be an integer in [0, 2**64)")
         if not self.bounds:
@@ -465,17 +429,14 @@ class LatinHypercube:
     def ranges(self) -> dict[str, tuple[float, float]]:
         return {k: (lo, hi) for k, lo, hi in self.bounds}
 
+    @cached_property
+    def _sample(self) -> np.ndarray:
+        """The whole sample in the unit cube, (n, d), drawn once (scipy.stats.qmc)."""
+        return qmc.LatinHypercube(len(self.bounds), rng=np.random.default_rng(self.seed)).random(self.n)
+
     def unit(self, lo: int, hi: int) -> np.ndarray:
         """The sample in the unit cube for rows ``lo <= i < hi``, shape (hi - lo, d)."""
-        i = np.arange(lo, hi, dtype=np.uint64)
-        out = np.empty((hi - lo, len(self.bounds)))
-        for j in range(len(self.bounds)):
-            keys = [_key(self.seed, 1, j, r) for r in range(4)]
-            perm = _permutation(i, self.n, keys)
-            jit = _mix(_mix(i ^ _key(self.seed, 2, j)))
-            u = (jit >> np.uint64(11)).astype(float) * 2.0**-53
-            out[:, j] = (perm.astype(float) + u) / self.n
-        return out
+        return self._sample[lo:hi]
 
     def columns(self, lo: int, hi: int) -> dict[str, np.ndarray]:
         """Values of the swept keys for rows ``lo <= i < hi``."""
@@ -483,8 +444,8 @@ class LatinHypercube:
         return {k: np.minimum(a + (b - a) * u[:, j], np.nextafter(b, a)) for j, (k, a, b) in enumerate(self.bounds)}
 
     def describe(self) -> dict:
-        return {"kind": "random", "method": "latin-hypercube/feistel-v1", "n": self.n, "seed": self.seed,
-                "bounds": [list(b) for b in self.bounds]}
+        return {"kind": "random", "method": f"latin-hypercube/scipy.stats.qmc-{scipy.__version__}", "n": self.n,
+                "seed": self.seed, "bounds": [list(b) for b in self.bounds]}
 
 
 Sampling = Grid | DesignList | LatinHypercube

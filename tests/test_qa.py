@@ -118,7 +118,8 @@ def test_a_sweep_too_large_to_index_is_refused(tmp_path):
         "Error: the grid 99999999999999999999999 has 1e+23 designs; valid: at most 9223372036854775807 (2**63 - 1)")
     assert one_line_error(run("sweep", "lateral", "--random", "10000000000000000000000", "--seed", "1",
                               "--bounds", "b_a=1:2", "-o", tmp_path / "a.csv")) == (
-        "Error: --random N = 10000000000000000000000 is too large; valid: 1 to 9223372036854775807 (2**63 - 1)")
+        "Error: --random N = 10000000000000000000000 is too large; valid: 1 to 10000000 (the hypercube is drawn whole; "
+        "a larger study is a --grid or several seeds)")
     assert os.listdir(tmp_path) == []
 
 
