@@ -16,7 +16,10 @@ equations driven by scipy.integrate.solve_ivp):
   (d) the peer: the same spacecraft's equations from sympy.physics.mechanics
       (Kane's method, benchmarks/kane_peer.py), lambdified and integrated by
       solve_ivp (DOP853) at the same tolerance: time per orbit and the largest
-      difference of the angles from ggopt's trajectory.
+      difference of the angles from ggopt's trajectory;
+  (e) ggopt solar pointing at 6437 km (the typical rod, the CLI's settings), and
+  (f) the typical rod's ceiling for a 5-degree budget, no spring (solar ceiling's
+      defaults; on the numpy path only with --numpy-ceiling: minutes).
 
 The design is a stable one (b_a 3, bp_a 1.5, gamma1 0.3, gamma2 1.5,
 i_hat 0.1: t_half 1.55 orbits), the start its least-damped mode at 1 degree,
@@ -24,7 +27,7 @@ e = 0.1 for (a), (b) and (d); scattered designs around it for the batch.
 Times are wall clock (time.perf_counter) and CPU (time.process_time) of this
 process; report them with the machine's load (uptime).
 
-    python benchmarks/bench_simulate.py [--n 100] [--numpy-orbits 0.1] [--no-peer] [--no-floquet]
+    python benchmarks/bench_simulate.py [--n 100] [--numpy-orbits 0.1] [--no-peer] [--no-floquet] [--no-solar] [--numpy-ceiling]
 """
 
 from __future__ import annotations
@@ -76,6 +79,8 @@ def main() -> None:
     ap.add_argument("--numpy-orbits", type=float, default=0.1)
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--no-floquet", action="store_true")
+    ap.add_argument("--no-solar", action="store_true")
+    ap.add_argument("--numpy-ceiling", action="store_true", help="also the ceiling on the numpy path (minutes)")
     a = ap.parse_args()
     if not compiled.AVAILABLE:
         sys.exit(f"numba is not available ({compiled.REASON})")
@@ -89,14 +94,16 @@ def main() -> None:
 
     # (a) one orbit, one design
     on(True)
-    wa, ca, sim = timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL))
-    wa = min(wa, min(timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL))[0] for _ in range(3)))
+    runs = [timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL)) for _ in range(5)]
+    wa, ca = min(r[0] for r in runs), min(r[1] for r in runs)
+    sim = runs[0][2]
     on(False)
     wn, cn, ref = timed(lambda: simulate(eqs, p, x0, 1.0, E, rtol=RTOL))
     on(True)
     diff = np.max(np.abs(sim.x[0, :, :eqs.n] - ref.x[0, :, :eqs.n]))
-    print(f"(a) one orbit, one design: compiled {wa * 1e3:.2f} ms, numpy path {wn:.2f} s wall / {cn:.2f} s CPU: "
-          f"{wn / wa:.0f}x; angles differ by {diff:.1e} rad ({sim.nfev} RHS evaluations)")
+    print(f"(a) one orbit, one design: compiled {wa * 1e3:.1f} ms wall / {ca * 1e3:.1f} ms CPU (best of 5), "
+          f"numpy path {wn:.2f} s wall / {cn:.2f} s CPU: {wn / wa:.0f}x wall, {cn / max(ca, 1e-9):.0f}x CPU; "
+          f"angles differ by {diff:.1e} rad ({sim.nfev} RHS evaluations)")
 
     # (b) N designs
     many = designs(a.n)
@@ -107,8 +114,10 @@ def main() -> None:
     wbn, cbn, _ = timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL))
     on(True)
     rc, rn = a.n / wb, a.n * a.numpy_orbits / wbn
-    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s = {rc:.0f} design-orbits/s; numpy path stacked "
-          f"({a.numpy_orbits:g} orbit) {wbn:.2f} s = {rn:.2f} design-orbits/s: {rc / rn:.0f}x")
+    rcc, rnc = a.n / cb, a.n * a.numpy_orbits / cbn
+    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU = {rc:.0f} / {rcc:.0f} "
+          f"design-orbits/s; numpy path stacked ({a.numpy_orbits:g} orbit) {wbn:.2f} s wall / {cbn:.2f} s CPU = "
+          f"{rn:.2f} / {rnc:.2f} design-orbits/s: {rc / rn:.0f}x wall, {rcc / rnc:.0f}x CPU")
 
     # (c) Floquet at e = 0.1
     if not a.no_floquet:
@@ -118,9 +127,45 @@ def main() -> None:
         wfn, cfn, fln = timed(lambda: floquet(eqs, p, E, start="continuation"))
         on(True)
         dm = np.max(np.abs(fl.multipliers - fln.multipliers))
-        print(f"(c) Floquet t_half_elliptic@{E:g}: compiled {wf * 1e3:.0f} ms ({fl.periodic.iterations} Newton), "
-              f"numpy path {wfn:.1f} s wall / {cfn:.1f} s CPU ({fln.periodic.iterations} Newton): {wfn / wf:.0f}x; "
+        print(f"(c) Floquet t_half_elliptic@{E:g}: compiled {wf * 1e3:.0f} ms wall / {cf * 1e3:.0f} ms CPU "
+              f"({fl.periodic.iterations} iterations), numpy path {wfn:.1f} s wall / {cfn:.1f} s CPU "
+              f"({fln.periodic.iterations} Newton): {wfn / wf:.0f}x wall, {cfn / max(cf, 1e-9):.0f}x CPU; "
               f"t_half {fl.t_half[0]:.6f} / {fln.t_half[0]:.6f} orbits, multipliers differ by {dm:.1e}")
+
+    # (e), (f) solar radiation: pointing at one altitude, the typical rod's ceiling for 5 deg, no spring
+    if not a.no_solar:
+        import math
+
+        from ggopt.configs.solar import parse_physical
+        from ggopt.configs.spacecraft import load_spacecraft
+        from ggopt.core.multibody import nonlinear_equations
+        from ggopt.core.solar import SolarEquations, ceiling, pointing_error, solar_params
+
+        sc = load_spacecraft("typical-rod")
+        ph = parse_physical(sc)
+        seq = SolarEquations(nonlinear_equations(sc), ph)
+        design = dict(sc.defaults)
+        sp = solar_params({k: np.array([v]) for k, v in design.items()}, ph, 6437.0)
+        point = lambda: pointing_error(seq, sp, orbits=3.0, shoot=2)  # noqa: E731 (the CLI's defaults)
+        we, ce, pe = timed(point)
+        on(False)
+        wen, cen, pen = timed(point)
+        on(True)
+        print(f"(e) solar pointing at 6437 km (3 orbits, 2 shooting iterations): compiled {we:.2f} s wall / {ce:.2f} s "
+              f"CPU, numpy path {wen:.1f} s wall / {cen:.1f} s CPU: {wen / we:.0f}x wall, {cen / max(ce, 1e-9):.0f}x "
+              f"CPU; error {math.degrees(pe.error[0]):.6f} / {math.degrees(pen.error[0]):.6f} deg")
+        ceil = lambda: ceiling(seq, design, ph, math.radians(5.0), spring_si=0.0)  # noqa: E731 (the CLI's defaults)
+        wc, cc_, ce_ = timed(ceil)
+        if a.numpy_ceiling:
+            on(False)
+            wcn, ccn, cen_ = timed(ceil)
+            on(True)
+            print(f"(f) the typical rod's ceiling, 5 deg, no spring: compiled {wc:.1f} s wall / {cc_:.1f} s CPU "
+                  f"({ce_.ceiling_km:.1f} km), numpy path {wcn:.0f} s wall / {ccn:.0f} s CPU "
+                  f"({cen_.ceiling_km:.1f} km): {wcn / wc:.0f}x wall, {ccn / max(cc_, 1e-9):.0f}x CPU")
+        else:
+            print(f"(f) the typical rod's ceiling, 5 deg, no spring: compiled {wc:.1f} s wall / {cc_:.1f} s CPU "
+                  f"({ce_.ceiling_km:.1f} km); --numpy-ceiling for the numpy path")
 
     # (d) the sympy.physics.mechanics peer
     if not a.no_peer:
@@ -134,8 +179,8 @@ def main() -> None:
                                               t_eval=g, rtol=RTOL, atol=RTOL * 1e-3))
         dk = np.max(np.abs(sol.y[:n].T - sim.x[0, :, :n]))
         print(f"(d) sympy.physics.mechanics (Kane) peer, derived and lambdified in {ds:.1f} s: one orbit "
-              f"{wk:.2f} s wall / {ck:.2f} s CPU ({sol.nfev} RHS evaluations, {wk / sol.nfev * 1e6:.0f} us each); "
-              f"ggopt {wk / wa:.0f}x faster; angles differ by {dk:.1e} rad")
+              f"{wk:.2f} s wall / {ck:.2f} s CPU ({sol.nfev} RHS evaluations, {ck / sol.nfev * 1e6:.0f} us CPU each); "
+              f"ggopt {wk / wa:.0f}x faster wall, {ck / max(ca, 1e-9):.0f}x CPU; angles differ by {dk:.1e} rad")
 
 
 if __name__ == "__main__":
