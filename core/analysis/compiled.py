@@ -1,6 +1,6 @@
 """Compiled nonlinear equations and integrator (numba), for any spacecraft description.
 
-The same equations as :class:`ggopt.core.multibody.NonlinearEquations`
+The same equations as :class:`ggopt.core.spacecraft.multibody.NonlinearEquations`
 (docs/model.md section 8; the numpy code there is the reference), written
 once as straight-line loops over one design and compiled by numba
 (``@njit(cache=True)``): the spacecraft tree enters as arrays (parents,
@@ -13,7 +13,7 @@ Products, per design (loops over designs for a batch):
 
 - the right-hand side x' = f(gamma, x) of the first-order state equations
   in true anomaly, x = (q, q') of the free coordinates (the others locked at
-  zero, as :class:`ggopt.core.simulate.RestrictedEquations`);
+  zero, as :class:`ggopt.core.analysis.simulate.RestrictedEquations`);
 - its exact Jacobian by the complex step: the same kernel run on complex128,
   J[:, j] = Im f(x + i h e_j) / h with h = 1e-30 (exact to rounding: no
   subtraction, Squire and Trapp 1998);
@@ -778,8 +778,8 @@ class Tree:
 
     Parameters
     ----------
-    eqs : ggopt.core.multibody.NonlinearEquations
-    solar : ggopt.core.solar.SolarEquations, optional
+    eqs : ggopt.core.spacecraft.multibody.NonlinearEquations
+    solar : ggopt.core.environment.solar.SolarEquations, optional
         The same equations with radiation: its rods and hub sphere join the arrays.
     """
 
@@ -828,7 +828,7 @@ class Tree:
         rodA, rodB = np.zeros((N, R, 3)), np.zeros((N, R, 3))
         srp = np.zeros((N, 6))
         if sol is not None:
-            from .solar import BODY_SHADOW_KEY, SOLAR_KEYS
+            from ..environment.solar import BODY_SHADOW_KEY, SOLAR_KEYS
 
             for i, rod in enumerate(sol.physical.rods):
                 rodA[:, i], rodB[:, i] = sol._vec(rod.a, p, N), sol._vec(rod.b, p, N)
@@ -844,7 +844,7 @@ def tree_of(eqs):
     ----------
     eqs : NonlinearEquations or RestrictedEquations of them
     """
-    from .multibody import NonlinearEquations
+    from ..spacecraft.multibody import NonlinearEquations
 
     base, free = eqs, None
     if type(eqs).__name__ == "RestrictedEquations":
@@ -997,7 +997,7 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
     x0 : ndarray, shape (N, 2n_free)
     e : ndarray, shape (N,)
     rtol : float
-        Per design; atol = rtol * 1e-3 (as ggopt.core.floquet.shoot).
+        Per design; atol = rtol * 1e-3 (as ggopt.core.analysis.floquet.shoot).
     gamma0 : float
         Anomaly at the start, rad.
     samples : int
