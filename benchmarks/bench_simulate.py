@@ -138,8 +138,8 @@ def main() -> None:
 
         from ggopt.configs.solar import parse_physical
         from ggopt.configs.spacecraft import load_spacecraft
-        from ggopt.core.multibody import nonlinear_equations
-        from ggopt.core.solar import SolarEquations, ceiling, pointing_error, solar_params
+        from ggopt.core.spacecraft.multibody import nonlinear_equations
+        from ggopt.core.environment.solar import SolarEquations, ceiling, pointing_error, solar_params
 
         sc = load_spacecraft("typical-rod")
         ph = parse_physical(sc)

@@ -763,10 +763,14 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
     """Newton on x(2 pi; x) = x from the simulation's end state (docs/solar.md section 8), where it helps."""
     from ..analysis.floquet import FloquetError, shoot
 
+    from ..analysis import compiled
+
     idx = np.flatnonzero(ok)
     sub = {k: v[idx] for k, v in p.items()}
     xx = x[idx].copy()
     m = xx.shape[1]
+    if compiled.enabled() and compiled.pack_design(eqs, sub) is not None:
+        return _chord_polish(eqs, sub, idx, xx, iterations, rtol, samples, peak, per, limit)
     try:
         for _ in range(iterations):
             sh = shoot(eqs, sub, xx, 0.0, rtol=rtol)
@@ -780,6 +784,53 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
         return peak, per
     new_per = np.max(np.abs(sh.x_end - xx), axis=1)
     new_peak = np.max(np.abs(sh.samples[:, :, :3]), axis=1)
+    better = (new_per < per[idx]) & np.isfinite(new_per) & (np.max(new_peak, axis=1) < limit)
+    peak, per = peak.copy(), per.copy()
+    peak[idx[better]] = new_peak[better]
+    per[idx[better]] = new_per[better]
+    return peak, per
+
+
+def _chord_polish(eqs, sub, idx, xx, iterations, rtol, samples, peak, per, limit):
+    """:func:`_shoot_polish` by the chord method on the compiled kernels.
+
+    One variational shot (:func:`ggopt.core.analysis.floquet.shoot`) gives Phi - I at the
+    simulation's end state, the first step is Newton's, the later ones reuse it; each
+    step's residual and the measured orbit come from integrating the state alone
+    (:func:`ggopt.core.analysis.compiled.integrate`), a fraction of a variational shot.
+    """
+    from ..analysis import compiled
+    from ..analysis.floquet import FloquetError, shoot
+
+    m = xx.shape[1]
+    zero = np.zeros(idx.size)
+    grid = np.linspace(0.0, 2.0 * math.pi, samples + 1)
+    try:
+        sh = shoot(eqs, sub, xx, zero, rtol=rtol)
+        A = sh.monodromy - np.eye(m)
+        r = sh.x_end - xx
+        new_per = np.full(idx.size, np.inf)
+        new_peak = np.full((idx.size, 3), np.inf)
+        # the chord converges linearly where Newton does quadratically: up to 4 state-only steps per
+        # Newton iteration asked (each a fraction of a variational shot), while the residual shrinks
+        for _ in range(4 * iterations):
+            dx = np.linalg.solve(A, -r[..., None])[..., 0]
+            dx[~np.isfinite(dx)] = 0.0
+            dx *= np.minimum(1.0, 0.2 / np.maximum(np.max(np.abs(dx), axis=1), 1e-300))[:, None]
+            xx = xx + dx
+            Y, status = compiled.integrate(eqs, sub, xx, zero, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+            r = np.where((status == 0)[:, None], Y[:, -1] - xx, np.nan)
+            pr = np.max(np.abs(r), axis=1)
+            gain = np.isfinite(pr) & (pr < new_per)
+            if not gain.any():
+                break
+            new_peak[gain] = np.max(np.abs(Y[gain, :, :3]), axis=1)
+            shrink = pr[gain] < 0.5 * new_per[gain]
+            new_per[gain] = pr[gain]
+            if not shrink.any():
+                break
+    except (FloquetError, np.linalg.LinAlgError):
+        return peak, per
     better = (new_per < per[idx]) & np.isfinite(new_per) & (np.max(new_peak, axis=1) < limit)
     peak, per = peak.copy(), per.copy()
     peak[idx[better]] = new_peak[better]
