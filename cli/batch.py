@@ -58,6 +58,11 @@ def batch(file, out, fmt):
     """
     b = load_batch(file)
     out = Path(out) if out else Path("out") / file.stem.lower()
+    from ggopt.configs.files import check_output_dir
+
+    from .errors import UsageError
+
+    check_output_dir(out, UsageError, "-o/--out")  # before the first study
     summary = run_batch(b, out, progress=_echo if fmt == "table" else None)
     if fmt == "json":
         click.echo(dumps_json(summary.document()))

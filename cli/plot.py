@@ -141,6 +141,10 @@ def plot(file, x, by, y, log, title, out):
     colour map when it has more than 8 values. Infinite values (t_half of an
     unstable design) are left out of the curve and marked.
     """
+    from ggopt.configs.files import check_output_file
+
+    check_output_file(Path(out) if out else Path(file).with_suffix(".png"), UsageError, "-o/--out",
+                      create_folder=True)  # before reading: a bad path is found first
     cols = _read(file)
     swept = swept_keys(cols)
     y = y or "t_half"

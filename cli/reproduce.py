@@ -30,6 +30,11 @@ def reproduce(out, quick, seed, fmt):
     """
     from ggopt.reproduce import reproduce as run_reproduce  # here: ggopt --help need not import scipy.optimize
 
+    from ggopt.configs.files import check_output_dir
+
+    from .errors import UsageError
+
+    check_output_dir(out, UsageError)  # before the figures: an unwritable --out is found first
     seed = 0 if seed is None else seed
     ticker = Ticker("reproduce")
     done = []

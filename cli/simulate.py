@@ -138,12 +138,13 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
                              initial=values, steady=steady, method=method, rtol=rtol, spacecraft=r.spacecraft,
                              progress=tick)
     doc = summary_document(res, r, orbits, method, rtol)
-    if outdir is not None:
-        doc["files"] = [str(p) for p in write_outputs(res, outdir, series, doc)]
-    if fmt == "json":
-        click.echo(dumps_json(doc))
-        return
-    click.echo(summary_text(doc, r))
+    if outdir is not None:  # the files it will write; the result is printed first, so a failing write
+        doc["files"] = [str(outdir / n) for n in (f"series.{series}", "simulate.png", "summary.json")]
+    click.echo(dumps_json(doc) if fmt == "json" else summary_text({**doc, "files": None}, r))
+    if outdir is not None:  # (a full disk) cannot lose it
+        written = write_outputs(res, outdir, series, doc)
+        if fmt != "json":
+            click.echo("files   " + "  ".join(str(p) for p in written))
 
 
 def summary_document(res, r, orbits, method, rtol) -> dict:

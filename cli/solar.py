@@ -88,17 +88,13 @@ _BUDGET = FiniteFloat(0.0, 45.0, lo_open=True, hi_open=True, metavar="DEG")
 
 
 def _png_path(ctx, param, value):
-    """``--figure FILE.png``: a .png name in an existing folder (one-line usage error otherwise)."""
+    """``--figure FILE.png``: a .png name in an existing folder that can be written, checked before the
+    search (one-line usage error otherwise)."""
     if value is None:
         return None
-    from pathlib import Path
+    from ggopt.configs.files import check_output_file
 
-    path = Path(value)
-    if path.suffix.lower() != ".png":
-        raise click.BadParameter(f"'{value}' is not a .png file name; valid: FILE.png", ctx, param)
-    if not path.resolve().parent.is_dir():
-        raise click.BadParameter(f"'{value}': the folder {path.parent} does not exist; valid: FILE.png in an "
-                                 "existing folder", ctx, param)
+    check_output_file(value, UsageError, "--figure", suffixes=(".png",))
     return value
 
 
@@ -282,11 +278,16 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
            "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
            "ceilings": rows}
-    if figure:
-        _figure(figure, rows, budget)
     if fmt == "json":
         click.echo(dumps_json(doc))
-        return
+    else:
+        click.echo(_ceiling_text(r, budget, beta, shadow, eccentricity, rows))
+    if figure:  # after the result: a failing write (a full disk) cannot lose the table
+        _figure(figure, rows, budget)
+
+
+def _ceiling_text(r, budget, beta, shadow, eccentricity, rows) -> str:
+    """The ceiling table and its windows, as printed."""
     lines = [f"solar ceiling   preset {r.preset}   budget {_fixed(budget, 2)} deg   beta {_fixed(beta, 2)} deg   "
              f"shadow {'on' if shadow else 'off'}" + (f"   eccentricity {eccentricity:g}" if eccentricity else ""),
              "design  " + design_line(r.design), ""]
@@ -303,7 +304,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
             lines.append(("design's spring" if x["spring_N_m_per_rad"] is None else f"spring {x['spring_N_m_per_rad']:g}")
                          + ": over budget below the ceiling at "
                          + ", ".join(f"{_fixed(w0, 0)}-{_fixed(w1, 0)} km" for w0, w1 in x["windows_km"]))
-    click.echo("\n".join(lines))
+    return "\n".join(lines)
 
 
 def _ceiling_row(spring, c):

@@ -173,6 +173,9 @@ def sweep(group, preset, start, sets, grids, list_file, n_random, seed, bounds, 
     path = Path(tmpdir) / "sweep.csv" if to_stdout else Path(out)
     try:
         if not to_stdout:
+            from ggopt.configs.files import check_output_file
+
+            check_output_file(path, UsageError, "-o/--out", create_folder=True)  # before any design
             _check_output(path, resume)
         from ggopt.studies.store import output_format
 

@@ -16,6 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 __all__ = ["jsonable", "dumps_json", "write_bytes_atomic", "write_text_atomic", "write_json", "ensure_dir",
+           "check_output_file", "check_output_dir",
            "current_umask", "new_file_mode", "versions"]
 
 
@@ -136,8 +137,11 @@ def write_bytes_atomic(path: str | Path, data: bytes | Callable[[Path], None]) -
         ``path``.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:  # name the file the user asked for, not the temporary sibling
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     tmp = Path(name)
     try:
         os.chmod(tmp, new_file_mode())
@@ -187,6 +191,78 @@ def write_json(path: str | Path, doc: Any) -> Path:
         Anything :func:`jsonable` converts.
     """
     return write_text_atomic(path, dumps_json(doc) + "\n")
+
+
+def check_output_file(path: str | Path, error: type[Exception], option: str, suffixes=None,
+                      create_folder: bool = False) -> Path:
+    """Check, before any work, that the file ``path`` can be written; raise ``error`` in one line otherwise.
+
+    The folder must exist (or, with ``create_folder``, be creatable) and accept a new file: a
+    temporary file is made and removed in it, as :func:`write_bytes_atomic` will. Nothing else
+    is created, and an existing ``path`` is left untouched.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file a command will write.
+    error : type of Exception
+        Raised with a one-line message naming ``option`` and ``path``.
+    option : str
+        The option's name in the message (``--figure``).
+    suffixes : sequence of str, optional
+        The file name endings accepted (``(".png",)``), case-insensitive.
+    create_folder : bool
+        Whether a missing folder is made (by the write) rather than an error.
+    """
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise error(f"{option} {path} is not a {' or '.join(suffixes)} file name; valid: "
+                    + " or ".join(f"FILE{s}" for s in suffixes))
+    if path.is_dir():
+        raise error(f"{option} {path} is a folder; valid: a file name")
+    folder = path.parent
+    probe_in = folder
+    while create_folder and not probe_in.exists() and probe_in != probe_in.parent:
+        probe_in = probe_in.parent  # the nearest existing folder must let the write make the rest
+    if not probe_in.is_dir():
+        if probe_in.exists():
+            raise error(f"{option} {path}: {probe_in} is not a folder; valid: a file in a folder")
+        raise error(f"{option} {path}: the folder {folder} does not exist; valid: a file in an existing folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".ggopt-write-test.", dir=probe_in)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise error(f"{option} {path}: the folder {probe_in} is not writable ({exc.strerror or exc}); "
+                    "valid: a file in a folder you can write to") from None
+    return path
+
+
+def check_output_dir(out: str | Path, error: type[Exception], option: str = "--out") -> Path:
+    """Check, before any work and without creating anything, that the folder ``out`` can be made
+    (or is there) and written: its nearest existing ancestor must be a writable folder.
+
+    Parameters
+    ----------
+    out : str or Path
+        The folder a command will fill.
+    error : type of Exception
+        Raised with a one-line message naming ``option`` and ``out``.
+    option : str
+        The option's name in the message.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise error(f"{option} {out} is a file; valid: a folder (created if missing)")
+    try:
+        check_output_file(out / ".ggopt-probe", _Refused, option, create_folder=True)
+    except _Refused as exc:
+        raise error(str(exc).replace(str(out / ".ggopt-probe"), str(out))) from None
+    return out
+
+
+class _Refused(Exception):
+    """check_output_file's message, renamed for a folder by check_output_dir."""
 
 
 def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -> Path:
