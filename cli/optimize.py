@@ -246,11 +246,42 @@ def _verdict(r) -> str:
     return "not converged"
 
 
+def _result_line(r) -> str:
+    """``converged: <the method's message>``, the verdict said once (a method's message may start with it)."""
+    verdict, message = _verdict(r), str(r.message)
+    if message.lower().startswith(verdict.lower() + ":"):
+        message = message[len(verdict) + 1:].lstrip()
+    return f"{verdict}: {message}"
+
+
+def _bound_note(problem: "Problem", key: str, value: float) -> str:
+    """`` (lower bound)`` or `` (upper bound)`` when a free (or tied) key's best value is on its bound."""
+    key = key if key in problem.free else problem.ties.get(key)
+    if key not in problem.free:
+        return ""
+    j = list(problem.free).index(key)
+    lo, hi = float(problem.lower[j]), float(problem.upper[j])
+    tol = 1e-9 * max(1.0, abs(hi - lo))
+    if abs(value - lo) <= tol:
+        return " (lower bound)"
+    if abs(value - hi) <= tol:
+        return " (upper bound)"
+    return ""
+
+
+def _constraint_label(problem: "Problem", expr: str, c: dict) -> str:
+    """A constraint row's name: the user's expression, or for an implicit one what its number is."""
+    implicit = {imp.label: imp for imp in problem.implicit}
+    if expr in implicit:
+        return f"{expr}: max Re s <= {c['limit']:g}"
+    return expr
+
+
 def _table(problem: "Problem", r) -> str:
     st = r.start
     lines = [f"optimize {r.group}   method {r.method}   objective {r.objective}   preset {problem.resolved.preset}"
              + (f"   start {st['name']}" if st["name"] else "")]
-    lines.append(f"result   {_verdict(r)}: {r.message}")
+    lines.append(f"result   {_result_line(r)}")
     lines.append(f"         {r.evaluations} evaluations, {r.iterations} iterations, {r.elapsed:.2f} s"
                  + (f", seed {r.seed}" if r.seed is not None else ""))
     if r.history:
@@ -273,7 +304,8 @@ def _table(problem: "Problem", r) -> str:
     rows = []
     for k in r.design:
         mark = "*" if k in problem.free else ("=" + problem.ties[k] if k in problem.ties else "")
-        rows.append([k + (" " + mark if mark else ""), repr(st["design"][k]), repr(r.design[k])])
+        rows.append([k + (" " + mark if mark else ""), repr(st["design"][k]),
+                     repr(r.design[k]) + _bound_note(problem, k, r.design[k])])
     if r.objective != "t_half":
         rows.append([f"{r.objective} (objective)", fmt_num(st["objective"]), fmt_num(r.objective_value)])
     rows.append(["t_half [orbits]", fmt_num(st["t_half_orbits"]), fmt_num(r.t_half)])
@@ -285,7 +317,7 @@ def _table(problem: "Problem", r) -> str:
         rows.append(["t_half worst case [orbits]", fmt_num(sw["t_half_orbits"]), fmt_num(wc["t_half_orbits"])])
     for expr, c in r.constraints.items():
         sc = st["constraints"][expr]
-        rows.append([expr + (" (worst case)" if wc else ""),
+        rows.append([_constraint_label(problem, expr, c) + (" (worst case)" if wc else ""),
                      f"{fmt_num(sc['value'])} {'ok' if sc['satisfied'] else 'VIOLATED'}",
                      f"{fmt_num(c['value'])} {'ok' if c['satisfied'] else 'VIOLATED'}"])
     lines.append(table(["key (* free)", "start", "best"], rows, right=[False, True, True]))

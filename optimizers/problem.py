@@ -787,9 +787,15 @@ class Problem:
         return (np.asarray(x, dtype=float) - self.lower) / (self.upper - self.lower)
 
     def from_unit(self, u: np.ndarray) -> np.ndarray:
-        """Scaled coordinates -> physical values, clipped to the bounds."""
+        """Scaled coordinates -> physical values, clipped to the bounds.
+
+        A coordinate exactly at the start's scaled value is the start's value as given (4.0, not
+        the round trip's 3.9999999999999996): the start and every key a method leaves unmoved are
+        evaluated and reported exactly.
+        """
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        return np.clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
+        x = np.clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
+        return np.where(u == self.to_unit(self.x0), self.x0, x)
 
     def designs(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every design key for an (N, n) batch ``x`` of free values (ties applied)."""
