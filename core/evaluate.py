@@ -326,13 +326,24 @@ def evaluate(
                         bad |= ~np.isfinite(b.eigenvalues).all(axis=1)
     if bad.any():
         raise _unevaluable(group, params, bad, n, index_offset, spacecraft)
+    inaccurate = np.zeros(n, dtype=bool)
+    for g in modes:
+        for b in g.blocks:
+            if b.inaccurate is not None:
+                inaccurate |= b.inaccurate
+    if inaccurate.any():
+        raise _unevaluable(group, params, inaccurate, n, index_offset, spacecraft, modes=modes)
     ev = Evaluation(group, params, syss, modes, scalar=scalar)
     ev.spacecraft = spacecraft  # the exact-orbit objectives simulate the same description (docs/simulate.md)
     return ev
 
 
-def _unevaluable(group, params, bad, n, index_offset, spacecraft=None) -> DesignError:
-    """The error for designs the model cannot evaluate in float64: the most extreme key of the first."""
+def _unevaluable(group, params, bad, n, index_offset, spacecraft=None, modes=None) -> DesignError:
+    """The error for designs the model cannot evaluate in float64: the most extreme key of the first.
+
+    With ``modes``, the designs evaluated but whose verdict cannot be trusted
+    (:func:`ggopt.core.modal.accuracy_check`): the message says why.
+    """
     rows = np.flatnonzero(bad)
 
     def magnitude(i, k):  # distance from the model's natural scale of 1 (0 counts as 1)
@@ -344,6 +355,16 @@ def _unevaluable(group, params, bad, n, index_offset, spacecraft=None) -> Design
     key = max(keys, key=lambda k: magnitude(i, k))
     where = f" (design {i + index_offset})" if n > 1 or index_offset else ""
     rng = PARAMS[key].range_text if spacecraft is None else "a value"
+    if modes is not None:
+        worst = max((b for g in modes for b in g.blocks if b.inaccurate is not None and b.inaccurate[i]),
+                    key=lambda b: float(b.error[i]))
+        s = worst.eigenvalues[i][np.argmax(np.real(worst.eigenvalues[i]))]
+        why = ("its inertia matrix is singular to working precision" if not np.isfinite(worst.error[i]) else
+               f"its least-damped root (Re s = {s.real:.3g}) is uncertain by {float(worst.error[i]):.2g} in "
+               "float64")
+        return DesignError(
+            f"{key} = {float(params[key][i])!r}{where} cannot be evaluated accurately: {why} (terms of very "
+            f"different sizes); valid: {rng}, of a size the model resolves in float64")
     return DesignError(
         f"{key} = {float(params[key][i])!r}{where} cannot be evaluated: the model's terms overflow or vanish in float64; "
         f"valid: {rng}, of a size for which the model stays finite"

@@ -22,7 +22,8 @@ import numpy as np
 
 from .system import SecondOrderSystem
 
-__all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2"]
+__all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2",
+           "accuracy_check", "ACCURACY_RTOL"]
 
 LN2 = float(np.log(2.0))
 
@@ -55,6 +56,12 @@ class BlockModes:
     symmetry: str
     eigenvalues: np.ndarray
     shapes: np.ndarray | None
+    #: (N,) True where the block's verdict cannot be trusted in float64 (:func:`accuracy_check`);
+    #: None for a closed-form block.
+    inaccurate: np.ndarray | None = None
+    #: (N,) the estimated absolute error of the least-damped root (one Newton step), or inf where
+    #: the inertia matrix is singular to working precision; None for a closed-form block.
+    error: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -174,6 +181,114 @@ def _normalize(shapes: np.ndarray) -> np.ndarray:
     return shapes / np.where(pivot == 0, 1.0, pivot)
 
 
+#: A block's least-damped root is trusted where one Newton step changes its real part by at most
+#: this, relative (or by less than the marginal tolerance): Re s to about 4 digits, t_half likewise.
+ACCURACY_RTOL = 1e-4
+#: The inertia matrix is singular to working precision where |det M| <= MASS_SINGULAR x eps (tr M)^n:
+#: det's rounding error is about eps (tr M)^n, so its sign (and the fast roots' signs) is noise there.
+MASS_SINGULAR = 64.0
+
+
+def _det_adj(P: np.ndarray):
+    """det and adjugate of a stack of 2x2 or 3x3 (complex) matrices, by cofactors (never singular)."""
+    n = P.shape[-1]
+    if n == 2:
+        a, b, c, d = P[:, 0, 0], P[:, 0, 1], P[:, 1, 0], P[:, 1, 1]
+        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
+        return a * d - b * c, adj
+    m = [[P[:, i, j] for j in range(3)] for i in range(3)]
+    cof = [[m[(i + 1) % 3][(j + 1) % 3] * m[(i + 2) % 3][(j + 2) % 3]
+            - m[(i + 1) % 3][(j + 2) % 3] * m[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
+    det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
+    adj = np.stack([np.stack([cof[j][i] for j in range(3)], -1) for i in range(3)], -2)
+    return det, adj
+
+
+#: The check runs only where the block's roots spread by more than this in size (max |s| over
+#: min |s|): below it the rounding error is about eps x spread relative, far under ACCURACY_RTOL.
+SPREAD_SCREEN = 1e6
+#: From this batch size on, a 2x2 or 3x3 block's Newton step uses cofactors (vectorized arithmetic);
+#: below it one batched LAPACK solve, whose per-call overhead is smaller (bench_accuracy.py).
+COFACTOR_MIN_BATCH = 256
+
+
+def _newton_steps(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """One Newton step on det P(s), P = M s^2 + D s + K, at the roots s (N,): -det P / (d det P / ds).
+
+    d det P/ds = tr(adj P P') (Jacobi's formula), P' = 2 M s + D. An exact root (det P = 0) has step 0;
+    a root where det P and its derivative both vanish (an exact multiple root) too.
+    """
+    ss = s[:, None, None]
+    P = M * (ss * ss) + D * ss + K
+    dP = 2.0 * M * ss + D
+    n = M.shape[-1]
+    if n <= 3 and len(s) >= COFACTOR_MIN_BATCH:  # cofactors: fewer flops, more numpy calls
+        det, adj = _det_adj(P)
+        ddet = np.einsum("nij,nji->n", adj, dP)
+        step = -det / np.where(ddet == 0, 1.0, ddet)
+        return np.where(det == 0, 0.0, np.where(ddet == 0, np.inf, step))
+    out = np.empty(len(s), dtype=complex)
+    try:  # -1 / tr(P^-1 P')
+        out[:] = -1.0 / np.trace(np.linalg.solve(P, dP), axis1=1, axis2=2)
+    except np.linalg.LinAlgError:  # an exactly singular P in the batch: that root is exact
+        for i in range(len(s)):
+            try:
+                out[i] = -1.0 / np.trace(np.linalg.solve(P[i], dP[i]))
+            except np.linalg.LinAlgError:
+                out[i] = 0.0
+    return out
+
+
+def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Whether a block's stability verdict and least-damped root can be trusted in float64.
+
+    The eigen solver is backward stable: it finds the roots of a nearby problem, but a root's
+    forward error is that perturbation times its condition number, which is huge where the terms
+    of M s^2 + D s + K differ by many orders of magnitude (a hinge damper of 1e12: the slow roots
+    are 1e-13 off the axis, under the rounding of the fast root near -3e12). Two cheap, vectorized
+    checks (docs/model.md section 6):
+
+    - one Newton step on det(M s^2 + D s + K) from the least-damped root estimates its error; the
+      root is trusted where the step is at most ACCURACY_RTOL |Re s|, or within the marginal
+      tolerance (an undamped root: the verdict "marginal" stands either way);
+    - the inertia matrix must not be singular to working precision (a massless rod of length
+      1e-9: the rounding of M decides the sign of its fast root, +7e26 or -7e26).
+
+    Parameters
+    ----------
+    M, D, K : ndarray, shape (N, n, n)
+        The block's matrices, n >= 2.
+    s : ndarray, shape (N, 2n)
+        Its roots.
+
+    Returns
+    -------
+    inaccurate : ndarray of bool, shape (N,)
+    error : ndarray, shape (N,)
+        The Newton step's size (inf where M is singular to working precision).
+    """
+    n_designs, n, _ = M.shape
+    top = s[np.arange(n_designs), np.argmax(np.real(s), axis=1)]
+    inaccurate, error = np.zeros(n_designs, dtype=bool), np.zeros(n_designs)
+    with np.errstate(all="ignore"):
+        # the screen: the roots' sizes spread less than SPREAD_SCREEN (every design of the optimizers'
+        # bounds) bounds the forward error by about eps x spread, far under ACCURACY_RTOL: no check needed
+        mag = np.abs(s)
+        spread = np.max(mag, axis=1) / np.maximum(np.min(mag, axis=1), 1e-300)
+        idx = np.flatnonzero(~(spread <= SPREAD_SCREEN))
+        if idx.size == 0:
+            return inaccurate, error
+        M, D, K, top = M[idx], D[idx], K[idx], top[idx]
+        step = np.abs(_newton_steps(M, D, K, top))
+        trace = np.einsum("nii->n", M)
+        det = _det_adj(M)[0] if n <= 3 and len(idx) >= COFACTOR_MIN_BATCH else np.linalg.det(M)
+        singular = ~(np.abs(det) > MASS_SINGULAR * np.finfo(float).eps * np.abs(trace) ** n)
+    err = np.where(singular, np.inf, step)
+    ok = (err <= ACCURACY_RTOL * np.abs(np.real(top))) | (err <= marginal_tolerance(top))
+    inaccurate[idx], error[idx] = ~ok, err
+    return inaccurate, error
+
+
 def _solve_block(
     M: np.ndarray, D: np.ndarray, K: np.ndarray, T: np.ndarray, vectors: bool, threads: int | None
 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -223,5 +338,8 @@ def solve_modes(
     blocks = []
     for symmetry, M, D, K, T in pieces:
         s, shapes = _solve_block(M, D, K, T, vectors, threads)
-        blocks.append(BlockModes(system.group, symmetry, s, shapes))
+        inaccurate = error = None
+        if M.shape[-1] > 1:  # the closed-form quadratic of a 1-dof block is exact to rounding
+            inaccurate, error = accuracy_check(M, D, K, s)
+        blocks.append(BlockModes(system.group, symmetry, s, shapes, inaccurate, error))
     return GroupModes(system.group, system.coords, tuple(blocks))

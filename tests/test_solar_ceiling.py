@@ -228,7 +228,7 @@ def test_without_radiation_the_pitch_error_is_the_forced_pitch(rod):
     assert pe.error[0] == pytest.approx(exact, rel=1e-3)
 
 
-@pytest.mark.parametrize("value,needle", [("1", "1 is out of range"), ("-0.1", "-0.1 is out of range"),
+@pytest.mark.parametrize("value,needle", [("1", "'1' is out of range"), ("-0.1", "'-0.1' is out of range"),
                                           ("nan", "'nan' is not a finite number")])
 @pytest.mark.parametrize("command", [["pointing", "--altitude", "500"], ["ceiling", "--budget", "5"]])
 def test_bad_eccentricity_is_one_line_exit_2(command, value, needle):
