@@ -45,6 +45,8 @@ class Ticker:
     """
 
     def __init__(self, label: str, interval: float = 0.2, stream=None):
+        import threading
+
         self.stream = stream or sys.stderr
         self.active = bool(getattr(self.stream, "isatty", lambda: False)())
         self.label = label
@@ -52,23 +54,56 @@ class Ticker:
         self.t0 = time.perf_counter()
         self.last = 0.0
         self.width = 0
+        self.text = ""
+        self._lock = threading.Lock()
+        self._stop = None
 
     def update(self, text: str, force: bool = False) -> None:
         """Redraw ``label  text  (elapsed)`` if the interval has passed."""
         if not self.active:
             return
-        now = time.perf_counter()
-        if not force and now - self.last < self.interval:
-            return
-        self.last = now
-        line = f"{self.label}  {text}  ({human_seconds(now - self.t0)})"
-        self.stream.write("\r" + line.ljust(self.width))
-        self.stream.flush()
-        self.width = len(line)
+        with self._lock:
+            self.text = text
+            now = time.perf_counter()
+            if not force and now - self.last < self.interval:
+                return
+            self.last = now
+            line = f"{self.label}  {text}  ({human_seconds(now - self.t0)})"
+            self.stream.write("\r" + line.ljust(self.width))
+            self.stream.flush()
+            self.width = len(line)
+
+    def heartbeat(self, every: float = 1.0) -> "Ticker":
+        """Redraw the last text with the elapsed time every ``every`` s from a daemon thread, so that
+        one long library call (a Floquet shooting, a simulation) still shows that it runs; stopped
+        by :meth:`close`. Returns the ticker."""
+        if not self.active or self._stop is not None:
+            return self
+        import threading
+
+        self._stop = threading.Event()
+
+        def beat(stop=self._stop):
+            while not stop.wait(every):
+                self.update(self.text, force=True)
+
+        threading.Thread(target=beat, name=f"ggopt-{self.label}-progress", daemon=True).start()
+        return self
 
     def close(self) -> None:
-        """Erase the line."""
-        if self.active and self.width:
-            self.stream.write("\r" + " " * self.width + "\r")
-            self.stream.flush()
-            self.width = 0
+        """Stop the heartbeat and erase the line."""
+        if self._stop is not None:
+            self._stop.set()
+            self._stop = None
+        with self._lock:
+            if self.active and self.width:
+                self.stream.write("\r" + " " * self.width + "\r")
+                self.stream.flush()
+                self.width = 0
+
+    def __enter__(self) -> "Ticker":
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.close()
+        return False

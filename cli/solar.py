@@ -7,13 +7,17 @@ the default is the shipped ``typical-rod``.
 
 from __future__ import annotations
 
+import functools
 import math
+import sys
+from pathlib import Path
 
 import click
 import numpy as np
 
 from ggopt.configs import resolve_design
-from ggopt.configs.files import write_bytes_atomic
+from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json
+from ggopt.core.errors import Interrupted
 from ggopt.configs.solar import physical_of
 from ggopt.core.multibody import nonlinear_equations
 from ggopt.core.units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM
@@ -21,7 +25,8 @@ from ggopt.core.solar import (SolarEquations, ceiling as solar_ceiling, orbit_ra
                               trim as solar_trim, worst_trim)
 
 from .errors import UsageError
-from .options import FiniteFloat, Integer, check_number, design_options
+from .options import FiniteFloat, Integer, check_number, design_options, out_option, scheduler_option
+from .progress import Ticker
 
 #: The solar commands need a description with a [physical] table: the paper's presets have none.
 _solar_design = design_options(
@@ -233,9 +238,14 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
               help="Also draw ceiling and t_half against spring stiffness.")
 @eccentricity_option
 @body_shadow_option
+@out_option("Write DIR/ceiling.json after the result is printed, and keep each finished spring in DIR/.tasks "
+            "(for --resume after Ctrl-C).")
+@click.option("--resume", is_flag=True, help="With --out DIR: continue the interrupted search in DIR (its finished "
+              "springs are loaded, not recomputed).")
+@scheduler_option
 @format_option(("table", "json"))
 def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, shoot, points, rounds, figure,
-            eccentricity, body_shadow, fmt):
+            eccentricity, body_shadow, out, resume, scheduler, workers, fmt):
     """The ceiling: the altitude above which the peak body roll, pitch or yaw
     of the periodic motion under the turning sun (nonlinear simulation, with
     the Earth's shadow) exceeds --budget deg and stays over it up to the
@@ -244,9 +254,12 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     budget are listed.
     With --spring, each spring's ceiling beside what it costs: t_half
     (orbits) and the forced pitch per unit eccentricity, at 500 km and at
-    the ceiling."""
-    from ggopt.core.evaluate import evaluate
+    the ceiling.
 
+    Each spring is a task: --scheduler runs them on Dask (docs/scale.md); with --out DIR the finished
+    ones are kept in DIR/.tasks, so that Ctrl-C prints the springs done and --resume continues; the
+    result is also written to DIR/ceiling.json. On a terminal the progress (springs done, altitudes
+    simulated, elapsed) is shown on stderr."""
     parts = hrange.split(":")
     if len(parts) != 2:
         raise UsageError(f"--range '{hrange}' is not LO:HI; valid: LO:HI km, {ALTITUDE_RANGE_TEXT}, LO < HI")
@@ -257,33 +270,105 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     r, ph, eqs = _setup(preset, start, sets, springs)
     if springs and ph.spring is None:
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")
+    if resume and out is None:
+        raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
+    if resume and not (Path(out) / ".tasks" / "run.json").exists():
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
+    if out is not None:
+        ensure_dir(out, UsageError)  # before the search
     cases = list(springs) if springs else [None]
-    rows = []
-    for k in cases:
-        c = solar_ceiling(eqs, r.design, ph, math.radians(budget), lo_km=lo, hi_km=hi, beta=math.radians(beta),
-                          shadow=shadow, spring_si=k, orbits=float(orbits), shoot=shoot, points=points, rounds=rounds,
-                          eccentricity=eccentricity, body_shadow=body_shadow)
-        row = _ceiling_row(k, c)
-        for label, alt in (("500km", 500.0), ("ceiling", c.ceiling_km)):
-            if not (math.isfinite(alt) and alt >= 100.0):
-                row[f"t_half_{label}"] = row[f"forced_pitch_{label}"] = None
-                continue
-            d = dict(r.design)
-            if k is not None:
-                d[ph.spring] = float(ph.spring_value(k, orbit_rate(alt))[0])
-            ev = evaluate("three-axis", d, spacecraft=r.spacecraft)
-            row[f"t_half_{label}"] = float(ev.t_half()[0])
-            row[f"forced_pitch_{label}"] = float(ev.forced_pitch()[0])
-        rows.append(row)
+    search = {"budget": budget, "lo_km": lo, "hi_km": hi, "beta": beta, "shadow": shadow, "orbits": float(orbits),
+              "shoot": shoot, "points": points, "rounds": rounds, "eccentricity": eccentricity,
+              "body_shadow": body_shadow}
+    items = [(preset, start, tuple(sets), k, search) for k in cases]
+    rows: list = [None] * len(cases)
+    ticker = Ticker("solar ceiling").heartbeat()
+    state = {"done": 0, "altitudes": 0}
+
+    def on_altitudes(n, round_):
+        state["altitudes"] = n
+        ticker.update(_ceiling_status(state, len(cases), n, round_, rounds), force=True)
+
+    def on_result(i, row):
+        rows[i] = row
+        state["done"] += 1
+        ticker.update(_ceiling_status(state, len(cases), None, None, rounds), force=True)
+
+    ticker.update(_ceiling_status(state, len(cases), 0, 0, rounds), force=True)
+    from ggopt.optimizers.executor import TaskJournal, get_executor, task_key
+
+    identity = {"command": "solar ceiling", "preset": r.preset, "design": r.design, "search": search,
+                "springs": [None if k is None else float(k) for k in cases]}
+    try:
+        with get_executor(scheduler, workers) as executor:
+            fn = _ceiling_task if scheduler is not None else functools.partial(
+                _ceiling_task, setup=(r, ph, eqs), progress=on_altitudes if ticker.active else None)
+            if out is not None:
+                journal = TaskJournal(out, identity, resume=resume)
+                journal.run(executor, fn, items, [task_key(identity, i) for i in range(len(items))],
+                            name="ceiling", on_result=on_result)
+            else:
+                journal = None
+                for i, row in executor.map_unordered(fn, items, name="ceiling"):
+                    on_result(i, row)
+    except KeyboardInterrupt as exc:
+        ticker.close()
+        done = [x for x in rows if x is not None]
+        if done:  # what it has: the finished springs
+            click.echo(_ceiling_text(r, budget, beta, shadow, eccentricity, done))
+        kept = (f"; the finished springs are kept in {out}: run the same command with --resume" if out is not None
+                else "")
+        raise Interrupted(getattr(exc, "signum", 2), f"{len(done)} of {len(cases)} springs done{kept}") from None
+    finally:
+        ticker.close()
     doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
-           "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits, "shoot": shoot, "points": points, "rounds": rounds,
-           "ceilings": rows}
+           "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits,
+           "shoot": shoot, "points": points, "rounds": rounds, "ceilings": rows}
     if fmt == "json":
         click.echo(dumps_json(doc))
     else:
         click.echo(_ceiling_text(r, budget, beta, shadow, eccentricity, rows))
+    sys.stdout.flush()
     if figure:  # after the result: a failing write (a full disk) cannot lose the table
         _figure(figure, rows, budget)
+    if out is not None:
+        write_json(Path(out) / "ceiling.json", doc)
+        if journal is not None:
+            journal.clear()
+
+
+def _ceiling_status(state, n_cases, altitudes, round_, rounds) -> str:
+    """``spring 1 of 3: 11 altitudes simulated (refinement 1 of 2)`` for the progress line."""
+    head = f"{state['done']} of {n_cases} spring{'s' if n_cases > 1 else ''} done"
+    if altitudes is None or state["done"] >= n_cases:
+        return head
+    stage = "scan" if not round_ else f"refinement {round_} of {rounds}"
+    return f"{head}; this one: {altitudes} altitudes simulated ({stage})"
+
+
+def _ceiling_task(item, setup=None, progress=None) -> dict:
+    """One spring's ceiling and its t_half and forced pitch at 500 km and at the ceiling (a task: the same
+    result in this process or on a Dask worker, where the description is loaded again)."""
+    from ggopt.core.evaluate import evaluate
+
+    preset, start, sets, k, sch = item
+    r, ph, eqs = setup if setup is not None else _setup(preset, start, sets)
+    c = solar_ceiling(eqs, r.design, ph, math.radians(sch["budget"]), lo_km=sch["lo_km"], hi_km=sch["hi_km"],
+                      beta=math.radians(sch["beta"]), shadow=sch["shadow"], spring_si=k, orbits=sch["orbits"],
+                      shoot=sch["shoot"], points=sch["points"], rounds=sch["rounds"],
+                      eccentricity=sch["eccentricity"], body_shadow=sch["body_shadow"], progress=progress)
+    row = _ceiling_row(k, c)
+    for label, alt in (("500km", 500.0), ("ceiling", c.ceiling_km)):
+        if not (math.isfinite(alt) and MIN_ALTITUDE_KM <= alt < MAX_ALTITUDE_KM):
+            row[f"t_half_{label}"] = row[f"forced_pitch_{label}"] = None
+            continue
+        d = dict(r.design)
+        if k is not None:
+            d[ph.spring] = float(ph.spring_value(k, orbit_rate(alt))[0])
+        ev = evaluate("three-axis", d, spacecraft=r.spacecraft)
+        row[f"t_half_{label}"] = float(ev.t_half()[0])
+        row[f"forced_pitch_{label}"] = float(ev.forced_pitch()[0])
+    return row
 
 
 def _ceiling_text(r, budget, beta, shadow, eccentricity, rows) -> str:

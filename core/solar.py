@@ -934,7 +934,7 @@ def _classify(h, e, budget):
 
 
 def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, points: int = 8, rounds: int = 2,
-                   split: int = 3) -> Ceiling:
+                   split: int = 3, progress=None) -> Ceiling:
     """The ceiling and every crossing of ``budget`` by an error law over altitude (docs/solar.md section 8).
 
     Scans ``points`` altitudes evenly in log from ``lo_km`` to ``hi_km`` (one batch), then
@@ -956,6 +956,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         Scan altitudes (>= 3).
     rounds, split : int
         Refinement rounds (>= 0) and altitudes per bracket per round (>= 1).
+    progress : callable, optional
+        ``progress(altitudes_done, round)`` after the scan (round 0) and after each refinement round.
 
     Returns
     -------
@@ -971,7 +973,9 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
             raise SolarError(f"{name} = {v!r}; valid: an integer >= {least}")
     h = np.geomspace(lo_km, hi_km, points)
     e, per = (np.asarray(a, float) for a in error_fn(h))
-    for _ in range(rounds):
+    if progress is not None:
+        progress(len(h), 0)
+    for k in range(rounds):
         over = _over(e, budget)
         idx = np.flatnonzero(over[1:] != over[:-1])
         if idx.size == 0:
@@ -981,6 +985,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         h, e, per = np.concatenate([h, new]), np.concatenate([e, en]), np.concatenate([per, pn])
         order = np.argsort(h)
         h, e, per = h[order], e[order], per[order]
+        if progress is not None:
+            progress(len(h), k + 1)
     ceil, bracket, crossings, windows = _classify(h, e, budget)
     return Ceiling(ceil, bracket, h, e, budget, per, crossings, windows)
 
@@ -988,7 +994,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
 def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
             lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
             beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
-            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False) -> Ceiling:
+            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False,
+            progress=None) -> Ceiling:
     """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
 
     A case whose hub angle passes twice the budget is stopped there (it is over budget;
@@ -1009,6 +1016,8 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     orbits, rtol, shoot, eccentricity : float, float, int, float
         As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations, the
         orbit's eccentricity whose forced pitch is added).
+    progress : callable, optional
+        As in :func:`ceiling_search`.
 
     Returns
     -------
@@ -1022,7 +1031,7 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
         pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot, eccentricity=eccentricity)
         return pe.error, pe.periodicity
 
-    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)
+    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split, progress=progress)
 
 
 # -- registry objectives (docs/solar.md, "Objectives") --------------------------------
