@@ -62,7 +62,7 @@ def batch(file, out, fmt):
 
     from .errors import UsageError
 
-    check_output_dir(out, UsageError, "-o/--out")  # before the first study
+    check_output_dir(out, UsageError)  # before the first study
     summary = run_batch(b, out, progress=_echo if fmt == "table" else None)
     if fmt == "json":
         click.echo(dumps_json(summary.document()))

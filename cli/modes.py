@@ -103,7 +103,12 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     if ecc is not None:  # Floquet (ggopt.cli.simulate)
         from .simulate import floquet_document, floquet_text
 
-        fdoc = floquet_document(group, r, ecc)
+        from .progress import Ticker
+
+        with Ticker("modes").heartbeat() as tick:  # seconds per design: show that it runs (a TTY only)
+            tick.update(f"Floquet at e = {ecc:g}: the periodic motion by Newton shooting, then its monodromy",
+                        force=True)
+            fdoc = floquet_document(group, r, ecc)
         click.echo(dumps_json(fdoc) if fmt == "json" else floquet_text(fdoc))
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)

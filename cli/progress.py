@@ -58,11 +58,13 @@ class Ticker:
         self._lock = threading.Lock()
         self._stop = None
 
-    def update(self, text: str, force: bool = False) -> None:
+    def update(self, text: str, force: bool = False, _beat=None) -> None:
         """Redraw ``label  text  (elapsed)`` if the interval has passed."""
         if not self.active:
             return
         with self._lock:
+            if _beat is not None and _beat.is_set():  # the heartbeat, after close(): draw nothing
+                return
             self.text = text
             now = time.perf_counter()
             if not force and now - self.last < self.interval:
@@ -85,7 +87,7 @@ class Ticker:
 
         def beat(stop=self._stop):
             while not stop.wait(every):
-                self.update(self.text, force=True)
+                self.update(self.text, force=True, _beat=stop)
 
         threading.Thread(target=beat, name=f"ggopt-{self.label}-progress", daemon=True).start()
         return self

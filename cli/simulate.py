@@ -21,6 +21,7 @@ from ggopt.core.simulate import METHODS, MODELS, design_params, run as run_simul
 from .errors import EXIT_FAILED, UsageError
 from .options import FiniteFloat, Integer, check_number, design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
+from .progress import Ticker
 
 group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
                                 metavar="{" + "|".join(GROUPS) + "}")
@@ -290,7 +291,23 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     r = resolve_design(group, preset, start, sets, descriptions=True)
     params = design_params(r.design, r.spacecraft)
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
-    res = run_simulation(group, params, orbits=orbits, amplitude=math.radians(amplitude), spacecraft=r.spacecraft)
+    tick = Ticker("check").heartbeat()  # on a terminal: the stage and the elapsed time
+    tick.update(f"1 of 2: the free decay, {orbits:g} orbits (nonlinear)", force=True)
+    try:
+        res = run_simulation(group, params, orbits=orbits, amplitude=math.radians(amplitude), spacecraft=r.spacecraft,
+                             progress=(lambda f: tick.update(f"1 of 2: the free decay, orbit {f * orbits:.2f} of "
+                                                             f"{orbits:g} (nonlinear)")) if tick.active else None)
+        tick.update(f"2 of 2: the periodic motion at e = {ecc:g} (Floquet shooting)", force=True)
+        return _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick)
+    finally:
+        tick.close()
+
+
+def _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick):
+    """``ggopt check`` after the free decay: the forced pitch by Floquet shooting, the table, the exit code."""
+    from ggopt.core.floquet import floquet
+    from ggopt.core.simulate import group_equations
+
     s = complex(ev.least_damped()[0])
     rows = []
     if res.decay is not None:
@@ -309,6 +326,7 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     doc = {"group": group, "preset": r.preset, "start": r.start_label, "design": r.design, "tolerance": tolerance,
            "amplitude_deg": amplitude, "eccentricity": ecc, "passed": ok,
            "rows": [{"quantity": q, "nonlinear": a, "linear": b, "relative_difference": d} for q, a, b, d in rows]}
+    tick.close()  # the progress line is erased before the result
     if fmt == "json":
         click.echo(dumps_json(doc))
     else:

@@ -152,7 +152,9 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
         t = solar_trim(eqs, p)
         ang = t.angle
     else:
-        _, ang = worst_trim(eqs, p)
+        with Ticker("solar trim").heartbeat() as tick:
+            tick.update(f"the worst of 24 sun directions at {len(h)} altitude{'s' if len(h) > 1 else ''}", force=True)
+            _, ang = worst_trim(eqs, p)
     rows = [{"altitude_km": float(a), "omega0_rad_s": float(w),
              "trim_deg": (None if not np.isfinite(x) else math.degrees(float(x))),
              "blown_over": bool(not np.isfinite(x))}
@@ -194,7 +196,10 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
     h = parse_altitudes(altitude)
     r, ph, eqs = _setup(preset, start, sets, spring)
     p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=shadow, spring_si=spring, body_shadow=body_shadow)
-    pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot, eccentricity=eccentricity)
+    with Ticker("solar pointing").heartbeat() as tick:  # tens of seconds per altitude: a TTY shows it runs
+        tick.update(f"{len(h)} altitude{'s' if len(h) > 1 else ''}: {orbits} orbits simulated with radiation, then "
+                    f"{shoot} Newton step{'s' if shoot != 1 else ''} of shooting", force=True)
+        pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot, eccentricity=eccentricity)
     rows = [{"altitude_km": float(a), "tumbled": bool(tb),
              **{f"peak_{n}_deg": (None if not np.isfinite(v) else math.degrees(float(v))) for n, v in zip(("roll", "pitch", "yaw"), pk)},
              "forced_pitch_deg": None if not np.isfinite(fp) else math.degrees(float(fp)),
@@ -281,46 +286,10 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
               "shoot": shoot, "points": points, "rounds": rounds, "eccentricity": eccentricity,
               "body_shadow": body_shadow}
     items = [(preset, start, tuple(sets), k, search) for k in cases]
-    rows: list = [None] * len(cases)
-    ticker = Ticker("solar ceiling").heartbeat()
-    state = {"done": 0, "altitudes": 0}
-
-    def on_altitudes(n, round_):
-        state["altitudes"] = n
-        ticker.update(_ceiling_status(state, len(cases), n, round_, rounds), force=True)
-
-    def on_result(i, row):
-        rows[i] = row
-        state["done"] += 1
-        ticker.update(_ceiling_status(state, len(cases), None, None, rounds), force=True)
-
-    ticker.update(_ceiling_status(state, len(cases), 0, 0, rounds), force=True)
-    from ggopt.optimizers.executor import TaskJournal, get_executor, task_key
-
     identity = {"command": "solar ceiling", "preset": r.preset, "design": r.design, "search": search,
                 "springs": [None if k is None else float(k) for k in cases]}
-    try:
-        with get_executor(scheduler, workers) as executor:
-            fn = _ceiling_task if scheduler is not None else functools.partial(
-                _ceiling_task, setup=(r, ph, eqs), progress=on_altitudes if ticker.active else None)
-            if out is not None:
-                journal = TaskJournal(out, identity, resume=resume)
-                journal.run(executor, fn, items, [task_key(identity, i) for i in range(len(items))],
-                            name="ceiling", on_result=on_result)
-            else:
-                journal = None
-                for i, row in executor.map_unordered(fn, items, name="ceiling"):
-                    on_result(i, row)
-    except KeyboardInterrupt as exc:
-        ticker.close()
-        done = [x for x in rows if x is not None]
-        if done:  # what it has: the finished springs
-            click.echo(_ceiling_text(r, budget, beta, shadow, eccentricity, done))
-        kept = (f"; the finished springs are kept in {out}: run the same command with --resume" if out is not None
-                else "")
-        raise Interrupted(getattr(exc, "signum", 2), f"{len(done)} of {len(cases)} springs done{kept}") from None
-    finally:
-        ticker.close()
+    rows, journal = _search_springs((r, ph, eqs), items, identity, out, resume, scheduler, workers,
+                                    lambda done: _ceiling_text(r, budget, beta, shadow, eccentricity, done))
     doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
            "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits,
            "shoot": shoot, "points": points, "rounds": rounds, "ceilings": rows}
@@ -335,6 +304,51 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
         write_json(Path(out) / "ceiling.json", doc)
         if journal is not None:
             journal.clear()
+
+
+def _search_springs(setup, items, identity, out, resume, scheduler, workers, text):
+    """Every spring's ceiling as a task (journaled in ``out``); on Ctrl-C ``text(rows done)`` is printed and
+    :class:`Interrupted` says what is kept. Returns (rows, journal or None)."""
+    from ggopt.optimizers.executor import TaskJournal, get_executor, task_key
+
+    rounds = items[0][4]["rounds"]
+    rows: list = [None] * len(items)
+    ticker = Ticker("solar ceiling").heartbeat()
+    state = {"done": 0, "altitudes": 0}
+
+    def on_altitudes(n, round_):
+        state["altitudes"] = n
+        ticker.update(_ceiling_status(state, len(items), n, round_, rounds), force=True)
+
+    def on_result(i, row):
+        rows[i] = row
+        state["done"] += 1
+        ticker.update(_ceiling_status(state, len(items), None, None, rounds), force=True)
+
+    ticker.update(_ceiling_status(state, len(items), 0, 0, rounds), force=True)
+    journal = None
+    try:
+        with get_executor(scheduler, workers) as executor:
+            fn = _ceiling_task if scheduler is not None else functools.partial(
+                _ceiling_task, setup=setup, progress=on_altitudes if ticker.active else None)
+            if out is not None:
+                journal = TaskJournal(out, identity, resume=resume)
+                journal.run(executor, fn, items, [task_key(identity, i) for i in range(len(items))],
+                            name="ceiling", on_result=on_result)
+            else:
+                for i, row in executor.map_unordered(fn, items, name="ceiling"):
+                    on_result(i, row)
+    except KeyboardInterrupt as exc:
+        ticker.close()
+        done = [x for x in rows if x is not None]
+        if done:  # what it has: the finished springs
+            click.echo(text(done))
+        kept = (f"; the finished springs are kept in {out}: run the same command with --resume" if out is not None
+                else "")
+        raise Interrupted(getattr(exc, "signum", 2), f"{len(done)} of {len(items)} springs done{kept}") from None
+    finally:
+        ticker.close()
+    return rows, journal
 
 
 def _ceiling_status(state, n_cases, altitudes, round_, rounds) -> str:

@@ -173,13 +173,12 @@ def sweep(group, preset, start, sets, grids, list_file, n_random, seed, bounds, 
     path = Path(tmpdir) / "sweep.csv" if to_stdout else Path(out)
     try:
         if not to_stdout:
-            from ggopt.configs.files import check_output_file
-
-            check_output_file(path, UsageError, "-o/--out", create_folder=True)  # before any design
             _check_output(path, resume)
         from ggopt.studies.store import output_format
 
         _check_size(spec, output_format(path), yes, quiet)
+        if chunk_size is None and not resume:
+            chunk_size = expensive_chunk_size(spec)
         result = _run(spec, path, resume, chunk_size, quiet, to_stdout, (scheduler, workers))
         if to_stdout:
             with open(path, "rb") as fh:
@@ -285,6 +284,21 @@ def _report(doc: dict, result, spec, fmt: str) -> None:
     seed_note = f", seed {doc['seed']}" if doc["seed"] is not None else ""
     click.echo(f"wrote {result.rows} {designs} x {len(spec.columns)} columns to {result.path} "
                f"({result.format}{note}{seed_note}; {result.elapsed:.2f} s)")
+
+
+#: Chunks of a sweep with an expensive objective (seconds per design: a simulation, a Floquet shooting,
+#: a ceiling search) hold at most this many designs, so that its progress bar moves (about 20 steps).
+EXPENSIVE_CHUNK_MAX = 64
+
+
+def expensive_chunk_size(spec) -> int | None:
+    """The default chunk of a sweep with an expensive objective: about n/20 designs, 1 to EXPENSIVE_CHUNK_MAX
+    (the default 16384 held a small sweep in one chunk, its bar at 0 % to the end); None otherwise."""
+    from ggopt.core.objectives import get_objective
+
+    if not any(get_objective(name).expensive for name in spec.objective_names):
+        return None
+    return max(1, min(EXPENSIVE_CHUNK_MAX, -(-spec.n_designs // 20)))
 
 
 def _check_output(path: Path, resume: bool) -> None:

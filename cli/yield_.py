@@ -116,10 +116,15 @@ def yield_(group, start, preset, sets, spreads, requires, samples, seed, distrib
     for t in bounds:
         k, lo, hi = parse_bounds(t, "--bounds")
         bnd[k] = (lo, hi)
-    r = optimize_yield(group, reqs, quantile=q, start=start, preset=preset, sets=sets, relative=rel, absolute=ab,
-                       free=parse_free(free, "--free") if free else None, bounds=bnd or None, samples=samples,
-                       seed=seed, check_seed=check_seed, distribution=distribution, max_evals=max_evals,
-                       scheduler=scheduler, workers=workers)
+    from .progress import Ticker
+
+    with Ticker("yield").heartbeat() as tick:  # on a terminal: what runs and the elapsed time
+        tick.update(f"optimizing {'the yield' if q is None else q[0] + ' quantile'} on {samples} common samples, "
+                    "then the re-check on fresh samples", force=True)
+        r = optimize_yield(group, reqs, quantile=q, start=start, preset=preset, sets=sets, relative=rel, absolute=ab,
+                           free=parse_free(free, "--free") if free else None, bounds=bnd or None, samples=samples,
+                           seed=seed, check_seed=check_seed, distribution=distribution, max_evals=max_evals,
+                           scheduler=scheduler, workers=workers)
     if fmt == "json":
         click.echo(dumps_json(r.document()))
         return 0

@@ -240,7 +240,8 @@ def check_output_file(path: str | Path, error: type[Exception], option: str, suf
 
 def check_output_dir(out: str | Path, error: type[Exception], option: str = "--out") -> Path:
     """Check, before any work and without creating anything, that the folder ``out`` can be made
-    (or is there) and written: its nearest existing ancestor must be a writable folder.
+    (or is there) and written: its nearest existing ancestor must be a writable folder. The
+    messages are :func:`ensure_dir`'s.
 
     Parameters
     ----------
@@ -254,15 +255,18 @@ def check_output_dir(out: str | Path, error: type[Exception], option: str = "--o
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise error(f"{option} {out} is a file; valid: a folder (created if missing)")
+    base = out
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise error(f"{option} {out} cannot be created: {base} is not a folder")
     try:
-        check_output_file(out / ".ggopt-probe", _Refused, option, create_folder=True)
-    except _Refused as exc:
-        raise error(str(exc).replace(str(out / ".ggopt-probe"), str(out))) from None
+        fd, probe = tempfile.mkstemp(prefix=".ggopt-write-test.", dir=base)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise error(f"{option} {out} is not writable: {exc.strerror or exc}; valid: a folder you can write to") from None
     return out
-
-
-class _Refused(Exception):
-    """check_output_file's message, renamed for a folder by check_output_dir."""
 
 
 def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -> Path:

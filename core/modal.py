@@ -184,6 +184,9 @@ def _normalize(shapes: np.ndarray) -> np.ndarray:
 #: A block's least-damped root is trusted where one Newton step changes its real part by at most
 #: this, relative (or by less than the marginal tolerance): Re s to about 4 digits, t_half likewise.
 ACCURACY_RTOL = 1e-4
+#: An error under this (per rad of orbit angle: a growth or decay over more than 1e10 orbits) is
+#: the eigen solver's rounding near s = 0, not a verdict that could be wrong in any way that matters.
+ACCURACY_ATOL = 1e-11
 #: The inertia matrix is singular to working precision where |det M| <= MASS_SINGULAR x eps (tr M)^n:
 #: det's rounding error is about eps (tr M)^n, so its sign (and the fast roots' signs) is noise there.
 MASS_SINGULAR = 64.0
@@ -249,8 +252,9 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
     checks (docs/model.md section 6):
 
     - one Newton step on det(M s^2 + D s + K) from the least-damped root estimates its error; the
-      root is trusted where the step is at most ACCURACY_RTOL |Re s|, or within the marginal
-      tolerance (an undamped root: the verdict "marginal" stands either way);
+      root is trusted where the step is at most ACCURACY_RTOL |Re s|, within the marginal
+      tolerance (an undamped root: the verdict "marginal" stands either way), or under
+      ACCURACY_ATOL (the rounding of a root at s = 0: a rate of 1e-11 per rad means nothing);
     - the inertia matrix must not be singular to working precision (a massless rod of length
       1e-9: the rounding of M decides the sign of its fast root, +7e26 or -7e26).
 
@@ -284,7 +288,7 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
         det = _det_adj(M)[0] if n <= 3 and len(idx) >= COFACTOR_MIN_BATCH else np.linalg.det(M)
         singular = ~(np.abs(det) > MASS_SINGULAR * np.finfo(float).eps * np.abs(trace) ** n)
     err = np.where(singular, np.inf, step)
-    ok = (err <= ACCURACY_RTOL * np.abs(np.real(top))) | (err <= marginal_tolerance(top))
+    ok = (err <= ACCURACY_RTOL * np.abs(np.real(top))) | (err <= marginal_tolerance(top)) | (err <= ACCURACY_ATOL)
     inaccurate[idx], error[idx] = ~ok, err
     return inaccurate, error
 

@@ -30,11 +30,12 @@ CASES = [
     (["solar", "ceiling", "--budget", "5", "--figure", "/proc/c.png"], "--figure", "ggopt.cli.solar.solar_ceiling"),
     (["simulate", "lateral", "--out", "/proc/sim"], "--out", "ggopt.cli.simulate.run_simulation"),
     (["optimize", "lateral", "--start", "A", "--out", "/proc/opt"], "--out", "ggopt.optimizers.minimize"),
-    (["sweep", "lateral", "--grid", "b_a=1:2:3", "--out", "/proc/s.csv"], "-o/--out", "ggopt.cli.sweep._run"),
+    (["sweep", "lateral", "--grid", "b_a=1:2:3", "--out", "/proc/s.csv"], "/proc/s.csv",
+     "ggopt.studies.run._write_chunks"),
     (["pareto", "longitudinal", "--out", "/proc/pa"], "--out", "ggopt.cli.pareto._solve"),
     (["plot", "{sweep}", "--out", "/proc/p.png"], "-o/--out", "ggopt.cli.plot._read"),
     (["reproduce", "--out", "/proc/rep"], "--out", "ggopt.reproduce.reproduce"),
-    (["batch", "ci", "--out", "/proc/bat"], "-o/--out", "ggopt.cli.batch.run_batch"),
+    (["batch", "ci", "--out", "/proc/bat"], "--out", "ggopt.cli.batch.run_batch"),
 ]
 
 
