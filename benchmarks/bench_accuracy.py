@@ -1,9 +1,9 @@
 """Benchmark of the accuracy check on the evaluator's hot path (issue 20 item 1).
 
-``ggopt.core.modal.accuracy_check`` runs on every eigen-solved block of every evaluation: one
+``ggopt.core.analysis.modal.accuracy_check`` runs on every eigen-solved block of every evaluation: one
 Newton step on det(M s^2 + D s + K) at the least-damped root and a determinant test of M. This
-measures, in one process, ``ggopt.core.evaluate`` with the check against the same evaluation with
-the check replaced by a no-op (the previous code path), for N random designs of each group at a
+measures, in one process, ``ggopt.core.evaluate`` (and its generated fast path) with the check against
+the same evaluation with the check (``inaccurate_designs``) replaced by a no-op (the previous code path), for N random designs of each group at a
 large batch and at the optimizers' small batches, and prints the time per design and the ratio.
 
     python benchmarks/bench_accuracy.py [--n 20000] [--repeat 5]
@@ -19,7 +19,6 @@ import numpy as np
 
 from ggopt.configs import load_preset
 from ggopt.core import evaluate
-from ggopt.core import modal
 
 
 def random_designs(group: str, n: int, seed: int = 0) -> dict[str, np.ndarray]:
@@ -32,8 +31,8 @@ def random_designs(group: str, n: int, seed: int = 0) -> dict[str, np.ndarray]:
     return {k: np.broadcast_to(np.asarray(v, float), (n,)).copy() for k, v in d.items()}
 
 
-def _no_check(M, D, K, s):
-    return np.zeros(len(M), dtype=bool), np.zeros(len(M))
+def _no_check(systems, modes):
+    return None, {}
 
 
 def best_time(fn, repeat: int) -> float:
@@ -52,7 +51,9 @@ def main() -> None:
     args = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f}; CPU time (process_time), best of {args.repeat}; threads=1")
     print(f"{'group':13s} {'batch':>6s} {'designs':>8s} {'with check':>14s} {'without':>14s} {'ratio':>7s}")
-    real = modal.accuracy_check
+    from ggopt.core.analysis import evaluate as ev_module
+
+    real = ev_module.inaccurate_designs
     for group in ("longitudinal", "lateral", "three-axis"):
         big = random_designs(group, args.n)
         for batch in (args.n, 10, 1):
@@ -63,11 +64,11 @@ def main() -> None:
                 for c in chunks:
                     evaluate(group, c, threads=1)
 
-            modal.accuracy_check = real
+            ev_module.inaccurate_designs = real
             with_check = best_time(run, args.repeat)
-            modal.accuracy_check = _no_check
+            ev_module.inaccurate_designs = _no_check
             without = best_time(run, args.repeat)
-            modal.accuracy_check = real
+            ev_module.inaccurate_designs = real
             n = k * batch
             print(f"{group:13s} {batch:6d} {n:8d} {1e6 * with_check / n:11.2f} us {1e6 * without / n:11.2f} us "
                   f"{with_check / without:7.3f}")

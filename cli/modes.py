@@ -9,15 +9,15 @@ import click
 
 from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
 from ggopt.core import GROUPS, OBJECTIVES, evaluate
-from ggopt.core.documents import forced_document, modes_document, objectives_document, parameter_text
-from ggopt.core.params import KEYS
-from ggopt.core.evaluate import Evaluation
+from ggopt.configs.documents import forced_document, modes_document, objectives_document, parameter_text
+from ggopt.core.spacecraft.params import KEYS
+from ggopt.core.analysis.evaluate import Evaluation
 
 __all__ = ["modes", "forced", "objectives", "presets", "modes_document"]
 
 from .errors import UsageError
 from .options import FiniteFloat, design_options
-from .units import echo_conversions, orbit_line, orbit_of, units_options
+from .units import echo_conversions, orbit_line, orbit_of, si_document, si_lines, units_options
 from .output import csv_text, design_line, dumps_json, fmt_num, format_option, table
 
 group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
@@ -27,7 +27,7 @@ group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitiv
 def _header(command: str, r, ev: Evaluation) -> list[str]:
     lines = [f"{command} {r.group}   preset {r.preset}" + (f"   start {r.start_label}" if r.start else "")]
     lines.append("design  " + design_line(r.design))
-    return lines
+    return lines + si_lines(r.spacecraft, r.design)
 
 
 def mode_rows(modes, coords=(), orbit=None, label=None):
@@ -97,8 +97,8 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     error. With --orbit-period or --altitude, times are also in min or h
     and rates in rad/s.
     """
-    orbit = orbit_of(orbit_min, altitude_km)
     r = resolve_design(group, preset, start, sets, descriptions=True)
+    orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)  # else the description's [physical] orbit
     echo_conversions(r)
     if ecc is not None:  # Floquet (ggopt.cli.simulate)
         from .simulate import floquet_document, floquet_text
@@ -113,12 +113,12 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)
     doc = modes_document(ev, r.preset, r.start_label, orbit=orbit)
-    if sensitivity and r.spacecraft is not None:
-        raise UsageError("--sensitivity: not yet for a spacecraft description; valid: one of the paper's presets")
+    if si_document(r.spacecraft, r.design) is not None:
+        doc["si"] = si_document(r.spacecraft, r.design)
     if sensitivity:
         from ggopt.optimizers.sensitivity import design_sensitivity
 
-        doc["sensitivity"] = design_sensitivity(group, r.design)
+        doc["sensitivity"] = design_sensitivity(group, r.design, spacecraft=r.spacecraft)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return

@@ -1,6 +1,6 @@
 """``ggopt solar trim`` and ``ggopt solar ceiling``: solar radiation pressure (docs/solar.md).
 
-A thin layer over :mod:`ggopt.core.solar`: parse the options, run, print or write
+A thin layer over :mod:`ggopt.core.environment.solar`: parse the options, run, print or write
 atomically. The spacecraft must have a ``[physical]`` table (docs/solar.md section 5);
 the default is the shipped ``typical-rod``.
 """
@@ -16,12 +16,12 @@ import click
 import numpy as np
 
 from ggopt.configs import resolve_design
-from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json
+from ggopt.configs.files import ensure_dir, write_json
 from ggopt.core.errors import Interrupted
 from ggopt.configs.solar import physical_of
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM
-from ggopt.core.solar import (SolarEquations, ceiling as solar_ceiling, orbit_rate, pointing_error, solar_params,
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM
+from ggopt.core.environment.solar import (SolarEquations, ceiling as solar_ceiling, orbit_rate, pointing_error, solar_params,
                               trim as solar_trim, worst_trim)
 
 from .errors import UsageError
@@ -65,7 +65,7 @@ def eccentricity_option(f):
 def parse_altitudes(text: str, option: str = "--altitude") -> np.ndarray:
     """``KM``, ``LO:HI:N`` (N altitudes evenly spaced, linearly, from LO to HI) or ``LO:HI:N:log``
     (evenly in log, as the ceiling's scan) -> an (N,) array, each in the one altitude range
-    (core/units.py, 100 <= KM < 1e6)."""
+    (core/environment/units.py, 100 <= KM < 1e6)."""
     parts = [x.strip() for x in text.split(":")]
     if len(parts) not in (1, 3, 4) or (len(parts) == 4 and parts[3].lower() not in ("lin", "log")):
         raise UsageError(f"{option} '{text}' is not KM, LO:HI:N or LO:HI:N:log; valid: e.g. 6437, 500:36000:8 "
@@ -104,7 +104,7 @@ def _png_path(ctx, param, value):
 
 
 def _setup(preset, start, sets, spring=None):
-    from ggopt.core.solar import SolarError
+    from ggopt.core.environment.solar import SolarError
 
     r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets, descriptions=True)
     if r.spacecraft is None:
@@ -363,7 +363,7 @@ def _ceiling_status(state, n_cases, altitudes, round_, rounds) -> str:
 def _ceiling_task(item, setup=None, progress=None) -> dict:
     """One spring's ceiling and its t_half and forced pitch at 500 km and at the ceiling (a task: the same
     result in this process or on a Dask worker, where the description is loaded again)."""
-    from ggopt.core.evaluate import evaluate
+    from ggopt.core.analysis.evaluate import evaluate
 
     preset, start, sets, k, sch = item
     r, ph, eqs = setup if setup is not None else _setup(preset, start, sets)
@@ -417,23 +417,8 @@ def _ceiling_row(spring, c):
 
 
 def _figure(path, rows, budget):
-    """Ceiling and t_half against spring stiffness, PNG, written atomically."""
-    import io
+    """The ceiling figure (:func:`ggopt.reproduce.plots.ceiling_figure`), 300 dpi PNG, written atomically."""
+    from ggopt.reproduce.plots import ceiling_figure
+    from ggopt.reproduce.style import save_figure
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    ks = [x["spring_N_m_per_rad"] or 0.0 for x in rows]
-    fig = Figure(figsize=(6.4, 4.2))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(111)
-    ax.plot(ks, [x["ceiling_km"] for x in rows], "o-", color="C0")
-    ax.set_xlabel("hinge spring, N m/rad")
-    ax.set_ylabel(f"ceiling for {budget:g} deg, km", color="C0")
-    ax2 = ax.twinx()
-    ax2.plot(ks, [x["t_half_500km"] for x in rows], "s--", color="C1")
-    ax2.set_ylabel("t_half at 500 km, orbits", color="C1")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    write_bytes_atomic(path, buf.getvalue())
+    return save_figure(ceiling_figure(rows, budget), path, option="--figure")

@@ -46,9 +46,9 @@ import numpy as np
 
 from ggopt.configs import ResolvedDesign, resolve_design
 from ggopt.core.errors import GGoptError
-from ggopt.core.evaluate import Evaluation, evaluate
+from ggopt.core.analysis.evaluate import Evaluation, evaluate
 from ggopt.core.objectives import STABILITY_MARGIN, Objective, get_objective
-from ggopt.core.params import GROUP_KEYS, KEYS, PARAMS, check_group, suggest
+from ggopt.core.spacecraft.params import GROUP_KEYS, KEYS, PARAMS, check_group, suggest
 
 __all__ = [
     "OptimizeError",
@@ -346,7 +346,10 @@ class Evaluated:
 
 def _finite(a: np.ndarray, big: float = 1e6) -> np.ndarray:
     """Replace inf/nan by large finite numbers of the right sign (a singular resonance)."""
-    return np.nan_to_num(np.asarray(a, dtype=float), nan=big, posinf=big, neginf=-big)
+    a = np.asarray(a, dtype=float)
+    if np.isfinite(a).all():
+        return a
+    return np.nan_to_num(a, nan=big, posinf=big, neginf=-big)
 
 
 def _pairs(value, what: str, width: int) -> list[tuple]:
@@ -411,7 +414,7 @@ def description_bounds(param) -> tuple[float, float] | str:
 
     Parameters
     ----------
-    param : ggopt.core.spacecraft.Parameter
+    param : ggopt.core.spacecraft.description.Parameter
 
     Returns
     -------
@@ -442,9 +445,9 @@ def description_free(spacecraft) -> tuple[str, ...]:
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     """
-    from ggopt.core.spacecraft import expr_names
+    from ggopt.core.spacecraft.description import expr_names
 
     def names(e):
         return expr_names(e) if isinstance(e, tuple) else set()
@@ -493,7 +496,7 @@ class Problem:
         ``[("forced_pitch", "<=", 2.5)]``; the limit in the objective's unit.
     free : sequence of str, optional
         Free keys; default :data:`DEFAULT_FREE` of the group. Each must enter
-        the group's equations (:data:`ggopt.core.params.GROUP_KEYS`; any key
+        the group's equations (:data:`ggopt.core.spacecraft.params.GROUP_KEYS`; any key
         of a description).
     bounds : mapping key -> (lo, hi), optional
         Overrides of :data:`DEFAULT_BOUNDS`; required for free keys without a default.
@@ -943,10 +946,19 @@ class Problem:
                                        or dense.violation[0] > box.violation[0] + CHECK_ROUNDING),
         }
 
+    def _design_space(self):
+        """The :class:`~ggopt.core.analysis.fastmodal.DesignSpace` of the free keys: the base validated once."""
+        space = self.__dict__.get("_space")
+        if space is None:
+            from ggopt.core.analysis.fastmodal import DesignSpace
+
+            space = self._space = DesignSpace(self.spacecraft, self.group, self.base_design, self.free, self.ties)
+        return space
+
     def _evaluate(self, x: np.ndarray) -> Evaluated:
         """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
-        d = self.designs(x)
-        ev = evaluate(self.group, d, spacecraft=self.spacecraft)
+        ev = self._design_space().evaluate(x)
+        d = ev.params
         with np.errstate(all="ignore"):
             value = self.objective(ev)
             surrogate = self.objective.surrogate(ev)

@@ -8,7 +8,7 @@ simple eigenvalue with respect to a parameter p is
     ds_i/dp = y_i (dS/dp) v_i.
 
 dS/dp comes from the model's closed-form matrices (for a spacecraft
-description, the generated matrices of :mod:`ggopt.core.linear`, one-sided
+description, the generated matrices of :mod:`ggopt.core.spacecraft.linear`, one-sided
 where a key sits on its bound) by a central difference
 (the matrices are smooth rational functions of the design, so the error is
 about h^2 ~ 1e-12 relative); the eigenvalue derivative itself is analytic, so
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ggopt.core.model import systems
-from ggopt.core.params import as_batch
+from ggopt.core.spacecraft.model import systems
+from ggopt.core.spacecraft.params import as_batch
 
 __all__ = ["mode_gradients", "state_matrices"]
 
@@ -81,12 +81,17 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
             steps[j] = (X[1 + 2 * j, j] - X[2 + 2 * j, j]) / width[j]
     P = problem.perturb(X)  # (1 + 2n, p, n)
     p = P.shape[1]
-    designs = problem.designs(P.transpose(1, 0, 2).reshape(-1, n))  # point-major
+    flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
+    space = getattr(problem, "_design_space", None)
+    generated = space().state_matrices(flat) if space is not None else None
+    if generated is not None:  # the generated state matrices (ggopt.core.analysis.fastmodal), no block products
+        return _mode_gradients(generated, p, n, steps, group, symmetry)
+    designs = problem.designs(flat)
     if sc is None:
         params, _ = as_batch(designs)
         group_systems = systems(problem.group, params)
-    else:  # the description's generated matrices (ggopt.core.linear), differenced the same way
-        from ggopt.core.linear import design_batch, systems as general_systems
+    else:  # the description's generated matrices (ggopt.core.spacecraft.linear), differenced the same way
+        from ggopt.core.spacecraft.linear import design_batch, systems as general_systems
 
         params, _ = design_batch(sc, designs)
         group_systems = general_systems(sc, problem.group, params)
@@ -108,6 +113,26 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
                 keep = np.imag(s) >= 0
                 s_all.append(s[keep])
                 g_all.append(ds[keep])
+    if not s_all:
+        raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
+    return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+
+
+def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
+    """:func:`mode_gradients` from the state matrices of every block of the (1 + 2n) x p stencil."""
+    s_all, g_all = [], []
+    for grp, sym, S in generated:
+        if (group is not None and grp != group) or (symmetry is not None and sym != symmetry):
+            continue
+        S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
+        for i in range(p):
+            s, V = np.linalg.eig(S[i, 0])
+            Y = np.linalg.inv(V)
+            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)
+            keep = np.imag(s) >= 0
+            s_all.append(s[keep])
+            g_all.append(ds[keep])
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
@@ -155,7 +180,7 @@ def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
     return central_differences(run, u, lambda bb: bb.g).T
 
 
-def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6) -> dict:
+def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6, spacecraft=None) -> dict:
     """d t_half / d key and d (max Re s) / d key of one design, by a batched central difference.
 
     max Re s is smooth wherever the least-damped mode is simple; t_half =
@@ -171,9 +196,13 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
     design : dict of str to float
         Every design key.
     keys : sequence of str, optional
-        Default: the group's keys (:data:`ggopt.core.params.GROUP_KEYS`).
+        Default: the group's keys (:data:`ggopt.core.spacecraft.params.GROUP_KEYS`), or
+        every key of ``spacecraft``.
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
+    spacecraft : Spacecraft, optional
+        A description (docs/spacecraft.md) whose keys ``design`` holds; its
+        parameters' ranges decide the one-sided steps.
 
     Returns
     -------
@@ -182,22 +211,23 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
         of the key: 1/rad per unit, orbits per unit); ``step``: key -> h.
     """
     from ggopt.core import evaluate
-    from ggopt.core.params import GROUP_KEYS, PARAMS
+    from ggopt.core.spacecraft.params import GROUP_KEYS, PARAMS
 
-    keys = tuple(keys or GROUP_KEYS[group])
+    ranges = spacecraft.parameters if spacecraft is not None else PARAMS
+    keys = tuple(keys or (spacecraft.keys if spacecraft is not None else GROUP_KEYS[group]))
     base = {k: float(v) for k, v in design.items()}
     rows = [dict(base)]
     steps, forward = {}, {}
     for k in keys:
         h = rel_step * max(abs(base[k]), 1.0)
-        lo_ok = bool(PARAMS[k].ok(np.asarray([base[k] - h]))[0])
+        lo_ok = bool(ranges[k].ok(np.asarray([base[k] - h]))[0])
         steps[k], forward[k] = h, not lo_ok
         up, down = dict(base), dict(base)
         up[k] = base[k] + h
         down[k] = base[k] - h if lo_ok else base[k]
         rows += [up, down]
     batch = {k: np.array([r[k] for r in rows]) for k in base}
-    ev = evaluate(group, batch)
+    ev = evaluate(group, batch, spacecraft=spacecraft)
     mr = ev.max_real()
     stable = bool(ev.stable()[0])
     sigma = -float(mr[0])

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.core import evaluate
 from ggopt.core.errors import DesignError
-from ggopt.core.modal import LN2, accuracy_check, marginal_tolerance
+from ggopt.core.analysis.modal import LN2, accuracy_check, marginal_tolerance
 
 from .conftest import design
 
@@ -133,8 +133,9 @@ def test_every_design_within_the_optimizers_bounds_passes():
 
 def test_accuracy_check_on_systems_with_known_roots():
     """Two uncoupled oscillators, M s^2 + D s + K = 0 per coordinate, roots in closed form: exact roots
-    pass; a root moved by 1e-3 of its real part is reported with that error (the Newton step), on both
-    the cofactor (large batch) and the LAPACK (small batch) paths; a singular M is reported as inf."""
+    pass; the slow pair moved across the axis (Re -5e-4 -> +1e-7) is reported with its distance as the
+    error (the Newton step), on both the cofactor (large batch) and the LAPACK (small batch) paths; moved
+    by 1e-3 of its real part it stays decaying either way and passes; a singular M is reported as inf."""
     for n_designs in (1, 300):
         M = np.broadcast_to(np.eye(2), (n_designs, 2, 2)).copy()
         D = np.broadcast_to(np.diag([1e-3, 1e7]), (n_designs, 2, 2)).copy()  # spread > the screen: checked
@@ -145,10 +146,14 @@ def test_accuracy_check_on_systems_with_known_roots():
         s = np.broadcast_to(roots, (n_designs, 4)).copy()
         bad, err = accuracy_check(M, D, K, s)
         assert not bad.any() and np.all(err < 1e-12)
-        s[:, 0] += 1e-3 * slow.real  # the least-damped root, off by 1e-3 relative
+        s[:, 0] = 1e-7 + 1j * slow.imag  # the verdict would be "unstable"
         s[:, 1] = np.conj(s[:, 0])
         bad, err = accuracy_check(M, D, K, s)
-        assert bad.all() and np.allclose(err, 1e-3 * abs(slow.real), rtol=1e-3)
+        assert bad.all() and np.allclose(err, abs(slow.real) + 1e-7, rtol=1e-3)
+        s[:, 0] = slow + 1e-3 * slow.real  # off by 1e-3 relative: decaying at either end of its error
+        s[:, 1] = np.conj(s[:, 0])
+        bad, err = accuracy_check(M, D, K, s)
+        assert not bad.any() and np.allclose(err, 1e-3 * abs(slow.real), rtol=1e-3)
         M[:, 1, 1] = 1e-30
         bad, err = accuracy_check(M, D, K, s)
         assert bad.all() and np.all(np.isinf(err))

@@ -1,7 +1,7 @@
-"""The compiled equations and integrator (core/compiled.py) against the numpy reference path.
+"""The compiled equations and integrator (core/analysis/compiled.py) against the numpy reference path.
 
 Independent formulations of the same model (docs/model.md section 8): the
-numba kernels are loops written separately from core/multibody.py's
+numba kernels are loops written separately from core/spacecraft/multibody.py's
 vectorized numpy expressions; the compiled DOP853 is checked against
 scipy.integrate.solve_ivp's DOP853 driving the numpy equations at the same
 tolerance; the compiled complex-step Jacobian against central differences.
@@ -17,10 +17,10 @@ import pytest
 
 from ggopt.configs import load_preset, preset_names
 from ggopt.configs.spacecraft import description_names, load_spacecraft
-from ggopt.core import compiled
-from ggopt.core.floquet import shoot
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.simulate import (RestrictedEquations, design_params, group_equations, rhs_and_jacobian,
+from ggopt.core.analysis import compiled
+from ggopt.core.analysis.floquet import shoot
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.analysis.simulate import (RestrictedEquations, design_params, group_equations, rhs_and_jacobian,
                                  simulate, state_jacobian, state_rhs)
 
 pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
@@ -171,15 +171,15 @@ def test_without_numba_the_numpy_path_runs():
     """numba unimportable: the flag says so, no error, and the equations come from the numpy path."""
     code = ("import sys; sys.modules['numba'] = None\n"
             "import numpy as np\n"
-            "from ggopt.core import compiled\n"
+            "from ggopt.core.analysis import compiled\n"
             "from ggopt.configs.spacecraft import load_spacecraft\n"
-            "from ggopt.core.multibody import nonlinear_equations\n"
-            "from ggopt.core.simulate import state_rhs\n"
+            "from ggopt.core.spacecraft.multibody import nonlinear_equations\n"
+            "from ggopt.core.analysis.simulate import state_rhs\n"
             "assert not compiled.AVAILABLE and not compiled.enabled() and compiled.REASON\n"
             "sc = load_spacecraft('rigid-body'); eqs = nonlinear_equations(sc)\n"
             "p = {k: np.array([v]) for k, v in sc.defaults.items()}\n"
             "f = state_rhs(eqs, p, np.array([0.1]))\n"
-            "assert f.__module__ == 'ggopt.core.simulate'\n"
+            "assert f.__module__ == 'ggopt.core.analysis.simulate'\n"
             "print(f(0.3, np.full((1, 6), 0.1)).shape)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
@@ -189,7 +189,7 @@ def test_without_numba_the_numpy_path_runs():
 def test_floquet_linear_start_equals_the_continuation(rigid):
     """Newton from the linear forced motion and the continuation in e find the same periodic solution:
     multipliers to 1e-8 (the same equations, two paths to the fixed point)."""
-    from ggopt.core.floquet import floquet
+    from ggopt.core.analysis.floquet import floquet
 
     eqs, p = rigid
     lin = floquet(eqs, p, 0.05, rtol=1e-9)
@@ -198,3 +198,40 @@ def test_floquet_linear_start_equals_the_continuation(rigid):
     assert lin.periodic.iterations < con.periodic.iterations
     assert np.max(np.abs(lin.multipliers - con.multipliers)) <= 1e-8
     assert np.max(np.abs(lin.periodic.x0 - con.periodic.x0)) <= 1e-8
+
+
+@pytest.mark.parametrize("hub_radius,body_shadow,altitude", [(0.0, False, 6437.0), (0.4, True, 20000.0),
+                                                               (0.4, True, 8000.0)])
+def test_radiation_forces_equal_the_numpy_path(hub_radius, body_shadow, altitude, numpy_path):
+    """SolarEquations (docs/solar.md section 6) through the kernel: f and J to 1e-12 relative, in sunlight
+    and in the Earth's shadow, with the hub sphere and its shadow on the rods; radiation 1e3 times the
+    typical rod's so that it weighs in the comparison."""
+    from dataclasses import replace
+
+    from ggopt.configs.solar import parse_physical
+    from ggopt.core.environment.solar import SolarEquations, solar_params
+
+    sc = load_spacecraft("typical-rod")
+    ph = replace(parse_physical(sc), hub_radius=hub_radius)
+    eqs = SolarEquations(nonlinear_equations(sc), ph)
+    d = {k: np.array([v]) for k, v in sc.defaults.items()}
+    p = solar_params(d, ph, altitude, beta=0.3, lambda0=0.4, body_shadow=body_shadow, pressure_scale=1e3)
+    rng = np.random.default_rng(11)
+    e = np.zeros(1)
+    fj, _ = rhs_and_jacobian(eqs, p, e)
+    f = state_rhs(eqs, p, e)
+    with numpy_path:
+        f_ref = state_rhs(eqs, p, e)
+        j_ref, _ = state_jacobian(eqs, p, e, "complex")
+    dark = 0
+    for g in np.linspace(0.0, 2 * np.pi, 7)[:-1]:
+        X = rng.normal(0.0, 0.1, (1, 2 * eqs.n))
+        with numpy_path:
+            F_ref, J_ref = f_ref(g, X), j_ref(g, X)
+            Q = eqs.radiation_forces(g, X[:, :eqs.n], p)
+        dark += not np.any(Q)
+        F, J = fj(g, X)
+        assert _rel(f(g, X), F_ref) <= 1e-12
+        assert _rel(F, F_ref) <= 1e-12
+        assert _rel(J, J_ref) <= 1e-12
+    assert altitude > 10000 or dark  # at 8000 km and below some samples lie in the Earth's shadow

@@ -33,9 +33,10 @@ CASES = [
     (["sweep", "lateral", "--grid", "b_a=1:2:3", "--out", "/proc/s.csv"], "/proc/s.csv",
      "ggopt.studies.run._write_chunks"),
     (["pareto", "longitudinal", "--out", "/proc/pa"], "--out", "ggopt.cli.pareto._solve"),
-    (["plot", "{sweep}", "--out", "/proc/p.png"], "-o/--out", "ggopt.cli.plot._read"),
+    (["plot", "{sweep}", "--out", "/proc/p.png"], "-o", "ggopt.cli.plot._read"),
     (["reproduce", "--out", "/proc/rep"], "--out", "ggopt.reproduce.reproduce"),
     (["batch", "ci", "--out", "/proc/bat"], "--out", "ggopt.cli.batch.run_batch"),
+    (["report", "lateral", "--out", "/proc/rep"], "--out", "ggopt.reproduce.design_report.build_report"),
 ]
 
 
@@ -81,7 +82,7 @@ def test_a_write_error_names_the_target_not_the_temporary_file(tmp_path):
 
 def test_the_ceiling_table_is_printed_before_a_failing_figure(monkeypatch, tmp_path):
     """The figure is written after the table: a write that fails late (a full disk) loses no result."""
-    from ggopt.core import solar as core_solar
+    from ggopt.core.environment import solar as core_solar
 
     def fake_ceiling(eqs, design, ph, budget, **kw):
         return core_solar.Ceiling(ceiling_km=5000.0, bracket=(4000.0, 6000.0), crossings=[(5000.0, "up")], windows=[],
@@ -99,7 +100,7 @@ def test_the_ceiling_table_is_printed_before_a_failing_figure(monkeypatch, tmp_p
 
 
 def test_simulate_prints_its_summary_before_writing(monkeypatch, tmp_path):
-    def full_disk(res, outdir, series, doc):
+    def full_disk(res, outdir, series, doc, *rest):
         raise OSError(28, "No space left on device", str(Path(outdir) / "series.csv"))
 
     monkeypatch.setattr("ggopt.cli.simulate.write_outputs", full_disk)

@@ -16,7 +16,7 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.core import solar as core_solar
+from ggopt.core.environment import solar as core_solar
 
 
 def _fake_ceiling(calls, interrupt_at=None):

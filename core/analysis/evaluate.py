@@ -16,12 +16,12 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import DesignError
+from ..errors import DesignError
 from .forced import ForcedResponse, forced_response
-from .modal import GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
-from .model import systems
-from .params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
-from .system import SecondOrderSystem
+from .modal import LN2, MARGINAL_ATOL, MARGINAL_RTOL, GroupModes, marginal_tolerance, period_orbits, inaccurate_designs, solve_modes, t_half_orbits
+from ..spacecraft.model import systems
+from ..spacecraft.params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
+from ..spacecraft.system import SecondOrderSystem
 
 __all__ = ["Mode", "Evaluation", "evaluate"]
 
@@ -127,30 +127,62 @@ class Evaluation:
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(self._eigenvalues(group, symmetry))
+        return self._out(self._eigenvalues(group, symmetry).copy())
 
     def _eigenvalues(self, group, symmetry) -> np.ndarray:
-        return np.concatenate([b.eigenvalues for b in self._blocks(group, symmetry)], axis=1)
+        cache = self.__dict__.setdefault("_roots", {})
+        key = (group, symmetry)
+        if key not in cache:
+            blocks = self._blocks(group, symmetry)
+            cache[key] = (blocks[0].eigenvalues if len(blocks) == 1
+                          else np.concatenate([b.eigenvalues for b in blocks], axis=1))
+        return cache[key]
 
     def least_damped(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """The root with the largest real part, shape (N,), complex, Im >= 0.
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(self._least_damped(group, symmetry))
+        return self._out(self._least_damped(group, symmetry).copy())
+
+    def _cached(self, what: str, group, symmetry, compute):
+        """``compute()`` once per evaluation and selection (the optimizers ask for several forms)."""
+        cache = self.__dict__.setdefault("_derived", {})
+        key = (what, group, symmetry)
+        if key not in cache:
+            cache[key] = compute()
+        return cache[key]
 
     def _least_damped(self, group, symmetry) -> np.ndarray:
-        s = self._eigenvalues(group, symmetry)
-        i = np.argmax(np.real(s), axis=1)
-        top = s[np.arange(self.n), i]  # of a conjugate pair, either; then Im >= 0
-        return np.real(top) + 1j * np.abs(np.imag(top))
+        def compute():
+            if self.n == 1:  # one design (an optimizer's step): the same operations on Python numbers
+                top = max(self._one(group, symmetry), key=lambda z: z.real)  # the first of equal maxima
+                return np.array([top.real + 1j * abs(top.imag)])
+            s = self._eigenvalues(group, symmetry)
+            i = np.argmax(np.real(s), axis=1)
+            top = s[np.arange(self.n), i]  # of a conjugate pair, either; then Im >= 0
+            return np.real(top) + 1j * np.abs(np.imag(top))
+
+        return self._cached("least_damped", group, symmetry, compute)
 
     def max_real(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """max Re s over the selected modes (per radian of orbit angle), shape (N,).
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(np.max(np.real(self._eigenvalues(group, symmetry)), axis=1))
+        return self._out(self._max_real(group, symmetry).copy())
+
+    def _max_real(self, group, symmetry) -> np.ndarray:
+        def compute():
+            if self.n == 1:
+                return np.array([max(z.real for z in self._one(group, symmetry))])
+            return np.max(np.real(self._eigenvalues(group, symmetry)), axis=1)
+
+        return self._cached("max_real", group, symmetry, compute)
+
+    def _one(self, group, symmetry) -> list:
+        """The roots of the only design, as Python complex numbers."""
+        return self._cached("one", group, symmetry, lambda: self._eigenvalues(group, symmetry)[0].tolist())
 
     def stability(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """``"stable"``, ``"marginal"`` or ``"unstable"`` per design (object array).
@@ -173,19 +205,32 @@ class Evaluation:
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        return self._out(self._stable(group, symmetry))
+        return self._out(self._stable(group, symmetry).copy())
 
     def _stable(self, group, symmetry) -> np.ndarray:
-        s = self._eigenvalues(group, symmetry)
-        return np.all(np.real(s) < -marginal_tolerance(s), axis=1)
+        def compute():
+            if self.n == 1:  # marginal_tolerance in Python numbers
+                return np.array([all(z.real < -(MARGINAL_RTOL * abs(z) + MARGINAL_ATOL)
+                                     for z in self._one(group, symmetry))])
+            s = self._eigenvalues(group, symmetry)
+            return np.all(np.real(s) < -marginal_tolerance(s), axis=1)
+
+        return self._cached("stable", group, symmetry, compute)
 
     def t_half(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Orbits to half amplitude of the least-damped mode; inf unless stable.
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
-        th = t_half_orbits(self._least_damped(group, symmetry))
-        return self._out(np.where(self._stable(group, symmetry), th, np.inf))
+        def compute():
+            if self.n == 1:
+                sigma = -self._least_damped(group, symmetry)[0].real
+                ok = bool(self._stable(group, symmetry)[0]) and sigma > 0
+                return np.array([LN2 / (2.0 * np.pi * sigma) if ok else np.inf])
+            th = t_half_orbits(self._least_damped(group, symmetry))
+            return np.where(self._stable(group, symmetry), th, np.inf)
+
+        return self._out(self._cached("t_half", group, symmetry, compute).copy())
 
     def period(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Period (orbits) of the least-damped mode; inf where it is aperiodic.
@@ -265,7 +310,7 @@ def evaluate(
     group : {"longitudinal", "lateral", "three-axis"}
         Which equations; three-axis evaluates both groups of one spacecraft.
     design : mapping of str to float or (N,) array
-        Every key of :data:`ggopt.core.params.KEYS`.
+        Every key of :data:`ggopt.core.spacecraft.params.KEYS`.
     vectors : bool
         Also compute mode shapes (for :meth:`Evaluation.modes`).
     split : bool
@@ -278,7 +323,7 @@ def evaluate(
         sweep chunk's first row.
     scalar : bool
         One design (N = 1) whose (N,) results come back as Python scalars.
-    spacecraft : ggopt.core.spacecraft.Spacecraft, optional
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft, optional
         A spacecraft description (docs/spacecraft.md); ``design`` then holds
         its own design keys. Default: the paper's spacecraft, with the keys of
         docs/model.md section 4.
@@ -300,14 +345,20 @@ def evaluate(
         params, n = as_batch(design)
         validate(params)
     else:
-        from .linear import design_batch
+        from ..spacecraft.linear import design_batch
 
         params, n = design_batch(spacecraft, design)
+    fast = _fast_modes(group, params, n, spacecraft, vectors, split)
+    if fast is not None:
+        raise_if_inaccurate(group, params, *fast, n, index_offset, spacecraft)
+        ev = Evaluation(group, params, *fast, scalar=scalar)
+        ev.spacecraft = spacecraft
+        return ev
     with np.errstate(all="ignore"):
         if spacecraft is None:
             syss = systems(group, params)
         else:
-            from .linear import systems as general_systems
+            from ..spacecraft.linear import systems as general_systems
 
             syss = general_systems(spacecraft, group, params)
         bad = np.zeros(n, dtype=bool)
@@ -326,19 +377,43 @@ def evaluate(
                         bad |= ~np.isfinite(b.eigenvalues).all(axis=1)
     if bad.any():
         raise _unevaluable(group, params, bad, n, index_offset, spacecraft)
-    inaccurate = np.zeros(n, dtype=bool)
-    for g in modes:
-        for b in g.blocks:
-            if b.inaccurate is not None:
-                inaccurate |= b.inaccurate
-    if inaccurate.any():
-        raise _unevaluable(group, params, inaccurate, n, index_offset, spacecraft, modes=modes)
+    raise_if_inaccurate(group, params, syss, modes, n, index_offset, spacecraft)
     ev = Evaluation(group, params, syss, modes, scalar=scalar)
     ev.spacecraft = spacecraft  # the exact-orbit objectives simulate the same description (docs/simulate.md)
     return ev
 
 
-def _unevaluable(group, params, bad, n, index_offset, spacecraft=None, modes=None) -> DesignError:
+def _fast_modes(group, params, n, spacecraft, vectors, split):
+    """(systems, modes) through the generated modal code (:mod:`ggopt.core.analysis.fastmodal`), or None where
+    the general path is needed (mode shapes, no split, a description it does not cover, or a design
+    whose matrices or roots are not finite: the general path names it)."""
+    from . import fastmodal
+
+    if vectors or not split or not fastmodal.ENABLED:
+        return None
+    if spacecraft is None:
+        from ..spacecraft.etkin import ETKIN
+
+        spacecraft = ETKIN
+    prog = fastmodal.modal_program(spacecraft, group)
+    if prog is None:
+        return None
+    try:
+        with np.errstate(all="ignore"):
+            return prog.solve(prog.outputs(params, n))
+    except FloatingPointError:
+        return None
+
+
+def raise_if_inaccurate(group, params, syss, modes, n, index_offset=0, spacecraft=None) -> None:
+    """Raise DesignError ("cannot be evaluated accurately") for the designs whose verdict float64 cannot
+    resolve (:func:`ggopt.core.analysis.modal.inaccurate_designs`); nothing for every ordinary design."""
+    bad, errors = inaccurate_designs(syss, modes)
+    if bad is not None:
+        raise _unevaluable(group, params, bad, n, index_offset, spacecraft, modes=modes, errors=errors)
+
+
+def _unevaluable(group, params, bad, n, index_offset, spacecraft=None, modes=None, errors=None) -> DesignError:
     """The error for designs the model cannot evaluate in float64: the most extreme key of the first.
 
     With ``modes``, the designs evaluated but whose verdict cannot be trusted
@@ -356,12 +431,9 @@ def _unevaluable(group, params, bad, n, index_offset, spacecraft=None, modes=Non
     where = f" (design {i + index_offset})" if n > 1 or index_offset else ""
     rng = PARAMS[key].range_text if spacecraft is None else "a value"
     if modes is not None:
-        worst = max((b for g in modes for b in g.blocks if b.inaccurate is not None and b.inaccurate[i]),
-                    key=lambda b: float(b.error[i]))
-        s = worst.eigenvalues[i][np.argmax(np.real(worst.eigenvalues[i]))]
-        why = ("its inertia matrix is singular to working precision" if not np.isfinite(worst.error[i]) else
-               f"its least-damped root (Re s = {s.real:.3g}) is uncertain by {float(worst.error[i]):.2g} in "
-               "float64")
+        s, err = errors[i]
+        why = ("its inertia matrix is singular to working precision" if not np.isfinite(err) else
+               f"its least-damped root (Re s = {s.real:.3g}) is uncertain by {err:.2g} in float64")
         return DesignError(
             f"{key} = {float(params[key][i])!r}{where} cannot be evaluated accurately: {why} (terms of very "
             f"different sizes); valid: {rng}, of a size the model resolves in float64")

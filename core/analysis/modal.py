@@ -1,4 +1,4 @@
-"""Batched modal analysis of a :class:`~ggopt.core.system.SecondOrderSystem`.
+"""Batched modal analysis of a :class:`~ggopt.core.spacecraft.system.SecondOrderSystem`.
 
 For each block of the symmetry split (or the whole system when split=False)
 the eigenvalues s of ``(M s^2 + D s + K) q = 0`` are found at once for all N
@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .system import SecondOrderSystem
+from ..spacecraft.system import SecondOrderSystem
 
 __all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2",
-           "accuracy_check", "ACCURACY_RTOL"]
+           "accuracy_check", "inaccurate_designs", "ACCURACY_ATOL"]
 
 LN2 = float(np.log(2.0))
 
@@ -56,12 +56,6 @@ class BlockModes:
     symmetry: str
     eigenvalues: np.ndarray
     shapes: np.ndarray | None
-    #: (N,) True where the block's verdict cannot be trusted in float64 (:func:`accuracy_check`);
-    #: None for a closed-form block.
-    inaccurate: np.ndarray | None = None
-    #: (N,) the estimated absolute error of the least-damped root (one Newton step), or inf where
-    #: the inertia matrix is singular to working precision; None for a closed-form block.
-    error: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -181,9 +175,6 @@ def _normalize(shapes: np.ndarray) -> np.ndarray:
     return shapes / np.where(pivot == 0, 1.0, pivot)
 
 
-#: A block's least-damped root is trusted where one Newton step changes its real part by at most
-#: this, relative (or by less than the marginal tolerance): Re s to about 4 digits, t_half likewise.
-ACCURACY_RTOL = 1e-4
 #: An error under this (per rad of orbit angle: a growth or decay over more than 1e10 orbits) is
 #: the eigen solver's rounding near s = 0, not a verdict that could be wrong in any way that matters.
 ACCURACY_ATOL = 1e-11
@@ -208,11 +199,16 @@ def _det_adj(P: np.ndarray):
 
 
 #: The check runs only where the block's roots spread by more than this in size (max |s| over
-#: min |s|): below it the rounding error is about eps x spread relative, far under ACCURACY_RTOL.
+#: min |s|): below it the rounding error is about eps x spread relative, too small to move a verdict.
 SPREAD_SCREEN = 1e6
 #: From this batch size on, a 2x2 or 3x3 block's Newton step uses cofactors (vectorized arithmetic);
 #: below it one batched LAPACK solve, whose per-call overhead is smaller (bench_accuracy.py).
 COFACTOR_MIN_BATCH = 256
+
+
+def _verdict_class(re: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """-1 decaying, 0 on the axis (within the marginal tolerance), 1 growing: the verdict of a root."""
+    return np.where(re < -tol, -1, np.where(re > tol, 1, 0))
 
 
 def _newton_steps(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -252,9 +248,9 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
     checks (docs/model.md section 6):
 
     - one Newton step on det(M s^2 + D s + K) from the least-damped root estimates its error; the
-      root is trusted where the step is at most ACCURACY_RTOL |Re s|, within the marginal
-      tolerance (an undamped root: the verdict "marginal" stands either way), or under
-      ACCURACY_ATOL (the rounding of a root at s = 0: a rate of 1e-11 per rad means nothing);
+      verdict is trusted where it is the same at Re s - error and Re s + error (decaying, on the
+      axis within the marginal tolerance, or growing), or where the error is under ACCURACY_ATOL
+      (the rounding of a root at s = 0: a rate of 1e-11 per rad means nothing);
     - the inertia matrix must not be singular to working precision (a massless rod of length
       1e-9: the rounding of M decides the sign of its fast root, +7e26 or -7e26).
 
@@ -275,11 +271,7 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
     top = s[np.arange(n_designs), np.argmax(np.real(s), axis=1)]
     inaccurate, error = np.zeros(n_designs, dtype=bool), np.zeros(n_designs)
     with np.errstate(all="ignore"):
-        # the screen: the roots' sizes spread less than SPREAD_SCREEN (every design of the optimizers'
-        # bounds) bounds the forward error by about eps x spread, far under ACCURACY_RTOL: no check needed
-        mag = np.abs(s)
-        spread = np.max(mag, axis=1) / np.maximum(np.min(mag, axis=1), 1e-300)
-        idx = np.flatnonzero(~(spread <= SPREAD_SCREEN))
+        idx = _screen(s)
         if idx.size == 0:
             return inaccurate, error
         M, D, K, top = M[idx], D[idx], K[idx], top[idx]
@@ -288,9 +280,74 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
         det = _det_adj(M)[0] if n <= 3 and len(idx) >= COFACTOR_MIN_BATCH else np.linalg.det(M)
         singular = ~(np.abs(det) > MASS_SINGULAR * np.finfo(float).eps * np.abs(trace) ** n)
     err = np.where(singular, np.inf, step)
-    ok = (err <= ACCURACY_RTOL * np.abs(np.real(top))) | (err <= marginal_tolerance(top)) | (err <= ACCURACY_ATOL)
+    re, tol = np.real(top), marginal_tolerance(top)
+    same = _verdict_class(re - err, tol) == _verdict_class(re + err, tol)  # the verdict holds over the error
+    ok = same | (err <= ACCURACY_ATOL)
     inaccurate[idx], error[idx] = ~ok, err
     return inaccurate, error
+
+
+_ONE, _NONE = np.array([0]), np.array([], dtype=int)
+
+
+def _screen(s: np.ndarray) -> np.ndarray:
+    """The designs whose roots spread in size by more than SPREAD_SCREEN (max |s| over min |s|): only
+    these need :func:`accuracy_check` (below it the forward error is about eps x spread relative, far
+    too small to move a verdict; every design of the optimizers' default bounds is below it)."""
+    if s.shape[0] == 1:  # one design (the optimizers' line searches): Python floats, no numpy call
+        mag = [abs(z) for z in s[0].tolist()]
+        lo = min(mag)
+        return _ONE if not (lo > 0 and max(mag) <= SPREAD_SCREEN * lo) else _NONE
+    with np.errstate(all="ignore"):
+        mag = np.abs(s)
+        spread = np.max(mag, axis=1) / np.maximum(np.min(mag, axis=1), 1e-300)
+    return np.flatnonzero(~(spread <= SPREAD_SCREEN))
+
+
+def inaccurate_designs(systems, modes):
+    """The designs whose stability verdict float64 cannot resolve, over every eigen-solved block.
+
+    Cheap for ordinary designs: the roots' spread screens them out (no block matrix is formed);
+    the others get :func:`accuracy_check`.
+
+    Parameters
+    ----------
+    systems : sequence of SecondOrderSystem
+    modes : sequence of GroupModes
+        Their modes, in the same order (:func:`solve_modes`, or the generated modal code).
+
+    Returns
+    -------
+    bad : ndarray of bool, shape (N,), or None
+        None when every design is resolved.
+    errors : dict of int to (complex, float)
+        Per bad design, the least-damped root and its estimated error (inf: M singular).
+    """
+    bad, errors = None, {}
+    for system, g in zip(systems, modes):
+        by_name = {blk.symmetry: blk for blk in system.blocks}
+        for b in g.blocks:
+            s = b.eigenvalues
+            if s.shape[1] <= 2:  # a 1-dof block: the closed-form quadratic is exact to rounding
+                continue
+            idx = _screen(s)
+            if idx.size == 0:
+                continue
+            blk = by_name.get(b.symmetry)
+            if blk is None:
+                M, D, K = system.M[idx], system.D[idx], system.K[idx]
+            else:
+                M, D, K = (X[idx] for X in system.block_matrices(blk))
+            flag, err = accuracy_check(M, D, K, s[idx])
+            for j in np.flatnonzero(flag):
+                i = int(idx[j])
+                if bad is None:
+                    bad = np.zeros(len(s), dtype=bool)
+                bad[i] = True
+                top = s[i][np.argmax(np.real(s[i]))]
+                if i not in errors or err[j] > errors[i][1]:
+                    errors[i] = (complex(top), float(err[j]))
+    return bad, errors
 
 
 def _solve_block(
@@ -342,8 +399,5 @@ def solve_modes(
     blocks = []
     for symmetry, M, D, K, T in pieces:
         s, shapes = _solve_block(M, D, K, T, vectors, threads)
-        inaccurate = error = None
-        if M.shape[-1] > 1:  # the closed-form quadratic of a 1-dof block is exact to rounding
-            inaccurate, error = accuracy_check(M, D, K, s)
-        blocks.append(BlockModes(system.group, symmetry, s, shapes, inaccurate, error))
+        blocks.append(BlockModes(system.group, symmetry, s, shapes))
     return GroupModes(system.group, system.coords, tuple(blocks))

@@ -1,7 +1,7 @@
 """Floquet stability of the forced periodic motion in an elliptic orbit (docs/simulate.md).
 
 For e > 0 the equilibrium of the nonlinear equations (the contract of
-:mod:`ggopt.core.simulate`) becomes a 2 pi-periodic motion in true anomaly,
+:mod:`ggopt.core.analysis.simulate`) becomes a 2 pi-periodic motion in true anomaly,
 the forced pitching. This module finds it by shooting with Newton's method
 (the Jacobian of the shot from the variational equations, continued in e
 from the circular orbit), and from the monodromy matrix Phi(2 pi) gives the
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import GGoptError
+from ..errors import GGoptError
 from .simulate import (METHODS, TWO_PI, RigidBodyEquations, _e_batch, _n_of, rhs_and_jacobian, rigid_params,
                        state_rhs)
 
@@ -91,9 +91,9 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     e : float or ndarray (N,)
     rtol : float
         Relative tolerance of solve_ivp (atol = rtol * 1e-3); divided by
-        sqrt(N) for the stacked batch, as in :func:`ggopt.core.simulate.simulate`.
+        sqrt(N) for the stacked batch, as in :func:`ggopt.core.analysis.simulate.simulate`.
     jacobian : {"auto", "complex", "central"}
-        See :func:`ggopt.core.simulate.state_jacobian`.
+        See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     samples : int
         Also return the state at this many anomalies over the orbit.
     """
@@ -164,8 +164,65 @@ class PeriodicSolution:
     iterations: int
 
 
-def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0):
-    """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations."""
+def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples):
+    """The chord method on r(x) = x(2 pi; x) - x with the compiled kernels; None without them.
+
+    One shot with the variational equations gives Phi(2 pi) at the start; the
+    iterations then reuse (Phi - I)^-1 and integrate the state alone (about a
+    twentieth of a variational shot); the last shot, from the converged
+    states, is a variational one again (the monodromy of the solution).
+    Designs the chord leaves unconverged go to Newton's method.
+
+    Returns
+    -------
+    x, converged, shot, iterations (as :func:`_newton`) or None.
+    """
+    from . import compiled
+
+    if not compiled.enabled() or compiled.tree_of(eqs) is None or compiled.pack_design(eqs, params) is None:
+        return None
+    N, m = x.shape
+    first = shoot(eqs, params, x, e, rtol=rtol)
+    r = first.x_end - x
+    conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
+    with np.errstate(all="ignore"):
+        try:
+            Ainv = np.linalg.inv(first.monodromy - np.eye(m))
+        except np.linalg.LinAlgError:
+            return None
+    it = 1
+    grid = np.array([0.0, TWO_PI])
+    while not conv.all() and it < max_iter:
+        dx = -np.einsum("nij,nj->ni", Ainv, r)
+        dx[~np.isfinite(dx).all(axis=1)] = 0.0
+        big = np.max(np.abs(dx), axis=1)
+        dx *= np.minimum(1.0, 0.5 / np.maximum(big, 1e-300))[:, None]
+        x = np.where(conv[:, None], x, x + dx)
+        Y, status = compiled.integrate(eqs, params, x, e, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+        it += 1
+        r = np.where((status == 0)[:, None], Y[:, -1] - x, np.nan)
+        conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
+    if not conv.all():
+        rest = np.flatnonzero(~conv)
+        xr, cr, _, itr = _newton(eqs, _sub(params, rest), x[rest], e[rest], rtol=rtol, method="DOP853",
+                                 jacobian="auto", tol=tol, max_iter=max_iter, samples=0, chord=False)
+        x = x.copy()
+        x[rest], conv[rest] = xr, cr
+        it += itr
+    shot = shoot(eqs, params, x, e, rtol=rtol, samples=samples)
+    return x, conv, shot, it + 1
+
+
+def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0, chord=True):
+    """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations.
+
+    With the compiled kernels (DOP853, complex-step Jacobian) the chord method
+    (:func:`_chord`) runs instead, Newton only where it does not converge.
+    """
+    if chord and method == "DOP853" and jacobian in ("auto", "complex"):
+        out = _chord(eqs, params, x, np.asarray(e, float), rtol=rtol, tol=tol, max_iter=max_iter, samples=samples)
+        if out is not None:
+            return out
     N = x.shape[0]
     m = x.shape[1]
     conv = np.zeros(N, dtype=bool)
@@ -528,7 +585,7 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     method : {"DOP853", "Radau"}
         solve_ivp's integrator.
     jacobian : {"auto", "complex", "central"}
-        See :func:`ggopt.core.simulate.state_jacobian`.
+        See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     tol : float
         Newton converges when max |x(2 pi) - x(0)| <= tol (1 + max |x|) (rad).
     max_iter : int
@@ -826,7 +883,7 @@ def elliptic_objectives(e: float = ELLIPTIC_E) -> list:
         (:func:`ggopt.core.objectives.get_objective`).
     """
     from .modal import LN2
-    from .objectives import Objective, _positive, _sign
+    from ..objectives.registry import Objective, _positive, _sign
 
     def t_half_g(ev, op, limit):
         return _sign(op) * (floquet_rate(ev, e) + LN2 / (2.0 * np.pi * limit))
