@@ -175,6 +175,9 @@ def _normalize(shapes: np.ndarray) -> np.ndarray:
     return shapes / np.where(pivot == 0, 1.0, pivot)
 
 
+#: The Newton step is a first-order estimate of the error: a verdict must hold over this many of them
+#: (a hinge damper of 1e12: the step 4.88e-4 from Re s = 4.88e-4 lands just short of the axis).
+ERROR_SAFETY = 2.0
 #: An error under this (per rad of orbit angle: a growth or decay over more than 1e10 orbits) is
 #: the eigen solver's rounding near s = 0, not a verdict that could be wrong in any way that matters.
 ACCURACY_ATOL = 1e-11
@@ -248,7 +251,7 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
     checks (docs/model.md section 6):
 
     - one Newton step on det(M s^2 + D s + K) from the least-damped root estimates its error; the
-      verdict is trusted where it is the same at Re s - error and Re s + error (decaying, on the
+      verdict is trusted where it is the same at Re s -/+ twice the error (decaying, on the
       axis within the marginal tolerance, or growing), or where the error is under ACCURACY_ATOL
       (the rounding of a root at s = 0: a rate of 1e-11 per rad means nothing);
     - the inertia matrix must not be singular to working precision (a massless rod of length
@@ -281,7 +284,8 @@ def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -
         singular = ~(np.abs(det) > MASS_SINGULAR * np.finfo(float).eps * np.abs(trace) ** n)
     err = np.where(singular, np.inf, step)
     re, tol = np.real(top), marginal_tolerance(top)
-    same = _verdict_class(re - err, tol) == _verdict_class(re + err, tol)  # the verdict holds over the error
+    band = ERROR_SAFETY * err  # the verdict must hold over Re s -/+ twice the Newton step
+    same = _verdict_class(re - band, tol) == _verdict_class(re + band, tol)
     ok = same | (err <= ACCURACY_ATOL)
     inaccurate[idx], error[idx] = ~ok, err
     return inaccurate, error
