@@ -129,7 +129,8 @@ def test_altitudes_outside_the_one_range_are_refused(args):
 
 def test_the_range_is_stated_once():
     """The CLI options, the solar library and the objectives' ALT parameter use core/environment/units.py's bounds."""
-    from ggopt.core import objectives, solar, units
+    from ggopt.core import objectives
+    from ggopt.core.environment import solar, units
 
     assert (solar.MIN_ALTITUDE_KM, solar.OBJECTIVE_MAX_ALTITUDE_KM) == (units.MIN_ALTITUDE_KM, units.MAX_ALTITUDE_KM)
     assert (objectives.ALTITUDE.lo, objectives.ALTITUDE.hi) == (units.MIN_ALTITUDE_KM, units.MAX_ALTITUDE_KM)
