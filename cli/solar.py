@@ -307,13 +307,10 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
 
 
 def _ceiling_row(spring, c):
-    """One spring's ceiling, its crossings and windows, and the grid, for the JSON and the table."""
-    return {"spring_N_m_per_rad": spring, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
-            "crossings": [{"altitude_km": h, "direction": d} for h, d in c.crossings],
-            "windows_km": [list(w) for w in c.windows],
-            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp),
-                      "over_limit": bool(not np.isfinite(e))}
-                     for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
+    """One spring's ceiling, its crossings and windows, and the grid (:func:`ggopt.reproduce.plots.ceiling_row`)."""
+    from ggopt.reproduce.plots import ceiling_row
+
+    return ceiling_row(spring, c)
 
 
 def _figure(path, rows, budget):

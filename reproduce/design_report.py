@@ -531,9 +531,15 @@ def _ceiling(ctx) -> Section | None:
              "the ceiling (docs/solar.md section 8)"]
     if c.windows:
         notes.append("over budget below the ceiling at " + ", ".join(f"{a:.0f}-{b:.0f} km" for a, b in c.windows))
+    from .plots import ceiling_figure, ceiling_row
+    from .style import figure_bytes
+
+    fig = ceiling_figure([ceiling_row(None, c)], budget, size=(6.4, 3.8))
     return Section("ceiling", _TITLES["ceiling"],
                    _cmd("solar", ["ceiling"] + _solar_args(ctx), "--budget", f"{budget:g}"),
-                   ["quantity", "value"], rows, notes)
+                   ["quantity", "value"], rows, notes, figure_bytes(fig, "svg"),
+                   "The peak pointing error of the periodic motion at the simulated altitudes, the budget, the "
+                   "ceiling and its bracket.")
 
 
 _BUILDERS = {"drawing": _drawing, "design": _design, "modes": _modes, "forced": _forced, "margins": _margins,

@@ -225,6 +225,17 @@ def _linear_overlay(res, steady: bool) -> np.ndarray:
 
 # -- the solar ceiling ---------------------------------------------------------------------------------
 
+def ceiling_row(spring, c) -> dict:
+    """One spring's ceiling (a :class:`ggopt.core.solar.Ceiling`), its crossings, windows and grid, as the
+    JSON of ``ggopt solar ceiling`` and the rows :func:`ceiling_figure` draws."""
+    return {"spring_N_m_per_rad": spring, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
+            "crossings": [{"altitude_km": h, "direction": d} for h, d in c.crossings],
+            "windows_km": [list(w) for w in c.windows],
+            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp),
+                      "over_limit": bool(not np.isfinite(e))}
+                     for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
+
+
 def ceiling_figure(rows: list, budget: float, size=(6.4, 4.2)):
     """The ceiling search (``ggopt solar ceiling --figure``), readable with one spring or several.
 
