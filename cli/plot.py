@@ -9,7 +9,7 @@ import click
 
 from .completion import complete_objective
 from .errors import UsageError
-from .options import out_option
+from .options import out_option, Integer
 
 #: At most this many panels when a third swept key is faceted.
 MAX_FACETS = 6
@@ -280,7 +280,7 @@ def _lognorm(v):
 @click.option("--log/--linear", default=None, help="Log or linear scale for the objective (default: log for t_half "
               "and forced_pitch).")
 @click.option("--title", metavar="TEXT", help="A title (default none).")
-@click.option("--dpi", type=click.IntRange(50, 1200), default=300, show_default=True, metavar="N",
+@click.option("--dpi", type=Integer(50, 1200), default=300, show_default=True, metavar="N",
               help="Resolution of a PNG, dots per inch (SVG and PDF are vector).")
 @click.option("--size", metavar="WxH", help="Figure size in inches, e.g. 3.5x2.6 (default 6.4x4.4, wider "
               "with facets).")
@@ -304,6 +304,9 @@ def plot(file, x, by, facet, where, contour, y, log, title, dpi, size, out):
     fig_size = parse_size(size)
     if not out.resolve().parent.is_dir():
         raise UsageError(f"-o {out}: the folder {out.parent} does not exist; valid: a file in an existing folder")
+    from ggopt.configs.files import check_output_file
+
+    check_output_file(out, UsageError, "-o")  # before reading: an unwritable folder is found first
     cols, meta = _read(file)
     cols = _select(cols, where)
     swept = [k for k in swept_keys(cols, meta)]

@@ -82,7 +82,7 @@ class ModalProgram:
         if not lm.structurally_decoupled:
             raise _Unavailable("pitch and roll-yaw couple: the full linearization")
         self.lm = lm
-        e = lm._entries
+        e = lm.entries
         tape = lm._tape
         want = {"longitudinal": ("longitudinal",), "lateral": ("lateral",),
                 "three-axis": ("longitudinal", "lateral")}[group]
@@ -107,7 +107,7 @@ class ModalProgram:
             for a, i in enumerate(idx):
                 DG[a][a] = DG[a][a] + e["c"][i]
             K = [[e["K"][i][j] for j in idx] for i in idx]
-            unforced = all(not hasattr(e[v][i], "traced") and e[v][i] == 0.0 for v in ("Qg", "fy") for i in idx)
+            unforced = lm.unforced(idx)
             sysinfo = {"name": name, "idx": tuple(idx), "m": m, "blocks": [], "unforced": unforced}
             sysinfo["mats"] = len(outs)
             outs += [X[a][b] for X in (M, DG, K) for a in range(m) for b in range(m)]
@@ -424,7 +424,7 @@ class DesignSpace:
 
     def _evaluate_one(self, row: list, scalar: bool):
         """One design on Python floats (:meth:`ModalProgram.solve_one`), or None to take the array path."""
-        from .evaluate import Evaluation
+        from .evaluate import Evaluation, raise_if_inaccurate
 
         values = dict(self.base)
         for k, v in zip(self.free, row):
@@ -439,6 +439,7 @@ class DesignSpace:
         except FloatingPointError:
             return None
         P = np.array([[values[k]] for k in self.keys])
+        raise_if_inaccurate(self.group, dict(zip(self.keys, P)), syss, modes, 1, 0, self.spacecraft)
         ev = Evaluation(self.group, dict(zip(self.keys, P)), syss, modes, scalar=scalar)
         ev.spacecraft = self.spacecraft
         ev._derived = {("one", None, None): roots}
@@ -462,7 +463,7 @@ class DesignSpace:
 
         The same numbers as :func:`ggopt.core.analysis.evaluate.evaluate` of the full designs, to the last bit.
         """
-        from .evaluate import Evaluation, evaluate
+        from .evaluate import Evaluation, evaluate, raise_if_inaccurate
 
         X = np.asarray(X, dtype=float)
         if X.ndim == 1:
@@ -499,6 +500,7 @@ class DesignSpace:
                 syss, modes = prog.solve(buf, small=N == 1)
         except FloatingPointError:
             return evaluate(self.group, params, spacecraft=self.spacecraft, scalar=scalar)
+        raise_if_inaccurate(self.group, params, syss, modes, N, 0, self.spacecraft)
         ev = Evaluation(self.group, params, syss, modes, scalar=scalar)
         ev.spacecraft = self.spacecraft
         return ev

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import GGoptError
 from .radiation import ABSORBING, SOLAR_PRESSURE, Optics
 from ..spacecraft.description import evaluate_expr
+from ..spacecraft.vectors import cross as _cross
 
 __all__ = [
     "MU_EARTH",
@@ -223,13 +224,6 @@ def in_earth_shadow(s, radius_ratio) -> np.ndarray:
     """
     sz = s[..., 2]
     return (sz > 0.0) & (np.asarray(radius_ratio) ** 2 * (1.0 - sz**2) < 1.0)
-
-
-def _cross(a, b):
-    """a x b over the last axis (faster than np.cross for small batches)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
 def _where_less(a, b, x, y):
@@ -763,10 +757,14 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
     """Newton on x(2 pi; x) = x from the simulation's end state (docs/solar.md section 8), where it helps."""
     from ..analysis.floquet import FloquetError, shoot
 
+    from ..analysis import compiled
+
     idx = np.flatnonzero(ok)
     sub = {k: v[idx] for k, v in p.items()}
     xx = x[idx].copy()
     m = xx.shape[1]
+    if compiled.enabled() and compiled.pack_design(eqs, sub) is not None:
+        return _chord_polish(eqs, sub, idx, xx, iterations, rtol, samples, peak, per, limit)
     try:
         for _ in range(iterations):
             sh = shoot(eqs, sub, xx, 0.0, rtol=rtol)
@@ -780,6 +778,53 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
         return peak, per
     new_per = np.max(np.abs(sh.x_end - xx), axis=1)
     new_peak = np.max(np.abs(sh.samples[:, :, :3]), axis=1)
+    better = (new_per < per[idx]) & np.isfinite(new_per) & (np.max(new_peak, axis=1) < limit)
+    peak, per = peak.copy(), per.copy()
+    peak[idx[better]] = new_peak[better]
+    per[idx[better]] = new_per[better]
+    return peak, per
+
+
+def _chord_polish(eqs, sub, idx, xx, iterations, rtol, samples, peak, per, limit):
+    """:func:`_shoot_polish` by the chord method on the compiled kernels.
+
+    One variational shot (:func:`ggopt.core.analysis.floquet.shoot`) gives Phi - I at the
+    simulation's end state, the first step is Newton's, the later ones reuse it; each
+    step's residual and the measured orbit come from integrating the state alone
+    (:func:`ggopt.core.analysis.compiled.integrate`), a fraction of a variational shot.
+    """
+    from ..analysis import compiled
+    from ..analysis.floquet import FloquetError, shoot
+
+    m = xx.shape[1]
+    zero = np.zeros(idx.size)
+    grid = np.linspace(0.0, 2.0 * math.pi, samples + 1)
+    try:
+        sh = shoot(eqs, sub, xx, zero, rtol=rtol)
+        A = sh.monodromy - np.eye(m)
+        r = sh.x_end - xx
+        new_per = np.full(idx.size, np.inf)
+        new_peak = np.full((idx.size, 3), np.inf)
+        # the chord converges linearly where Newton does quadratically: up to 4 state-only steps per
+        # Newton iteration asked (each a fraction of a variational shot), while the residual shrinks
+        for _ in range(4 * iterations):
+            dx = np.linalg.solve(A, -r[..., None])[..., 0]
+            dx[~np.isfinite(dx)] = 0.0
+            dx *= np.minimum(1.0, 0.2 / np.maximum(np.max(np.abs(dx), axis=1), 1e-300))[:, None]
+            xx = xx + dx
+            Y, status = compiled.integrate(eqs, sub, xx, zero, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+            r = np.where((status == 0)[:, None], Y[:, -1] - xx, np.nan)
+            pr = np.max(np.abs(r), axis=1)
+            gain = np.isfinite(pr) & (pr < new_per)
+            if not gain.any():
+                break
+            new_peak[gain] = np.max(np.abs(Y[gain, :, :3]), axis=1)
+            shrink = pr[gain] < 0.5 * new_per[gain]
+            new_per[gain] = pr[gain]
+            if not shrink.any():
+                break
+    except (FloquetError, np.linalg.LinAlgError):
+        return peak, per
     better = (new_per < per[idx]) & np.isfinite(new_per) & (np.max(new_peak, axis=1) < limit)
     peak, per = peak.copy(), per.copy()
     peak[idx[better]] = new_peak[better]
@@ -937,7 +982,7 @@ def _classify(h, e, budget):
 
 
 def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, points: int = 8, rounds: int = 2,
-                   split: int = 3) -> Ceiling:
+                   split: int = 3, progress=None) -> Ceiling:
     """The ceiling and every crossing of ``budget`` by an error law over altitude (docs/solar.md section 8).
 
     Scans ``points`` altitudes evenly in log from ``lo_km`` to ``hi_km`` (one batch), then
@@ -959,6 +1004,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         Scan altitudes (>= 3).
     rounds, split : int
         Refinement rounds (>= 0) and altitudes per bracket per round (>= 1).
+    progress : callable, optional
+        ``progress(altitudes_done, round)`` after the scan (round 0) and after each refinement round.
 
     Returns
     -------
@@ -974,7 +1021,9 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
             raise SolarError(f"{name} = {v!r}; valid: an integer >= {least}")
     h = np.geomspace(lo_km, hi_km, points)
     e, per = (np.asarray(a, float) for a in error_fn(h))
-    for _ in range(rounds):
+    if progress is not None:
+        progress(len(h), 0)
+    for k in range(rounds):
         over = _over(e, budget)
         idx = np.flatnonzero(over[1:] != over[:-1])
         if idx.size == 0:
@@ -984,6 +1033,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         h, e, per = np.concatenate([h, new]), np.concatenate([e, en]), np.concatenate([per, pn])
         order = np.argsort(h)
         h, e, per = h[order], e[order], per[order]
+        if progress is not None:
+            progress(len(h), k + 1)
     ceil, bracket, crossings, windows = _classify(h, e, budget)
     return Ceiling(ceil, bracket, h, e, budget, per, crossings, windows)
 
@@ -991,7 +1042,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
 def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
             lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
             beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
-            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False) -> Ceiling:
+            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False,
+            progress=None) -> Ceiling:
     """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
 
     A case whose hub angle passes twice the budget is stopped there (it is over budget;
@@ -1012,6 +1064,8 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     orbits, rtol, shoot, eccentricity : float, float, int, float
         As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations, the
         orbit's eccentricity whose forced pitch is added).
+    progress : callable, optional
+        As in :func:`ceiling_search`.
 
     Returns
     -------
@@ -1025,10 +1079,10 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
         pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot, eccentricity=eccentricity)
         return pe.error, pe.periodicity
 
-    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)
+    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split, progress=progress)
 
 
-# -- registry objectives (docs/solar.md, "Objectives") --------------------------------
+# -- the figures of an Evaluation that ggopt.core.objectives.solar registers (docs/solar.md, "Objectives") --
 
 #: The default altitude of ``trim_angle`` and ``pointing_error``, km (4000 statute miles, the paper's figure).
 OBJECTIVE_ALTITUDE_KM = 6437.0
@@ -1111,34 +1165,6 @@ def ceiling_km(ev, budget_deg: float = CEILING_BUDGET_DEG, name: str = "ceiling_
     return out
 
 
-def ceiling_objectives(budget_deg: float = CEILING_BUDGET_DEG) -> list:
-    """``ceiling_km`` at ``budget_deg`` as a registry entry (docs/solar.md, "Objectives").
-
-    Larger is better. Its continuous form (minimized) is minus the ceiling clipped to the
-    search's range (inf -> its top, NaN -> its bottom), and ``ceiling_km >= V`` is
-    ``V - clipped <= 0`` (``<=`` reversed). ``expensive``: asked for by name only.
-
-    Parameters
-    ----------
-    budget_deg : float
-        deg (CEILING_MIN_BUDGET_DEG <= budget < CEILING_MAX_BUDGET_DEG).
-    """
-    from ..objectives.registry import Objective, _positive, _sign
-
-    lo, hi = CEILING_OBJECTIVE["lo_km"], CEILING_OBJECTIVE["hi_km"]
-
-    def clipped(ev):
-        c = ceiling_km(ev, budget_deg)
-        return np.clip(np.where(np.isnan(c), lo, c), lo, hi)
-
-    return [Objective("ceiling_km", "km", ("longitudinal", "lateral", "three-axis"),
-                      f"altitude above which the peak pointing error exceeds {budget_deg:g} deg, searched over "
-                      f"{lo:g}-{hi:g} km (solar ceiling, docs/solar.md section 8); inf if never, nan if always; "
-                      "needs a [physical] table", lambda ev: ceiling_km(ev, budget_deg), "max", expensive=True,
-                      form=lambda ev: -clipped(ev),
-                      constraint_form=lambda ev, op, v: _sign(op) * (clipped(ev) - v), limit_range=_positive)]
-
-
 def trim_angle_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "trim_angle") -> np.ndarray:
     """The largest rod trim angle, deg, light across the rods (``ggopt solar trim``, docs/solar.md section 7).
 
@@ -1172,49 +1198,3 @@ def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str
     eqs, p = _objective_setup(ev, name, altitude_km)
     p = {**p, SHADOW_KEY: np.ones_like(p[SHADOW_KEY])}
     return np.degrees(pointing_error(eqs, p).error)
-
-
-def solar_objectives(altitude_km: float = OBJECTIVE_ALTITUDE_KM) -> list:
-    """``trim_angle`` and ``pointing_error`` at ``altitude_km`` as registry entries (docs/solar.md, "Objectives").
-
-    trim_angle's value is inf where the rods are blown over; its continuous form and
-    constraint form (``trim_angle <= V`` is ``angle - V <= 0``) use the angle capped at
-    :data:`BLOWN_OVER_DEG` there. pointing_error (a nonlinear simulation, seconds per
-    design) has forms that use the error capped at the simulator's tumble limit, 90 deg.
-    Both are ``expensive`` (asked for by name only): they need a ``[physical]`` table, which
-    the paper's presets lack, so "every objective" of a group must not include them.
-
-    Parameters
-    ----------
-    altitude_km : float
-        Circular orbit altitude, km (MIN_ALTITUDE_KM <= altitude < OBJECTIVE_MAX_ALTITUDE_KM).
-    """
-    from ..objectives.registry import Objective, _positive, _sign
-
-    groups = ("longitudinal", "lateral", "three-axis")
-
-    def trim_value(ev):
-        a = trim_angle_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), a, np.inf)
-
-    def trim_form(ev):
-        a = trim_angle_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), a, BLOWN_OVER_DEG)
-
-    def point_form(ev):
-        a = pointing_error_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), np.minimum(a, 90.0), 90.0)
-
-    return [
-        Objective("trim_angle", "deg", groups,
-                  f"largest rod trim angle at {altitude_km:g} km, light across the rods (solar trim, docs/solar.md); "
-                  "inf where blown over; needs a [physical] table", trim_value, expensive=True,
-                  form=trim_form, constraint_form=lambda ev, op, v: _sign(op) * (trim_form(ev) - v),
-                  limit_range=_positive),
-        Objective("pointing_error", "deg", groups,
-                  f"peak body roll/pitch/yaw over an orbit at {altitude_km:g} km under the turning sun "
-                  "(nonlinear simulation, docs/solar.md section 8); inf where it tumbles; needs a [physical] table",
-                  lambda ev: pointing_error_deg(ev, altitude_km), expensive=True,
-                  form=point_form, constraint_form=lambda ev, op, v: _sign(op) * (point_form(ev) - v),
-                  limit_range=_positive),
-    ]
