@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import DesignError
 from .forced import ForcedResponse, forced_response
-from .modal import LN2, MARGINAL_ATOL, MARGINAL_RTOL, GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
+from .modal import LN2, MARGINAL_ATOL, MARGINAL_RTOL, GroupModes, marginal_tolerance, period_orbits, inaccurate_designs, solve_modes, t_half_orbits
 from ..spacecraft.model import systems
 from ..spacecraft.params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
 from ..spacecraft.system import SecondOrderSystem
@@ -350,6 +350,7 @@ def evaluate(
         params, n = design_batch(spacecraft, design)
     fast = _fast_modes(group, params, n, spacecraft, vectors, split)
     if fast is not None:
+        raise_if_inaccurate(group, params, *fast, n, index_offset, spacecraft)
         ev = Evaluation(group, params, *fast, scalar=scalar)
         ev.spacecraft = spacecraft
         return ev
@@ -376,6 +377,7 @@ def evaluate(
                         bad |= ~np.isfinite(b.eigenvalues).all(axis=1)
     if bad.any():
         raise _unevaluable(group, params, bad, n, index_offset, spacecraft)
+    raise_if_inaccurate(group, params, syss, modes, n, index_offset, spacecraft)
     ev = Evaluation(group, params, syss, modes, scalar=scalar)
     ev.spacecraft = spacecraft  # the exact-orbit objectives simulate the same description (docs/simulate.md)
     return ev
@@ -403,8 +405,20 @@ def _fast_modes(group, params, n, spacecraft, vectors, split):
         return None
 
 
-def _unevaluable(group, params, bad, n, index_offset, spacecraft=None) -> DesignError:
-    """The error for designs the model cannot evaluate in float64: the most extreme key of the first."""
+def raise_if_inaccurate(group, params, syss, modes, n, index_offset=0, spacecraft=None) -> None:
+    """Raise DesignError ("cannot be evaluated accurately") for the designs whose verdict float64 cannot
+    resolve (:func:`ggopt.core.analysis.modal.inaccurate_designs`); nothing for every ordinary design."""
+    bad, errors = inaccurate_designs(syss, modes)
+    if bad is not None:
+        raise _unevaluable(group, params, bad, n, index_offset, spacecraft, modes=modes, errors=errors)
+
+
+def _unevaluable(group, params, bad, n, index_offset, spacecraft=None, modes=None, errors=None) -> DesignError:
+    """The error for designs the model cannot evaluate in float64: the most extreme key of the first.
+
+    With ``modes``, the designs evaluated but whose verdict cannot be trusted
+    (:func:`ggopt.core.modal.accuracy_check`): the message says why.
+    """
     rows = np.flatnonzero(bad)
 
     def magnitude(i, k):  # distance from the model's natural scale of 1 (0 counts as 1)
@@ -416,6 +430,13 @@ def _unevaluable(group, params, bad, n, index_offset, spacecraft=None) -> Design
     key = max(keys, key=lambda k: magnitude(i, k))
     where = f" (design {i + index_offset})" if n > 1 or index_offset else ""
     rng = PARAMS[key].range_text if spacecraft is None else "a value"
+    if modes is not None:
+        s, err = errors[i]
+        why = ("its inertia matrix is singular to working precision" if not np.isfinite(err) else
+               f"its least-damped root (Re s = {s.real:.3g}) is uncertain by {err:.2g} in float64")
+        return DesignError(
+            f"{key} = {float(params[key][i])!r}{where} cannot be evaluated accurately: {why} (terms of very "
+            f"different sizes); valid: {rng}, of a size the model resolves in float64")
     return DesignError(
         f"{key} = {float(params[key][i])!r}{where} cannot be evaluated: the model's terms overflow or vanish in float64; "
         f"valid: {rng}, of a size for which the model stays finite"

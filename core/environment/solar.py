@@ -757,10 +757,14 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
     """Newton on x(2 pi; x) = x from the simulation's end state (docs/solar.md section 8), where it helps."""
     from ..analysis.floquet import FloquetError, shoot
 
+    from ..analysis import compiled
+
     idx = np.flatnonzero(ok)
     sub = {k: v[idx] for k, v in p.items()}
     xx = x[idx].copy()
     m = xx.shape[1]
+    if compiled.enabled() and compiled.pack_design(eqs, sub) is not None:
+        return _chord_polish(eqs, sub, idx, xx, iterations, rtol, samples, peak, per, limit)
     try:
         for _ in range(iterations):
             sh = shoot(eqs, sub, xx, 0.0, rtol=rtol)
@@ -774,6 +778,53 @@ def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
         return peak, per
     new_per = np.max(np.abs(sh.x_end - xx), axis=1)
     new_peak = np.max(np.abs(sh.samples[:, :, :3]), axis=1)
+    better = (new_per < per[idx]) & np.isfinite(new_per) & (np.max(new_peak, axis=1) < limit)
+    peak, per = peak.copy(), per.copy()
+    peak[idx[better]] = new_peak[better]
+    per[idx[better]] = new_per[better]
+    return peak, per
+
+
+def _chord_polish(eqs, sub, idx, xx, iterations, rtol, samples, peak, per, limit):
+    """:func:`_shoot_polish` by the chord method on the compiled kernels.
+
+    One variational shot (:func:`ggopt.core.analysis.floquet.shoot`) gives Phi - I at the
+    simulation's end state, the first step is Newton's, the later ones reuse it; each
+    step's residual and the measured orbit come from integrating the state alone
+    (:func:`ggopt.core.analysis.compiled.integrate`), a fraction of a variational shot.
+    """
+    from ..analysis import compiled
+    from ..analysis.floquet import FloquetError, shoot
+
+    m = xx.shape[1]
+    zero = np.zeros(idx.size)
+    grid = np.linspace(0.0, 2.0 * math.pi, samples + 1)
+    try:
+        sh = shoot(eqs, sub, xx, zero, rtol=rtol)
+        A = sh.monodromy - np.eye(m)
+        r = sh.x_end - xx
+        new_per = np.full(idx.size, np.inf)
+        new_peak = np.full((idx.size, 3), np.inf)
+        # the chord converges linearly where Newton does quadratically: up to 4 state-only steps per
+        # Newton iteration asked (each a fraction of a variational shot), while the residual shrinks
+        for _ in range(4 * iterations):
+            dx = np.linalg.solve(A, -r[..., None])[..., 0]
+            dx[~np.isfinite(dx)] = 0.0
+            dx *= np.minimum(1.0, 0.2 / np.maximum(np.max(np.abs(dx), axis=1), 1e-300))[:, None]
+            xx = xx + dx
+            Y, status = compiled.integrate(eqs, sub, xx, zero, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+            r = np.where((status == 0)[:, None], Y[:, -1] - xx, np.nan)
+            pr = np.max(np.abs(r), axis=1)
+            gain = np.isfinite(pr) & (pr < new_per)
+            if not gain.any():
+                break
+            new_peak[gain] = np.max(np.abs(Y[gain, :, :3]), axis=1)
+            shrink = pr[gain] < 0.5 * new_per[gain]
+            new_per[gain] = pr[gain]
+            if not shrink.any():
+                break
+    except (FloquetError, np.linalg.LinAlgError):
+        return peak, per
     better = (new_per < per[idx]) & np.isfinite(new_per) & (np.max(new_peak, axis=1) < limit)
     peak, per = peak.copy(), per.copy()
     peak[idx[better]] = new_peak[better]
@@ -931,7 +982,7 @@ def _classify(h, e, budget):
 
 
 def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, points: int = 8, rounds: int = 2,
-                   split: int = 3) -> Ceiling:
+                   split: int = 3, progress=None) -> Ceiling:
     """The ceiling and every crossing of ``budget`` by an error law over altitude (docs/solar.md section 8).
 
     Scans ``points`` altitudes evenly in log from ``lo_km`` to ``hi_km`` (one batch), then
@@ -953,6 +1004,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         Scan altitudes (>= 3).
     rounds, split : int
         Refinement rounds (>= 0) and altitudes per bracket per round (>= 1).
+    progress : callable, optional
+        ``progress(altitudes_done, round)`` after the scan (round 0) and after each refinement round.
 
     Returns
     -------
@@ -968,7 +1021,9 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
             raise SolarError(f"{name} = {v!r}; valid: an integer >= {least}")
     h = np.geomspace(lo_km, hi_km, points)
     e, per = (np.asarray(a, float) for a in error_fn(h))
-    for _ in range(rounds):
+    if progress is not None:
+        progress(len(h), 0)
+    for k in range(rounds):
         over = _over(e, budget)
         idx = np.flatnonzero(over[1:] != over[:-1])
         if idx.size == 0:
@@ -978,6 +1033,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         h, e, per = np.concatenate([h, new]), np.concatenate([e, en]), np.concatenate([per, pn])
         order = np.argsort(h)
         h, e, per = h[order], e[order], per[order]
+        if progress is not None:
+            progress(len(h), k + 1)
     ceil, bracket, crossings, windows = _classify(h, e, budget)
     return Ceiling(ceil, bracket, h, e, budget, per, crossings, windows)
 
@@ -985,7 +1042,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
 def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
             lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
             beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
-            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False) -> Ceiling:
+            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False,
+            progress=None) -> Ceiling:
     """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
 
     A case whose hub angle passes twice the budget is stopped there (it is over budget;
@@ -1006,6 +1064,8 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     orbits, rtol, shoot, eccentricity : float, float, int, float
         As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations, the
         orbit's eccentricity whose forced pitch is added).
+    progress : callable, optional
+        As in :func:`ceiling_search`.
 
     Returns
     -------
@@ -1019,7 +1079,7 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
         pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot, eccentricity=eccentricity)
         return pe.error, pe.periodicity
 
-    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)
+    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split, progress=progress)
 
 
 # -- the figures of an Evaluation that ggopt.core.objectives.solar registers (docs/solar.md, "Objectives") --
