@@ -56,7 +56,7 @@ def one(spec, path: str, chunk, scheduler, workers) -> float:
 
 def startup(workers: int) -> float:
     """Seconds to start and stop a LocalCluster of ``workers`` (no task)."""
-    from ggopt.optimizers.executor import get_executor
+    from ggopt.execution import get_executor
 
     t0 = time.perf_counter()
     with get_executor("local", workers):

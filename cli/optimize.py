@@ -114,7 +114,7 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
         return False
 
     tasks = _check_tasks(method, out, resume, scheduler)
-    from ggopt.optimizers.executor import get_executor
+    from ggopt.execution import get_executor
 
     try:
         with get_executor(scheduler, workers) as executor:

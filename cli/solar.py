@@ -309,7 +309,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
 def _search_springs(setup, items, identity, out, resume, scheduler, workers, text):
     """Every spring's ceiling as a task (journaled in ``out``); on Ctrl-C ``text(rows done)`` is printed and
     :class:`Interrupted` says what is kept. Returns (rows, journal or None)."""
-    from ggopt.optimizers.executor import TaskJournal, get_executor, task_key
+    from ggopt.execution import TaskJournal, get_executor, task_key
 
     rounds = items[0][4]["rounds"]
     rows: list = [None] * len(items)

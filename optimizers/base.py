@@ -78,7 +78,7 @@ class Run:
     def __init__(self, problem: Problem, method: str, *, max_evals=None, max_iter=None, max_time=None,
                  callback=None, seed=None, executor=None, checkpoint=None, resume=False):
         self.problem = problem
-        #: Where a method's independent tasks run (an :class:`~ggopt.optimizers.executor.Executor`;
+        #: Where a method's independent tasks run (an :class:`~ggopt.execution.Executor`;
         #: None: in this process), and the folder that journals finished tasks (None: none).
         self.executor = executor
         self.checkpoint = checkpoint
@@ -457,7 +457,7 @@ def minimize(problem: Problem, method: str = "steepest-descent", *, max_evals: i
         Method options; unknown ones are an error.
     executor : Executor, optional
         Where the independent tasks of a method that has them (``global``) run
-        (:func:`ggopt.optimizers.executor.get_executor`); default in this process.
+        (:func:`ggopt.execution.get_executor`); default in this process.
         The result is the same wherever they run.
     checkpoint : path, optional
         A folder where such a method journals its finished tasks (``DIR/.tasks``).

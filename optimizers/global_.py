@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Algorithm, Capabilities, Run, Stop, get_method, register
-from .executor import InProcess, TaskJournal, task_key
+from ggopt.execution import InProcess, TaskJournal, task_key
 from .global_tasks import LocalTask, TaskStopped, absorb, run_task
 from .problem import OptimizeError
 
@@ -73,7 +73,7 @@ class GlobalStrategy(Algorithm):
     Each task has its own budget and random numbers
     (``default_rng([seed, stage, index])``), so its result does not depend on
     what else ran: the tasks of a stage run on the run's executor (in this
-    process, or on Dask: :mod:`~ggopt.optimizers.executor`) with the same
+    process, or on Dask: :mod:`~ggopt.execution`) with the same
     result, and with a checkpoint folder finished tasks are journaled and a
     resumed run reaches the same result. Default budget 40000 evaluations;
     with the same seed the run is identical. An iteration is one local

@@ -6,7 +6,7 @@ seed and the task's index. It runs in a :class:`~ggopt.optimizers.base.Run`
 of its own, whose random numbers come from
 ``numpy.random.default_rng(SeedSequence([seed, stage, index]))``, so its result does not
 depend on what else ran, nor where: in this process or on a Dask worker
-(:mod:`ggopt.optimizers.executor`) it is the same, bit for bit, and a journal
+(:mod:`ggopt.execution`) it is the same, bit for bit, and a journal
 of finished tasks lets an interrupted run resume to the same result.
 
 Kinds of task:

@@ -47,7 +47,7 @@ computes the front of any two minimized registry objectives (``F1`` against
 Every anchor and level is a task, a top-level pure function
 (:func:`solve_anchor`, :func:`solve_level`) of the problem's data, the
 level, the warm starts and the seed, run through
-:mod:`ggopt.optimizers.executor` (in this process or on Dask). Which levels
+:mod:`ggopt.execution` (in this process or on Dask). Which levels
 a round holds depends only on earlier rounds' results, never on the number
 of workers or on the order in which tasks finish, so a run gives the same
 front wherever its tasks ran, and a journal of finished tasks
@@ -70,7 +70,7 @@ from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 
 from .base import minimize
-from .executor import TaskJournal, get_executor, task_key
+from ggopt.execution import TaskJournal, get_executor, task_key
 from .global_ import GlobalStrategy
 from .global_tasks import LocalTask, TaskStopped, run_task
 from .problem import Constraint, OptimizeError, Problem
@@ -496,9 +496,9 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     batch : int
         Levels per round (the round's tasks run at once; the front depends on it, not on the workers).
     scheduler, workers
-        Where the tasks run (:func:`ggopt.optimizers.executor.get_executor`; None: this process).
+        Where the tasks run (:func:`ggopt.execution.get_executor`; None: this process).
     checkpoint : path, optional
-        A folder for the journal of finished tasks (:class:`~ggopt.optimizers.executor.TaskJournal`).
+        A folder for the journal of finished tasks (:class:`~ggopt.execution.TaskJournal`).
     resume : bool
         Continue the interrupted run journaled in ``checkpoint``.
     on_task : callable, optional

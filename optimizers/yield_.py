@@ -27,7 +27,7 @@ from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 from ggopt.core.spacecraft.params import KEYS, PARAMS, suggest
 
-from .executor import Executor, InProcess, get_executor
+from ggopt.execution import Executor, InProcess, get_executor
 from .problem import Constraint, OptimizeError, StabilityConstraint
 
 __all__ = ["BATCH", "SpreadSpec", "YieldResult", "design_yield", "evaluate_batch", "evaluate_samples",
@@ -369,7 +369,7 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
         Seed of the scrambling.
     distribution : {"normal", "uniform"}
     scheduler, workers
-        Where the sample batches run (:func:`ggopt.optimizers.executor.get_executor`):
+        Where the sample batches run (:func:`ggopt.execution.get_executor`):
         None in this process, ``"local"`` a Dask LocalCluster of ``workers``
         processes, or a scheduler address. The result is the same.
     batch : int

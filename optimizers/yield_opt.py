@@ -50,7 +50,7 @@ from scipy.optimize import minimize as scipy_minimize
 from ggopt.configs import resolve_design
 from ggopt.core.objectives import get_objective
 
-from .executor import Executor, get_executor
+from ggopt.execution import Executor, get_executor
 from .problem import Constraint, OptimizeError, Problem
 from .yield_ import (BATCH, SpreadSpec, YieldResult, evaluate_samples, sample_designs,
                      spread_spec, standard_samples, yield_at)
@@ -296,7 +296,7 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
     smoothing : float
         The logistic's width (yield target), > 0.
     scheduler, workers, batch
-        Where each candidate's sample batches run (:func:`ggopt.optimizers.executor.get_executor`).
+        Where each candidate's sample batches run (:func:`ggopt.execution.get_executor`).
 
     Returns
     -------

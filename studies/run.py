@@ -121,7 +121,7 @@ def run_sweep(
     out = Path(out_path)
     fmt = output_format(out)
     _check_output(out, chunk_size)
-    from ggopt.optimizers.executor import check_scheduler, get_executor  # lazily: ggopt.optimizers is not needed otherwise
+    from ggopt.execution import check_scheduler, get_executor  # lazily: ggopt.optimizers is not needed otherwise
 
     check_scheduler(scheduler)
     with get_executor(scheduler, workers) as executor:
@@ -300,7 +300,7 @@ def _write_chunks(spec: SweepSpec, fmt: str, fd: int, part: Path, state: Path, c
     The chunks are tasks on ``executor``; they come back in order (its
     reorder buffer holds at most its window) and are written one by one.
     """
-    from ggopt.optimizers.executor import SchedulerError
+    from ggopt.execution import SchedulerError
     n = spec.n_designs
     sfd = os.open(state, os.O_WRONLY | os.O_APPEND)
     try:

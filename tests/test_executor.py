@@ -1,4 +1,4 @@
-"""The task seam ``ggopt.optimizers.executor``: in-process and on a real Dask LocalCluster.
+"""The task seam ``ggopt.execution``: in-process and on a real Dask LocalCluster.
 
 What is asserted is the seam's contract (docs/scale.md): ``map`` yields
 ``fn(item)`` in item order, ``map_unordered`` yields every ``(index,
@@ -23,8 +23,8 @@ from types import SimpleNamespace
 import pytest
 
 from ggopt.core.errors import GGoptError
-from ggopt.optimizers import executor as exe
-from ggopt.optimizers.executor import (DaskExecutor, InProcess, SchedulerError, TaskJournal, check_scheduler,
+from ggopt.execution import executor as exe
+from ggopt.execution import (DaskExecutor, InProcess, SchedulerError, TaskJournal, check_scheduler,
                                        get_executor, ordered, task_key)
 
 distributed = pytest.importorskip("distributed")
@@ -250,7 +250,7 @@ def test_bad_worker_counts_are_refused(workers):
 
 
 def test_in_process_never_imports_dask():
-    code = ("import sys; from ggopt.optimizers.executor import get_executor; "
+    code = ("import sys; from ggopt.execution import get_executor; "
             "assert list(get_executor(None).map(abs, [-1, 2])) == [1, 2]; print('distributed' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "False"

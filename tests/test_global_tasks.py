@@ -56,7 +56,7 @@ def test_resume_after_k_tasks_gives_the_uninterrupted_result(tmp_path):
 
 
 def test_resume_refuses_a_different_run(tmp_path):
-    from ggopt.optimizers.executor import SchedulerError
+    from ggopt.execution import SchedulerError
 
     minimize(_problem(), "global", seed=2, max_evals=300, checkpoint=tmp_path, callback=lambda s: True)
     with pytest.raises(SchedulerError, match="different run"):
@@ -96,7 +96,7 @@ def test_resume_without_a_journal_is_one_line(tmp_path):
 _CLUSTER_CHILD = """
 import hashlib, json
 from ggopt.optimizers import Problem, minimize
-from ggopt.optimizers.executor import get_executor
+from ggopt.execution import get_executor
 def digest(r):
     return {"x": r.x.tolist(), "fun": r.fun, "nfev": r.nfev,
             "history": hashlib.sha256(r.log.csv_text().encode()).hexdigest()}

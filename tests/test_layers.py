@@ -1,6 +1,6 @@
 """The layer contract of docs/layout.md, checked by import-linter on this checkout.
 
-cli -> (studies | reproduce) -> optimizers -> configs -> core: a module may import only
+cli -> (studies | reproduce) -> optimizers -> execution -> configs -> core: a module may import only
 from the layers below its own (``[tool.importlinter]`` in pyproject.toml). The second
 test is the contract's own check: with the layers reversed it must break, so the first
 test cannot pass because import-linter saw no imports at all.
@@ -18,7 +18,8 @@ from importlinter.cli import lint_imports  # noqa: E402
 
 CHECKOUT = Path(__file__).resolve().parent.parent
 PYPROJECT = CHECKOUT / "pyproject.toml"
-LAYERS = ["ggopt.cli", "ggopt.studies | ggopt.reproduce", "ggopt.optimizers", "ggopt.configs", "ggopt.core"]
+LAYERS = ["ggopt.cli", "ggopt.studies | ggopt.reproduce", "ggopt.optimizers", "ggopt.execution", "ggopt.configs",
+          "ggopt.core"]
 
 
 def _contract() -> tuple[dict, dict]:

@@ -115,3 +115,13 @@ def test_the_registry_order_is_the_documented_one():
     page = (CHECKOUT / "docs" / "guide" / "objectives.md").read_text()
     table = page.split("$ ggopt objectives\n", 1)[1].split("\n\n", 1)[0].splitlines()[2:]
     assert [row.split()[0] for row in table] == list(OBJECTIVES)
+
+
+def test_the_spacecraft_model_imports_no_other_room():
+    """docs/layout.md: core/spacecraft/ is the bottom room; it imports nothing of analysis/, environment/
+    or objectives/ (the analyses are built on the model, never the reverse)."""
+    files = sorted((CORE / "spacecraft").glob("*.py"))
+    assert len(files) > 8
+    above = ("ggopt.core.analysis", "ggopt.core.environment", "ggopt.core.objectives")
+    bad = [f"{p.name} imports {m}" for p in files for m in _imports(p) if m.startswith(above)]
+    assert not bad, bad

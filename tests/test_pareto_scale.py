@@ -118,7 +118,7 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
 
 
 def test_a_resume_with_other_arguments_is_refused(tmp_path, monkeypatch):
-    from ggopt.optimizers.executor import SchedulerError
+    from ggopt.execution import SchedulerError
 
     with pytest.raises(SchedulerError, match="resume"):
         pareto_front("longitudinal", **SMALL, checkpoint=tmp_path, resume=True)  # nothing to resume

@@ -2,7 +2,7 @@
 
 ``solar ceiling`` ran for minutes with no sign of life, lost everything on Ctrl-C and could not use
 a cluster. Now each spring is a task of the shared executor (``--scheduler``), finished springs are
-kept in ``--out DIR/.tasks`` (optimizers/executor.py's TaskJournal), Ctrl-C prints the springs done
+kept in ``--out DIR/.tasks`` (execution/journal.py's TaskJournal), Ctrl-C prints the springs done
 and says how to ``--resume``, and a resumed run gives the uninterrupted run's table. The search
 itself is replaced here by a stand-in with a known answer (the real one takes minutes; its physics
 is tested in test_solar_ceiling.py).

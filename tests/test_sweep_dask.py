@@ -19,8 +19,8 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.optimizers import executor as exe
-from ggopt.optimizers.executor import SchedulerError, get_executor
+from ggopt.execution import executor as exe
+from ggopt.execution import SchedulerError, get_executor
 from ggopt.studies import DesignList, Grid, SweepSpec, run_sweep, state_paths
 
 pytest.importorskip("distributed")

@@ -1,4 +1,4 @@
-"""Designing for yield (optimizers/yield_opt.py) and yield batches on Dask (optimizers/executor.py).
+"""Designing for yield (optimizers/yield_opt.py) and yield batches on Dask (execution/executor.py).
 
 Known answers come from root-finding on the deterministic one-parameter curve t_half(key)
 (docs/model.md section 5: t_half = ln2 / (2 pi |max Re s|)), independent of the sampling and the
