@@ -216,7 +216,7 @@ def _design(ctx) -> Section:
     for k, v in r.design.items():
         p = sc.parameters.get(k)
         desc = p.description if p is not None else ""
-        rows.append([k, _num(v, 6), desc, "" if p is None else p.range_text])
+        rows.append([k, repr(float(v)), desc, "" if p is None else p.range_text])  # as the design line prints it
     notes = []
     ph = getattr(sc, "physical", None)
     if isinstance(ph, dict) and ph:
