@@ -232,7 +232,7 @@ def test_pareto_table_names_each_objective_once_with_its_unit_and_rounds():
 
     text = front_text(_front())
     header = text.splitlines()[2].split()
-    assert header == ["point", "t_half", "[orbits]", "forced_pitch", "[rad/e]", "b_a", "i_hat"]
+    assert header == ["point", "level", "t_half", "[orbits]", "forced_pitch", "[rad/e]", "converged", "b_a", "i_hat"]
     body = [ln.split() for ln in text.splitlines()[4:]]
     assert [r[-1] for r in body] == ["0", "0.05000", "0.12346", "0.20000", "0.30000"]
     assert round_column([1234.5678, 1e-9]) == ["1234.6", "0"]

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..spacecraft.system import SecondOrderSystem
 
-__all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2"]
+__all__ = ["BlockModes", "GroupModes", "solve_modes", "t_half_orbits", "period_orbits", "marginal_tolerance", "LN2",
+           "accuracy_check", "inaccurate_designs", "ACCURACY_ATOL"]
 
 LN2 = float(np.log(2.0))
 
@@ -172,6 +173,185 @@ def _normalize(shapes: np.ndarray) -> np.ndarray:
     idx = np.argmax(np.abs(shapes), axis=-1)[..., None]
     pivot = np.take_along_axis(shapes, idx, axis=-1)
     return shapes / np.where(pivot == 0, 1.0, pivot)
+
+
+#: The Newton step is a first-order estimate of the error: a verdict must hold over this many of them
+#: (a hinge damper of 1e12: the step 4.88e-4 from Re s = 4.88e-4 lands just short of the axis).
+ERROR_SAFETY = 2.0
+#: An error under this (per rad of orbit angle: a growth or decay over more than 1e10 orbits) is
+#: the eigen solver's rounding near s = 0, not a verdict that could be wrong in any way that matters.
+ACCURACY_ATOL = 1e-11
+#: The inertia matrix is singular to working precision where |det M| <= MASS_SINGULAR x eps (tr M)^n:
+#: det's rounding error is about eps (tr M)^n, so its sign (and the fast roots' signs) is noise there.
+MASS_SINGULAR = 64.0
+
+
+def _det_adj(P: np.ndarray):
+    """det and adjugate of a stack of 2x2 or 3x3 (complex) matrices, by cofactors (never singular)."""
+    n = P.shape[-1]
+    if n == 2:
+        a, b, c, d = P[:, 0, 0], P[:, 0, 1], P[:, 1, 0], P[:, 1, 1]
+        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
+        return a * d - b * c, adj
+    m = [[P[:, i, j] for j in range(3)] for i in range(3)]
+    cof = [[m[(i + 1) % 3][(j + 1) % 3] * m[(i + 2) % 3][(j + 2) % 3]
+            - m[(i + 1) % 3][(j + 2) % 3] * m[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
+    det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
+    adj = np.stack([np.stack([cof[j][i] for j in range(3)], -1) for i in range(3)], -2)
+    return det, adj
+
+
+#: The check runs only where the block's roots spread by more than this in size (max |s| over
+#: min |s|): below it the rounding error is about eps x spread relative, too small to move a verdict.
+SPREAD_SCREEN = 1e6
+#: From this batch size on, a 2x2 or 3x3 block's Newton step uses cofactors (vectorized arithmetic);
+#: below it one batched LAPACK solve, whose per-call overhead is smaller (bench_accuracy.py).
+COFACTOR_MIN_BATCH = 256
+
+
+def _verdict_class(re: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """-1 decaying, 0 on the axis (within the marginal tolerance), 1 growing: the verdict of a root."""
+    return np.where(re < -tol, -1, np.where(re > tol, 1, 0))
+
+
+def _newton_steps(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """One Newton step on det P(s), P = M s^2 + D s + K, at the roots s (N,): -det P / (d det P / ds).
+
+    d det P/ds = tr(adj P P') (Jacobi's formula), P' = 2 M s + D. An exact root (det P = 0) has step 0;
+    a root where det P and its derivative both vanish (an exact multiple root) too.
+    """
+    ss = s[:, None, None]
+    P = M * (ss * ss) + D * ss + K
+    dP = 2.0 * M * ss + D
+    n = M.shape[-1]
+    if n <= 3 and len(s) >= COFACTOR_MIN_BATCH:  # cofactors: fewer flops, more numpy calls
+        det, adj = _det_adj(P)
+        ddet = np.einsum("nij,nji->n", adj, dP)
+        step = -det / np.where(ddet == 0, 1.0, ddet)
+        return np.where(det == 0, 0.0, np.where(ddet == 0, np.inf, step))
+    out = np.empty(len(s), dtype=complex)
+    try:  # -1 / tr(P^-1 P')
+        out[:] = -1.0 / np.trace(np.linalg.solve(P, dP), axis1=1, axis2=2)
+    except np.linalg.LinAlgError:  # an exactly singular P in the batch: that root is exact
+        for i in range(len(s)):
+            try:
+                out[i] = -1.0 / np.trace(np.linalg.solve(P[i], dP[i]))
+            except np.linalg.LinAlgError:
+                out[i] = 0.0
+    return out
+
+
+def accuracy_check(M: np.ndarray, D: np.ndarray, K: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Whether a block's stability verdict and least-damped root can be trusted in float64.
+
+    The eigen solver is backward stable: it finds the roots of a nearby problem, but a root's
+    forward error is that perturbation times its condition number, which is huge where the terms
+    of M s^2 + D s + K differ by many orders of magnitude (a hinge damper of 1e12: the slow roots
+    are 1e-13 off the axis, under the rounding of the fast root near -3e12). Two cheap, vectorized
+    checks (docs/model.md section 6):
+
+    - one Newton step on det(M s^2 + D s + K) from the least-damped root estimates its error; the
+      verdict is trusted where it is the same at Re s -/+ twice the error (decaying, on the
+      axis within the marginal tolerance, or growing), or where the error is under ACCURACY_ATOL
+      (the rounding of a root at s = 0: a rate of 1e-11 per rad means nothing);
+    - the inertia matrix must not be singular to working precision (a massless rod of length
+      1e-9: the rounding of M decides the sign of its fast root, +7e26 or -7e26).
+
+    Parameters
+    ----------
+    M, D, K : ndarray, shape (N, n, n)
+        The block's matrices, n >= 2.
+    s : ndarray, shape (N, 2n)
+        Its roots.
+
+    Returns
+    -------
+    inaccurate : ndarray of bool, shape (N,)
+    error : ndarray, shape (N,)
+        The Newton step's size (inf where M is singular to working precision).
+    """
+    n_designs, n, _ = M.shape
+    top = s[np.arange(n_designs), np.argmax(np.real(s), axis=1)]
+    inaccurate, error = np.zeros(n_designs, dtype=bool), np.zeros(n_designs)
+    with np.errstate(all="ignore"):
+        idx = _screen(s)
+        if idx.size == 0:
+            return inaccurate, error
+        M, D, K, top = M[idx], D[idx], K[idx], top[idx]
+        step = np.abs(_newton_steps(M, D, K, top))
+        trace = np.einsum("nii->n", M)
+        det = _det_adj(M)[0] if n <= 3 and len(idx) >= COFACTOR_MIN_BATCH else np.linalg.det(M)
+        singular = ~(np.abs(det) > MASS_SINGULAR * np.finfo(float).eps * np.abs(trace) ** n)
+    err = np.where(singular, np.inf, step)
+    re, tol = np.real(top), marginal_tolerance(top)
+    band = ERROR_SAFETY * err  # the verdict must hold over Re s -/+ twice the Newton step
+    same = _verdict_class(re - band, tol) == _verdict_class(re + band, tol)
+    ok = same | (err <= ACCURACY_ATOL)
+    inaccurate[idx], error[idx] = ~ok, err
+    return inaccurate, error
+
+
+_ONE, _NONE = np.array([0]), np.array([], dtype=int)
+
+
+def _screen(s: np.ndarray) -> np.ndarray:
+    """The designs whose roots spread in size by more than SPREAD_SCREEN (max |s| over min |s|): only
+    these need :func:`accuracy_check` (below it the forward error is about eps x spread relative, far
+    too small to move a verdict; every design of the optimizers' default bounds is below it)."""
+    if s.shape[0] == 1:  # one design (the optimizers' line searches): Python floats, no numpy call
+        mag = [abs(z) for z in s[0].tolist()]
+        lo = min(mag)
+        return _ONE if not (lo > 0 and max(mag) <= SPREAD_SCREEN * lo) else _NONE
+    with np.errstate(all="ignore"):
+        mag = np.abs(s)
+        spread = np.max(mag, axis=1) / np.maximum(np.min(mag, axis=1), 1e-300)
+    return np.flatnonzero(~(spread <= SPREAD_SCREEN))
+
+
+def inaccurate_designs(systems, modes):
+    """The designs whose stability verdict float64 cannot resolve, over every eigen-solved block.
+
+    Cheap for ordinary designs: the roots' spread screens them out (no block matrix is formed);
+    the others get :func:`accuracy_check`.
+
+    Parameters
+    ----------
+    systems : sequence of SecondOrderSystem
+    modes : sequence of GroupModes
+        Their modes, in the same order (:func:`solve_modes`, or the generated modal code).
+
+    Returns
+    -------
+    bad : ndarray of bool, shape (N,), or None
+        None when every design is resolved.
+    errors : dict of int to (complex, float)
+        Per bad design, the least-damped root and its estimated error (inf: M singular).
+    """
+    bad, errors = None, {}
+    for system, g in zip(systems, modes):
+        by_name = {blk.symmetry: blk for blk in system.blocks}
+        for b in g.blocks:
+            s = b.eigenvalues
+            if s.shape[1] <= 2:  # a 1-dof block: the closed-form quadratic is exact to rounding
+                continue
+            idx = _screen(s)
+            if idx.size == 0:
+                continue
+            blk = by_name.get(b.symmetry)
+            if blk is None:
+                M, D, K = system.M[idx], system.D[idx], system.K[idx]
+            else:
+                M, D, K = (X[idx] for X in system.block_matrices(blk))
+            flag, err = accuracy_check(M, D, K, s[idx])
+            for j in np.flatnonzero(flag):
+                i = int(idx[j])
+                if bad is None:
+                    bad = np.zeros(len(s), dtype=bool)
+                bad[i] = True
+                top = s[i][np.argmax(np.real(s[i]))]
+                if i not in errors or err[j] > errors[i][1]:
+                    errors[i] = (complex(top), float(err[j]))
+    return bad, errors
 
 
 def _solve_block(
