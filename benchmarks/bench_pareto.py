@@ -68,6 +68,17 @@ def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str =
     return F[np.all(F < 1e5, axis=1)], int(res.algorithm.evaluator.n_eval)
 
 
+def from_document(doc: dict):
+    """A ParetoFront from its ``document()`` (front.json), for comparing a front computed elsewhere."""
+    from ggopt.optimizers.pareto import ParetoFront, ParetoPoint
+
+    f1, f2 = doc["objectives"]
+    pts = [ParetoPoint(design={k: r[k] for k in doc["free"]}, values=(r[f1], r[f2]), t_half=r["t_half_orbits"],
+                       epsilon=r["epsilon"], kind=r["kind"], converged=r["converged"]) for r in doc["points"]]
+    return ParetoFront(doc["group"], (f1, f2), pts, tuple(doc["reference"]), doc["hypervolume"], doc["evaluations"],
+                       dropped=doc["dropped"], free=tuple(doc["free"]), levels=doc["levels"])
+
+
 def compare(front, ref: dict) -> list[dict]:
     """Per point of ggopt's front: its level, its values, the reference's F1 at the same level and the gap.
 
@@ -123,37 +134,33 @@ def markdown(front, rows, ref_F, hv_ours, hv_ref, seconds, cpu, load) -> str:
 
 
 def plot(front, ref_F, nsga, path) -> None:
-    """ggopt's front beside the reference front (and NSGA-II's points), matplotlib's Agg canvas."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from ggopt.configs.files import write_bytes_atomic
+    """ggopt's front beside the reference front (and NSGA-II's points), in the figures' style
+    (ggopt.reproduce.style: publication size, words and units on the axes, the numbers in the caption)."""
+    from ggopt.cli.pareto import FRONT_SIZE
+    from ggopt.reproduce.style import COLORS, label, new_figure, save_figure
 
     f1, f2 = front.objectives
-    fig = Figure(figsize=(6.4, 4.6), dpi=100, layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(FRONT_SIZE)
     ax = fig.add_subplot()
     R = ref_F[np.argsort(ref_F[:, 0])]
-    inside = np.all(R <= np.asarray(front.reference), axis=1)
-    ax.plot(R[inside, 0], R[inside, 1], "s", ms=9, mfc="none", color="tab:orange",
+    R = R[np.all(R <= np.asarray(front.reference), axis=1)]
+    ax.plot(R[:, 0], R[:, 1], "s", ms=7, mfc="none", mec=COLORS[1], mew=1.1, zorder=2,
             label="reference: global search at each level")
     if nsga is not None and len(nsga):
         G = nsga[np.all(nsga < np.asarray(front.reference), axis=1)]
-        ax.plot(G[:, 0], G[:, 1], "x", color="tab:gray", label="NSGA-II, same evaluations")
+        ax.plot(G[:, 0], G[:, 1], "x", color="0.55", ms=4, zorder=1, label="NSGA-II, same evaluations")
     x = [p.values[0] for p in front.points]
     y = [p.values[1] for p in front.points]
-    ax.plot(x, y, "o-", ms=4, color="tab:blue", label="ggopt pareto (verified designs)")
+    ax.plot(x, y, "o-", color=COLORS[0], ms=3.5, lw=1.2, zorder=3, label="ggopt pareto (verified designs)")
     ax.set_xscale("log")
-    ax.set_xlabel(f1 + (" [orbits]" if f1.startswith("t_half") else ""))
-    ax.set_ylabel(f2 + (" [abs(theta0)/e]" if f2 == "forced_pitch" else ""))
-    ax.set_title(f"{front.group}: the front beside the reference", fontsize=9)
-    ax.grid(True, alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    write_bytes_atomic(Path(path), buf.getvalue())
+    ax.set_xlabel(label(f1), fontsize=9)
+    ax.set_ylabel(label(f2), fontsize=9)
+    ax.tick_params(labelsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="best", framealpha=0.9)
+    fig.supxlabel(f"{front.group}: {len(front.points)} points of ggopt's front, {len(R)} reference levels "
+                  "(one global search each)", fontsize=7, color="0.25")
+    save_figure(fig, Path(path))
 
 
 def _args(argv):
@@ -174,6 +181,10 @@ def _args(argv):
     ap.add_argument("--png", help="draw ggopt's front beside the reference to this PNG")
     ap.add_argument("--markdown", help="write the comparison table to this file")
     ap.add_argument("--front-json", help="write ggopt's front (front.json's document) to this file")
+    ap.add_argument("--at-reference-levels", action="store_true",
+                    help="also solve ggopt's level at each of the reference's own levels (best_at: warm-started "
+                    "from the front's points on both sides) and report the gaps there")
+    ap.add_argument("--from-front", help="compare this front.json (ggopt pareto --out) instead of computing one")
     return ap.parse_args(argv)
 
 
@@ -185,8 +196,11 @@ def main(argv=None) -> None:
     a = _args(argv)
     load = os.getloadavg()[0]
     t, c = time.perf_counter(), time.process_time()
-    front = pareto_front(a.group, start=a.start, points=a.points, resolution=a.resolution, seed=a.seed,
-                         anchor_evals=a.anchor_evals, evals_per_point=a.evals_per_point, batch=a.batch)
+    if a.from_front:
+        front = from_document(json.loads(Path(a.from_front).read_text()))
+    else:
+        front = pareto_front(a.group, start=a.start, points=a.points, resolution=a.resolution, seed=a.seed,
+                             anchor_evals=a.anchor_evals, evals_per_point=a.evals_per_point, batch=a.batch)
     seconds, cpu = time.perf_counter() - t, time.process_time() - c
     load = f"{load:.1f} to {os.getloadavg()[0]:.1f}"
     if a.front_json:
@@ -221,6 +235,18 @@ def main(argv=None) -> None:
     gaps = [r["gap"] for r in rows if r["gap"] is not None]
     print(f"largest gap {100 * max(gaps):+.3f} % over {len(gaps)} of {len(rows)} points; "
           f"hypervolume ratio ggopt / reference {ours / theirs:.5f} ({ours:.6g} / {theirs:.6g})")
+    if a.at_reference_levels:
+        from ggopt.optimizers.pareto import best_at
+
+        worst = []
+        for e in sorted((e for e in ref["entries"] if e["kind"] == "level"), key=lambda e: -e["level"]):
+            c = time.process_time()
+            v = best_at(front, e["level"], start=a.start, seed=a.seed, max_evals=a.evals_per_point)
+            worst.append((v - e[names[0]]) / abs(e[names[0]]))
+            print(f"  at the reference's level {e['level']:.6g}: ggopt {v:.6g}, reference {e[names[0]]:.6g}, gap "
+                  f"{100 * worst[-1]:+.3f} % ({time.process_time() - c:.1f} s CPU)", flush=True)
+        if worst:
+            print(f"largest gap at the reference's levels {100 * max(worst):+.3f} % over {len(worst)} levels")
     nsga = None
     for seed in [int(x) for x in a.nsga_seeds.split(",") if x.strip()]:
         t = time.perf_counter()

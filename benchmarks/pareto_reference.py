@@ -38,7 +38,9 @@ def load(path) -> dict | None:
     p = Path(path)
     if not p.exists():
         return None
-    return json.loads(p.read_text())
+    doc = json.loads(p.read_text())
+    doc["entries"] = [e for e in doc["entries"] if e["status"] != 4]  # an interrupted search is no reference
+    return doc
 
 
 def _write(path: Path, doc: dict) -> None:
@@ -79,6 +81,8 @@ def solve(group: str, names, level, *, start: str, seed: int, minimize_f2: bool 
     t = time.process_time()
     r = minimize(p, "global", seed=seed)
     cpu = time.process_time() - t
+    if r.status == 4:  # interrupted (Ctrl-C, SIGTERM): not recorded
+        raise KeyboardInterrupt
     v = compute(evaluate(group, r.design), [f1, f2])
     return {"kind": "f2-anchor" if minimize_f2 else ("f1-anchor" if level is None else "level"),
             "level": None if level is None else float(level), f1: float(v[f1][0]), f2: float(v[f2][0]),
