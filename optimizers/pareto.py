@@ -38,7 +38,10 @@ computes the front of any two minimized registry objectives (``F1`` against
    objective registry, no optimizer state) and checked against every other
    and the anchors. A level whose solution another point dominates (that
    point meets the level, so the level's optimum is at least as good) is
-   solved again from the dominating point, at most twice. A level that
+   solved again from the dominating point, at most twice; a level whose point
+   lies on the worse side of the chord between its final neighbours (normalized
+   space), and was not solved from them (an early level starts from the far
+   anchors), is solved once more from both, the better solve kept. A level that
    adds no point is listed in ``dropped`` with its reason: no feasible
    design, the same design as another point (the level is slack there: the
    front jumps), or dominated after its re-solves. The hypervolume of the
@@ -134,8 +137,8 @@ class ParetoFront:
         The free keys.
     levels : list of dict
         Per level solve, in order: ``epsilon``, ``feasible``, ``converged``, ``evaluations``,
-        ``round`` (the round of tasks it ran in) and ``resolve`` (0, or 1 and 2 for the solves
-        again from a dominating point).
+        ``round`` (the round of tasks it ran in) and ``resolve`` (0; 1 and 2 for the solves
+        again from a dominating point; ``"neighbours"`` for the solve again from its final neighbours).
     journal : TaskJournal or None
         The journal of the run's finished tasks (with ``checkpoint``); clear it once the
         outputs are written. Not part of :meth:`document`.
@@ -537,6 +540,8 @@ class _Front:
         self.solves: list = []    # every level solve, in order (the result's ``levels``)
         self.found: dict = {}     # level -> (values, design, converged, solve index) of its latest solve
         self.dropped: dict = {}   # level -> reason
+        self.started: dict = {}   # level -> the (F1, F2) of every warm start it was solved from
+        self.kinked: set = set()  # levels solved again from their final neighbours
         self._cache: dict = {}
 
     def values(self, design: dict) -> tuple:
@@ -558,21 +563,27 @@ class _Front:
             if not todo and left > 0:
                 todo = self._gaps(min(batch, left), resolution)
             if not todo:
+                todo = self._kinks()[:batch]
+            if not todo:
                 break
             items = [(spec, lv, starts, self.seed, self.budgets[2]) for lv, starts, _ in todo]
             results = _run(self.ex, self.journal, solve_level, items, "pareto-level",
                            lambda result: self.note("level", result))
-            for (lv, _, again), res in zip(todo, results):
+            for (lv, starts, again), res in zip(todo, results):
                 self.nfev += res["nfev"]
                 self.solves.append({"epsilon": res["epsilon"], "feasible": res["feasible"],
                                     "converged": res["converged"], "evaluations": res["nfev"], "round": rnd,
                                     "resolve": again})
+                self.started.setdefault(lv, []).extend(self.values(d)[:2] for d in starts)
+                old = self.found.get(lv)
                 if res["design"] is None:
-                    self.found.pop(lv, None)
-                    self.dropped[lv] = "no feasible design found at this level"
+                    if old is None:
+                        self.dropped[lv] = "no feasible design found at this level"
                 else:
+                    new = (self.values(res["design"]), res["design"], res["converged"])
+                    if old is None or new[0][:2] < old[0][:2]:  # the same level: the better solve is kept
+                        self.found[lv] = new
                     self.dropped.pop(lv, None)
-                    self.found[lv] = (self.values(res["design"]), res["design"], res["converged"])
             rnd += 1
         return self._assemble(reference)
 
@@ -608,6 +619,28 @@ class _Front:
                 self.dropped[a[3]] = (f"dominated by the point ({s1 * best[0]:.6g}, {s2 * best[1]:.6g}) after "
                                       f"{RESOLVES} solves from it")
         return todo
+
+    def _kinks(self) -> list:
+        """Levels whose point lies on the worse side of the chord between its final neighbours on the
+        front (normalized space), when it was not solved from those neighbours: solved again from both,
+        once (an early level is started from the anchors, far away where the front bends)."""
+        front = self._front()
+        if len(front) < 3:
+            return []
+        N = normalized(np.array([p[:2] for p in front]))
+        out = []
+        for i in range(1, len(front) - 1):
+            a, p, b = front[i - 1], front[i], front[i + 1]
+            lv = p[3]
+            if lv is None or lv in self.kinked or not N[i - 1][1] > N[i + 1][1]:
+                continue
+            w = (N[i - 1][1] - N[i][1]) / (N[i - 1][1] - N[i + 1][1])
+            chord = N[i - 1][0] + w * (N[i + 1][0] - N[i - 1][0])
+            known = self.started.get(lv, [])
+            if N[i][0] > chord + 1e-3 and not (a[:2] in known and b[:2] in known):
+                self.kinked.add(lv)
+                out.append((lv, [b[2], a[2]], "neighbours"))
+        return out
 
     def _front(self) -> list[tuple]:
         """The current non-dominated points (duplicates once, the anchors kept first), ordered by F1."""
