@@ -95,27 +95,14 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
 
         params, _ = design_batch(sc, designs)
         group_systems = general_systems(sc, problem.group, params)
-    s_all, g_all = [], []
+    mats = []
     for sys in group_systems:
         if group is not None and sys.group != group:
             continue
         blocks = [(b.symmetry, sys.block_matrices(b)) for b in sys.blocks] or [("full", (sys.M, sys.D, sys.K))]
-        for sym, (M, D, K) in blocks:
-            if symmetry is not None and sym != symmetry:
-                continue
-            S = state_matrices(M, D, K)
-            S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
-            for i in range(p):
-                s, V = np.linalg.eig(S[i, 0])
-                Y = np.linalg.inv(V)
-                dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
-                ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
-                keep = np.imag(s) >= 0
-                s_all.append(s[keep])
-                g_all.append(ds[keep])
-    if not s_all:
-        raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
-    return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+        mats += [(sys.group, sym, state_matrices(M, D, K)) for sym, (M, D, K) in blocks
+                 if symmetry is None or sym == symmetry]
+    return _mode_gradients(mats, p, n, steps, group, symmetry)
 
 
 def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
@@ -128,8 +115,8 @@ def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
         for i in range(p):
             s, V = np.linalg.eig(S[i, 0])
             Y = np.linalg.inv(V)
-            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]
-            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)
+            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
             keep = np.imag(s) >= 0
             s_all.append(s[keep])
             g_all.append(ds[keep])

@@ -82,3 +82,19 @@ def test_design_space_pickles_without_its_generated_code(designs):
     space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
     again = cloudpickle.loads(cloudpickle.dumps(space))
     assert np.array_equal(again.evaluate(designs[:3]).eigenvalues(), space.evaluate(designs[:3]).eigenvalues())
+
+
+@pytest.mark.parametrize("group", ["lateral", "three-axis"])
+def test_mode_gradients_from_generated_state_matrices(group, monkeypatch):
+    """The sensitivities from the generated state matrices against the general path's (block products,
+    np.linalg.solve): the same eigenvalues to rounding, the same central differences to about h^2."""
+    from ggopt.optimizers import Problem
+    from ggopt.optimizers.sensitivity import mode_gradients
+
+    p = Problem(group, start="A")
+    u = p.to_unit(p.x0)
+    s1, g1 = mode_gradients(p, u)
+    monkeypatch.setattr(fastmodal, "ENABLED", False)
+    s0, g0 = mode_gradients(p, u)
+    assert np.allclose(s1, s0, rtol=1e-12, atol=1e-13)
+    assert np.abs(g1 - g0).max() <= 1e-8 * np.abs(g0).max()
