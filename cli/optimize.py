@@ -15,6 +15,7 @@ from ggopt.core.errors import GGoptError
 from ggopt.configs.files import ensure_dir, write_json
 
 from ggopt.configs.files import versions
+from ggopt.execution import JOURNAL_FOLDER, discard_journal, has_journal
 from ggopt.core.errors import Interrupted
 
 from .completion import complete_key_value, complete_keys, complete_method, complete_objective, complete_preset, complete_start
@@ -102,8 +103,8 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
         raise click.UsageError("Missing option '--start'.")  # as before for the paper's presets
     problem = _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance)
     echo_conversions(problem.resolved)
-    if resume and out is not None and not (Path(out) / ".tasks" / "run.json").exists():
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
+    if resume and out is not None and not has_journal(out):
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the run: a read-only folder fails now, not after it
     ticker = Ticker(f"optimize {method}")
@@ -142,7 +143,7 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
         result.log.write(history)
         write_json(Path(out) / "result.json", doc)
         if tasks and result.status not in (3, 4):  # finished: the journal has served
-            _clear_journal(Path(out))
+            discard_journal(out)
     if result.status == 4:
         signum = result.get("signal") or 2
         raise Interrupted(signum, "the best point so far is printed" + (f" and written to {out}" if out else ""))
@@ -150,23 +151,19 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
 
 
 def _check_tasks(method: str, out, resume: bool, scheduler) -> bool:
-    """Whether the run journals its tasks (global with --out); --resume and --scheduler need global."""
-    is_global = method.strip().lower() == "global"
-    if resume and not (is_global and out is not None):
-        raise UsageError(f"--resume continues a --method global run written with --out DIR; got --method {method}"
+    """Whether the run journals its tasks (a method whose capabilities include tasks, with --out);
+    --resume and --scheduler need such a method."""
+    from ggopt.optimizers import get_method, method_names
+
+    has_tasks = get_method(method).capabilities.tasks
+    with_tasks = " or ".join(f"--method {m}" for m in method_names()
+                             if ":" not in m and get_method(m).capabilities.tasks)  # not a prefix's pattern
+    if resume and not (has_tasks and out is not None):
+        raise UsageError(f"--resume continues a {with_tasks} run written with --out DIR; got --method {method}"
                          + ("" if out is not None else " without --out"))
-    if scheduler is not None and not is_global:
-        raise UsageError(f"--scheduler runs the tasks of --method global; method {method} has none")
-    return is_global and out is not None
-
-
-def _clear_journal(out: Path) -> None:
-    """Remove DIR/.tasks of a finished run."""
-    folder = out / ".tasks"
-    if folder.is_dir():
-        for p in folder.iterdir():
-            p.unlink()
-        folder.rmdir()
+    if scheduler is not None and not has_tasks:
+        raise UsageError(f"--scheduler runs the tasks of {with_tasks}; method {method} has none")
+    return has_tasks and out is not None
 
 
 #: The library's parameter names (``bounds['b_a']``) as this command's flags (``--bounds b_a``).

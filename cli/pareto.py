@@ -11,6 +11,7 @@ from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, writ
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
+from ggopt.execution import JOURNAL_FOLDER, has_journal
 from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
@@ -77,8 +78,8 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
         raise UsageError(f"--objectives '{objectives}' is invalid; valid: two names, e.g. t_half,forced_pitch")
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
-    if resume and out is not None and not (Path(out) / ".tasks" / "run.json").exists():
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
+    if resume and out is not None and not has_journal(out):
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)
     try:

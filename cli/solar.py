@@ -17,6 +17,7 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.configs.files import ensure_dir, write_json
+from ggopt.execution import JOURNAL_FOLDER, has_journal
 from ggopt.core.errors import Interrupted
 from ggopt.configs.solar import physical_of
 from ggopt.core.spacecraft.multibody import nonlinear_equations
@@ -277,8 +278,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
-    if resume and not (Path(out) / ".tasks" / "run.json").exists():
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
+    if resume and not has_journal(out):
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the search
     cases = list(springs) if springs else [None]

@@ -19,10 +19,36 @@ from ggopt.configs.files import write_bytes_atomic
 
 from .executor import Executor, SchedulerError
 
-__all__ = ["TaskJournal", "task_key", "JOURNAL_FOLDER"]
+__all__ = ["TaskJournal", "task_key", "JOURNAL_FOLDER", "has_journal", "discard_journal"]
 
 #: The journal's folder inside a run's output folder.
 JOURNAL_FOLDER = ".tasks"
+
+
+def has_journal(folder: str | os.PathLike) -> bool:
+    """Whether ``folder`` holds the journal of a run (finished or interrupted), so that ``resume`` can continue it.
+
+    Parameters
+    ----------
+    folder : path
+        A run's output folder (the ``folder`` of :class:`TaskJournal`).
+    """
+    return (Path(folder) / JOURNAL_FOLDER / "run.json").is_file()
+
+
+def discard_journal(folder: str | os.PathLike) -> None:
+    """Remove the journal in ``folder``, if any (after the run's outputs are written).
+
+    Parameters
+    ----------
+    folder : path
+        A run's output folder.
+    """
+    journal = Path(folder) / JOURNAL_FOLDER
+    if journal.is_dir():
+        for p in journal.iterdir():
+            p.unlink()
+        journal.rmdir()
 
 
 def task_key(*parts: Any) -> str:
@@ -109,6 +135,4 @@ class TaskJournal:
 
     def clear(self) -> None:
         """Remove the journal (after the run's outputs are written)."""
-        for p in self.folder.glob("*"):
-            p.unlink()
-        self.folder.rmdir()
+        discard_journal(self.folder.parent)

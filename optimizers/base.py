@@ -46,6 +46,9 @@ class Capabilities:
         Uses random numbers (seeded by ``seed``).
     objectives : str
         ``"any"``, or ``"eigen"`` for max Re s objectives only (t_half family, decay_rate).
+    tasks : bool
+        Runs independent tasks: on an ``executor`` (a Dask cluster with ``--scheduler``),
+        journaled in ``checkpoint`` and resumable with ``resume`` (:mod:`ggopt.execution`).
     """
 
     bounds: bool = True
@@ -54,6 +57,7 @@ class Capabilities:
     scope: str = "local"
     stochastic: bool = False
     objectives: str = "any"
+    tasks: bool = False
 
 
 class Stop(Exception):

@@ -81,7 +81,8 @@ class GlobalStrategy(Algorithm):
     """
 
     name = "global"
-    capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="global", stochastic=True)
+    capabilities = Capabilities(bounds=True, constraints=True, gradient=True, scope="global", stochastic=True,
+                                tasks=True)
     defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
                 "keep": 1, "basin": 0.03, "restart_share": 0.9, "hops": 6, "halvings": 1,
                 "local": None}

@@ -122,3 +122,21 @@ def test_a_local_cluster_gives_the_identical_result():
     assert p.returncode == 0, p.stderr[-2000:]
     here, there = json.loads(p.stdout.strip().splitlines()[-1])
     assert here == there
+
+
+def test_a_methods_capabilities_not_its_name_decide_resume(monkeypatch, tmp_path):
+    """Registry invariant: --resume and --scheduler follow Capabilities.tasks. With epigraph's capabilities
+    declaring tasks, the CLI's check lets it journal; with global's withdrawn, global is refused."""
+    from dataclasses import replace
+
+    from ggopt.cli.errors import UsageError
+    from ggopt.cli.optimize import _check_tasks
+    from ggopt.optimizers.base import METHODS
+
+    assert [name for name, m in METHODS.items() if m.capabilities.tasks] == ["global"]
+    for name, tasks in (("epigraph", True), ("global", False)):
+        m = METHODS[name]
+        monkeypatch.setitem(METHODS, name, replace(m, capabilities=replace(m.capabilities, tasks=tasks)))
+    assert _check_tasks("epigraph", tmp_path, True, "local") is True
+    with pytest.raises(UsageError, match="--resume continues a --method epigraph run"):
+        _check_tasks("global", tmp_path, True, None)
