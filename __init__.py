@@ -17,7 +17,6 @@ imports neither scipy.optimize nor the optimizers.
 
 from __future__ import annotations
 
-import functools
 import importlib
 from typing import TYPE_CHECKING, Any, Mapping
 
@@ -32,7 +31,6 @@ _LAZY = {
     "get_objective": "ggopt.core.objectives",
     "objectives_for": "ggopt.core.objectives",
     "GROUPS": "ggopt.core.params",
-    "KEYS": "ggopt.core.params",
     "GGoptError": "ggopt.core.errors",
     "DesignError": "ggopt.core.errors",
     "ConfigError": "ggopt.core.errors",
@@ -65,7 +63,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from ggopt.core.errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveError
     from ggopt.core.evaluate import Evaluation, Mode
     from ggopt.core.objectives import OBJECTIVES, Objective, get_objective, objectives_for
-    from ggopt.core.params import GROUPS, KEYS
+    from ggopt.core.params import GROUPS
     from ggopt.optimizers import Constraint, OptimizeError, OptimizeResult, Problem, method_names, minimize
     from ggopt.studies import (DesignList, Grid, GridAxis, LatinHypercube, SweepError, SweepResult, SweepSpec,
                                run_sweep)
@@ -104,17 +102,9 @@ def objectives(group: str | None = None) -> list:
     return list(OBJECTIVES.values()) if group is None else objectives_for(group)
 
 
-@functools.lru_cache(maxsize=None)
-def _preset_design(name: str) -> tuple:
-    """A shipped preset's design as (key, value) pairs, read once per process (the files ship with ggopt)."""
-    from ggopt.configs import load_preset
-
-    return tuple(load_preset(name).design.items())
-
-
-def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset: str | None = None,
+def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None,
              vectors: bool = False, **overrides):
-    """Evaluate designs of ``group``, the keys not given taken from a preset.
+    """Evaluate designs of ``group``, the keys not given taken from a spacecraft's defaults.
 
     Parameters
     ----------
@@ -122,9 +112,11 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset: str
         The equations (docs/model.md section 3).
     design : mapping of str to float or (N,) array, optional
         Design keys (normalized units, docs/model.md section 4).
-    preset : str, optional
-        The preset that fills the missing keys (default: the group's own,
-        ``etkin-lateral`` for lateral...).
+    preset : str or Spacecraft, optional
+        The spacecraft, which fills the missing keys: a paper preset (default:
+        the group's own, ``etkin-lateral`` for lateral...), a shipped
+        description (``damped-boom``), a FILE.toml or a Spacecraft
+        (docs/spacecraft.md).
     vectors : bool
         Also compute mode shapes (for :meth:`Evaluation.modes`).
     **overrides : float or (N,) array
@@ -145,17 +137,17 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset: str
     """
     import numpy as np
 
-    from ggopt.configs import DEFAULT_PRESETS
+    from ggopt.configs import spacecraft_of
     from ggopt.core.evaluate import evaluate as core_evaluate
-    from ggopt.core.params import check_group, check_keys
+    from ggopt.core.params import check_group
 
     check_group(group)
+    sc = spacecraft_of(preset, group)
     given = {**(design or {}), **overrides}
-    check_keys(given)
-    full: dict[str, Any] = dict(_preset_design(preset or DEFAULT_PRESETS[group]))
+    full: dict[str, Any] = sc.defaults
     full.update(given)
     scalar = all(np.ndim(v) == 0 for v in given.values())
-    return core_evaluate(group, full, vectors=vectors, scalar=scalar)
+    return core_evaluate(group, full, spacecraft=sc, vectors=vectors, scalar=scalar)
 
 
 def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | None = None,
@@ -227,7 +219,7 @@ def sweep(group: str, sampling, out=None, *, preset: str | None = None, start: s
     Returns
     -------
     dict of str to ndarray, or SweepResult
-        Without ``out``: every design key (KEYS order), then each objective,
+        Without ``out``: every design key (the description's order), then each objective,
         (N,) arrays. With ``out``: what was written.
     """
     import numpy as np
@@ -247,6 +239,6 @@ def sweep(group: str, sampling, out=None, *, preset: str | None = None, start: s
         return run_sweep(spec, out, resume=resume, chunk_size=chunk_size, progress=progress)
     step = int(chunk_size or DEFAULT_CHUNK_SIZE)
     parts = [evaluate_designs(group, spec.design_columns(lo, min(spec.n_designs, lo + step)),
-                              spec.objective_names, row_offset=lo)
+                              spec.objective_names, row_offset=lo, spacecraft=spec.base.spacecraft)
              for lo in range(0, spec.n_designs, step)]
     return {k: np.concatenate([p[k] for p in parts]) for k in spec.columns}

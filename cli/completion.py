@@ -40,23 +40,33 @@ def complete_objective(ctx, param, incomplete):
     return _match(OBJECTIVES, incomplete)
 
 
+def _design_keys(ctx) -> tuple[str, ...]:
+    """The design keys of the command's --preset (default: the group's preset; the paper's keys)."""
+    from ggopt.configs import spacecraft_of
+    from ggopt.core.errors import GGoptError
+
+    params = getattr(ctx, "params", None) or {}
+    group = params.get("group") or "three-axis"
+    try:
+        return spacecraft_of(params.get("preset"), group).keys
+    except (GGoptError, OSError):
+        return spacecraft_of(None, "three-axis").keys
+
+
 def complete_key_value(ctx, param, incomplete):
     """``KEY=``: the design keys, with their '=' (for --set, --grid, --bounds)."""
-    from ggopt.core.params import KEYS
-
     if "=" in incomplete:
         return []
-    return _match([k + "=" for k in KEYS], incomplete)
+    return _match([k + "=" for k in _design_keys(ctx)], incomplete)
 
 
 def complete_keys(ctx, param, incomplete):
     """A comma-separated list of design keys (--free): completes the last one."""
-    from ggopt.core.params import KEYS
-
+    keys = _design_keys(ctx)
     head, _, last = incomplete.rpartition(",")
     given = set(head.split(",")) if head else set()
     prefix = head + "," if head else ""
-    return [CompletionItem(prefix + k) for k in KEYS if k.startswith(last) and k not in given]
+    return [CompletionItem(prefix + k) for k in keys if k.startswith(last) and k not in given]
 
 
 def complete_method(ctx, param, incomplete):

@@ -7,7 +7,6 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.core.errors import GroupError
-from ggopt.core.etkin import ETKIN
 from ggopt.core.linear import GROUP_NAMES, groups, linearize as linearize_design
 
 from .options import design_options
@@ -30,8 +29,8 @@ def linearize(group, preset, start, sets, fmt):
     not one. GROUP picks the pitch-plane (longitudinal) or roll-yaw (lateral)
     coordinates where they decouple.
     """
-    r = resolve_design(group, preset, start, sets, descriptions=True)
-    sc = r.spacecraft if r.spacecraft is not None else ETKIN
+    r = resolve_design(group, preset, start, sets)
+    sc = r.spacecraft
     lin = linearize_design(sc, {k: np.array([v]) for k, v in r.design.items()})
     gr = groups(lin)
     found = {k: list(v) for k, v in gr.names(lin.coordinates).items()}

@@ -10,7 +10,6 @@ import click
 from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
 from ggopt.core import GROUPS, OBJECTIVES, evaluate
 from ggopt.core.documents import forced_document, modes_document, objectives_document, parameter_text
-from ggopt.core.params import KEYS
 from ggopt.core.evaluate import Evaluation
 
 __all__ = ["modes", "forced", "objectives", "presets", "modes_document"]
@@ -98,7 +97,7 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     and rates in rad/s.
     """
     orbit = orbit_of(orbit_min, altitude_km)
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     echo_conversions(r)
     if ecc is not None:  # Floquet (ggopt.cli.simulate)
         from .simulate import floquet_document, floquet_text
@@ -108,12 +107,10 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)
     doc = modes_document(ev, r.preset, r.start_label, orbit=orbit)
-    if sensitivity and r.spacecraft is not None:
-        raise UsageError("--sensitivity: not yet for a spacecraft description; valid: one of the paper's presets")
     if sensitivity:
         from ggopt.optimizers.sensitivity import design_sensitivity
 
-        doc["sensitivity"] = design_sensitivity(group, r.design)
+        doc["sensitivity"] = design_sensitivity(group, r.design, r.spacecraft)
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
@@ -186,7 +183,7 @@ def forced(group, preset, start, sets, ecc, fmt):
     eccentricity; the paper's best is about 2. No steady state exists when
     pitch is not asymptotically stable: the amplitudes are then null.
     """
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     echo_conversions(r)
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
     resp = ev.forced
@@ -247,11 +244,12 @@ def presets(fmt):
     """List the shipped presets and start points (design keys in the units of --set)."""
     ps = [load_preset(n) for n in preset_names()]
     ss = [load_start(n) for n in start_names()]
+    paper_keys = list(ps[0].design)  # the paper's design keys (configs/presets: every preset has them)
     if fmt == "csv":  # one row each; a start point leaves the keys it does not set empty
-        rows = [["preset", p.name, p.group, "", p.description] + [p.design.get(k) for k in KEYS] for p in ps]
+        rows = [["preset", p.name, p.group, "", p.description] + [p.design.get(k) for k in paper_keys] for p in ps]
         rows += [["start", s.name, "", str(s.reconstructed).lower(), s.description]
-                 + [s.design.get(k) for k in KEYS] for s in ss]
-        click.echo(csv_text(["type", "name", "group", "reconstructed", "description", *KEYS], rows), nl=False)
+                 + [s.design.get(k) for k in paper_keys] for s in ss]
+        click.echo(csv_text(["type", "name", "group", "reconstructed", "description", *paper_keys], rows), nl=False)
         return
     if fmt == "json":
         click.echo(dumps_json({
@@ -265,7 +263,7 @@ def presets(fmt):
         }))
         return
     # one row each, every design key in its column (as the CSV); a start point's keys it does not set: "-"
-    keys = list(KEYS)
+    keys = paper_keys
     click.echo(table(["preset", "group"] + keys,
                      [[p.name, p.group] + [_value(p.design[k]) for k in keys] for p in ps],
                      right=[False, False] + [True] * len(keys)))

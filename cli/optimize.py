@@ -36,8 +36,8 @@ _METHODS_HELP = "steepest-descent, epigraph, minimax, global, nlopt:ALGORITHM"
 @click.command(short_help="The best design within bounds and constraints.")
 @click.argument("group", type=click.Choice(GROUPS, case_sensitive=False), metavar="{" + "|".join(GROUPS) + "}")
 @click.option("--start", metavar="NAME|FILE.toml", shell_complete=complete_start,
-              help="The start point: A (reconstructed), paper-optimum, fig5, or a TOML file. Required with "
-                   "the paper's presets; with a spacecraft description (--preset FILE.toml) its defaults are the start.")
+              help="The start point: A (reconstructed), paper-optimum, fig5, or a TOML file. Default: the "
+                   "spacecraft's own start (the paper's presets: A; a description without one: its defaults).")
 @click.option("--preset", metavar="NAME", shell_complete=complete_preset, help="The spacecraft (default: the group's own). See 'ggopt presets'.")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets, shell_complete=complete_key_value,
               help="Override a design key of the start (repeatable, each key once).")
@@ -95,11 +95,10 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
     is then re-checked on a denser set (a 5^n grid), reported as
     worst_case_check: corners are a sampling, not a guarantee.
     """
-    from ggopt.configs.spacecraft import description_table
+    from ggopt.configs import default_start
     from ggopt.optimizers import minimize
 
-    if start is None and description_table(preset) is None:
-        raise click.UsageError("Missing option '--start'.")  # as before for the paper's presets
+    start = default_start(start, preset, group)  # without --start: the spacecraft's own (the paper's: A)
     problem = _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance)
     echo_conversions(problem.resolved)
     if resume and out is not None and not (Path(out) / ".tasks" / "run.json").exists():
@@ -195,9 +194,8 @@ def _problem(group, start, preset, sets, objective, constraints, free, bounds, t
             bnds[key] = (lo, hi)
         from ggopt.configs.spacecraft import description_table
 
-        # a description's own keys are checked by the Problem (resolve_design), the paper's here
-        pairs = ([parse_set(x) for x in sets] if description_table(preset) is None
-                 else [_pair(x) for x in sets])
+        table = description_table(preset, group)
+        pairs = [parse_set(x, table) for x in sets]
         return Problem(group, start=start, preset=preset, sets=pairs, objective=objective,
                        constraints=[parse_constraint(c, "--constraint") for c in constraints],
                        free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
@@ -205,18 +203,6 @@ def _problem(group, start, preset, sets, objective, constraints, free, bounds, t
                        tolerance=parse_tolerance(tolerance, "--tolerance") if tolerance else None)
     except GGoptError as exc:
         raise type(exc)(_flagged(str(exc))) from None
-
-
-def _pair(text: str) -> tuple[str, float]:
-    """``KEY=VALUE`` of a spacecraft description's key, as (key, float); the key is checked later."""
-    from ggopt.configs import parse_finite
-    from ggopt.core.errors import DesignError
-
-    key, sep, value = text.partition("=")
-    key, value = key.strip(), value.strip()
-    if not sep or not key or not value:
-        raise DesignError(f"malformed --set '{text}': expected KEY=VALUE")
-    return key, parse_finite(value, f"{key} =", DesignError) + 0.0
 
 
 def _csv(problem: "Problem", r) -> str:

@@ -27,7 +27,8 @@ _MARKED = ("A", "paper-optimum", "fig5")
                 metavar="{longitudinal|three-axis}")
 @click.option("--objectives", default="t_half,forced_pitch", show_default=True, metavar="F1,F2",
               help="Two registry objectives, both minimized; F1 is optimized under levels of F2.")
-@click.option("--start", default="A", show_default=True, metavar="NAME|FILE.toml", help="The base design.")
+@click.option("--start", metavar="NAME|FILE.toml",
+              help="The base design (default: the spacecraft's own start, the paper's A; else its defaults).")
 @click.option("--preset", metavar="NAME", help="The spacecraft (default: the group's own).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets,
               help="Override a design key (repeatable, each key once).")

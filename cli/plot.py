@@ -15,8 +15,6 @@ def _read(path: Path) -> dict:
     """Columns of a sweep's CSV or Parquet output as numpy arrays."""
     import pyarrow as pa
 
-    from ggopt.core.params import KEYS
-
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -39,18 +37,31 @@ def _read(path: Path) -> dict:
         c = table.column(name)
         if pa.types.is_boolean(c.type) or pa.types.is_floating(c.type) or pa.types.is_integer(c.type):
             cols[name] = c.to_numpy(zero_copy_only=False).astype(float)
-    if not any(k in cols for k in KEYS):
-        raise UsageError(f"FILE {path}: no design-key column; valid: a sweep's output (columns {', '.join(KEYS)})")
+    if not design_keys(cols):
+        raise UsageError(f"FILE {path}: no design-key column; valid: a sweep's output (design keys, then "
+                         "objective columns)")
     return cols
+
+
+def design_keys(cols) -> list[str]:
+    """The columns that are design keys: those that name no registry objective (a sweep's keys come first)."""
+    from ggopt.core.errors import GGoptError
+    from ggopt.core.objectives import get_objective
+
+    out = []
+    for name in cols:
+        try:
+            get_objective(name)
+        except GGoptError:
+            out.append(name)
+    return out
 
 
 def swept_keys(cols: dict) -> list[str]:
     """The design keys that take more than one value, the one with most values first."""
     import numpy as np
 
-    from ggopt.core.params import KEYS
-
-    keys = [k for k in KEYS if k in cols and np.unique(cols[k]).size > 1]
+    keys = [k for k in design_keys(cols) if np.unique(cols[k]).size > 1]
     return sorted(keys, key=lambda k: -np.unique(cols[k]).size)  # the finest axis first: the curves' x
 
 

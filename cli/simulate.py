@@ -124,7 +124,7 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
     """
     if sum([mode is not None or amplitude is not None, bool(initial), steady]) > 1:
         raise UsageError("--mode/--amplitude, --initial and --steady are exclusive; valid: one of them")
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     params = design_params(r.design, r.spacecraft)
     outdir = ensure_dir(out, UsageError) if out else None
     values = parse_initial(initial) if initial else None
@@ -288,7 +288,7 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     from ggopt.core.floquet import floquet
     from ggopt.core.simulate import group_equations
 
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     params = design_params(r.design, r.spacecraft)
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
     res = run_simulation(group, params, orbits=orbits, amplitude=math.radians(amplitude), spacecraft=r.spacecraft)
@@ -300,8 +300,8 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
         rows.append(("frequency Im s [1/rad]", w, abs(s.imag), abs(w - abs(s.imag)) / abs(s)))
     else:
         rows.append(("free decay", float("nan"), -s.real, float("inf")))
-    if group != "lateral" and r.spacecraft is None and bool(ev.stable("longitudinal")[0]):
-        eqs, p = group_equations(group, params)
+    if group != "lateral" and _forced_pitch_stable(ev):
+        eqs, p = group_equations(group, params, spacecraft=r.spacecraft)
         fl = floquet(eqs, p, ecc, strict=True)
         lin = float(ev.forced_pitch()[0])
         a = float(fl.pitch_amplitude[0]) / ecc
@@ -360,3 +360,12 @@ def floquet_text(doc: dict) -> str:
             for z, x in zip(doc["multipliers"], doc["exponents"])]
     lines.append(table(["Re rho", "Im rho", "|rho|", "Re lambda [1/rad]", "Im lambda [1/rad]"], rows, right=[True] * 5))
     return "\n".join(lines)
+
+
+def _forced_pitch_stable(ev) -> bool:
+    """True when the eccentricity forces pitch and pitch is asymptotically stable (a steady pitch to compare)."""
+    try:
+        ev.forced  # noqa: B018 - raises where nothing forces the spacecraft
+    except ValueError:
+        return False
+    return bool(ev.stable(ev.pitch_group)[0])

@@ -104,10 +104,11 @@ def _png_path(ctx, param, value):
 def _setup(preset, start, sets, spring=None):
     from ggopt.core.solar import SolarError
 
-    r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets, descriptions=True)
-    if r.spacecraft is None:
-        raise SolarError(f"{r.preset}: no [physical] table (the paper's nondimensional preset); valid: a description "
-                         "with [physical] body_mass, length and rod diameter (e.g. the shipped typical-rod)")
+    r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets)
+    if not r.spacecraft.physical:
+        raise SolarError(f"{r.preset}: no [physical] table (a nondimensional description: no size, so no solar "
+                         "pressure); valid: a description with [physical] body_mass, length and rod diameter "
+                         "(e.g. the shipped typical-rod)")
     ph = physical_of(r.spacecraft)
     given = {str(item).split("=", 1)[0].strip() for item in sets}
     asked = spring is not None and not (isinstance(spring, (tuple, list)) and len(spring) == 0)

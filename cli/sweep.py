@@ -68,9 +68,10 @@ def estimate(spec: SweepSpec, fmt: str, sample: int = 4096) -> dict:
 
     n = spec.n_designs
     m = min(n, sample)
-    evaluate_designs(spec.group, spec.design_columns(0, min(n, 16)), spec.objective_names)  # warm-up
+    sc = spec.base.spacecraft
+    evaluate_designs(spec.group, spec.design_columns(0, min(n, 16)), spec.objective_names, spacecraft=sc)  # warm-up
     t0 = time.perf_counter()
-    cols = evaluate_designs(spec.group, spec.design_columns(0, m), spec.objective_names)
+    cols = evaluate_designs(spec.group, spec.design_columns(0, m), spec.objective_names, spacecraft=sc)
     blob = _chunk_bytes(fmt, cols, first=False)
     dt = max(time.perf_counter() - t0, 1e-9)
     return {"designs": n, "columns": len(spec.columns), "bytes": len(blob) / m * n,

@@ -52,7 +52,8 @@ def _quantile(text):
 
 @click.command("yield", short_help="The fraction of built spacecraft that meet a requirement.")
 @click.argument("group", type=click.Choice(GROUPS, case_sensitive=False), metavar="{" + "|".join(GROUPS) + "}")
-@click.option("--start", default="A", show_default=True, metavar="NAME|FILE.toml", help="The nominal design.")
+@click.option("--start", metavar="NAME|FILE.toml",
+              help="The nominal design (default: the spacecraft's own start, the paper's A; else its defaults).")
 @click.option("--preset", metavar="NAME", help="The spacecraft (default: the group's own).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", callback=unique_sets,
               help="Override a design key of the nominal design (repeatable).")

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 from ggopt.core.errors import ConfigError, DesignError
-from ggopt.core.params import KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
+from ggopt.core.params import check_group, suggest
 
 __all__ = [
     "Preset",
@@ -31,6 +31,8 @@ __all__ = [
     "parse_finite",
     "check_unique_sets",
     "resolve_design",
+    "spacecraft_of",
+    "default_start",
     "config_path",
     "si_conversions",
 ]
@@ -82,8 +84,13 @@ class ResolvedDesign:
     overrides: dict[str, float] = field(default_factory=dict)
     #: One line per SI value converted from the start's [units] table (printed by the CLI).
     conversions: list[str] = field(default_factory=list)
-    #: A spacecraft description (docs/spacecraft.md) when the preset is not one of the paper's.
+    #: The spacecraft description (docs/spacecraft.md) the design is of: the paper's presets are descriptions too.
     spacecraft: object = None
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The design keys, the description's ``[parameters]`` in order."""
+        return self.spacecraft.keys
 
     @property
     def start_label(self) -> str | None:
@@ -152,20 +159,30 @@ def start_names() -> list[str]:
     return _names("starts")
 
 
-def _design_table(data: dict, source: str) -> dict[str, float]:
-    table = data.get("design", {})
-    if not isinstance(table, dict):
+def _design_table(data: dict, source: str, table: Mapping | None) -> dict[str, float]:
+    """A start file's [design] table; keys checked against ``table`` (a description's parameters) when given."""
+    design = data.get("design", {})
+    if not isinstance(design, dict):
         raise ConfigError(f"{source}: [design] must be a table of key = number")
     out = {}
-    for key, value in table.items():
-        if key not in PARAMS:
-            raise DesignError(f"{source}: unknown design key '{key}'{suggest(key, KEYS)}; valid: {', '.join(KEYS)}")
+    for key, value in design.items():
+        if table is not None:
+            _known_key(key, table, f"{source}: ")
+        rng = table[key].range_text if table is not None else "a finite number"
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
+            raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {rng}")
         if not math.isfinite(value):
-            raise DesignError(f"{source}: {key} = {value!r} is out of range; valid: {PARAMS[key].range_text}")
+            raise DesignError(f"{source}: {key} = {value!r} is out of range; valid: {rng}")
         out[key] = float(value) + 0.0
     return out
+
+
+def _known_key(key: str, table: Mapping, where: str = "", name: str | None = None) -> None:
+    """Raise DesignError unless ``key`` is one of a description's design keys (``table``)."""
+    if key not in table:
+        keys = list(table)
+        of = f" for {name}" if name else ""
+        raise DesignError(f"{where}unknown design key '{key}'{suggest(key, keys)}{of}; valid: {', '.join(keys)}")
 
 
 def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:
@@ -175,7 +192,7 @@ def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:
 
 
 def load_preset(name: str) -> Preset:
-    """Load a shipped preset by name (case-insensitive).
+    """A shipped preset by name (case-insensitive): its spacecraft description's defaults and group.
 
     Parameters
     ----------
@@ -185,19 +202,13 @@ def load_preset(name: str) -> Preset:
     names = preset_names()
     if _shipped(name, names) is None:
         raise ConfigError(f"unknown preset '{name}'{suggest(name, names)}; valid: {', '.join(names)}")
-    name = _shipped(name, names)
-    source = f"preset {name}"
-    from .spacecraft import spacecraft_from_dict  # the presets are spacecraft descriptions (docs/spacecraft.md)
+    from .spacecraft import load_spacecraft  # the presets are spacecraft descriptions (docs/spacecraft.md)
 
-    sc = spacecraft_from_dict(read_toml(config_path("presets", f"{name}.toml")), source, name)
-    design = sc.defaults
-    missing = [k for k in KEYS if k not in design]
-    if missing or len(design) != len(KEYS):
-        raise ConfigError(f"{source}: [parameters] must be the design keys {', '.join(KEYS)}")
-    return Preset(name, sc.description, check_group(sc.group), design)
+    sc = load_spacecraft(_shipped(name, names))
+    return Preset(sc.name, sc.description, check_group(sc.group), sc.defaults)
 
 
-def load_start(name_or_path: str) -> Start:
+def load_start(name_or_path: str, spacecraft=None) -> Start:
     """Load a start point: a shipped name (``A``) or a path to a TOML file.
 
     The file holds an optional ``description`` and a ``[design]`` table of
@@ -207,7 +218,15 @@ def load_start(name_or_path: str) -> Start:
     ----------
     name_or_path : str
         A shipped start point (``A``, ``paper-optimum``, ``fig5``) or a TOML file.
+    spacecraft : Spacecraft, optional
+        Whose design keys the ``[design]`` table may hold (default: the
+        paper's, ``three-axis``).
     """
+    if spacecraft is None:
+        from .spacecraft import load_spacecraft
+
+        spacecraft = load_spacecraft(DEFAULT_PRESETS["three-axis"])
+    table = spacecraft.parameters
     path = Path(name_or_path)
     names = start_names()
     valid = f"valid: {', '.join(names)}, or a FILE.toml"
@@ -230,11 +249,14 @@ def load_start(name_or_path: str) -> Start:
     units, si = _units_table(data, source)
     if not data.get("design") and not si:  # an empty file is a mistake, not "the preset unchanged"
         raise ConfigError(f"{source}: no [design] keys (the file sets nothing); valid: a [design] table "
-                          f"of one or more of {', '.join(KEYS)}, or SI values in [units]")
-    design = _design_table(data, source)
+                          f"of one or more of {', '.join(table)}, or SI values in [units]")
+    design = _design_table(data, source, table)
     from ggopt.core.units import SI_KEYS
 
     for k in si:
+        if SI_KEYS[k][0] not in table:
+            raise DesignError(f"{source}: [units] {k} converts to {SI_KEYS[k][0]}, which {spacecraft.name} does not "
+                              f"have; valid: its keys {', '.join(table)}")
         if SI_KEYS[k][0] in design:
             raise ConfigError(f"{source}: {SI_KEYS[k][0]} is given twice, in [design] and as [units] {k}; "
                               "valid: one of them")
@@ -316,7 +338,7 @@ def check_unique_sets(items: Iterable, where: str = "--set") -> None:
     for item in items:
         text = item.strip() if isinstance(item, str) else f"{item[0]}={item[1]!r}"
         key = text.partition("=")[0].strip()
-        if key in PARAMS and key in seen:
+        if key in seen:
             raise DesignError(f"{where} {key} is given twice ({seen[key]} and {text}); valid: each key at most once")
         seen.setdefault(key, text)
 
@@ -342,38 +364,71 @@ def parse_finite(text: str, label: str, error: type[Exception] = ConfigError) ->
     return x
 
 
-def parse_set(text: str) -> tuple[str, float]:
+def parse_set(text: str, table: Mapping | None = None) -> tuple[str, float]:
     """Parse one ``KEY=VALUE`` override into (key, float).
 
     Parameters
     ----------
     text : str
         The override as typed, e.g. ``"b_a=3.2"``.
+    table : mapping of str to Parameter, optional
+        A description's parameters: the key must be one of them (checked later,
+        by :func:`resolve_design`, when not given).
     """
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key or not value:
-        raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. b_a=3.0")
-    check_keys([key])
+        eg = f"{next(iter(table))}=1.0" if table else "b_a=3.0"
+        raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. {eg}")
+    if table is not None:
+        _known_key(key, table)
+    rng = table[key].range_text if table is not None else "a finite number"
     try:
         number = float(value)
     except ValueError:
-        raise DesignError(f"{key} = '{value}' is not a number; valid: {PARAMS[key].range_text}") from None
+        raise DesignError(f"{key} = '{value}' is not a number; valid: {rng}") from None
     if not math.isfinite(number):
-        raise DesignError(f"{key} = {value} is out of range; valid: {PARAMS[key].range_text}")
+        raise DesignError(f"{key} = {value} is out of range; valid: {rng}")
     return key, number + 0.0  # -0.0 is 0.0
 
 
-def _typed_set(item) -> tuple[str, float]:
+def _typed_set(item, table: Mapping) -> tuple[str, float]:
     """A typed override (key, number), checked like :func:`parse_set` checks text."""
     key, value = item
-    check_keys([key])
+    _known_key(key, table)
+    rng = table[key].range_text
     if isinstance(value, (bool, str)) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
-        raise DesignError(f"{key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
+        raise DesignError(f"{key} = {value!r} is not a number; valid: {rng}")
     number = float(value)
     if not math.isfinite(number):
-        raise DesignError(f"{key} = {value!r} is out of range; valid: {PARAMS[key].range_text}")
+        raise DesignError(f"{key} = {value!r} is out of range; valid: {rng}")
     return key, number + 0.0  # -0.0 is 0.0
+
+
+def spacecraft_of(preset=None, group: str = "three-axis"):
+    """The spacecraft description ``preset`` names: a Spacecraft as is, a shipped name or FILE.toml loaded.
+
+    Parameters
+    ----------
+    preset : str, Spacecraft or None
+        None: the group's preset (:data:`DEFAULT_PRESETS`).
+    group : str
+    """
+    from ggopt.core.spacecraft import Spacecraft
+
+    from .spacecraft import load_spacecraft
+
+    if isinstance(preset, Spacecraft):
+        return preset
+    return load_spacecraft(preset or DEFAULT_PRESETS[check_group(group)])
+
+
+def default_start(start: str | None, preset=None, group: str = "three-axis") -> str | None:
+    """``start``, or without one the spacecraft's own start point (``start`` in its file: the paper's A).
+
+    Where the optimizing commands (optimize, pareto, yield) begin without ``--start``.
+    """
+    return start if start is not None else spacecraft_of(preset, group).start
 
 
 def resolve_design(
@@ -381,43 +436,39 @@ def resolve_design(
     preset: str | None = None,
     start: str | None = None,
     sets: Mapping[str, float] | Iterable[str | tuple[str, float]] = (),
-    *,
-    descriptions: bool = False,
 ) -> ResolvedDesign:
-    """Lay a start point and overrides over a preset, and validate the result.
+    """Lay a start point and overrides over a spacecraft's defaults, and validate the result.
 
     Parameters
     ----------
     group : str
         One of :data:`ggopt.core.params.GROUPS`.
-    preset : str, optional
-        Defaults to the group's (:data:`DEFAULT_PRESETS`).
+    preset : str or Spacecraft, optional
+        A spacecraft description: a shipped preset (the paper's, default the
+        group's own, :data:`DEFAULT_PRESETS`), a shipped description
+        (``damped-boom``), a FILE.toml (docs/spacecraft.md) or a
+        :class:`~ggopt.core.spacecraft.Spacecraft` built in Python. Its
+        ``[parameters]`` are the design keys.
     start : str, optional
-        A start point name or FILE.toml.
+        A start point name or FILE.toml: a ``[design]`` table of some of the
+        description's keys (and SI values in ``[units]``).
     sets : mapping key -> float, or iterable of (key, value) or ``"KEY=VALUE"``
         Overrides, applied last, in order (a later one for the same key wins;
         callers that take a list from one person check it with
         :func:`check_unique_sets`).
-    descriptions : bool
-        Accept any spacecraft description (a shipped name or FILE.toml,
-        docs/spacecraft.md) as ``preset``; the result then carries it in
-        ``spacecraft`` and its design holds the description's own keys. Callers
-        that handle only the paper's keys leave it False and get a one-line
-        error for such a preset.
-    """
-    check_group(group)
-    if preset is not None and _shipped(preset, preset_names()) is None:
-        from .spacecraft import find_description, resolve_spacecraft_design  # a description file or shipped one
 
-        if not descriptions:
-            find_description(preset)  # an unknown name or a missing file says so first
-            raise ConfigError(
-                f"--preset {preset}: spacecraft descriptions with their own design keys are not supported by "
-                f"this command yet (they are by modes, forced, linearize, sweep, optimize and batch studies of those kinds); valid: {', '.join(preset_names())}")
-        return resolve_spacecraft_design(group, preset, start, sets)
-    p = load_preset(preset or DEFAULT_PRESETS[group])
-    design = dict(p.design)
-    s = load_start(start) if start is not None else None
+    Returns
+    -------
+    ResolvedDesign
+        Carrying the spacecraft (``spacecraft``).
+    """
+    from ggopt.core.linear import design_batch
+
+    check_group(group)
+    sc = spacecraft_of(preset, group)
+    table = sc.parameters
+    design = sc.defaults
+    s = load_start(start, sc) if start is not None else None
     conversions: list[str] = []
     if s:
         design.update(s.design)
@@ -425,10 +476,9 @@ def resolve_design(
         design.update(si)
     overrides = {}
     for item in (sets.items() if isinstance(sets, Mapping) else sets):
-        key, value = parse_set(item) if isinstance(item, str) else _typed_set(item)
+        key, value = parse_set(item, table) if isinstance(item, str) else _typed_set(item, table)
         overrides[key] = value
     design.update(overrides)
-    params, _ = as_batch(design)
-    validate(params)
-    return ResolvedDesign(group, p.name, s.name if s else None, design,
-                          bool(s and s.reconstructed), overrides, conversions)
+    design_batch(sc, design)
+    return ResolvedDesign(group, sc.name, s.name if s else None, design,
+                          bool(s and s.reconstructed), overrides, conversions, spacecraft=sc)

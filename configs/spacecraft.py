@@ -29,7 +29,7 @@ from ggopt.core.spacecraft import (
 
 __all__ = ["parse_expression", "spacecraft_from_dict", "load_spacecraft", "description_names", "find_description"]
 
-_TOP = ("description", "group", "parameters", "body", "physical")
+_TOP = ("description", "group", "start", "parameters", "body", "physical")
 _BODY = ("name", "parent", "hinge", "joint", "axes", "coordinates", "damping", "stiffness", "parts", "description")
 _ROOT = ("name", "parts", "description")
 _PARTS = {"rod": ("from", "to", "mass_per_length"), "point": ("at", "mass"), "solid": ("at", "mass", "inertia")}
@@ -105,16 +105,18 @@ def _parameters(table, where: str) -> dict:
             raise ConfigError(f"{w}: differs from '{folded[name.lower()]}' only by case; "
                               "valid: names unique regardless of case")
         folded[name.lower()] = name
+        extra = {}
         if isinstance(spec, dict):
             for key in spec:
-                if key not in ("value", "min", "max", "min_open", "description"):
-                    raise ConfigError(f"{w}: unknown field '{key}'; valid: value, min, max, min_open, description")
+                if key not in _PARAMETER_FIELDS:
+                    raise ConfigError(f"{w}: unknown field '{key}'; valid: {', '.join(_PARAMETER_FIELDS)}")
             if "value" not in spec:
                 raise ConfigError(f"{w}: missing field 'value'")
             value = spec["value"]
             lo, hi = spec.get("min", -math.inf), spec.get("max", math.inf)
             desc = str(spec.get("description", ""))
             lo_open = bool(spec.get("min_open", False))
+            extra = _parameter_extras(spec, w)
         else:
             value, lo, hi, desc, lo_open = spec, -math.inf, math.inf, "", False
         for field, v in (("value", value), ("min", lo), ("max", hi)):
@@ -122,7 +124,42 @@ def _parameters(table, where: str) -> dict:
                 raise ConfigError(f"{w}: {field} = {v!r} is not a finite number")
         if not lo <= value <= hi or (lo_open and value == lo):
             raise ConfigError(f"{w}: value = {value!r} is outside min..max = {lo!r}..{hi!r}")
-        out[name] = Parameter(name, float(value), float(lo), float(hi), desc, lo_open)
+        b = extra.get("bounds")
+        if b is not None and (b[0] < lo or b[1] > hi or (lo_open and b[0] == lo)):
+            raise ConfigError(f"{w}: bounds = [{b[0]:g}, {b[1]:g}] leave min..max = {lo!r}..{hi!r}; "
+                              "valid: bounds inside the parameter's range")
+        out[name] = Parameter(name, float(value), float(lo), float(hi), desc, lo_open, **extra)
+    return out
+
+
+#: The fields of a parameter's table (docs/spacecraft.md "Parameters").
+_PARAMETER_FIELDS = ("value", "min", "max", "min_open", "description", "unit", "bounds", "free", "kind")
+_GROUPS = ("longitudinal", "lateral", "three-axis")
+
+
+def _parameter_extras(spec: dict, w: str) -> dict:
+    """The optional metadata of a parameter: unit, kind (text), bounds [lo, hi], free (true or a list of groups)."""
+    out = {}
+    for key in ("unit", "kind"):
+        if key in spec:
+            if not isinstance(spec[key], str):
+                raise ConfigError(f"{w}: {key} = {spec[key]!r} is not a string")
+            out[key] = spec[key]
+    if "bounds" in spec:
+        b = spec["bounds"]
+        if (not isinstance(b, list) or len(b) != 2
+                or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in b)
+                or not b[0] < b[1]):
+            raise ConfigError(f"{w}: bounds = {b!r} is not [lo, hi] with lo < hi, both finite")
+        out["bounds"] = (float(b[0]), float(b[1]))
+    if "free" in spec:
+        f = spec["free"]
+        if isinstance(f, bool):
+            out["free"] = _GROUPS if f else ()
+        elif isinstance(f, list) and all(isinstance(g, str) and g in _GROUPS for g in f):
+            out["free"] = tuple(f)
+        else:
+            raise ConfigError(f"{w}: free = {f!r}; valid: true, false or a list of groups ({', '.join(_GROUPS)})")
     return out
 
 
@@ -360,12 +397,15 @@ def spacecraft_from_dict(data: dict, source: str, name: str | None = None) -> Sp
     desc = data.get("description", "")
     if not isinstance(desc, str):
         raise ConfigError(f"{source}: description: must be a string")
-    sc = Spacecraft(name or source, desc, params, tuple(bodies), group, source)
+    start = data.get("start")
+    if start is not None and (not isinstance(start, str) or not start.strip()):
+        raise ConfigError(f"{source}: start = {start!r}; valid: the name of a shipped start point or a FILE.toml")
+    sc = Spacecraft(name or source, desc, params, tuple(bodies), group, source, start=start)
     _check_values(sc, source)
     if "physical" in data:  # solar radiation's physical scale (ggopt.configs.solar, docs/solar.md section 5)
         from .solar import parse_physical
 
-        sc = Spacecraft(sc.name, desc, params, tuple(bodies), group, source, data["physical"])
+        sc = Spacecraft(sc.name, desc, params, tuple(bodies), group, source, data["physical"], start=start)
         parse_physical(sc)
     _check_mass(sc, source)
     return sc
@@ -403,13 +443,15 @@ def find_description(name_or_path: str) -> Path:
 
     from . import preset_names
 
+    from . import _shipped
+
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.is_file():
         return path
-    if name_or_path in description_names():
-        return config_path("descriptions", f"{name_or_path}.toml")
-    if name_or_path in preset_names():
-        return config_path("presets", f"{name_or_path}.toml")
+    if _shipped(name_or_path, description_names()):
+        return config_path("descriptions", f"{_shipped(name_or_path, description_names())}.toml")
+    if _shipped(name_or_path, preset_names()):
+        return config_path("presets", f"{_shipped(name_or_path, preset_names())}.toml")
     if path.suffix == ".toml":
         raise ConfigError(f"spacecraft description {name_or_path}: file not found")
     from ggopt.core.params import suggest
@@ -446,80 +488,15 @@ def load_spacecraft(name_or_path: str) -> Spacecraft:
     return sc
 
 
-def resolve_spacecraft_design(group: str, preset: str, start: str | None = None, sets=()):
-    """Resolve a design of a spacecraft description: its defaults, a start file, then ``--set`` pairs.
-
-    Parameters
-    ----------
-    group : str
-    preset : str
-        A shipped description name or a FILE.toml.
-    start : str, optional
-        A TOML file with a ``[design]`` table of some of the description's keys.
-    sets : iterable of "KEY=VALUE" or (key, value)
-
-    Returns
-    -------
-    ggopt.configs.ResolvedDesign
-        With ``spacecraft`` set.
-    """
-    from ggopt.core.errors import DesignError
-    from ggopt.core.linear import design_batch
-    from ggopt.core.params import suggest
-
-    from . import ResolvedDesign, parse_finite, read_toml
-
-    sc = load_spacecraft(preset)
-    keys = sc.keys
-    design = sc.defaults
-
-    def key_ok(k, where):
-        if k not in sc.parameters:
-            raise DesignError(f"{where}unknown design key '{k}'{suggest(k, keys)} for {sc.name}; valid: {', '.join(keys)}")
-
-    start_name = None
-    if start is not None:
-        path = Path(start)
-        if not path.is_file():
-            raise ConfigError(f"--start {start}: file not found; valid: a FILE.toml with a [design] table "
-                              f"of {sc.name}'s keys")
-        data = read_toml(path)
-        table = data.get("design", {})
-        if not isinstance(table, dict):
-            raise ConfigError(f"start {start}: [design] must be a table of key = number")
-        for k, v in table.items():
-            key_ok(k, f"start {start}: ")
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise DesignError(f"start {start}: {k} = {v!r} is not a finite number")
-            design[k] = float(v)
-        start_name = str(start)
-    overrides = {}
-    for item in sets:
-        if isinstance(item, str):
-            k, sep, v = item.partition("=")
-            k, v = k.strip(), v.strip()
-            if not sep or not k or not v:
-                raise DesignError(f"malformed --set '{item}': expected KEY=VALUE, e.g. {keys[0]}=1.0")
-            key_ok(k, "")
-            overrides[k] = parse_finite(v, f"{k} =", DesignError)
-        else:
-            key_ok(item[0], "")
-            overrides[item[0]] = float(item[1])
-    design.update(overrides)
-    design_batch(sc, design)
-    return ResolvedDesign(group, sc.name, start_name, design, False, overrides, spacecraft=sc)
-
-
-def description_table(preset: str | None):
-    """The parameters of ``preset`` if it is a spacecraft description with keys of its own, else None.
+def description_table(preset: str | None, group: str = "three-axis"):
+    """The parameters (design keys) of the spacecraft ``preset`` names (default: the group's paper preset).
 
     Parameters
     ----------
     preset : str or None
-        A paper preset (None returned), a shipped description name or a FILE.toml.
+        A paper preset, a shipped description name or a FILE.toml.
+    group : str
     """
-    from . import _shipped, preset_names
+    from . import spacecraft_of
 
-    if preset is None or _shipped(preset, preset_names()) is not None:
-        return None
-    return load_spacecraft(preset).parameters
+    return spacecraft_of(preset, group).parameters

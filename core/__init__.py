@@ -8,17 +8,17 @@ from .errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveE
 from .evaluate import Evaluation, Mode, evaluate
 from .forced import ForcedResponse, forced_response
 from .modal import GroupModes, solve_modes, t_half_orbits, period_orbits
-from .model import inertias, lateral_system, longitudinal_system, systems
+from .model import inertias, lateral_system, longitudinal_system, paper_systems
 from .objectives import OBJECTIVES, Objective, compute, default_objectives, get_objective, objectives_for
-from .params import GROUP_KEYS, GROUPS, KEYS, PARAMS, as_batch, check_group, validate
+from .params import GROUPS, check_group
 from .system import Block, SecondOrderSystem
 
 __all__ = [
     "ConfigError", "DesignError", "GGoptError", "GroupError", "ObjectiveError",
     "Evaluation", "Mode", "evaluate", "ForcedResponse", "forced_response",
     "GroupModes", "solve_modes", "t_half_orbits", "period_orbits",
-    "inertias", "lateral_system", "longitudinal_system", "systems",
+    "inertias", "lateral_system", "longitudinal_system", "paper_systems",
     "OBJECTIVES", "Objective", "compute", "default_objectives", "get_objective", "objectives_for",
-    "GROUP_KEYS", "GROUPS", "KEYS", "PARAMS", "as_batch", "check_group", "validate",
+    "GROUPS", "check_group",
     "Block", "SecondOrderSystem",
 ]

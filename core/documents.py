@@ -17,7 +17,6 @@ import numpy as np
 
 from .evaluate import Evaluation, Mode
 from .objectives import OBJECTIVES, get_objective
-from .params import KEYS, PARAMS
 from .units import Orbit, mode_figures, orbit_document
 
 __all__ = ["modes_document", "mode_document", "forced_document", "objectives_document", "sweep_row_schema"]
@@ -184,8 +183,8 @@ def parameter_text(par) -> str:
     return "" if par is None else f"{par.name}={par.default:g} ({par.range_text})"
 
 
-def sweep_row_schema(group: str, objectives: Iterable[str]) -> list[dict]:
-    """The columns of a sweep's rows: every design key (KEYS order), then each objective.
+def sweep_row_schema(group: str, objectives: Iterable[str], spacecraft) -> list[dict]:
+    """The columns of a sweep's rows: every design key (the description's order), then each objective.
 
     Parameters
     ----------
@@ -193,15 +192,18 @@ def sweep_row_schema(group: str, objectives: Iterable[str]) -> list[dict]:
         The sweep's group (each objective must apply to it).
     objectives : iterable of str
         Registry names, in column order.
+    spacecraft : ggopt.core.spacecraft.Spacecraft
+        Whose ``[parameters]`` are the design columns (unit, description).
 
     Returns
     -------
     list of dict
         Per column: ``name``, ``kind`` (``design`` or ``objective``),
-        ``unit`` (docs/model.md section 4 for the keys) and ``description``;
+        ``unit`` (the description's, docs/model.md section 4 for the paper's keys) and ``description``;
         every value is a float64 (``stable`` 0/1, t_half inf when unstable).
     """
-    cols = [{"name": k, "kind": "design", "unit": PARAMS[k].unit, "description": PARAMS[k].meaning} for k in KEYS]
+    cols = [{"name": k, "kind": "design", "unit": p.unit, "description": p.description}
+            for k, p in spacecraft.parameters.items()]
     for name in objectives:
         o = get_objective(name, group)
         cols.append({"name": o.name, "kind": "objective", "unit": o.unit, "description": o.description})

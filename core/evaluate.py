@@ -16,11 +16,11 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import DesignError
+from .errors import DesignError, GGoptError
 from .forced import ForcedResponse, forced_response
 from .modal import GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
-from .model import systems
-from .params import GROUP_KEYS, PARAMS, as_batch, check_group, validate
+from .linear import design_batch, systems
+from .params import check_group
 from .system import SecondOrderSystem
 
 __all__ = ["Mode", "Evaluation", "evaluate"]
@@ -84,8 +84,11 @@ class Evaluation:
         systems: tuple[SecondOrderSystem, ...],
         modes: tuple[GroupModes, ...],
         scalar: bool = False,
+        spacecraft=None,
     ):
         self.group = group
+        #: The spacecraft description the designs are of (docs/spacecraft.md).
+        self.spacecraft = spacecraft
         self.params = params
         self.systems = systems
         self.groups = modes
@@ -251,21 +254,24 @@ def evaluate(
     group: str,
     design: Mapping[str, object],
     *,
+    spacecraft,
     vectors: bool = False,
     split: bool = True,
     threads: int | None = None,
     index_offset: int = 0,
     scalar: bool = False,
-    spacecraft=None,
 ) -> Evaluation:
-    """Validate and evaluate N designs of one group.
+    """Validate and evaluate N designs of one group of one spacecraft.
 
     Parameters
     ----------
     group : {"longitudinal", "lateral", "three-axis"}
         Which equations; three-axis evaluates both groups of one spacecraft.
     design : mapping of str to float or (N,) array
-        Every key of :data:`ggopt.core.params.KEYS`.
+        Every design key of the spacecraft (its ``[parameters]``).
+    spacecraft : ggopt.core.spacecraft.Spacecraft
+        The spacecraft description (docs/spacecraft.md): the paper's is
+        ``configs/presets/*.toml`` (``ggopt.configs.spacecraft.load_spacecraft``).
     vectors : bool
         Also compute mode shapes (for :meth:`Evaluation.modes`).
     split : bool
@@ -278,10 +284,6 @@ def evaluate(
         sweep chunk's first row.
     scalar : bool
         One design (N = 1) whose (N,) results come back as Python scalars.
-    spacecraft : ggopt.core.spacecraft.Spacecraft, optional
-        A spacecraft description (docs/spacecraft.md); ``design`` then holds
-        its own design keys. Default: the paper's spacecraft, with the keys of
-        docs/model.md section 4.
 
     Returns
     -------
@@ -296,20 +298,9 @@ def evaluate(
         evaluates with ``stable`` False and t_half inf.
     """
     check_group(group)
-    if spacecraft is None:
-        params, n = as_batch(design)
-        validate(params)
-    else:
-        from .linear import design_batch
-
-        params, n = design_batch(spacecraft, design)
+    params, n = design_batch(spacecraft, design)
     with np.errstate(all="ignore"):
-        if spacecraft is None:
-            syss = systems(group, params)
-        else:
-            from .linear import systems as general_systems
-
-            syss = general_systems(spacecraft, group, params)
+        syss = systems(spacecraft, group, params)
         bad = np.zeros(n, dtype=bool)
         for s in syss:
             for a in (s.M, s.D, s.K):
@@ -326,24 +317,27 @@ def evaluate(
                         bad |= ~np.isfinite(b.eigenvalues).all(axis=1)
     if bad.any():
         raise _unevaluable(group, params, bad, n, index_offset, spacecraft)
-    ev = Evaluation(group, params, syss, modes, scalar=scalar)
-    ev.spacecraft = spacecraft  # the exact-orbit objectives simulate the same description (docs/simulate.md)
-    return ev
+    return Evaluation(group, params, syss, modes, scalar=scalar, spacecraft=spacecraft)
 
 
-def _unevaluable(group, params, bad, n, index_offset, spacecraft=None) -> DesignError:
+def _unevaluable(group, params, bad, n, index_offset, spacecraft) -> DesignError:
     """The error for designs the model cannot evaluate in float64: the most extreme key of the first."""
+    from .linear import linear_model
+
     rows = np.flatnonzero(bad)
 
     def magnitude(i, k):  # distance from the model's natural scale of 1 (0 counts as 1)
         v = abs(float(params[k][i]))
         return abs(np.log10(v)) if v else 0.0
 
-    keys = GROUP_KEYS[group] if spacecraft is None else spacecraft.keys
+    try:
+        keys = linear_model(spacecraft).keys_in(group) or spacecraft.keys
+    except GGoptError:
+        keys = spacecraft.keys
     i = int(max(rows, key=lambda r: max(magnitude(r, k) for k in keys)))
     key = max(keys, key=lambda k: magnitude(i, k))
     where = f" (design {i + index_offset})" if n > 1 or index_offset else ""
-    rng = PARAMS[key].range_text if spacecraft is None else "a value"
+    rng = spacecraft.parameters[key].range_text
     return DesignError(
         f"{key} = {float(params[key][i])!r}{where} cannot be evaluated: the model's terms overflow or vanish in float64; "
         f"valid: {rng}, of a size for which the model stays finite"

@@ -668,7 +668,7 @@ def _floquet_of(ev, e):
 
     cache = ev.__dict__.setdefault("_floquet_cache", {})
     if e not in cache:
-        eqs, p = group_equations(ev.group, ev.params, spacecraft=getattr(ev, "spacecraft", None))
+        eqs, p = group_equations(ev.group, ev.params, spacecraft=ev.spacecraft)
         cache[e] = floquet(eqs, p, e)
     return cache[e]
 

@@ -34,7 +34,7 @@ from .system import Block, SecondOrderSystem
 from .tape import Tape
 
 __all__ = ["LinearModel", "linear_model", "linearize", "groups", "systems", "symmetry_map", "matrix_derivatives",
-           "design_batch", "GROUP_NAMES"]
+           "design_batch", "inertia_keys", "GROUP_NAMES"]
 
 GROUP_NAMES = ("longitudinal", "lateral", "three-axis")
 _P = np.diag([0.0, 1.0, -3.0])  # V = r^T P r / 2, gravity gradient + centrifugal (docs/model.md section 8)
@@ -350,6 +350,46 @@ class LinearModel:
                     DG[:, np.arange(m), np.arange(m)] += g["c"]
                     split = _verify_symmetry(symmap, tuple(idx), g["M"], DG, g["K"])
             self._programs[key] = (equilibrium, split)
+        return self._programs[key]
+
+    def keys_in(self, group: str) -> tuple[str, ...]:
+        """The design keys that change the equations of ``group``, in the description's order (cached).
+
+        A key enters where some entry of M, D + G, K or the forcing among the
+        group's coordinates has a nonzero derivative with respect to it, exact
+        (complex step) at 16 random designs around the defaults (a rational
+        function that vanishes there vanishes identically, as in
+        :meth:`identities`). ``i_hat`` cancels out of the paper's pitch
+        equations and ``gamma1`` does not enter its roll-yaw ones (docs/model.md
+        section 5).
+
+        Raises
+        ------
+        GroupError
+            For ``longitudinal`` or ``lateral`` when the pitch plane does not decouple.
+        """
+        key = ("keys", group)
+        if key not in self._programs:
+            if group == "three-axis":
+                idx = tuple(range(self.n))
+            elif not self.structurally_decoupled:
+                raise GroupError(f"{self.spacecraft.name}: the {group} group does not exist: its pitch plane "
+                                 "couples with roll-yaw; valid: three-axis")
+            else:
+                idx = self.pitch if group == "longitudinal" else self.other
+            rng = np.random.default_rng(20260101)
+            n = 16
+            sample = {k: v * rng.uniform(0.5, 1.5, n) + rng.uniform(0.05, 0.5, n)
+                      for k, v in self.spacecraft.defaults.items()}
+            sel = np.ix_(range(n), idx, idx)
+            found = []
+            with np.errstate(all="ignore"):
+                for k in self.spacecraft.keys:
+                    d = matrix_derivatives(self.spacecraft, sample, k)
+                    parts = [d[X][sel] for X in ("M", "DG", "K")] + [d[f][:, list(idx)] for f in ("forcing_sin", "forcing_cos")]
+                    if any(np.any(np.abs(a) > 0.0) for a in parts):
+                        found.append(k)
+            self._programs[key] = tuple(found)
         return self._programs[key]
 
     def _program(self, idx: tuple, lean: bool = False):
@@ -785,7 +825,8 @@ def systems(spacecraft: Spacecraft, group: str, params: Mapping[str, np.ndarray]
     return _linearized_systems(lm, symmap, spacecraft, group, lin)
 
 
-def design_batch(spacecraft: Spacecraft, design: Mapping[str, object]) -> tuple[dict, int]:
+def design_batch(spacecraft: Spacecraft, design: Mapping[str, object], index_offset: int = 0, *,
+                 check_ranges: bool = True) -> tuple[dict, int]:
     """Validate a design of a description and broadcast it to (N,) arrays.
 
     Parameters
@@ -793,6 +834,11 @@ def design_batch(spacecraft: Spacecraft, design: Mapping[str, object]) -> tuple[
     spacecraft : Spacecraft
     design : mapping of str to float or (N,) array
         Every design key of the description (its ``[parameters]``).
+    index_offset : int
+        Index of the first design in the messages' ``(design i)``.
+    check_ranges : bool
+        False skips the ranges and the moments' triangle inequality (a finite
+        difference's stencil across a bound: the equations are analytic there).
 
     Returns
     -------
@@ -802,15 +848,18 @@ def design_batch(spacecraft: Spacecraft, design: Mapping[str, object]) -> tuple[
     Raises
     ------
     DesignError
-        For an unknown or missing key, a non-number, or a value outside the
-        key's bounds (named, with the valid range).
+        For an unknown or missing key, a non-number, a value outside the
+        key's range (named, with the valid range), or a solid part whose
+        principal moments break the triangle inequality (each at most the sum
+        of the other two: a rigid body's moments).
     """
     from .errors import DesignError
     from .params import suggest
 
     keys = spacecraft.keys
+    table = spacecraft.parameters
     for k in design:
-        if k not in spacecraft.parameters:
+        if k not in table:
             raise DesignError(f"unknown design key '{k}'{suggest(k, keys)} for {spacecraft.name}; valid: {', '.join(keys)}")
     missing = [k for k in keys if k not in design]
     if missing:
@@ -820,27 +869,64 @@ def design_batch(spacecraft: Spacecraft, design: Mapping[str, object]) -> tuple[
         try:
             arrays[k] = np.asarray(design[k], dtype=float)
         except (TypeError, ValueError):
-            raise DesignError(f"{k} = {design[k]!r} is not a number") from None
+            raise DesignError(f"{k} = {design[k]!r} is not a number; valid: {table[k].range_text}") from None
         if arrays[k].ndim > 1:
             raise DesignError(f"{k} must be a scalar or a 1-D array, got shape {arrays[k].shape}")
     try:
         shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
     except ValueError:
-        raise DesignError("design arrays have different lengths") from None
+        lens = {k: a.shape[0] for k, a in arrays.items() if a.ndim == 1}
+        raise DesignError(f"design arrays have different lengths: {lens}") from None
     n = shape[0] if shape else 1
     out = {k: np.broadcast_to(a, (n,)).astype(float) for k, a in arrays.items()}
-    for k, p in spacecraft.parameters.items():
-        v = out[k]
-        with np.errstate(invalid="ignore"):
-            bad = ~np.isfinite(v) | (v < p.lo) | (v > p.hi) | ((v == p.lo) if p.lo_open else False)
+    if not check_ranges:
+        return out, n
+    for k, p in table.items():
+        bad = ~p.ok(out[k])
         if bad.any():
             i = int(np.argmax(bad))
-            lo = "" if not np.isfinite(p.lo) else f"{'>' if p.lo_open else '>='} {p.lo:g}"
-            hi = "" if not np.isfinite(p.hi) else f"<= {p.hi:g}"
-            rng = " and ".join(x for x in (lo, hi, "finite") if x)
-            row = f" (design {i})" if n > 1 else ""
-            raise DesignError(f"{k} = {float(v[i])!r}{row} is out of range; valid: {rng}")
+            row = f" (design {i + index_offset})" if n > 1 or index_offset else ""
+            v = float(out[k][i])
+            raise DesignError(f"{k} = {'nan' if v != v else repr(v)}{row} is out of range; valid: {p.range_text}")
+    for where, names, mom in _solid_moments(spacecraft):
+        a, b, c = (np.broadcast_to(evaluate_expr(e, out), (n,)) for e in mom)
+        tol = 1e-12 * (a + b + c)
+        bad = (a > b + c + tol) | (b > a + c + tol) | (c > a + b + tol)
+        if bad.any():
+            i = int(np.argmax(bad))
+            row = f" (design {i + index_offset})" if n > 1 or index_offset else ""
+            if names is not None:
+                what = ", ".join(f"{k} = {float(x[i]):g}" for k, x in zip(names, (a, b, c)))
+                raise DesignError(f"{where} inertias {what}{row} are not physical; "
+                                  "valid: each at most the sum of the other two")
+            raise DesignError(f"{where} inertia ({float(a[i]):g}, {float(b[i]):g}, {float(c[i]):g}){row} is not "
+                              "physical; valid: each principal moment at most the sum of the other two")
     return out, n
+
+
+def inertia_keys(spacecraft: Spacecraft) -> list[tuple[str, str, str]]:
+    """The design keys that are a solid part's three principal moments (the paper's A_b0, B_b0, C_b0)."""
+    return [names for _, names, _ in _solid_moments(spacecraft) if names is not None]
+
+
+def _solid_moments(spacecraft: Spacecraft) -> list:
+    """(where, names or None, moments) of every solid part whose principal moments depend on the design."""
+    from .spacecraft import derived
+
+    def build(sc):
+        found = []
+        for body in sc.bodies:
+            solids = [p for p in body.parts if p.kind == "solid"]
+            for j, part in enumerate(solids):
+                mom = tuple(part.inertia)
+                if not any(isinstance(e, tuple) for e in mom):
+                    continue  # constant moments: checked when the file was loaded
+                names = tuple(e[1] for e in mom) if all(isinstance(e, tuple) and e[0] == "name" for e in mom) else None
+                where = body.name if names is not None else f"body '{body.name}' solid part {j}"
+                found.append((where, names, mom))
+        return found
+
+    return derived(spacecraft, "solid moments", build)
 
 
 def matrix_derivatives(spacecraft: Spacecraft, params: Mapping[str, np.ndarray], key: str,

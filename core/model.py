@@ -1,16 +1,17 @@
 """The Etkin two-rod gravity-gradient satellite (docs/model.md sections 2-3, 6).
 
-Production goes through one path: :func:`systems` linearizes the paper's
-spacecraft description (:data:`ggopt.core.etkin.ETKIN`) with the general
-linearizer of :mod:`ggopt.core.linear`. The paper's Eqs. (26)-(27), typed in
-below (:func:`longitudinal_system`, :func:`lateral_system`, :func:`inertias`),
-are kept as the test oracle the general path is checked against (to 1e-12,
-tests/test_linearize.py), and for the figures' derived constants (sigma_p).
+Production goes through one path: the paper's spacecraft is a description
+(configs/presets/*.toml) that the general linearizer of :mod:`ggopt.core.linear`
+linearizes like any other. The paper's Eqs. (26)-(27), typed in below
+(:func:`longitudinal_system`, :func:`lateral_system`, :func:`inertias`,
+:func:`paper_systems`), are kept as the test oracle the general path is
+checked against (to 1e-12, tests/test_linearize.py), and for the figures'
+derived constants (sigma_p).
 
 Nondimensional units: masses in m_b, lengths in a, inertias in m_b a^2, the
 orbit angle gamma as the independent variable (omega_0 = 1). Every function
-is batch-first: it takes a dict of (N,) arrays (see
-:func:`ggopt.core.params.as_batch`) and returns (N, ...) arrays.
+is batch-first: it takes a dict of (N,) arrays (a validated design,
+:func:`ggopt.core.linear.design_batch`) and returns (N, ...) arrays.
 """
 
 from __future__ import annotations
@@ -28,7 +29,6 @@ __all__ = [
     "rigid_forced_pitch",
     "longitudinal_system",
     "lateral_system",
-    "systems",
     "paper_systems",
     "LONGITUDINAL_COORDS",
     "LATERAL_COORDS",
@@ -78,7 +78,7 @@ def inertias(p: dict[str, np.ndarray]) -> Inertias:
     Parameters
     ----------
     p : dict of str to ndarray, shape (N,)
-        Every design key (:data:`ggopt.core.params.KEYS`), already validated.
+        Every design key of docs/model.md section 4, already validated.
 
     Returns
     -------
@@ -209,21 +209,6 @@ def lateral_system(p: dict[str, np.ndarray], c: Inertias | None = None) -> Secon
         ]
     )
     return SecondOrderSystem("lateral", LATERAL_COORDS, M, D, K, None, _LAT_BLOCKS)
-
-
-def systems(group: str, p: dict[str, np.ndarray]) -> tuple[SecondOrderSystem, ...]:
-    """The systems a group evaluates: one, or both for ``"three-axis"`` (the general path).
-
-    Parameters
-    ----------
-    group : {"longitudinal", "lateral", "three-axis"}
-    p : dict of str to ndarray, shape (N,)
-        Every design key of docs/model.md section 4.
-    """
-    from .etkin import ETKIN
-    from .linear import systems as general_systems
-
-    return general_systems(ETKIN, group, p)
 
 
 def paper_systems(group: str, p: dict[str, np.ndarray]) -> tuple[SecondOrderSystem, ...]:

@@ -58,7 +58,6 @@ __all__ = [
     "METHODS",
     "HUB",
     "MODELS",
-    "GROUP_COORDINATES",
     "undamped",
     "design_params",
     "group_equations",
@@ -1139,15 +1138,6 @@ def steady_amplitude(sim: Simulation, coordinate: str = "theta", last_orbits: fl
     return 0.5 * (np.max(y, axis=1) - np.min(y, axis=1))
 
 
-# -- the paper's spacecraft through the multibody derivation ---------------------------
-
-#: The coordinates each group's motion keeps (docs/model.md section 3).
-GROUP_COORDINATES = {
-    "longitudinal": ("theta", "alpha", "beta"),
-    "lateral": ("phi", "psi", "kappa", "lambda"),
-    "three-axis": ("phi", "theta", "psi", "alpha", "kappa", "beta", "lambda"),
-}
-
 #: The equations a group can be simulated with.
 MODELS = ("nonlinear", "rigid", "linear")
 
@@ -1165,28 +1155,22 @@ def undamped(spacecraft):
                                             for b in spacecraft.bodies))
 
 
-def design_params(design: Mapping[str, object], spacecraft=None) -> dict[str, np.ndarray]:
-    """Validated (N,) arrays of a design: the paper's keys, or a description's own.
+def design_params(design: Mapping[str, object], spacecraft) -> dict[str, np.ndarray]:
+    """Validated (N,) arrays of a design of a spacecraft description (its own keys).
 
     Parameters
     ----------
     design : mapping of str to float or (N,) array
-    spacecraft : Spacecraft, optional
-        A description (docs/spacecraft.md); default the paper's spacecraft.
+    spacecraft : Spacecraft
+        A description (docs/spacecraft.md); the paper's is configs/presets/*.toml.
     """
-    if spacecraft is None:
-        from .params import as_batch, validate
-
-        params, _ = as_batch(design)
-        validate(params)
-        return params
     from .linear import design_batch
 
     return design_batch(spacecraft, design)[0]
 
 
 def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "nonlinear", *,
-                    spacecraft=None, damped: bool = True):
+                    spacecraft, damped: bool = True):
     """The equations that simulate a group of a spacecraft, and their params.
 
     Parameters
@@ -1198,13 +1182,12 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
         ``"nonlinear"``: the multibody equations of the whole spacecraft
         (:func:`ggopt.core.multibody.nonlinear_equations`), restricted to the
         group's coordinates (:class:`RestrictedEquations`); ``"rigid"``: the
-        paper's spacecraft with its hinges locked, one rigid body with the
-        total inertias A, B, C (docs/model.md section 3's rigid limit; pitch
-        only for longitudinal); ``"linear"``: docs/model.md section 3's
+        spacecraft with its hinges locked, one rigid body with the total
+        inertias A, B, C about its mass centre (docs/model.md section 3's rigid
+        limit; pitch only for longitudinal); ``"linear"``: the group's linear
         equations (:class:`LinearEquations`).
-    spacecraft : Spacecraft, optional
-        A description (docs/spacecraft.md); default the paper's
-        (:data:`ggopt.core.etkin.ETKIN`). Descriptions: nonlinear only.
+    spacecraft : Spacecraft
+        The description (docs/spacecraft.md).
     damped : bool
         False removes every damper (the self-check).
 
@@ -1213,35 +1196,29 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
     eqs : NonlinearEquations
     eq_params : dict of str to ndarray (N,)
     """
-    from .model import inertias, systems
+    from .linear import systems as general_systems
 
     if model not in MODELS:
         raise SimulationError(f"model = {model!r} is not known; valid: {', '.join(MODELS)}")
-    if spacecraft is not None and model != "nonlinear":
-        raise SimulationError(f"model = {model!r} is for the paper's spacecraft only; valid for a description: nonlinear")
+    sc = spacecraft if damped else undamped(spacecraft)
     if model == "linear":
-        p = dict(params)
-        if not damped:
-            p.update(gamma1=np.zeros_like(p["gamma1"]), gamma2=np.zeros_like(p["gamma2"]))
-        return LinearEquations(systems(group, p)), p
+        return LinearEquations(general_systems(sc, group, params)), dict(params)
     if model == "rigid":
-        c = inertias(params)
+        from .linear import linearize as exact_linearize
+
+        I = exact_linearize(spacecraft, params).M[:, :3, :3]  # the hub's rows: the whole, locked, about its mass centre
+        off = np.abs(I - np.einsum("nii->ni", I)[:, :, None] * np.eye(3)).max()
+        if off > 1e-12 * np.abs(I).max():
+            raise SimulationError(f"model = 'rigid': {spacecraft.name} locked is not a body with its principal axes "
+                                  "along the orbit frame's (its inertia has products); valid: nonlinear, linear")
         eqs = RigidBodyEquations("pitch" if group == "longitudinal" else "three-axis")
         if group == "lateral":
             eqs = RestrictedEquations(eqs, ("phi", "psi"))
-        return eqs, rigid_params(c.A, c.B, c.C)
+        return eqs, rigid_params(I[:, 0, 0], I[:, 1, 1], I[:, 2, 2])
     from .multibody import nonlinear_equations
 
-    if spacecraft is None:
-        from .etkin import ETKIN
-
-        sc, coords = ETKIN, GROUP_COORDINATES[group]
-    else:
-        from .linear import systems as general_systems
-
-        sc = spacecraft
-        coords = tuple(c for s_ in general_systems(sc, group, params) for c in s_.coords)
-    eqs = nonlinear_equations(sc if damped else undamped(sc))
+    coords = tuple(c for s_ in general_systems(spacecraft, group, params) for c in s_.coords)
+    eqs = nonlinear_equations(sc)
     if tuple(coords) != tuple(eqs.coordinates):
         eqs = RestrictedEquations(eqs, coords)
     return eqs, dict(params)
@@ -1312,14 +1289,14 @@ def linear_prediction(lin: Linearization, x0: np.ndarray, gamma: np.ndarray, e: 
 def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e: float = 0.0,
         model: str = "nonlinear", mode: int | None = None, amplitude: float | None = None,
         initial: Mapping[str, float] | None = None, steady: bool = False, method: str = "DOP853",
-        rtol: float = 1e-10, samples_per_orbit: int = 200, spacecraft=None, progress=None) -> Run:
+        rtol: float = 1e-10, samples_per_orbit: int = 200, spacecraft, progress=None) -> Run:
     """Simulate one design of a group from a chosen initial state; measure; compare with the linear theory.
 
     Parameters
     ----------
     group : str
     params : mapping of str to ndarray (1,)
-        One validated design (:func:`ggopt.core.params.as_batch`).
+        One validated design (:func:`design_params`).
     orbits : float
     e : float
         0 <= e < 1.
@@ -1335,8 +1312,8 @@ def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e:
         Start on the periodic solution (:func:`ggopt.core.floquet.periodic_solution`).
     method, rtol, samples_per_orbit
         As :func:`simulate`.
-    spacecraft : Spacecraft, optional
-        A description (docs/spacecraft.md) whose keys ``params`` holds.
+    spacecraft : Spacecraft
+        The description (docs/spacecraft.md) whose keys ``params`` holds.
     progress : callable, optional
         Passed to :func:`simulate` for the main run.
     """
@@ -1376,15 +1353,12 @@ def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e:
     if model != "rigid":
         linear["evaluate_t_half_orbits"] = float(ev.t_half()[0])
     if pitch and e > 0 and group != "lateral":
-        stable = bool(ev.stable("longitudinal")[0]) if (model != "rigid" and spacecraft is None) else True
         amp = float(steady_amplitude(sim, "theta")[0]) if not sim.tumbled[0] else float("nan")
         measured.update(pitch_amplitude_deg=float(np.degrees(amp)), pitch_over_e=amp / e)
-        if model == "rigid" or spacecraft is not None:  # the linearization of the same equations
-            Qt = float(np.abs(lin.forced()[0, eqs.coordinates.index("theta")]))
-            stable = bool(np.all(lin.eigenvalues.real < -1e-12))
-            Qt = Qt if (stable or model == "rigid") else float("inf")
-        else:
-            Qt = float(ev.forced_pitch()[0]) if stable else float("inf")
+        # the linearization of the same equations
+        Qt = float(np.abs(lin.forced()[0, eqs.coordinates.index("theta")]))
+        stable = bool(np.all(lin.eigenvalues.real < -1e-12))
+        Qt = Qt if (stable or model == "rigid") else float("inf")
         linear.update(pitch_amplitude_deg=float(np.degrees(Qt * e)), pitch_over_e=Qt)
     # self-check: the same start, no dampers, e = 0, one orbit
     eq0, pp0 = group_equations(group, params, model, spacecraft=spacecraft, damped=False)

@@ -1055,11 +1055,8 @@ def _objective_scale(ev, name: str):
     from .errors import ObjectiveError
     from .multibody import nonlinear_equations
 
-    sc = getattr(ev, "spacecraft", None)
-    if sc is None:
-        raise ObjectiveError(f"objective '{name}' needs a spacecraft description with a [physical] table; "
-                             "the paper's preset has no physical scale (valid: e.g. the shipped typical-rod)")
-    if not getattr(sc, "physical", None):
+    sc = ev.spacecraft
+    if not sc.physical:
         raise ObjectiveError(f"objective '{name}': {sc.name} has no [physical] table; valid: a description "
                              "with [physical] body_mass, length and rod diameter (e.g. the shipped typical-rod)")
     from .physical import parse_physical  # it imports this module

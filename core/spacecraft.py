@@ -117,6 +117,17 @@ class Parameter:
     lo, hi : float
         Valid range (``-inf``/``inf`` when open); ``lo_open`` excludes ``lo``.
     description : str
+        Its meaning.
+    unit : str
+        Its unit or normalization (``"b/a"``, ``"m_b a^2"``), for tables and column metadata.
+    bounds : (float, float) or None
+        The optimizer's default bounds when the key is free; None: from the range
+        (:func:`ggopt.optimizers.problem.description_bounds`).
+    free : tuple of str or None
+        The groups in which the key is free by default (where it enters the
+        equations); None: the description does not say (a rule decides).
+    kind : str
+        The physical kind (``"rod length"``); keys of different kinds cannot be tied.
     """
 
     name: str
@@ -125,6 +136,10 @@ class Parameter:
     hi: float = np.inf
     description: str = ""
     lo_open: bool = False
+    unit: str = ""
+    bounds: tuple | None = None
+    free: tuple | None = None
+    kind: str = ""
 
     @property
     def range_text(self) -> str:
@@ -225,11 +240,19 @@ class Spacecraft:
     source: str = field(default="", compare=False)
     #: The raw ``[physical]`` table (docs/solar.md section 5), parsed by ggopt.configs.solar; {} if none.
     physical: dict = field(default_factory=dict, compare=False)
+    #: The start point the optimizing commands (optimize, pareto, yield) begin from without ``--start``
+    #: (the paper's presets: its point A); None: the defaults.
+    start: str | None = field(default=None, compare=False)
 
     @property
     def keys(self) -> tuple[str, ...]:
         """The design keys, in the file's order."""
         return tuple(self.parameters)
+
+    @property
+    def declares_free(self) -> bool:
+        """True when some parameter says in which groups it is free by default (``free = ...``)."""
+        return any(p.free is not None for p in self.parameters.values())
 
     @property
     def defaults(self) -> dict[str, float]:

@@ -13,9 +13,9 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     ``Problem(group, *, start=None, preset=None, sets=(), objective="t_half",
     constraints=(), free=None, bounds=None, ties=(), tolerance=None)``. The base design comes
     from :func:`ggopt.configs.resolve_design`; every argument is typed: ``sets``
-    ``{"b_a": 3.1}``; free keys default to :data:`DEFAULT_FREE` and must enter
-    the group (``GROUP_KEYS``); ``bounds`` ``{"b_a": (1, 10)}`` override
-    :data:`DEFAULT_BOUNDS`; ``constraints`` ``[("forced_pitch", "<=", 2.5)]`` or
+    ``{"b_a": 3.1}``; free keys default to the description's (its parameters'
+    ``free``) and must enter the group's equations; ``bounds`` ``{"b_a": (1, 10)}``
+    override its ``bounds``; ``constraints`` ``[("forced_pitch", "<=", 2.5)]`` or
     :class:`Constraint` objects on registry objectives; ``ties``
     ``{"gamma1": "gamma2"}`` make the first key follow the second (same kind).
     Errors name the parameter (``bounds['b_a']``). The text spellings of the
@@ -86,10 +86,7 @@ The method registry (:func:`get_method`, case-insensitive; :func:`method_names`)
 
 from .base import METHODS, Algorithm, Capabilities, Method, Run, Stop, get_method, method_names, minimize, register
 from .problem import (
-    DEFAULT_BOUNDS,
-    DEFAULT_FREE,
     FEASIBILITY_TOL,
-    KINDS,
     Constraint,
     Evaluated,
     OptimizeError,
@@ -106,7 +103,7 @@ from . import steepest, nlopt_methods, global_, epigraph, minimax  # noqa: E402,
 __all__ = [
     "Problem", "Evaluated", "Constraint", "OptimizeError", "OptimizeResult", "STATUS", "History",
     "minimize", "get_method", "method_names", "METHODS", "Method", "Capabilities", "Algorithm", "Run", "Stop",
-    "register", "DEFAULT_BOUNDS", "DEFAULT_FREE", "FEASIBILITY_TOL", "KINDS",
+    "register", "FEASIBILITY_TOL",
     "StabilityConstraint", "parse_bounds", "parse_constraint", "parse_free", "parse_tie", "parse_tolerance",
     "Tolerance", "box_points",
 ]

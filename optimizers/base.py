@@ -91,7 +91,7 @@ class Run:
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.history = History([c.expr for c in problem.constraints], robust=problem.tolerance is not None,
-                               keys=getattr(problem, "keys", None))
+                               keys=problem.keys)
         self.nfev = 0
         self.nit = 0
         self.njev = 0

@@ -53,6 +53,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ggopt.configs import default_start, spacecraft_of
+
 from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 
@@ -200,17 +202,15 @@ STABLE = Constraint("stable", ">=", 1.0)
 HOLD_F1, HOLD_F2 = 1e-6, 1e-3
 
 
-def _values(group: str, design: dict, names) -> tuple[float, float, float]:
-    ev = evaluate(group, design)
+def _values(group: str, design: dict, names, spacecraft) -> tuple[float, float, float]:
+    ev = evaluate(group, design, spacecraft=spacecraft)
     v = compute(ev, list(names) + ["t_half"])
     return float(v[names[0]][0]), float(v[names[1]][0]), float(v["t_half"][0])
 
 
-def _paper_only(group: str, preset) -> None:
-    """A one-line error for a spacecraft description with keys of its own (the front takes the paper's keys)."""
-    from ggopt.configs import resolve_design
-
-    resolve_design(group, preset)  # descriptions=False: refused with one line, as before
+def _spacecraft(spec: dict):
+    """The spacecraft description of a front's problem (its preset: a paper preset, a description or a file)."""
+    return spacecraft_of(spec["preset"], spec["group"])
 
 
 def _as_constraint(c) -> tuple:
@@ -274,7 +274,8 @@ def _solve(problem: Problem, method: str, seed: int, budget: int):
 def _lexicographic(spec, which: int, design: dict, method: str, seed: int, budget: int) -> tuple[dict, int]:
     """Objective ``1 - which`` improved with objective ``which`` held; returns the better design and the cost."""
     names = spec["names"]
-    held = _values(spec["group"], design, names)[which]
+    sc = _spacecraft(spec)
+    held = _values(spec["group"], design, names, sc)[which]
     if which == 0:  # F1 held within 1e-6, F2 improved (COBYLA, a fifth of the budget)
         cons, goal, meth, n = [STABLE, Constraint(names[0], "<=", held * (1 + HOLD_F1))], names[1], \
             "nlopt:LN_COBYLA", max(20, budget // 5)
@@ -282,7 +283,7 @@ def _lexicographic(spec, which: int, design: dict, method: str, seed: int, budge
         cons, goal, meth, n = [STABLE, Constraint(names[1], "<=", held * (1 + HOLD_F2))], names[0], method, budget
     r = _solve(_problem(spec, goal, cons, design), meth, seed, n)
     other = 1 - which
-    if r.feasible and _values(spec["group"], r.design, names)[other] < _values(spec["group"], design, names)[other]:
+    if r.feasible and _values(spec["group"], r.design, names, sc)[other] < _values(spec["group"], design, names, sc)[other]:
         return dict(r.design), int(r.nfev)
     return dict(design), int(r.nfev)
 
@@ -346,11 +347,11 @@ def _run(executor, journal, fn, items: list, name: str, note) -> list:
     return journal.run(executor, fn, items, keys, name=name, on_result=lambda i, result: note(result))
 
 
-def _current(group, names, designs: list, reference) -> list[tuple]:
+def _current(group, names, designs: list, reference, spacecraft) -> list[tuple]:
     """The verified, non-dominated ``(f1, f2, design)`` of ``designs``, by f1 (the gaps' ends)."""
     pts = []
     for d in designs:
-        v1, v2, th = _values(group, d, names)
+        v1, v2, th = _values(group, d, names, spacecraft)
         if np.isfinite(v1) and np.isfinite(v2) and np.isfinite(th):
             pts.append((v1, v2, d))
     if not pts:
@@ -389,7 +390,7 @@ def _gaps(front: list, reference, tried: list, k: int) -> list[tuple[float, dict
 
 
 def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"), points: int = 41,
-                 start: str = "A", preset: str | None = None, sets=(), constraints=(), free=None, bounds=None,
+                 start: str | None = None, preset: str | None = None, sets=(), constraints=(), free=None, bounds=None,
                  seed: int = 0, method: str = "global", evals_per_point: int = 1000,
                  anchor_method: str = "global", anchor_evals: int = 10000, reference=None, batch: int = 4,
                  scheduler: str | None = None, workers: int | None = None, checkpoint=None,
@@ -434,11 +435,10 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     -------
     ParetoFront
     """
-    _paper_only(group, preset)
     names = _front_objectives(group, objectives, points)
     if isinstance(batch, bool) or int(batch) != batch or batch < 1:
         raise OptimizeError(f"batch = {batch!r} is invalid; valid: an integer >= 1")
-    spec = _spec(group, names, start, preset, sets, constraints, free, bounds)
+    spec = _spec(group, names, default_start(start, preset, group), preset, sets, constraints, free, bounds)
     budgets = (anchor_method, int(anchor_evals), method, int(evals_per_point))
     identity = {"kind": "pareto", "spec": spec, "points": int(points), "seed": int(seed), "budgets": budgets,
                 "batch": int(batch), "reference": None if reference is None else [float(x) for x in reference]}
@@ -452,15 +452,16 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
 def _front(spec, ex, journal, points, seed, budgets, reference, batch, on_task) -> ParetoFront:
     """The rounds of tasks: the anchors, the evenly spaced levels, then the adaptive rounds."""
     group, names = spec["group"], tuple(spec["names"])
+    sc = _spacecraft(spec)
     note = on_task or (lambda kind, result: None)
     anchors = _run(ex, journal, solve_anchor, [(spec, w, seed, budgets) for w in (0, 1)], "pareto-anchor",
                    lambda result: note("anchor", result))
     d1, d2 = anchors[0]["design"], anchors[1]["design"]
     nfev = sum(a["nfev"] for a in anchors)
-    hi_v, lo_v = _values(group, d1, names)[1], _values(group, d2, names)[1]
+    hi_v, lo_v = _values(group, d1, names, sc)[1], _values(group, d2, names, sc)[1]
     ref = reference
     if ref is None:  # the default reference is known once the anchors are: 1.1 x their worst
-        ends = np.array([_values(group, d, names)[:2] for d in (d1, d2)])
+        ends = np.array([_values(group, d, names, sc)[:2] for d in (d1, d2)])
         ref = tuple(float(1.1 * np.nanmax(np.where(np.isfinite(ends[:, j]), ends[:, j], np.nan)))
                     if np.isfinite(ends[:, j]).any() else np.inf for j in range(2))
     n_levels = points - 2
@@ -478,13 +479,13 @@ def _front(spec, ex, journal, points, seed, budgets, reference, batch, on_task) 
         if left <= 0:
             break
         found = [d1, d2] + [lv["design"] for lv in levels if lv["design"] is not None]
-        todo = _gaps(_current(group, names, found, ref), ref, [lv["epsilon"] for lv in levels], min(batch, left))
+        todo = _gaps(_current(group, names, found, ref, sc), ref, [lv["epsilon"] for lv in levels], min(batch, left))
     raw = [(d1, None, "anchor")] + [(lv["design"], lv["epsilon"], "epsilon")
                                     for lv in sorted(levels, key=lambda lv: -lv["epsilon"])
                                     if lv["design"] is not None] + [(d2, None, "anchor")]
     summary = [{"epsilon": lv["epsilon"], "feasible": lv["feasible"], "evaluations": lv["nfev"],
                 "round": lv["round"]} for lv in levels]
-    return _assemble(group, names, raw, reference, nfev, spec["free_keys"], summary)
+    return _assemble(group, names, raw, reference, nfev, spec["free_keys"], summary, sc)
 
 
 def _front_objectives(group: str, objectives, points) -> tuple[str, str]:
@@ -501,12 +502,13 @@ def _front_objectives(group: str, objectives, points) -> tuple[str, str]:
     return names
 
 
-def _assemble(group: str, names, raw: list, reference, nfev: int, free_keys, levels: list) -> ParetoFront:
+def _assemble(group: str, names, raw: list, reference, nfev: int, free_keys, levels: list,
+              spacecraft) -> ParetoFront:
     """Every candidate re-evaluated afresh, the dominated and unstable ones dropped, the hypervolume
     against ``reference`` (default 1.1 x the front's worst value in each objective)."""
     pts = []
     for d, eps, kind in raw:
-        v1, v2, th = _values(group, d, names)
+        v1, v2, th = _values(group, d, names, spacecraft)
         if np.isfinite(v1) and np.isfinite(v2) and np.isfinite(th):
             pts.append(ParetoPoint(design=dict(d), values=(v1, v2), t_half=th, epsilon=eps, kind=kind))
     F = np.array([p.values for p in pts]).reshape(-1, 2)
@@ -521,7 +523,7 @@ def _assemble(group: str, names, raw: list, reference, nfev: int, free_keys, lev
                        dropped=len(raw) - len(front), free=tuple(free_keys), levels=levels)
 
 
-def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str | None = None, sets=(),
+def best_at(front: ParetoFront, level: float, *, start: str | None = None, preset: str | None = None, sets=(),
             constraints=(), free=None, bounds=None, seed: int = 0, method: str = "global",
             max_evals: int = 4000) -> float:
     """The least first objective with the second <= ``level``, solved afresh from the front.
@@ -546,6 +548,7 @@ def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str |
     names = front.objectives
     meeting = [p for p in front.points if p.values[1] <= level]
     near = min(meeting, key=lambda p: p.values[0]) if meeting else min(front.points, key=lambda p: p.values[1])
+    start = default_start(start, preset, front.group)
     base = Problem(group := front.group, start=start, preset=preset, sets=sets, free=free, bounds=bounds)
     s = list(sets) + [(k, float(near.design[k])) for k in base.free]
     prob = Problem(group, start=start, preset=preset, sets=s, free=free, bounds=bounds, objective=names[0],
@@ -553,7 +556,7 @@ def best_at(front: ParetoFront, level: float, *, start: str = "A", preset: str |
     r = minimize(prob, method, seed=seed, max_evals=int(max_evals))
     best = min([p.values[0] for p in meeting], default=np.inf)
     if r.feasible:
-        v1, v2, _ = _values(group, r.design, names)
+        v1, v2, _ = _values(group, r.design, names, prob.spacecraft)
         if v2 <= level:
             best = min(best, v1)
     return float(best)

@@ -23,9 +23,9 @@ then evaluated at a set of perturbed designs (:func:`box_points`): the centre
 and the 2^n corners of the box of the n toleranced keys (n <= 6), or for
 n > 6 the centre, the 2n face centres and the distinct corners of a fixed
 64-point Latin hypercube (seed 0) -- deterministic. Tied keys follow their leader; perturbed
-values are clipped to the physical range of each key (``PARAMS``: i_hat >= 0,
-b_a > 0, ...; a body inertia at most the sum of the other two), not to the
-optimizer's bounds. The objective, its continuous
+values are clipped to the physical range of each key (its ``[parameters]``
+min and max: i_hat >= 0, b_a > 0, ...; a body's principal moment at most the
+sum of the other two), not to the optimizer's bounds. The objective, its continuous
 form and every constraint (registry value and continuous form) are the
 worst over these points (one batch of N * points designs), so every method
 optimizes the worst case. The corners are a sampling, not a guarantee: the
@@ -48,13 +48,11 @@ from ggopt.configs import ResolvedDesign, resolve_design
 from ggopt.core.errors import GGoptError
 from ggopt.core.evaluate import Evaluation, evaluate
 from ggopt.core.objectives import STABILITY_MARGIN, Objective, get_objective
-from ggopt.core.params import GROUP_KEYS, KEYS, PARAMS, check_group, suggest
+from ggopt.core.linear import inertia_keys, linear_model
+from ggopt.core.params import check_group, suggest
 
 __all__ = [
     "OptimizeError",
-    "DEFAULT_FREE",
-    "DEFAULT_BOUNDS",
-    "KINDS",
     "FEASIBILITY_TOL",
     "STABILITY_MARGIN",
     "Constraint",
@@ -71,35 +69,6 @@ __all__ = [
 class OptimizeError(GGoptError, ValueError):
     """A bad optimization request: method, option, bounds, tie, constraint."""
 
-
-#: Each group's free keys when none are given.
-DEFAULT_FREE: dict[str, tuple[str, ...]] = {
-    "longitudinal": ("b_a", "gamma1"),
-    "lateral": ("b_a", "bp_a", "gamma2", "i_hat"),
-    "three-axis": ("b_a", "bp_a", "gamma1", "gamma2", "i_hat"),
-}
-
-#: Bounds (lo, hi) of a free key when none are given (normalized units, docs/model.md 4).
-DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    "b_a": (1.0, 10.0),
-    "bp_a": (0.0, 10.0),
-    "gamma1": (0.01, 3.0),
-    "gamma2": (0.01, 3.0),
-    "i_hat": (0.0, 1.0),
-}
-
-#: The physical kind of each key; only keys of one kind can be tied.
-KINDS: dict[str, str] = {
-    "b_a": "rod length (in a)",
-    "bp_a": "rod length (in a)",
-    "gamma1": "hinge damping",
-    "gamma2": "hinge damping",
-    "i_hat": "coupler inertia ratio",
-    "mu": "mass per length",
-    "A_b0": "body inertia",
-    "B_b0": "body inertia",
-    "C_b0": "body inertia",
-}
 
 #: A point is feasible when every continuous constraint form is <= this (strict: 0).
 FEASIBILITY_TOL = 0.0
@@ -386,9 +355,8 @@ def _number(value, what: str) -> float:
     return float(value)
 
 
-def _design_key(k, what: str, table=None) -> str:
-    """``k`` if it is a key of ``table`` (default the paper's PARAMS), else an OptimizeError naming the keys."""
-    table = PARAMS if table is None else table
+def _design_key(k, what: str, table) -> str:
+    """``k`` if it is a key of ``table`` (a description's parameters), else an OptimizeError naming the keys."""
     if k not in table:
         keys = list(table)
         raise OptimizeError(f"{what}: unknown design key '{k}'{suggest(str(k), keys)}; valid: {', '.join(keys)}")
@@ -403,11 +371,13 @@ DESCRIPTION_OPEN_FRACTION = 0.01
 
 
 def description_bounds(param) -> tuple[float, float] | str:
-    """The default (lo, hi) of a spacecraft description's parameter, or why there is none.
+    """The default (lo, hi) of a free design key, or why there is none.
 
-    lo is the parameter's ``min`` (for an open min, :data:`DESCRIPTION_OPEN_FRACTION`
-    of the way from min to the default value); hi is its ``max``, or without
-    one :data:`DESCRIPTION_MAX_FACTOR` times the default value (docs/guide/optimize.md).
+    The parameter's ``bounds`` where the description gives them (the paper's
+    presets do: b_a 1..10, gamma1 0.01..3, ...). Otherwise lo is its ``min``
+    (for an open min, :data:`DESCRIPTION_OPEN_FRACTION` of the way from min to
+    the default value) and hi its ``max``, or without one
+    :data:`DESCRIPTION_MAX_FACTOR` times the default value (docs/guide/optimize.md).
 
     Parameters
     ----------
@@ -418,6 +388,8 @@ def description_bounds(param) -> tuple[float, float] | str:
     (float, float), or str
         The bounds, or the reason (no min; no max and a default <= 0).
     """
+    if param.bounds is not None:
+        return tuple(param.bounds)
     v, lo, hi = float(param.value), float(param.lo), float(param.hi)
     if not math.isfinite(lo):
         return "has no min"
@@ -432,19 +404,28 @@ def description_bounds(param) -> tuple[float, float] | str:
     return lo, hi
 
 
-def description_free(spacecraft) -> tuple[str, ...]:
-    """The default free keys of a description: those in a hinge, a rod's ends, a damping or a stiffness,
-    and in no part's mass or inertia.
+def description_free(spacecraft, group: str = "three-axis") -> tuple[str, ...]:
+    """The default free keys of a description in ``group``: those free by default that enter its equations.
 
-    These are the appendages' geometry and hinges (as b_a, bp_a, gamma1, gamma2
-    of the paper); masses and inertias (and keys in them) stay fixed unless
-    named in ``free``. Every key when that leaves none.
+    Where the description says (a parameter's ``free = true`` or a list of
+    groups, as the paper's presets: b_a, gamma1 for longitudinal; b_a, bp_a,
+    gamma2, i_hat for lateral), those of its keys that are free in ``group``.
+    Otherwise those in a hinge, a rod's ends, a damping or a stiffness, and in
+    no part's mass or inertia: the appendages' geometry and hinges; masses and
+    inertias (and keys in them) stay fixed unless named in ``free`` (every key
+    when that leaves none). Either way only keys that enter the group's
+    equations (:meth:`ggopt.core.linear.LinearModel.keys_in`).
 
     Parameters
     ----------
     spacecraft : ggopt.core.spacecraft.Spacecraft
+    group : str
     """
     from ggopt.core.spacecraft import expr_names
+
+    enters = set(linear_model(spacecraft).keys_in(group))
+    if spacecraft.declares_free:
+        return tuple(k for k, p in spacecraft.parameters.items() if p.free and group in p.free and k in enters)
 
     def names(e):
         return expr_names(e) if isinstance(e, tuple) else set()
@@ -461,7 +442,7 @@ def description_free(spacecraft) -> tuple[str, ...]:
             for e in (part.mass,) + tuple(part.inertia):
                 masses |= names(e)
     keys = tuple(k for k in spacecraft.keys if k in used and k not in masses)
-    return keys or tuple(spacecraft.keys)
+    return tuple(k for k in (keys or spacecraft.keys) if k in enters)
 
 
 class Problem:
@@ -492,13 +473,14 @@ class Problem:
         ``op`` ``"<="`` or ``">="`` on registry objectives, e.g.
         ``[("forced_pitch", "<=", 2.5)]``; the limit in the objective's unit.
     free : sequence of str, optional
-        Free keys; default :data:`DEFAULT_FREE` of the group. Each must enter
-        the group's equations (:data:`ggopt.core.params.GROUP_KEYS`; any key
-        of a description).
+        Free keys; default :func:`description_free` of the group (the
+        parameters' ``free``). Each must enter the group's equations
+        (:meth:`ggopt.core.linear.LinearModel.keys_in`).
     bounds : mapping key -> (lo, hi), optional
-        Overrides of :data:`DEFAULT_BOUNDS`; required for free keys without a default.
+        Overrides of the default bounds (:func:`description_bounds`: the
+        parameters' ``bounds``); required for free keys without a default.
     ties : mapping follower -> leader, or iterable of (follower, leader)
-        The follower equals the leader (same kind, :data:`KINDS`); it leaves
+        The follower equals the leader (same ``kind`` where the parameters say); it leaves
         the free set and its bounds are intersected with the leader's.
     tolerance : float, mapping key -> float, or (float or None, mapping), optional
         A manufacturing tolerance: ``0.01`` puts every free key off by +-1 %
@@ -529,14 +511,13 @@ class Problem:
         tolerance=None,
     ):
         self.group = check_group(group)
-        self.resolved: ResolvedDesign = resolve_design(group, preset, start, _pairs(sets, "sets", 2),
-                                                       descriptions=True)
-        #: The spacecraft description (docs/spacecraft.md), or None for the paper's spacecraft.
+        self.resolved: ResolvedDesign = resolve_design(group, preset, start, _pairs(sets, "sets", 2))
+        #: The spacecraft description (docs/spacecraft.md): the paper's presets are descriptions too.
         self.spacecraft = self.resolved.spacecraft
-        #: The design keys' table: the paper's PARAMS or the description's parameters.
-        self.table = PARAMS if self.spacecraft is None else self.spacecraft.parameters
+        #: The design keys' table: the description's parameters.
+        self.table = self.spacecraft.parameters
         #: Every design key, in order.
-        self.keys: tuple[str, ...] = tuple(KEYS) if self.spacecraft is None else tuple(self.spacecraft.keys)
+        self.keys: tuple[str, ...] = tuple(self.spacecraft.keys)
         obj: Objective = get_objective(objective, group)
         if not obj.continuous:
             raise OptimizeError(f"objective '{obj.name}' has no continuous form for optimization")
@@ -564,8 +545,7 @@ class Problem:
         groups = list(dict.fromkeys(g for g in needs if g))
         #: The implicit constraints (after the user's in ``g``): the stability the forms presume.
         self.implicit: tuple[StabilityConstraint, ...] = tuple(StabilityConstraint(g) for g in groups)
-        if self.spacecraft is not None:
-            self._check_applies()
+        self._check_applies()
 
     def _check_applies(self) -> None:
         """On a description: the objective and every constraint must apply to its equations (one line if not)."""
@@ -605,20 +585,28 @@ class Problem:
     def _free_keys(self, free) -> list[str]:
         """The free keys as given (ties not yet removed), each once, each in the group's equations."""
         if free is None:
-            return list(DEFAULT_FREE[self.group] if self.spacecraft is None else description_free(self.spacecraft))
+            keys = list(description_free(self.spacecraft, self.group))
+            if not keys:
+                raise OptimizeError(f"{self.spacecraft.name}: no design key is free by default in the {self.group} "
+                                    f"equations; valid: name free keys among {', '.join(self._entering())}")
+            return keys
         if isinstance(free, str):
             raise OptimizeError(f"free = {free!r} is text; valid: a sequence of keys, e.g. ['b_a', 'gamma1']")
         keys: list[str] = []
         for i, k in enumerate(free):
             _design_key(k, f"free[{i}]", self.table)
-            if self.spacecraft is None and k not in GROUP_KEYS[self.group]:
+            if k not in self._entering():
                 raise OptimizeError(f"free[{i}]: {k} does not enter the {self.group} equations; valid for "
-                                    f"{self.group}: {', '.join(GROUP_KEYS[self.group])}")
+                                    f"{self.group}: {', '.join(self._entering())}")
             if k not in keys:
                 keys.append(k)
         if not keys:
             raise OptimizeError("free is empty; valid: at least one design key, e.g. ['b_a', 'gamma1']")
         return keys
+
+    def _entering(self) -> tuple[str, ...]:
+        """The design keys that enter the group's equations (computed from the generated equations)."""
+        return linear_model(self.spacecraft).keys_in(self.group)
 
     def _bounds(self, bounds, free_keys: list[str]) -> dict[str, tuple[float, float]]:
         """The user's bounds, checked: known free keys, finite, lo < hi, within each key's range."""
@@ -653,8 +641,9 @@ class Problem:
             _design_key(b, what, self.table)
             if a == b:
                 raise OptimizeError(f"{what} = {b!r}: a key cannot be tied to itself")
-            if self.spacecraft is None and KINDS[a] != KINDS[b]:
-                raise OptimizeError(f"{what} = {b!r}: {a} is a {KINDS[a]} but {b} is a {KINDS[b]}; "
+            ka, kb = self.table[a].kind, self.table[b].kind
+            if ka and kb and ka != kb:
+                raise OptimizeError(f"{what} = {b!r}: {a} is a {ka} but {b} is a {kb}; "
                                     "valid: keys of one kind, e.g. gamma1 tied to gamma2")
             if a in tie_map:
                 raise OptimizeError(f"{what} = {b!r}: {a} is already tied to {tie_map[a]}")
@@ -672,15 +661,11 @@ class Problem:
         def bounds_of(k):
             if k in user_bounds:
                 return user_bounds[k]
-            if self.spacecraft is not None:
-                b = description_bounds(self.table[k])
-                if isinstance(b, str):
-                    raise OptimizeError(f"free key {k} of {self.spacecraft.name} {b} ([parameters]), so no default "
-                                        f"bounds; give bounds[{k!r}] = (lo, hi)")
-                return b
-            if k in DEFAULT_BOUNDS:
-                return DEFAULT_BOUNDS[k]
-            raise OptimizeError(f"free key {k} has no default bounds; give bounds[{k!r}] = (lo, hi)")
+            b = description_bounds(self.table[k])
+            if isinstance(b, str):
+                raise OptimizeError(f"free key {k} of {self.spacecraft.name} {b} ([parameters]), so no default "
+                                    f"bounds; give bounds[{k!r}] = (lo, hi)")
+            return b
 
         lo, hi = [], []
         for k in self.free:
@@ -831,7 +816,7 @@ class Problem:
 
         ``pattern`` (p, k) in [-1, 1] (default the tolerance's box points) is in
         units of the half-widths of the k toleranced keys. Values are clipped to
-        each key's physical range (``PARAMS``; a body inertia to at most the sum
+        each key's physical range (its min and max; a body inertia to at most the sum
         of the other two), not to the bounds.
         """
         x = np.atleast_2d(np.asarray(x, dtype=float))
@@ -846,17 +831,15 @@ class Problem:
             for k, j in zip(tol.keys, cols):
                 prm = self.table[k]
                 lo = np.nextafter(prm.lo, np.inf) if prm.lo_open else prm.lo
-                X[:, :, j] = np.maximum(X[:, :, j], lo)
-                if self.spacecraft is not None:  # a description's max is a physical limit too
-                    X[:, :, j] = np.minimum(X[:, :, j], prm.hi)
-            # principal moments of the body: each at most the sum of the other two (core validate)
-            body = ("A_b0", "B_b0", "C_b0") if self.spacecraft is None else ()
-            for k in body:
-                if k in tol.keys:
-                    j = self.free.index(k)
-                    others = [X[:, :, self.free.index(o)] if o in self.free else self.base_design[o]
-                              for o in body if o != k]
-                    X[:, :, j] = np.minimum(X[:, :, j], others[0] + others[1])
+                X[:, :, j] = np.minimum(np.maximum(X[:, :, j], lo), prm.hi)
+            # principal moments of a body: each at most the sum of the other two (core design_batch)
+            for body in inertia_keys(self.spacecraft):
+                for k in body:
+                    if k in tol.keys:
+                        j = self.free.index(k)
+                        others = [X[:, :, self.free.index(o)] if o in self.free else self.base_design[o]
+                                  for o in body if o != k]
+                        X[:, :, j] = np.minimum(X[:, :, j], others[0] + others[1])
         return X
 
     def _worst(self, x: np.ndarray, b: Evaluated, p: int) -> Evaluated:

@@ -9,7 +9,6 @@ from typing import Any
 
 from scipy.optimize import OptimizeResult as _ScipyResult
 
-from ggopt.core.params import KEYS
 from ggopt.configs.files import jsonable, write_text_atomic
 
 __all__ = ["OptimizeResult", "STATUS", "History"]
@@ -141,11 +140,11 @@ class History:
     columns follow it: worst_t_half_orbits and nominal_objective.
     """
 
-    def __init__(self, constraint_names: list[str], robust: bool = False, keys=None):
+    def __init__(self, constraint_names: list[str], robust: bool = False, keys=()):
         self.constraint_names = list(constraint_names)
         self.robust = robust
-        #: The design keys' columns: the paper's KEYS, or a spacecraft description's keys.
-        self.keys = list(KEYS if keys is None else keys)
+        #: The design keys' columns: the spacecraft description's keys.
+        self.keys = list(keys)
         self.columns = (["eval", "phase", "iteration"] + self.keys
                         + ["objective", "surrogate", "t_half_orbits"]
                         + (["worst_t_half_orbits", "nominal_objective"] if robust else [])

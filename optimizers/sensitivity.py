@@ -8,8 +8,9 @@ simple eigenvalue with respect to a parameter p is
     ds_i/dp = y_i (dS/dp) v_i.
 
 dS/dp comes from the model's closed-form matrices (for a spacecraft
-description, the generated matrices of :mod:`ggopt.core.linear`, one-sided
-where a key sits on its bound) by a central difference
+description, the generated matrices of :mod:`ggopt.core.linear`) by a
+central difference, across a bound where a key sits on it (the matrices
+are analytic there)
 (the matrices are smooth rational functions of the design, so the error is
 about h^2 ~ 1e-12 relative); the eigenvalue derivative itself is analytic, so
 no mode matching between perturbed designs is needed, even where two modes'
@@ -21,8 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ggopt.core.model import systems
-from ggopt.core.params import as_batch
+from ggopt.core.linear import design_batch, systems
 
 __all__ = ["mode_gradients", "state_matrices"]
 
@@ -71,25 +71,14 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     x = problem.from_unit(u)
     X = np.repeat(x[None, :], 1 + 2 * n, axis=0)
     steps = np.full(n, 2 * h)  # the stencil's width per key, in scaled units
-    sc = getattr(problem, "spacecraft", None)
     for j in range(n):
         X[1 + 2 * j, j] += h * width[j]
         X[2 + 2 * j, j] -= h * width[j]
-        if sc is not None:  # a description's key may end at its bound (c = 0): a one-sided step there
-            X[1 + 2 * j, j] = min(X[1 + 2 * j, j], problem.upper[j])
-            X[2 + 2 * j, j] = max(X[2 + 2 * j, j], problem.lower[j])
-            steps[j] = (X[1 + 2 * j, j] - X[2 + 2 * j, j]) / width[j]
     P = problem.perturb(X)  # (1 + 2n, p, n)
     p = P.shape[1]
     designs = problem.designs(P.transpose(1, 0, 2).reshape(-1, n))  # point-major
-    if sc is None:
-        params, _ = as_batch(designs)
-        group_systems = systems(problem.group, params)
-    else:  # the description's generated matrices (ggopt.core.linear), differenced the same way
-        from ggopt.core.linear import design_batch, systems as general_systems
-
-        params, _ = design_batch(sc, designs)
-        group_systems = general_systems(sc, problem.group, params)
+    params, _ = design_batch(problem.spacecraft, designs, check_ranges=False)  # a stencil may cross a bound
+    group_systems = systems(problem.spacecraft, problem.group, params)
     s_all, g_all = [], []
     for sys in group_systems:
         if group is not None and sys.group != group:
@@ -155,7 +144,7 @@ def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
     return central_differences(run, u, lambda bb: bb.g).T
 
 
-def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6) -> dict:
+def design_sensitivity(group: str, design: dict, spacecraft, keys=None, rel_step: float = 1e-6) -> dict:
     """d t_half / d key and d (max Re s) / d key of one design, by a batched central difference.
 
     max Re s is smooth wherever the least-damped mode is simple; t_half =
@@ -170,8 +159,11 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
     group : str
     design : dict of str to float
         Every design key.
+    spacecraft : Spacecraft
+        The description the design is of.
     keys : sequence of str, optional
-        Default: the group's keys (:data:`ggopt.core.params.GROUP_KEYS`).
+        Default: the keys that enter the group's equations
+        (:meth:`ggopt.core.linear.LinearModel.keys_in`).
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
 
@@ -182,22 +174,22 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
         of the key: 1/rad per unit, orbits per unit); ``step``: key -> h.
     """
     from ggopt.core import evaluate
-    from ggopt.core.params import GROUP_KEYS, PARAMS
+    from ggopt.core.linear import linear_model
 
-    keys = tuple(keys or GROUP_KEYS[group])
+    keys = tuple(keys or linear_model(spacecraft).keys_in(group))
     base = {k: float(v) for k, v in design.items()}
     rows = [dict(base)]
     steps, forward = {}, {}
     for k in keys:
         h = rel_step * max(abs(base[k]), 1.0)
-        lo_ok = bool(PARAMS[k].ok(np.asarray([base[k] - h]))[0])
+        lo_ok = bool(spacecraft.parameters[k].ok(np.asarray([base[k] - h]))[0])
         steps[k], forward[k] = h, not lo_ok
         up, down = dict(base), dict(base)
         up[k] = base[k] + h
         down[k] = base[k] - h if lo_ok else base[k]
         rows += [up, down]
     batch = {k: np.array([r[k] for r in rows]) for k in base}
-    ev = evaluate(group, batch)
+    ev = evaluate(group, batch, spacecraft=spacecraft)
     mr = ev.max_real()
     stable = bool(ev.stable()[0])
     sigma = -float(mr[0])

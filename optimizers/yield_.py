@@ -22,10 +22,10 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.stats import norm, qmc
 
-from ggopt.configs import parse_set, resolve_design
+from ggopt.configs import default_start, parse_set, resolve_design
 from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
-from ggopt.core.params import KEYS, PARAMS, suggest
+from ggopt.core.params import suggest
 
 from .executor import Executor, InProcess, get_executor
 from .problem import Constraint, OptimizeError, StabilityConstraint
@@ -112,11 +112,14 @@ class SpreadSpec:
     relative, absolute : dict
         key -> fraction of abs(value), key -> spread in the key's unit (absolute wins).
     distribution : {"normal", "uniform"}
+    spacecraft : Spacecraft
+        The description whose keys spread (its order is the samples' columns).
     """
 
     relative: dict
     absolute: dict
     distribution: str
+    spacecraft: object = None
 
     def at(self, design: Mapping[str, float]) -> dict:
         """key -> absolute spread at ``design`` (every toleranced key, zeros included)."""
@@ -126,11 +129,11 @@ class SpreadSpec:
 
     def keys(self) -> list[str]:
         """The keys that are sampled (a nonzero relative or absolute spread), in a fixed order."""
-        return [k for k in KEYS if self.absolute.get(k, self.relative.get(k, 0.0)) > 0]
+        return [k for k in self.spacecraft.keys if self.absolute.get(k, self.relative.get(k, 0.0)) > 0]
 
 
 def spread_spec(relative: Mapping[str, float] | None, absolute: Mapping[str, float] | None,
-                distribution: str) -> SpreadSpec:
+                distribution: str, spacecraft) -> SpreadSpec:
     """Validate the spreads (known keys, finite, >= 0) and the distribution.
 
     Parameters
@@ -138,6 +141,8 @@ def spread_spec(relative: Mapping[str, float] | None, absolute: Mapping[str, flo
     relative, absolute : mapping, optional
         As :func:`design_yield`.
     distribution : {"normal", "uniform"}
+    spacecraft : Spacecraft
+        Whose design keys may spread.
 
     Returns
     -------
@@ -149,13 +154,15 @@ def spread_spec(relative: Mapping[str, float] | None, absolute: Mapping[str, flo
     for src in (relative or {}, absolute or {}):
         out = {}
         for k, v in src.items():
-            if k not in KEYS:
-                raise OptimizeError(f"unknown design key '{k}'{suggest(k, KEYS)}; valid: {', '.join(KEYS)}")
+            keys = spacecraft.keys
+            if k not in keys:
+                raise OptimizeError(f"unknown design key '{k}'{suggest(k, keys)} for {spacecraft.name}; "
+                                    f"valid: {', '.join(keys)}")
             if not (np.isfinite(v) and v >= 0):
                 raise OptimizeError(f"spread of {k} = {v!r} is invalid; valid: a finite number >= 0")
             out[k] = float(v)
         checked.append(out)
-    return SpreadSpec(checked[0], checked[1], distribution)
+    return SpreadSpec(checked[0], checked[1], distribution, spacecraft)
 
 
 def set_pairs(sets) -> list[tuple[str, float]]:
@@ -190,7 +197,7 @@ def standard_samples(d: int, n: int, seed: int, distribution: str) -> np.ndarray
 
 
 def sample_designs(design: Mapping[str, float], spreads: Mapping[str, float], keys: Sequence[str],
-                   z: np.ndarray) -> tuple[dict, np.ndarray]:
+                   z: np.ndarray, table: Mapping) -> tuple[dict, np.ndarray]:
     """The sampled designs about ``design`` and which of them are physical.
 
     Parameters
@@ -203,19 +210,21 @@ def sample_designs(design: Mapping[str, float], spreads: Mapping[str, float], ke
         The sampled keys, the columns of ``z``.
     z : ndarray (n, len(keys))
         Standardized perturbations (:func:`standard_samples`).
+    table : mapping of str to Parameter
+        The description's parameters (their ranges).
 
     Returns
     -------
     designs : dict of str to ndarray (n,)
     physical : ndarray of bool (n,)
-        Every sampled key inside its physical range (``PARAMS``).
+        Every sampled key inside its physical range (``table``).
     """
     n = len(z)
     designs = {k: np.full(n, float(v)) for k, v in design.items()}
     physical = np.ones(n, dtype=bool)
     for j, k in enumerate(keys):
         designs[k] = float(design[k]) + spreads[k] * z[:, j]
-        physical &= np.asarray(PARAMS[k].ok(designs[k]), dtype=bool)
+        physical &= np.asarray(table[k].ok(designs[k]), dtype=bool)
     return designs, physical
 
 
@@ -225,7 +234,7 @@ def evaluate_batch(task: tuple) -> tuple[dict, np.ndarray]:
     Parameters
     ----------
     task : tuple
-        ``(group, designs, names, forms)``: designs a dict of (b,) arrays,
+        ``(group, designs, names, forms, spacecraft)``: designs a dict of (b,) arrays,
         names the registry objectives to compute, forms a tuple of continuous
         forms, each ``("constraint", name, op, limit)``, ``("implicit", group)``
         (``max Re s + STABILITY_MARGIN``) or ``("surrogate", name)``.
@@ -235,8 +244,8 @@ def evaluate_batch(task: tuple) -> tuple[dict, np.ndarray]:
     values : dict of str to ndarray (b,)
     forms : ndarray (b, len(forms))
     """
-    group, designs, names, forms = task
-    ev = evaluate(group, designs)
+    group, designs, names, forms, spacecraft = task
+    ev = evaluate(group, designs, spacecraft=spacecraft)
     with np.errstate(all="ignore"):
         values = compute(ev, names)
         out = np.empty((len(next(iter(designs.values()))), len(forms)))
@@ -252,7 +261,7 @@ def evaluate_batch(task: tuple) -> tuple[dict, np.ndarray]:
 
 def evaluate_samples(group: str, designs: Mapping[str, np.ndarray], physical: np.ndarray, names: Sequence[str],
                      forms: Sequence[tuple] = (), executor: Executor | None = None,
-                     batch: int = BATCH) -> tuple[dict, np.ndarray]:
+                     batch: int = BATCH, *, spacecraft) -> tuple[dict, np.ndarray]:
     """Registry values and continuous forms of the physical samples, in batches of ``batch`` (tasks).
 
     Parameters
@@ -267,6 +276,8 @@ def evaluate_samples(group: str, designs: Mapping[str, np.ndarray], physical: np
         Where the batches run (default: in this process).
     batch : int
         Physical samples per task.
+    spacecraft : Spacecraft
+        The description the designs are of.
 
     Returns
     -------
@@ -279,7 +290,7 @@ def evaluate_samples(group: str, designs: Mapping[str, np.ndarray], physical: np
     out = np.full((n, len(forms)), np.inf)
     idx = np.flatnonzero(physical)
     chunks = [idx[i:i + batch] for i in range(0, len(idx), batch)]
-    tasks = [(group, {k: v[c] for k, v in designs.items()}, names, tuple(forms)) for c in chunks]
+    tasks = [(group, {k: v[c] for k, v in designs.items()}, names, tuple(forms), spacecraft) for c in chunks]
     ex = executor or InProcess()
     for c, (vals, f) in zip(chunks, ex.map(evaluate_batch, tasks, name="yield-batch")):
         for nm in names:
@@ -315,9 +326,10 @@ def yield_at(group: str, design: Mapping[str, float], spec: SpreadSpec, requirem
     keys = spec.keys()
     spreads = spec.at(design)
     z = standard_samples(len(keys), samples, seed, spec.distribution)
-    designs, physical = sample_designs(design, spreads, keys, z)
+    sc = spec.spacecraft
+    designs, physical = sample_designs(design, spreads, keys, z, sc.parameters)
     wanted = sorted({get_objective(nm, group).name for nm in [c.name for c in requirements] + ["t_half", *names]})
-    values, _ = evaluate_samples(group, designs, physical, wanted, executor=executor, batch=batch)
+    values, _ = evaluate_samples(group, designs, physical, wanted, executor=executor, batch=batch, spacecraft=sc)
     ok = physical.copy()
     per = {}
     for c in requirements:
@@ -344,7 +356,7 @@ def _quantile(v: np.ndarray, f: float) -> float:
     return math.inf if math.isnan(x) and not np.isnan(v).any() else x
 
 
-def design_yield(group: str, requirements: Sequence[Constraint], *, start: str | None = "A",
+def design_yield(group: str, requirements: Sequence[Constraint], *, start: str | None = None,
                  preset: str | None = None, sets=(), relative: Mapping[str, float] | None = None,
                  absolute: Mapping[str, float] | None = None, samples: int = 4096, seed: int = 0,
                  distribution: str = "normal", scheduler: str | None = None, workers: int | None = None,
@@ -358,7 +370,8 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
         Each a registry objective, ``<=`` or ``>=``, and a limit in its unit.
     start, preset, sets
         The nominal design, as :func:`ggopt.configs.resolve_design` (``sets`` a mapping,
-        (key, value) pairs or ``"KEY=VALUE"`` texts).
+        (key, value) pairs or ``"KEY=VALUE"`` texts); without ``start`` the spacecraft's own
+        (:func:`ggopt.configs.default_start`: the paper's A).
     relative : mapping, optional
         key -> spread as a fraction of abs(nominal) (0.01: 1 %).
     absolute : mapping, optional
@@ -379,12 +392,13 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     -------
     YieldResult
     """
-    spec = spread_spec(relative, absolute, distribution)
+    resolved = resolve_design(group, preset, default_start(start, preset, group), set_pairs(sets))
+    spec = spread_spec(relative, absolute, distribution, resolved.spacecraft)
     n = check_samples(samples)
     batch = check_samples(batch, "batch")
     if not requirements:
         raise OptimizeError("requirements = [] is invalid; valid: at least one NAME<=VALUE or NAME>=VALUE")
-    nominal = dict(resolve_design(group, preset, start, set_pairs(sets)).design)
+    nominal = dict(resolved.design)
     with get_executor(scheduler, workers) as ex:
         res, _ = yield_at(group, nominal, spec, requirements, n, seed, executor=ex, batch=batch)
     return res

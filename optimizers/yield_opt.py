@@ -47,7 +47,6 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.optimize import minimize as scipy_minimize
 
-from ggopt.configs import resolve_design
 from ggopt.core.objectives import get_objective
 
 from .executor import Executor, get_executor
@@ -56,6 +55,7 @@ from .yield_ import (BATCH, SpreadSpec, YieldResult, evaluate_samples, sample_de
                      spread_spec, standard_samples, yield_at)
 from .yield_ import check_samples as _count
 from .yield_ import set_pairs
+from ggopt.configs import default_start
 
 __all__ = ["YieldOptimum", "optimize_yield", "order_statistic", "SMOOTHING", "SIMPLEX_EDGE", "XATOL"]
 
@@ -180,10 +180,10 @@ class _Candidates:
         p = self.problem
         design = p.design(x)
         keys = self.spec.keys()
-        designs, physical = sample_designs(design, self.spec.at(design), keys, self.z)
+        designs, physical = sample_designs(design, self.spec.at(design), keys, self.z, p.spacecraft.parameters)
         names = [c.name for c in self.requirements] + ([self.quantile[0]] if self.quantile else [])
         values, forms = evaluate_samples(p.group, designs, physical, names or ["t_half"], self.forms,
-                                         self.executor, self.batch)
+                                         self.executor, self.batch, spacecraft=p.spacecraft)
         out = {"design": design, "yield": None, "quantile": None}
         if self.requirements:
             ok = physical.copy()
@@ -265,7 +265,7 @@ def _target(quantile, requirements, group: str) -> tuple | None:
 
 
 def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quantile: tuple | None = None,
-                   start: str | None = "A", preset: str | None = None, sets=(),
+                   start: str | None = None, preset: str | None = None, sets=(),
                    relative: Mapping[str, float] | None = None, absolute: Mapping[str, float] | None = None,
                    free: Sequence[str] | None = None, bounds: Mapping[str, tuple] | None = None,
                    samples: int = 1024, seed: int = 0, check_seed: int | None = None,
@@ -302,15 +302,15 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
     -------
     YieldOptimum
     """
-    spec = spread_spec(relative, absolute, distribution)
+    pairs = set_pairs(sets)
+    start = default_start(start, preset, group)  # without one: the spacecraft's own (the paper's A)
+    problem = Problem(group, start=start, preset=preset, sets=pairs, free=free, bounds=bounds)
+    spec = spread_spec(relative, absolute, distribution, problem.spacecraft)
     n = _count(samples)
     m = _count(n if check_samples is None else check_samples, "check_samples")
     batch = _count(batch, "batch")
     if not (isinstance(smoothing, (int, float)) and math.isfinite(smoothing) and smoothing > 0):
         raise OptimizeError(f"smoothing = {smoothing!r} is invalid; valid: a number > 0")
-    pairs = set_pairs(sets)
-    resolve_design(group, preset, start, pairs)  # paper keys only (refuses descriptions, as design_yield)
-    problem = Problem(group, start=start, preset=preset, sets=pairs, free=free, bounds=bounds)
     reqs = tuple(requirements)
     target = _target(quantile, reqs, problem.group)
     budget = _count(200 * problem.n if max_evals is None else max_evals, "max_evals")

@@ -11,12 +11,20 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from ggopt.configs import load_start, resolve_design
-from ggopt.core import evaluate
+from ggopt.configs import load_start, resolve_design, spacecraft_of
+from ggopt.core import evaluate as core_evaluate
 from ggopt.core.errors import GGoptError
+from ggopt.core.linear import design_batch
 
 
+def evaluate(group: str, design, **kw):
+    """:func:`ggopt.core.evaluate` on the paper's spacecraft (the group's preset, configs/presets)."""
+    return core_evaluate(group, design, spacecraft=spacecraft_of(None, group), **kw)
 
+
+def paper_batch(design) -> dict:
+    """A validated design of the paper's spacecraft as (N,) arrays (for Eqs. (26)-(27)'s derived constants)."""
+    return design_batch(spacecraft_of(), design)[0]
 
 
 class ReproduceError(GGoptError, ValueError):
@@ -378,7 +386,6 @@ def figure_facts(d5: dict, d7: dict, d89: dict) -> dict:
         forced pitch on the grid; ``rigid_limit`` (b_a, 2/(3 sigma_p - 1)) at
         the largest b_a of Fig. 7; ``fig9_best`` (t_half, b_a, bp_a, gamma2).
     """
-    from ggopt.core import as_batch
     from ggopt.core.model import rigid_forced_pitch
 
     i = int(np.argmin(d5["t_half_antisymmetric"]))
@@ -386,7 +393,7 @@ def figure_facts(d5: dict, d7: dict, d89: dict) -> dict:
     j = int(np.argmin(d7["forced_pitch"]))
     out["fig7_min"] = (float(d7["forced_pitch"][j]), float(d7["b_a"][j]), float(d7["gamma1"][j]))
     b = float(np.max(d7["b_a"]))
-    out["rigid_limit"] = (b, float(rigid_forced_pitch(as_batch(_with(_design("longitudinal"), b_a=b))[0])[0]))
+    out["rigid_limit"] = (b, float(rigid_forced_pitch(paper_batch(_with(_design("longitudinal"), b_a=b)))[0]))
     k = int(np.argmin(d89["t_half_antisymmetric"]))
     out["fig9_best"] = (float(d89["t_half_antisymmetric"][k]), float(d89["b_a"][k]), float(d89["bp_a"][k]),
                         float(d89["gamma2"][k]))

@@ -9,9 +9,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ggopt.configs import load_start
-from ggopt.core import evaluate
 from ggopt.configs.files import write_bytes_atomic
-from .data import FREE, Grids, OptimizationPath, _design, _with
+from .data import FREE, Grids, OptimizationPath, _design, _with, evaluate, paper_batch
 
 
 
@@ -221,13 +220,12 @@ def rigid_resonance(lo: float = 1.0, hi: float = 10.0) -> float | None:
     amplitude 2/(3 sigma_p - 1) (docs/model.md section 3) is infinite there.
     None when there is no such b/a in [lo, hi].
     """
-    from ggopt.core import as_batch
     from ggopt.core.model import rigid_pitch_detuning
 
     base = _design("longitudinal")
 
     def f(b):
-        return float(rigid_pitch_detuning(as_batch(_with(base, b_a=b))[0])[0])
+        return float(rigid_pitch_detuning(paper_batch(_with(base, b_a=b)))[0])
 
     if np.sign(f(lo)) == np.sign(f(hi)):
         return None

@@ -7,11 +7,10 @@ from typing import Mapping
 
 
 from ggopt.configs import load_start
-from ggopt.core import evaluate
 
 
 
-from .data import FREE, PAPER, OptimizationPath
+from .data import FREE, PAPER, OptimizationPath, evaluate
 
 
 @dataclass(frozen=True)

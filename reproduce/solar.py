@@ -64,7 +64,7 @@ class SolarTrim:
 
 def _spacecraft():
     """(design, Physical) of the typical rod."""
-    r = resolve_design("three-axis", PRESET, None, (), descriptions=True)
+    r = resolve_design("three-axis", PRESET, None, ())
     return r, physical_of(r.spacecraft)
 
 

@@ -91,7 +91,7 @@ class Batch:
     studies: list[Study]
 
 
-def _sets(value: Any, where: str, description: bool = False) -> list[tuple[str, float]]:
+def _sets(value: Any, where: str, table=None) -> list[tuple[str, float]]:
     if value is None:
         return []
     if isinstance(value, Mapping):
@@ -106,18 +106,15 @@ def _sets(value: Any, where: str, description: bool = False) -> list[tuple[str, 
         from ggopt.configs import check_unique_sets
 
         check_unique_sets(value, f"{where}: set")
-        if description:  # a spacecraft description's own keys: checked when its design is resolved
-            from ggopt.configs import parse_finite
-
-            out = []
-            for x in value:
-                k, sep, v = x.partition("=")
-                if not sep or not k.strip() or not v.strip():
-                    raise BatchError(f"{where}: malformed set '{x}': expected KEY=VALUE")
-                out.append((k.strip(), parse_finite(v.strip(), f"{where}: set {k.strip()} =", BatchError)))
-            return out
-        return [parse_set(x) for x in value]
+        return [parse_set(x, table) for x in value]
     raise BatchError(f"{where}: 'set' must be a table {{ key = number }} or a list of \"KEY=VALUE\"")
+
+
+def _file(name: str | None, base_dir: Path | None) -> str | None:
+    """A study's preset or start: a FILE.toml relative to the batch file's folder, or a shipped name as is."""
+    if name is None or base_dir is None or not name.endswith(".toml") or Path(name).is_absolute():
+        return name
+    return str(Path(base_dir) / name)
 
 
 def _text(table: Mapping, key: str, where: str, required: bool = False) -> str | None:
@@ -159,16 +156,19 @@ def _study(index: int, table: Any, base_dir: Path, source: str) -> Study:
             raise BatchError(f"group '{group}' does not apply to kind {kind.name}; valid: {', '.join(kind.groups)}")
         from ggopt.configs.spacecraft import description_table
 
-        sets = _sets(table.get("set"), where, description_table(_text(table, "preset", where)) is not None)
-        resolved = resolve_design(group, _text(table, "preset", where), _text(table, "start", where), sets,
-                                  descriptions=True)  # docs/spacecraft.md
+        preset = _file(_text(table, "preset", where), base_dir)
+        start = _file(_text(table, "start", where), base_dir)
+        sets = _sets(table.get("set"), where, description_table(preset, group))
+        resolved = resolve_design(group, preset, start, sets)  # docs/spacecraft.md
         expect = table.get("expect", [])
         if isinstance(expect, str):
             expect = [expect]
         if not isinstance(expect, list):
             raise BatchError(f"'expect' must be a list of strings like \"t_half <= 0.5\", got {expect!r}")
         expectations = [parse_expectation(e, "expect") for e in expect]
-        study = Study(index, name, kind.name, group, dict(table), resolved, sets, expectations, None, base_dir,
+        own = dict(table)  # the kinds read preset and start from it: the files relative to the batch file
+        own.update({k: v for k, v in (("preset", preset), ("start", start)) if v is not None})
+        study = Study(index, name, kind.name, group, own, resolved, sets, expectations, None, base_dir,
                       str(table.get("description", "")))
         study.prepared = kind.prepare(study)
         fields = kind.fields(study, study.prepared)

@@ -12,7 +12,7 @@ import numpy as np
 from ggopt.core import evaluate
 from ggopt.core.documents import forced_document, modes_document
 from ggopt.core.objectives import compute, objectives_for
-from ggopt.core.params import GROUPS, KEYS, suggest
+from ggopt.core.params import GROUPS, suggest
 from ggopt.configs.files import write_json
 
 
@@ -63,26 +63,22 @@ def _objective_fields(group: str) -> set[str]:
     return {o.name for o in objectives_for(group)}
 
 
-def _design_fields(study: "Study | None" = None) -> set[str]:
-    sc = None if study is None else study.resolved.spacecraft
-    return {k.lower() for k in (KEYS if sc is None else sc.keys)}
+def _design_fields(study: "Study") -> set[str]:
+    return {k.lower() for k in study.resolved.spacecraft.keys}
 
 
-def _measure_design(group: str, design: Mapping[str, float], spacecraft=None) -> dict[str, Any]:
+def _measure_design(group: str, design: Mapping[str, float], spacecraft) -> dict[str, Any]:
     ev = evaluate(group, design, spacecraft=spacecraft)
-    if spacecraft is None:
-        vals = compute(ev, [o.name for o in objectives_for(group)])
-    else:  # a description may lack the paper's blocks or forcing: the objectives that apply to it
-        vals = {}
-        for o in objectives_for(group):
-            try:
-                vals.update(compute(ev, [o.name]))
-            except ValueError:
-                continue
+    vals = {}
+    for o in objectives_for(group):  # a description may lack the paper's blocks or forcing: those that apply
+        try:
+            vals.update(compute(ev, [o.name]))
+        except ValueError:
+            continue
     out: dict[str, Any] = {k: float(v[0]) for k, v in vals.items()}
     out["stable"] = bool(ev.stable()[0])
     out["stability"] = str(ev.stability()[0])
-    out.update({k.lower(): float(design[k]) for k in (KEYS if spacecraft is None else spacecraft.keys)})
+    out.update({k.lower(): float(design[k]) for k in spacecraft.keys})
     return out
 
 
@@ -114,8 +110,7 @@ def _modes_run(study: "Study", prepared, folder: Path):
 
 def _forced_fields(study: "Study", prepared) -> set[str]:
     r = study.resolved
-    coords = (("theta", "alpha", "beta") if r.spacecraft is None
-              else evaluate(study.group, r.design, spacecraft=r.spacecraft).forced.coords)
+    coords = evaluate(study.group, r.design, spacecraft=r.spacecraft).forced.coords
     return (_objective_fields(study.group) | _design_fields(study) | {"stability"}
             | {f"amplitude_{c}" for c in coords} | {f"phase_{c}" for c in coords})
 
@@ -299,7 +294,7 @@ def _pareto_prepare(study: "Study"):
     seed = t.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BatchError(f"seed = {seed!r} is out of range; valid: an integer >= 0")
-    kw = {"objectives": names, "start": t.get("start", "A"), "preset": t.get("preset"), "sets": study.sets,
+    kw = {"objectives": names, "start": t.get("start"), "preset": t.get("preset"), "sets": study.sets,
           "constraints": _strings(t.get("constraint"), "constraint"),
           "free": _strings(t.get("free"), "free", ",") or None, "bounds": _strings(t.get("bounds"), "bounds") or None,
           "seed": seed}

@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from ggopt.configs import parse_finite
-from ggopt.core.params import GROUP_KEYS, KEYS, PARAMS, check_keys, suggest
+from ggopt.core.params import suggest
 from .errors import MAX_DESIGNS, SweepError
 
 
@@ -26,29 +26,40 @@ def _number(text: str, what: str, key: str) -> float:
 
 
 def _check_value(key: str, value: float, what: str, table=None) -> None:
-    param = (table or PARAMS)[key]
+    """``value`` inside the range of ``key`` in ``table`` (a description's parameters; None: checked by the spec)."""
+    if table is None:
+        return
+    param = table[key]
     if not bool(param.ok(np.asarray([value]))[0]):
         raise SweepError(f"{what}: {key} = {value!r} is out of range; valid: {param.range_text}")
 
 
 def _check_key(key: str, what: str, table=None) -> None:
-    """A design key: the paper's (``table`` None) or a spacecraft description's parameters."""
-    if table is None:
-        check_keys([key], what)
-    elif key not in table:
+    """A design key of ``table`` (a description's parameters; None: checked by the spec, which knows them)."""
+    if table is not None and key not in table:
         raise SweepError(f"unknown {what} '{key}'{suggest(key, list(table))}; valid: {', '.join(table)}")
 
 
-def _check_swept_key(key: str, group: str, option: str, table=None) -> None:
-    if table is not None:  # a description's keys: every one may change every group
-        _check_key(key, f"{option} key", table)
-        return
-    check_keys([key], f"{option} key")
-    if key not in GROUP_KEYS[group]:
+def _check_swept_key(key: str, group: str, option: str, spacecraft) -> None:
+    """A swept key: one of the spacecraft's, and one that changes the group's equations."""
+    from ggopt.core.linear import linear_model
+
+    _check_key(key, f"{option} key", spacecraft.parameters)
+    keys = linear_model(spacecraft).keys_in(group)
+    if key not in keys:
         raise SweepError(
             f"{option} key '{key}' does not affect the {group} group; "
-            f"keys that do: {', '.join(GROUP_KEYS[group])}"
+            f"keys that do: {', '.join(keys)}"
         )
+
+
+def _paper_table(table):
+    """``table``, or the paper's parameters (configs/presets) when None."""
+    if table is not None:
+        return table
+    from ggopt.configs import spacecraft_of
+
+    return spacecraft_of().parameters
 
 
 @dataclass(frozen=True)
@@ -201,7 +212,7 @@ class Grid:
 class DesignList:
     """Designs given as the rows of a CSV or Parquet file (a sweep's own output reads back).
 
-    The columns named by design keys (any subset of KEYS; the rest come from
+    The columns named by design keys (any subset of the spacecraft's; the rest come from
     the base design) are used; every other column -- a sweep's objective
     columns, a pandas index column -- is ignored and named in ``ignored``.
     Each row is one design. The file is read and checked when the object is
@@ -230,6 +241,7 @@ class DesignList:
 
         ``table``: a spacecraft description's parameters (docs/spacecraft.md), or None for the paper's keys.
         """
+        table = _paper_table(table)
         p = Path(path)
         try:
             raw = p.read_bytes()
@@ -271,8 +283,8 @@ class DesignList:
     @staticmethod
     def _columns(p: Path, header: list[str], where: str, table=None) -> list[tuple[int, str]]:
         """(column index, key) of the design-key columns; a key twice or no key at all is an error."""
-        params = PARAMS if table is None else table
-        keys = KEYS if table is None else tuple(table)
+        params = table
+        keys = tuple(table)
         use = []
         for col, key in enumerate(header, 1):
             if key in params:
@@ -287,7 +299,7 @@ class DesignList:
 
     @staticmethod
     def _value(p: Path, where: str, key: str, cell, table=None) -> float:
-        param = (PARAMS if table is None else table)[key]
+        param = table[key]
         try:
             x = float(cell)
         except (TypeError, ValueError):
@@ -309,7 +321,7 @@ class DesignList:
             raise SweepError(f"--list {p}: not a readable Parquet file ({exc})") from None
         header = list(tbl.column_names)
         use = cls._columns(p, header, "", table)
-        params = PARAMS if table is None else table
+        params = table
         if tbl.num_rows == 0:
             raise SweepError(f"--list {p}: no design rows")
         data = {}

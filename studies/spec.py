@@ -16,12 +16,13 @@ from ggopt.core.errors import GGoptError
 from ggopt.core.documents import sweep_row_schema
 from ggopt.core.evaluate import evaluate
 from ggopt.core.objectives import compute, default_objectives, get_objective
-from ggopt.core.params import GROUPS, KEYS, check_group, suggest
+from ggopt.core.linear import inertia_keys
+from ggopt.core.params import GROUPS, check_group, suggest
 
 
 
 from .errors import STUDY_KEYS, SweepError
-from .sampling import DesignList, Grid, LatinHypercube, Sampling, _check_swept_key
+from .sampling import DesignList, Grid, LatinHypercube, Sampling, _check_key, _check_swept_key, _check_value
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +47,7 @@ class SweepSpec:
         The validated base design.
     objective_names : tuple of str
     columns : tuple of str
-        The output columns: every design key (KEYS order), then the objectives.
+        The output columns: every design key (the description's order), then the objectives.
     n_designs : int
 
     Raises
@@ -70,7 +71,7 @@ class SweepSpec:
         object.__setattr__(self, "sets", tuple(self.sets.items() if isinstance(self.sets, Mapping) else self.sets))
         if not isinstance(self.sampling, (Grid, DesignList, LatinHypercube)):
             raise SweepError(f"sampling must be a Grid, DesignList or LatinHypercube, got {type(self.sampling).__name__}")
-        base = resolve_design(self.group, self.preset, self.start, self.sets, descriptions=True)
+        base = resolve_design(self.group, self.preset, self.start, self.sets)
         object.__setattr__(self, "base", base)
         names = list(self.objectives) if self.objectives else default_objectives(self.group)
         canon = []
@@ -80,29 +81,32 @@ class SweepSpec:
                 raise SweepError(f"objective '{o}' is given twice")
             canon.append(o)
         object.__setattr__(self, "objective_names", tuple(canon))
-        option = {"grid": "--grid", "random": "--bounds"}.get(self.sampling.kind)
-        table = None if base.spacecraft is None else base.spacecraft.parameters
-        if option:
-            for key in self.sampling.keys:
-                _check_swept_key(key, self.group, option, table)
-        elif table is not None:  # a design list: its columns must be the description's keys
-            for key in self.sampling.keys:
-                _check_swept_key(key, self.group, "--list", table)
-        if base.spacecraft is None:
-            self._check_inertias()
+        option = {"grid": "--grid", "random": "--bounds", "list": "--list"}[self.sampling.kind]
+        sc = base.spacecraft
+        for key in self.sampling.keys:
+            if option == "--list":  # a list may carry every key (a sweep's output read back)
+                _check_key(key, "--list key", sc.parameters)
+            else:
+                _check_swept_key(key, self.group, option, sc)
+        for key, (lo, hi) in self.sampling.ranges().items():
+            for v in (lo, hi):
+                _check_value(key, v, f"{option} {key}", sc.parameters)
+        self._check_inertias()
 
     def _check_inertias(self) -> None:
         """Every design's body inertias are physical: checked at the box's worst corners."""
         ranges = self.sampling.ranges()
-        lo = {k: ranges.get(k, (self.base.design[k],) * 2)[0] for k in ("A_b0", "B_b0", "C_b0")}
-        hi = {k: ranges.get(k, (self.base.design[k],) * 2)[1] for k in ("A_b0", "B_b0", "C_b0")}
-        for k, (o1, o2) in {"A_b0": ("B_b0", "C_b0"), "B_b0": ("A_b0", "C_b0"), "C_b0": ("A_b0", "B_b0")}.items():
-            tol = 1e-12 * (hi[k] + lo[o1] + lo[o2])
-            if hi[k] > lo[o1] + lo[o2] + tol:
-                raise SweepError(
-                    f"the sweep reaches {k} = {hi[k]!r} with {o1} = {lo[o1]!r} and {o2} = {lo[o2]!r}: "
-                    "body inertias not physical; valid: each at most the sum of the other two"
-                )
+        for body in inertia_keys(self.base.spacecraft):
+            lo = {k: ranges.get(k, (self.base.design[k],) * 2)[0] for k in body}
+            hi = {k: ranges.get(k, (self.base.design[k],) * 2)[1] for k in body}
+            for k in body:
+                o1, o2 = (o for o in body if o != k)
+                tol = 1e-12 * (hi[k] + lo[o1] + lo[o2])
+                if hi[k] > lo[o1] + lo[o2] + tol:
+                    raise SweepError(
+                        f"the sweep reaches {k} = {hi[k]!r} with {o1} = {lo[o1]!r} and {o2} = {lo[o2]!r}: "
+                        "body inertias not physical; valid: each at most the sum of the other two"
+                    )
 
     def __repr__(self) -> str:
         if self.sampling.kind == "grid":
@@ -119,8 +123,8 @@ class SweepSpec:
 
     @property
     def keys(self) -> tuple[str, ...]:
-        """The design keys: the paper's, or those of the preset's spacecraft description."""
-        return KEYS if self.base.spacecraft is None else self.base.spacecraft.keys
+        """The design keys: those of the preset's spacecraft description."""
+        return self.base.spacecraft.keys
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -128,7 +132,7 @@ class SweepSpec:
 
     def row_schema(self) -> list[dict]:
         """Each output column's name, kind, unit and description (:func:`ggopt.core.documents.sweep_row_schema`)."""
-        return sweep_row_schema(self.group, self.objective_names)
+        return sweep_row_schema(self.group, self.objective_names, self.base.spacecraft)
 
     def design_columns(self, lo: int, hi: int) -> dict[str, np.ndarray]:
         """Every design key for rows ``lo <= i < hi``: (hi - lo,) float arrays."""
@@ -281,7 +285,7 @@ def load_study(name_or_path: str | os.PathLike, **overrides) -> SweepSpec:
 # --------------------------------------------------------------------------
 
 def evaluate_designs(group: str, design_columns: Mapping[str, object], objectives: Sequence[str] | None = None,
-                     *, row_offset: int = 0, spacecraft=None) -> dict[str, np.ndarray]:
+                     *, row_offset: int = 0, spacecraft) -> dict[str, np.ndarray]:
     """Evaluate N designs to output columns.
 
     Parameters
@@ -293,19 +297,19 @@ def evaluate_designs(group: str, design_columns: Mapping[str, object], objective
         Registry names; default the group's default objectives.
     row_offset : int
         The first design's row in the sweep (for error messages).
-    spacecraft : ggopt.core.spacecraft.Spacecraft, optional
-        A spacecraft description whose keys the columns hold (docs/spacecraft.md).
+    spacecraft : ggopt.core.spacecraft.Spacecraft
+        The spacecraft description whose keys the columns hold (docs/spacecraft.md).
 
     Returns
     -------
     dict of str to ndarray, shape (N,)
-        Every key of KEYS (in order), then each objective (float; ``stable``
+        Every design key (the description's order), then each objective (float; ``stable``
         is 0/1, t_half inf for unstable designs).
     """
     ev = evaluate(group, design_columns, index_offset=row_offset, spacecraft=spacecraft)
     names = list(objectives) if objectives else default_objectives(group)
     values = compute(ev, names)
-    out = {k: np.ascontiguousarray(ev.params[k], dtype=float) for k in (KEYS if spacecraft is None else spacecraft.keys)}
+    out = {k: np.ascontiguousarray(ev.params[k], dtype=float) for k in spacecraft.keys}
     out.update({k: np.ascontiguousarray(v, dtype=float) for k, v in values.items()})
     return out
 

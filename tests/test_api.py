@@ -11,13 +11,13 @@ import pytest
 
 import ggopt
 from ggopt.configs import load_preset
-from ggopt.core.evaluate import evaluate as core_evaluate
+from .paper import evaluate as core_evaluate
 from ggopt.optimizers import Constraint, OptimizeError, Problem
 
 #: The public names; a change here is a change of the API (and of docs/api).
 PUBLIC = [
     "ConfigError", "Constraint", "DesignError", "DesignList", "Evaluation", "GGoptError", "GROUPS", "Grid",
-    "GridAxis", "GroupError", "KEYS", "LatinHypercube", "Mode", "OBJECTIVES", "Objective", "ObjectiveError",
+    "GridAxis", "GroupError", "LatinHypercube", "Mode", "OBJECTIVES", "Objective", "ObjectiveError",
     "OptimizeError", "OptimizeResult", "Problem", "SweepError", "SweepResult", "SweepSpec", "__version__",
     "evaluate", "get_objective", "load_preset", "load_start", "method_names", "minimize", "objectives",
     "objectives_for", "optimize", "preset_names", "resolve_design", "run_sweep", "sweep",
@@ -118,7 +118,7 @@ def test_sweep_in_memory_is_the_grid_in_c_order():
     assert np.array_equal(cols["b_a"], b.ravel()) and np.array_equal(cols["gamma2"], g.ravel())
     ref = ggopt.evaluate("lateral", b_a=b.ravel(), gamma2=g.ravel())
     np.testing.assert_array_equal(cols["t_half"], ref.t_half())
-    assert list(cols) == list(ggopt.KEYS) + ["t_half", "period", "stable", "decay_rate"]
+    assert list(cols) == list(ggopt.load_preset("etkin-lateral").design) + ["t_half", "period", "stable", "decay_rate"]
 
 
 def test_sweep_to_a_file_writes_the_same_rows(tmp_path):

@@ -13,9 +13,9 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
 from ggopt.core.documents import forced_document, modes_document, objectives_document, sweep_row_schema
-from ggopt.core.evaluate import evaluate
+from .paper import evaluate
 from ggopt.core.objectives import OBJECTIVES
-from ggopt.core.params import KEYS, PARAMS
+from .paper import KEYS, PAPER
 
 #: README "Scripts and exit codes": the keys of ggopt modes --format json, and of each mode.
 MODES_KEYS = {"group", "preset", "start", "design", "stable", "stability", "t_half_orbits", "period_orbits",
@@ -82,7 +82,9 @@ def test_objectives_document_is_the_registry():
 
 
 def test_sweep_row_schema_names_the_columns_in_order():
-    cols = sweep_row_schema("longitudinal", ["t_half", "forced_pitch"])
+    cols = sweep_row_schema("longitudinal", ["t_half", "forced_pitch"], PAPER)
     assert [c["name"] for c in cols] == list(KEYS) + ["t_half", "forced_pitch"]
-    assert [c["unit"] for c in cols[:len(KEYS)]] == [PARAMS[k].unit for k in KEYS]  # docs/model.md section 4
+    # docs/model.md section 4's normalizations, as the preset files give them
+    assert [c["unit"] for c in cols[:len(KEYS)]] == ["b/a", "b'/a", "Gamma_1/B_b", "Gamma_2/A_b0", "I/A_b0", "m_b/a",
+                                                     "m_b a^2", "m_b a^2", "m_b a^2"]
     assert cols[-1]["unit"] == "rad/e" and cols[-1]["kind"] == "objective"

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ggopt.core import as_batch, evaluate, systems, validate
+from .paper import as_batch, evaluate, systems, validate
 from ggopt.core.floquet import FloquetError, floquet, periodic_solution, stability_chart
 from ggopt.core.simulate import LinearEquations, RigidBodyEquations, rigid_params
 
@@ -120,13 +120,14 @@ def test_elliptic_objectives_are_registered_and_not_in_every_objective(monkeypat
     pitch amplitude is docs/model.md section 3's forced response |theta0|/e times e, in degrees (1e-5), and
     t_half_elliptic the circular orbit's t_half (the first-order equations' monodromy does not depend on e)."""
     import ggopt.core.simulate as sim_mod
-    from ggopt.core import evaluate, get_objective, objectives_for
+    from ggopt.core import get_objective, objectives_for
+    from .paper import evaluate
 
     names = [o.name for o in objectives_for("longitudinal")]
     assert "pitch_amplitude" not in names and "t_half_elliptic" not in names
     assert "pitch_amplitude" in [o.name for o in objectives_for("longitudinal", expensive=True)]
     real = sim_mod.group_equations
-    monkeypatch.setattr(sim_mod, "group_equations", lambda g, p, model="nonlinear", **kw: real(g, p, "linear", damped=kw.get("damped", True)))
+    monkeypatch.setattr(sim_mod, "group_equations", lambda g, p, model="nonlinear", **kw: real(g, p, "linear", spacecraft=kw["spacecraft"], damped=kw.get("damped", True)))
     ev = evaluate("longitudinal", design("etkin-longitudinal", b_a=np.array([7.0, 5.0]), gamma1=np.array([1.0, 0.4])))
     amp = get_objective("pitch_amplitude", "longitudinal")(ev)
     np.testing.assert_allclose(amp, np.degrees(ev.forced_pitch() * 0.012), rtol=1e-5)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.optimizers import Problem, minimize
 
 #: Best known lateral t_half from start A (orbits), docs/optimize-global.md.

@@ -356,7 +356,7 @@ def test_d7_objectives_fields_are_the_same_in_table_csv_and_json():
 def test_d8_presets_table_shows_every_design_value():
     """docs/model.md section 5: etkin-longitudinal's body 0.6, etkin-lateral's 0.4 (m_b a^2)."""
     from ggopt.configs import load_preset, preset_names
-    from ggopt.core.params import KEYS
+    from .paper import KEYS
 
     lines = run("presets").stdout.splitlines()
     assert lines[0].split() == ["preset", "group", *KEYS]

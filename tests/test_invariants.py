@@ -14,7 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ggopt.core import KEYS, as_batch, evaluate, inertias, lateral_system, longitudinal_system, systems
+from ggopt.core import inertias, lateral_system, longitudinal_system
+from .paper import KEYS, as_batch, evaluate, systems
 from ggopt.core.modal import solve_modes
 
 from .conftest import design
@@ -251,7 +252,7 @@ def test_rigid_forced_pitch_is_the_limit_of_stiff_hinges(b_a):
 
     The full model's forced response at gamma1 = 1e7 is an independent formulation of the limit."""
     from ggopt.core.model import rigid_forced_pitch
-    from ggopt.core.params import as_batch
+    from .paper import as_batch
 
     d = design("etkin-longitudinal", b_a=b_a, gamma1=1e7)
     full = evaluate("longitudinal", d).forced.amplitude[0, 0]

@@ -16,9 +16,10 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 from ggopt.configs.spacecraft import description_names, load_spacecraft, spacecraft_from_dict
-from ggopt.core import evaluate, model
+from ggopt.core import model
+from .paper import evaluate, systems as paper_preset_systems
 from ggopt.core.errors import GGoptError, GroupError
-from ggopt.core.etkin import ETKIN
+from .etkin_tree import ETKIN
 from ggopt.core.forced import forced_response
 from ggopt.core.linear import groups, linearize, systems
 from ggopt.core.modal import solve_modes
@@ -53,7 +54,7 @@ def _match(a, b):
 def test_paper_spacecraft_matches_eqs_26_27(group):
     """docs/model.md section 3: M, D, K and every eigenvalue equal Eqs. (26)-(27) to 1e-12 (random designs)."""
     p = _random_paper(200, seed=len(group))
-    general, paper = model.systems(group, p), model.paper_systems(group, p)
+    general, paper = paper_preset_systems(group, p), model.paper_systems(group, p)
     assert [s.group for s in general] == [s.group for s in paper]
     for g, o in zip(general, paper):
         assert g.coords == o.coords
@@ -74,7 +75,7 @@ def test_paper_spacecraft_matches_eqs_26_27(group):
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_preset_files_are_the_production_spacecraft(name):
-    """The shipped preset descriptions linearize exactly as core/etkin.py (the production tree)."""
+    """The shipped preset files (the production path) linearize exactly as the tree typed in code (tests/etkin_tree.py)."""
     sc = load_spacecraft(name)
     p = _random_paper(20, seed=5)
     a, b = linearize(sc, p), linearize(ETKIN, p)
@@ -375,8 +376,8 @@ def test_matrix_derivatives_by_complex_step(key):
 def test_one_design_is_evaluated_as_in_a_batch():
     """The one-design fast path (Python floats) gives bit-identical matrices to the batched path (IEEE arithmetic)."""
     p = _random_paper(3, seed=9)
-    many = model.systems("three-axis", p)
-    one = model.systems("three-axis", {k: v[1:2] for k, v in p.items()})
+    many = paper_preset_systems("three-axis", p)
+    one = paper_preset_systems("three-axis", {k: v[1:2] for k, v in p.items()})
     for a, b in zip(many, one):
         for X, Y in ((a.M, b.M), (a.D, b.D), (a.K, b.K)):
             np.testing.assert_array_equal(X[1:2], Y)

@@ -18,7 +18,8 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.core import evaluate, get_objective
+from ggopt.core import get_objective
+from .paper import evaluate
 from ggopt.core.errors import GGoptError, ObjectiveError
 from ggopt.core.floquet import ELLIPTIC_E
 from ggopt.core.objectives import OBJECTIVES

@@ -21,7 +21,7 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.optimizers import OptimizeError, Problem, get_method, method_names, minimize
 from ggopt.optimizers.sensitivity import mode_gradients
 from ggopt.optimizers.steepest import min_norm_hull

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.configs import config_path
 from ggopt.configs.spacecraft import load_spacecraft
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.optimizers import OptimizeError, Problem, minimize
 from ggopt.optimizers.sensitivity import mode_gradients
 

@@ -26,7 +26,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.optimizers import Problem, minimize
 from ggopt.optimizers.problem import box_points
 

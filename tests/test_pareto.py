@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.core.objectives import compute
 from ggopt.optimizers import OptimizeError
 from ggopt.optimizers.pareto import hypervolume_2d, nondominated, pareto_front

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from ggopt.core import evaluate, inertias, as_batch
+from ggopt.core import inertias
+from .paper import evaluate, as_batch
 from ggopt.core.modal import t_half_orbits
 
 from .conftest import design

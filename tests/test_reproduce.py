@@ -18,7 +18,8 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.core import as_batch, evaluate, inertias
+from ggopt.core import inertias
+from .paper import as_batch, evaluate
 from ggopt.reproduce import (
     QUICK,
     fig6_data,

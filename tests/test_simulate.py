@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ggopt.core import evaluate, systems, as_batch, validate
+from .paper import PAPER, evaluate, systems, as_batch, validate
 from ggopt.core.simulate import (
     LinearEquations, RigidBodyEquations, SimulationError, group_equations, linearize, measure_decay, mode_state,
     named_state,
@@ -209,7 +209,7 @@ def test_nonlinear_small_amplitude_decay_is_the_linear_one(group, designs):
     the multibody nonlinear equations, gives the linear t_half and period (the modal solver; docs/model.md
     section 7: point A 0.4680, Fig. 10's i_hat 0 design 1.353) to 1 %. Several designs in one batch."""
     d, params = _batch(designs)
-    eq, p = group_equations(group, params)
+    eq, p = group_equations(group, params, spacecraft=PAPER)
     lin = linearize(eq, p)
     sim = simulate(eq, p, mode_state(lin, 0, np.radians(1)), orbits=1, rtol=1e-8)
     m = measure_decay(sim, lin)

@@ -15,7 +15,8 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.core import evaluate, inertias, as_batch
+from ggopt.core import inertias
+from .paper import evaluate, as_batch
 
 from .conftest import design
 
@@ -102,7 +103,7 @@ def linear_equations(monkeypatch):
     import ggopt.core.simulate as sim_mod
 
     real = sim_mod.group_equations
-    monkeypatch.setattr(sim_mod, "group_equations", lambda g, p, model="nonlinear", **kw: real(g, p, "linear", damped=kw.get("damped", True)))
+    monkeypatch.setattr(sim_mod, "group_equations", lambda g, p, model="nonlinear", **kw: real(g, p, "linear", spacecraft=kw["spacecraft"], damped=kw.get("damped", True)))
 
 
 def test_modes_eccentricity_zero_is_the_circular_orbit(linear_equations):

@@ -95,7 +95,7 @@ def test_the_stop_limit_is_on_the_hub_only():
     """A rod's trim is not a pointing error: at 6437 km the typical rod trims 13 deg (section 9) while the body
     stays near 4 deg, so a 10 deg limit (a 5 deg budget's) must not stop it, and the motion is the one run
     without a limit (the stop is an event, which does not change the integration): equal to 1e-12 rad."""
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", None, ())
     ph = parse_physical(r.spacecraft)
     eqs = SolarEquations(nonlinear_equations(r.spacecraft), ph)
     p = solar_params(r.design, ph, 6437.0)
@@ -128,11 +128,12 @@ def test_ceiling_km_is_the_ceiling_command(monkeypatch):
 
     import ggopt.core.solar as solar
     from ggopt.cli.main import cli
-    from ggopt.core import evaluate, get_objective
+    from ggopt.core import get_objective
+    from .paper import evaluate
 
     cheap = {"lo_km": 500.0, "hi_km": 40_000.0, "points": 3, "rounds": 0, "orbits": 2.0, "shoot": 0}
     monkeypatch.setattr(solar, "CEILING_OBJECTIVE", cheap)
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", None, ())
     ev = evaluate("three-axis", r.design, spacecraft=r.spacecraft)
     value = get_objective("ceiling_km@5", "three-axis")(ev)
     res = CliRunner().invoke(cli, ["solar", "ceiling", "--budget", "5", "--points", "3", "--rounds", "0",
@@ -152,9 +153,10 @@ def test_ceiling_km_forms_clip_to_the_range(monkeypatch):
     """inf (never over budget) clips to the range's top and nan (always over) to its bottom, so that
     `ceiling_km@B>=V` is continuous and finite (docs/solar.md, "Objectives"); the value keeps inf and nan."""
     import ggopt.core.solar as solar
-    from ggopt.core import evaluate, get_objective
+    from ggopt.core import get_objective
+    from .paper import evaluate
 
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", None, ())
     ev = evaluate("three-axis", {**r.design, "k_h": np.array([0.0, 1.0])}, spacecraft=r.spacecraft)
     monkeypatch.setattr(solar, "ceiling_km", lambda ev, b, name="ceiling_km": np.array([np.inf, np.nan]))
     obj = get_objective("ceiling_km@7")
@@ -170,7 +172,8 @@ def test_ceiling_km_needs_a_physical_table_and_a_budget_in_range():
     from click.testing import CliRunner
 
     from ggopt.cli.main import cli
-    from ggopt.core import evaluate, get_objective
+    from ggopt.core import get_objective
+    from .paper import evaluate
     from ggopt.core.errors import ObjectiveError
 
     paper = evaluate("three-axis", resolve_design("three-axis", None, None, ()).design)
@@ -189,7 +192,7 @@ def test_ceiling_km_needs_a_physical_table_and_a_budget_in_range():
 
 @pytest.fixture(scope="module")
 def rod():
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", None, ())
     ph = parse_physical(r.spacecraft)
     return r, ph, SolarEquations(nonlinear_equations(r.spacecraft), ph)
 
@@ -197,7 +200,7 @@ def rod():
 def test_eccentricity_zero_is_the_circular_result_and_adds_its_forced_pitch_to_pitch(rod):
     """E = 0 gives the circular result exactly; E > 0 adds E |theta0|/e to the pitch peak alone (the linear
     superposition bounded by the sum of peaks), with |theta0|/e the linear model's (docs/model.md section 3.2)."""
-    from ggopt.core import evaluate
+    from .paper import evaluate
 
     r, ph, eqs = rod
     p = solar_params(r.design, ph, 500.0)
@@ -217,7 +220,8 @@ def test_without_radiation_the_pitch_error_is_the_forced_pitch(rod):
     """No radiation, E = 0.01: the pitch error is E |theta0|/e (docs/model.md section 3.2), and that is the
     nonlinear periodic pitch amplitude in the exact elliptic orbit (pitch_amplitude@0.01, Floquet, an independent
     formulation) to 1e-3 relative (the difference is of higher order in E; 4e-5 measured)."""
-    from ggopt.core import evaluate, get_objective
+    from ggopt.core import get_objective
+    from .paper import evaluate
 
     r, ph, eqs = rod
     pe = pointing_error(eqs, solar_params(r.design, ph, 500.0, pressure_scale=0.0), orbits=2.0, eccentricity=0.01)

@@ -14,7 +14,8 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
 from ggopt.configs.solar import parse_physical
-from ggopt.core import evaluate, get_objective, objectives_for
+from ggopt.core import get_objective, objectives_for
+from .paper import evaluate
 from ggopt.core.errors import ObjectiveError
 from ggopt.core.multibody import nonlinear_equations
 from ggopt.core.solar import BLOWN_OVER_DEG, SolarEquations, solar_params, trim
@@ -22,7 +23,7 @@ from ggopt.core.solar import BLOWN_OVER_DEG, SolarEquations, solar_params, trim
 
 @pytest.fixture(scope="module")
 def rod():
-    return resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    return resolve_design("three-axis", "typical-rod", None, ())
 
 
 def _ev(rod, **over):
@@ -95,7 +96,7 @@ def test_no_physical_scale_is_a_one_line_error():
     paper = evaluate("three-axis", resolve_design("three-axis", None, None, ()).design)
     with pytest.raises(ObjectiveError, match=r"needs a spacecraft description with a \[physical\] table") as e1:
         obj(paper)
-    tip = resolve_design("three-axis", "etkin-tip-masses", None, (), descriptions=True)
+    tip = resolve_design("three-axis", "etkin-tip-masses", None, ())
     with pytest.raises(ObjectiveError, match=r"etkin-tip-masses has no \[physical\] table") as e2:
         obj(evaluate("three-axis", tip.design, spacecraft=tip.spacecraft))
     assert "\n" not in str(e1.value) + str(e2.value)

@@ -129,10 +129,13 @@ def test_expressions_are_never_evaluated_as_python(tmp_path):
             load_spacecraft(str(f))
 
 
-def test_commands_without_description_support_refuse_cleanly():
-    """pareto takes only the paper's keys today: a one-line error, exit 2 (docs/spacecraft.md, Limits)."""
-    r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom"])
-    assert r.exit_code == 2 and "not supported by this command yet" in r.output and "Traceback" not in r.output
+def test_pareto_takes_a_description():
+    """pareto runs on a description like on the paper's presets (one model path): a tiny front of damped-boom."""
+    r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom", "--objectives", "t_half,period",
+                                 "--points", "2", "--anchor-evals", "20", "--evals-per-point", "10",
+                                 "--anchor-method", "nlopt:LN_COBYLA", "--method", "nlopt:LN_COBYLA",
+                                 "--format", "json"])
+    assert r.exit_code == 0, r.output
 
 
 def test_sweep_of_a_description_uses_its_keys(tmp_path):

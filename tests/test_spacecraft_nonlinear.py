@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 from ggopt.core import model
 from ggopt.core.multibody import linearize, nonlinear_equations
-from ggopt.core.etkin import etkin_spacecraft
+from .etkin_tree import etkin_spacecraft
 from ggopt.core.spacecraft import Spacecraft
 
 

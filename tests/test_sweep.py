@@ -21,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ggopt.cli.main import cli
-from ggopt.core import KEYS
+from .paper import KEYS
 from ggopt.studies import (DesignList, Grid, GridAxis, LatinHypercube, SweepError, SweepSpec, evaluate_designs,
                          load_study, run_sweep, study_names)
 
@@ -163,11 +163,11 @@ def test_fig10_study_reproduces_model_reference(tmp_path):
 
 def test_fig9_and_fig5_studies_hit_model_reference(tmp_path):
     s9 = load_study("fig9")
-    cols = evaluate_designs(s9.group, s9.design_columns(0, s9.n_designs), s9.objective_names)
+    cols = evaluate_designs(s9.group, s9.design_columns(0, s9.n_designs), s9.objective_names, spacecraft=s9.base.spacecraft)
     sel = (cols["b_a"] == 3) & (cols["bp_a"] == 2.5)
     assert cols["t_half"][sel].min() == pytest.approx(1.3530, abs=1e-3)  # best gamma2 at i_hat 0
     s5 = load_study("fig5")
-    cols = evaluate_designs(s5.group, s5.design_columns(0, s5.n_designs), s5.objective_names)
+    cols = evaluate_designs(s5.group, s5.design_columns(0, s5.n_designs), s5.objective_names, spacecraft=s5.base.spacecraft)
     i = np.flatnonzero((cols["b_a"] == 5) & np.isclose(cols["gamma1"], 0.4))[0]
     assert cols["t_half_antisymmetric"][i] == pytest.approx(0.3408, abs=1e-4)
 
@@ -329,7 +329,7 @@ def test_csv_numbers_round_trip_exactly(tmp_path):
     spec = SweepSpec("lateral", LatinHypercube(200, 3, (("gamma2", 0.1, 2.0), ("i_hat", 0.0, 0.5))))
     run_sweep(spec, tmp_path / "o.csv", chunk_size=64)
     table = pacsv.read_csv(tmp_path / "o.csv")
-    cols = evaluate_designs(spec.group, spec.design_columns(0, 200), spec.objective_names)
+    cols = evaluate_designs(spec.group, spec.design_columns(0, 200), spec.objective_names, spacecraft=spec.base.spacecraft)
     assert table.column_names == list(cols)
     for k, v in cols.items():
         assert np.array_equal(table[k].to_numpy(), v), k

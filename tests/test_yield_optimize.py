@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.optimizers import OptimizeError
 from ggopt.optimizers.text import parse_constraint
 from ggopt.optimizers.yield_ import design_yield

@@ -1,22 +1,23 @@
-"""The paper's spacecraft (docs/model.md section 2) as a description, built in code.
+"""Test data: the paper's spacecraft (docs/model.md section 2) as a description, built in code.
 
-The same tree as the shipped preset files (configs/presets/*.toml; a test
-checks they agree): a body with the roll-yaw coupler and two yaw stabilizers,
-and two universally hinged, damped pitch-roll rods. Its parameters are the
-design keys of docs/model.md section 4 (:data:`ggopt.core.params.PARAMS`).
-core cannot read files, so the production path for the presets uses this.
+An independent typing of the shipped preset files (configs/presets/*.toml,
+the production path; tests/test_linearize.py checks they agree): a body with
+the roll-yaw coupler and two yaw stabilizers, and two universally hinged,
+damped pitch-roll rods, with the design keys of docs/model.md section 4.
 """
 
 from __future__ import annotations
 
 import math
 
-from .params import PARAMS
-from .spacecraft import Body, Parameter, Part, Spacecraft
+from ggopt.core.spacecraft import Body, Parameter, Part, Spacecraft
 
 __all__ = ["etkin_spacecraft", "ETKIN"]
 
 _DEFAULTS = dict(b_a=3.0, bp_a=2.5, gamma1=0.4, gamma2=0.73, i_hat=0.0, mu=0.0025, A_b0=0.4, B_b0=0.4, C_b0=0.4)
+#: Each key's valid range (docs/model.md section 4): (min, min excluded).
+_RANGES = dict(b_a=(0.0, True), bp_a=(0.0, False), gamma1=(0.0, False), gamma2=(0.0, False), i_hat=(0.0, False),
+               mu=(0.0, True), A_b0=(0.0, True), B_b0=(0.0, True), C_b0=(0.0, True))
 
 
 def _n(s):
@@ -37,8 +38,7 @@ def etkin_spacecraft(name: str = "three-axis", defaults: dict | None = None) -> 
         Default design (every key of docs/model.md section 4).
     """
     d = dict(_DEFAULTS if defaults is None else defaults)
-    params = {k: Parameter(k, float(d[k]), PARAMS[k].lo, math.inf, PARAMS[k].meaning, PARAMS[k].lo_open)
-              for k in PARAMS}
+    params = {k: Parameter(k, float(d[k]), lo, math.inf, "", lo_open) for k, (lo, lo_open) in _RANGES.items()}
     iA = _mul(_n("i_hat"), _n("A_b0"))
     two_bp = _mul(2.0, _n("bp_a"))
     hub = Body("body", None, parts=(
@@ -56,5 +56,5 @@ def etkin_spacecraft(name: str = "three-axis", defaults: dict | None = None) -> 
     return Spacecraft(name, "Etkin's three-axis spacecraft", params, (hub, *rods))
 
 
-#: The paper's spacecraft: the production path of the shipped presets.
+#: The paper's spacecraft, typed in code.
 ETKIN = etkin_spacecraft()
