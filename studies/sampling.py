@@ -37,7 +37,7 @@ def _check_value(key: str, value: float, what: str, table=None) -> None:
 def _check_key(key: str, what: str, table=None) -> None:
     """A design key of ``table`` (a description's parameters; None: checked by the spec, which knows them)."""
     if table is not None and key not in table:
-        raise SweepError(f"unknown {what} '{key}'{suggest(key, list(table))}; valid: {', '.join(table)}")
+        raise SweepError(f"unknown {what} '{key}'{suggest(key, list(table))}; valid: {', '.join(table) or 'none (no [parameters] table)'}")
 
 
 def _check_swept_key(key: str, group: str, option: str, spacecraft) -> None:
