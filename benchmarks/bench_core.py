@@ -24,8 +24,16 @@ import time
 import numpy as np
 import scipy.linalg
 
-from ggopt.configs import load_preset
-from ggopt.core import as_batch, evaluate, inertias, lateral_system
+from ggopt.configs import load_preset, spacecraft_of
+from ggopt.core import evaluate as core_evaluate, inertias, lateral_system
+from ggopt.core.linear import design_batch
+
+LATERAL = spacecraft_of(None, "lateral")  # the paper's preset (configs/presets/etkin-lateral.toml)
+
+
+def evaluate(group, design, **kw):
+    """ggopt.core.evaluate on the paper's lateral preset."""
+    return core_evaluate(group, design, spacecraft=LATERAL, **kw)
 from ggopt.core.modal import _state_matrices
 
 
@@ -81,7 +89,7 @@ def main() -> None:
     t_a1, _ = best_of(lambda: evaluate("lateral", d, threads=1).t_half(), args.repeat)
     t_av, _ = best_of(lambda: evaluate("lateral", d, vectors=True).t_half(), 1)
 
-    p, _ = as_batch(d)
+    p, _ = design_batch(LATERAL, d)
     sys = lateral_system(p)
     S = _state_matrices(sys.M, sys.D, sys.K)
     t_c, s_c = best_of(lambda: np.linalg.eigvals(S), args.repeat)

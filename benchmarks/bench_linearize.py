@@ -6,9 +6,11 @@ hits both alike:
   (a) derivation time per description: generating the linear equations
       (core/linear.py: the traced mass-moment formulas, compiled) from scratch;
   (b) building the SecondOrderSystems of N designs: the general path
-      (``core.model.systems``, production) vs Eqs. (26)-(27) typed in
-      (``core.model.paper_systems``, the oracle);
-  (c) ``evaluate`` end to end (t_half of every design) through each path;
+      (``core.linear.systems`` of the preset's description, production) vs
+      Eqs. (26)-(27) typed in (``core.model.paper_systems``, the oracle);
+  (c) ``evaluate`` end to end (t_half of every design) through each path,
+      lateral (etkin-lateral) and three-axis (three-axis), a large batch and
+      one design;
   (d) ``run_sweep`` of a lateral grid to CSV through each path (the
       ``ggopt sweep`` of bench_sweep.py, with the paper's equations swapped
       in for the baseline).
@@ -31,9 +33,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from ggopt.configs.spacecraft import description_names, load_spacecraft  # noqa: E402
-from ggopt.configs import preset_names  # noqa: E402
+from ggopt.configs import preset_names, spacecraft_of  # noqa: E402
 from ggopt.core import model  # noqa: E402
-from ggopt.core.linear import LinearModel  # noqa: E402
+from ggopt.core.linear import LinearModel, systems as general_systems  # noqa: E402
 
 import ggopt.core.evaluate  # noqa: E402,F401
 
@@ -54,7 +56,7 @@ class paper_path:
 
     def __enter__(self):
         self.saved = ev_module.systems
-        ev_module.systems = model.paper_systems
+        ev_module.systems = lambda spacecraft, group, p: model.paper_systems(group, p)
 
     def __exit__(self, *exc):
         ev_module.systems = self.saved
@@ -78,28 +80,31 @@ def main() -> None:
     p = random_lateral(args.n)
     print(f"(b) systems of {args.n} designs (min of {args.repeat}):")
     for group in ("longitudinal", "lateral", "three-axis"):
-        model.systems(group, p)
-        tg = tp = 0.0
-        tg = best(lambda: model.systems(group, p), args.repeat)
+        sc = spacecraft_of(None, group)
+        general_systems(sc, group, p)
+        tg = best(lambda: general_systems(sc, group, p), args.repeat)
         tp = best(lambda: model.paper_systems(group, p), args.repeat)
         print(f"    {group:12s} general {tg:7.4f} s  paper {tp:7.4f} s  ratio {tg / tp:5.2f}")
     p1 = {k: v[:1] for k, v in p.items()}
-    tg = best(lambda: [model.systems("lateral", p1) for _ in range(200)], args.repeat) / 200
+    lat = spacecraft_of(None, "lateral")
+    tg = best(lambda: [general_systems(lat, "lateral", p1) for _ in range(200)], args.repeat) / 200
     tp = best(lambda: [model.paper_systems("lateral", p1) for _ in range(200)], args.repeat) / 200
     print(f"    one design, lateral: general {tg * 1e3:.3f} ms  paper {tp * 1e3:.3f} ms")
 
-    print(f"(c) evaluate t_half, lateral, {args.n} designs:")
     d = {k: v for k, v in p.items()}
-    tg = best(lambda: ev_module.evaluate("lateral", d).t_half(), args.repeat)
-    with paper_path():
-        tp = best(lambda: ev_module.evaluate("lateral", d).t_half(), args.repeat)
-    print(f"    general {tg:.3f} s ({args.n / tg:.0f} designs/s)  paper {tp:.3f} s ({args.n / tp:.0f} designs/s)  "
-          f"ratio {tg / tp:.3f}")
     d1 = {k: float(v[0]) for k, v in p.items()}
-    tg = best(lambda: [ev_module.evaluate("lateral", d1) for _ in range(200)], args.repeat) / 200
-    with paper_path():
-        tp = best(lambda: [ev_module.evaluate("lateral", d1) for _ in range(200)], args.repeat) / 200
-    print(f"    one design: general {tg * 1e3:.3f} ms  paper {tp * 1e3:.3f} ms  ratio {tg / tp:.2f}")
+    for group in ("lateral", "three-axis"):
+        sc = spacecraft_of(None, group)
+        print(f"(c) evaluate t_half, {group} ({sc.name}), {args.n} designs:")
+        tg = best(lambda: ev_module.evaluate(group, d, spacecraft=sc).t_half(), args.repeat)
+        with paper_path():
+            tp = best(lambda: ev_module.evaluate(group, d, spacecraft=sc).t_half(), args.repeat)
+        print(f"    general {tg:.3f} s ({args.n / tg:.0f} designs/s)  paper {tp:.3f} s ({args.n / tp:.0f} designs/s)  "
+              f"ratio {tg / tp:.3f}")
+        tg = best(lambda: [ev_module.evaluate(group, d1, spacecraft=sc) for _ in range(200)], args.repeat) / 200
+        with paper_path():
+            tp = best(lambda: [ev_module.evaluate(group, d1, spacecraft=sc) for _ in range(200)], args.repeat) / 200
+        print(f"    one design: general {tg * 1e3:.3f} ms  paper {tp * 1e3:.3f} ms  ratio {tg / tp:.2f}")
 
     if args.sweep_n:
         from bench_sweep import grid_for

@@ -39,7 +39,7 @@ def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str =
 
         def _evaluate(self, X, out, *args, **kwargs):
             b = p.evaluate(X)
-            v = compute(evaluate(group, p.designs(X)), ["t_half", "forced_pitch"])
+            v = compute(evaluate(group, p.designs(X), spacecraft=p.spacecraft), ["t_half", "forced_pitch"])
             F = np.column_stack([v["t_half"], v["forced_pitch"]])
             out["F"] = np.where(np.isfinite(F), F, 1e6)
             out["G"] = (b.max_real + 1e-6)[:, None]

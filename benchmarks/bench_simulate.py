@@ -25,10 +25,17 @@ import time
 
 import numpy as np
 
-from ggopt.configs import load_preset
-from ggopt.core import as_batch, evaluate, validate
+from ggopt.configs import load_preset, spacecraft_of
+from ggopt.core import evaluate as core_evaluate
 from ggopt.core.floquet import floquet
+from ggopt.core.linear import design_batch
 from ggopt.core.simulate import group_equations, linearize, mode_state, simulate
+
+
+def evaluate(group, design, **kw):
+    """ggopt.core.evaluate on the group's paper preset."""
+    return core_evaluate(group, design, spacecraft=spacecraft_of(None, group), **kw)
+
 
 BASE = dict(b_a=3.0, bp_a=1.5, gamma1=0.3, gamma2=1.5, i_hat=0.1)
 
@@ -41,13 +48,12 @@ def designs(n: int, seed: int = 0) -> dict[str, np.ndarray]:
     out = {k: np.full(n, float(v)) for k, v in d.items()}
     for k in BASE:
         out[k] = out[k] * (1 + 0.05 * rng.uniform(-1, 1, n)) if n > 1 else out[k]
-    params, _ = as_batch(out)
-    validate(params)
+    params, _ = design_batch(spacecraft_of(), out)
     return params
 
 
 def run(params, orbits, rtol=1e-10):
-    eqs, p = group_equations("three-axis", params)
+    eqs, p = group_equations("three-axis", params, spacecraft=spacecraft_of())
     x0 = mode_state(linearize(eqs, p), 0, np.radians(1.0))
     t = time.perf_counter()
     sim = simulate(eqs, p, x0, orbits, rtol=rtol, samples_per_orbit=50)
@@ -80,8 +86,8 @@ def main() -> None:
 
     d = dict(load_preset("etkin-longitudinal").design)
     d.update(b_a=7.0, gamma1=1.0)
-    params, _ = as_batch(d)
-    eqs, p = group_equations("longitudinal", params)
+    params, _ = design_batch(spacecraft_of(), d)
+    eqs, p = group_equations("longitudinal", params, spacecraft=spacecraft_of())
     t = time.perf_counter()
     fl = floquet(eqs, p, 0.012)
     tf = time.perf_counter() - t

@@ -12,6 +12,7 @@ from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, writ
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
+from ggopt.core.params import GROUPS
 from ggopt.optimizers.pareto import pareto_front
 
 from .errors import UsageError
@@ -23,8 +24,7 @@ _MARKED = ("A", "paper-optimum", "fig5")
 
 
 @click.command(short_help="The Pareto front of two objectives (t_half against forced_pitch).")
-@click.argument("group", type=click.Choice(["longitudinal", "three-axis"], case_sensitive=False),
-                metavar="{longitudinal|three-axis}")
+@click.argument("group", type=click.Choice(GROUPS, case_sensitive=False), metavar="{" + "|".join(GROUPS) + "}")
 @click.option("--objectives", default="t_half,forced_pitch", show_default=True, metavar="F1,F2",
               help="Two registry objectives, both minimized; F1 is optimized under levels of F2.")
 @click.option("--start", metavar="NAME|FILE.toml",

@@ -293,6 +293,9 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
     res = run_simulation(group, params, orbits=orbits, amplitude=math.radians(amplitude), spacecraft=r.spacecraft)
     s = complex(ev.least_damped()[0])
+    if res.decay is not None and not bool(ev.stable()[0]):  # undamped: modes tie, compare the one the start excites
+        s = complex(res.lin.eigenvalues[0, int(res.decay.mode[0])])
+        s = complex(s.real, abs(s.imag))
     rows = []
     if res.decay is not None:
         sig, w = float(res.decay.sigma[0]), (1.0 / res.decay.period[0] if np.isfinite(res.decay.period[0]) else 0.0)

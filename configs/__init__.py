@@ -182,7 +182,8 @@ def _known_key(key: str, table: Mapping, where: str = "", name: str | None = Non
     if key not in table:
         keys = list(table)
         of = f" for {name}" if name else ""
-        raise DesignError(f"{where}unknown design key '{key}'{suggest(key, keys)}{of}; valid: {', '.join(keys)}")
+        raise DesignError(f"{where}unknown design key '{key}'{suggest(key, keys)}{of}; "
+                          f"valid: {', '.join(keys) or 'none (no [parameters] table)'}")
 
 
 def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:

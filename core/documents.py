@@ -139,7 +139,7 @@ def forced_document(ev: Evaluation, preset: str | None = None, start: str | None
         not asymptotically stable: there is no steady state.
     """
     resp = ev.forced
-    stable = bool(_row(ev.stable(group="longitudinal"), i))
+    stable = bool(_row(ev.stable(group=ev.pitch_group), i))  # the coupled system where pitch does not decouple
     amp = {c: (float(a) if stable else None) for c, a in zip(resp.coords, resp.amplitude[i])}
     ph = {c: (float(p) if stable else None) for c, p in zip(resp.coords, resp.phase_deg[i])}
     doc = {"group": ev.group, "preset": preset, "start": start, "design": ev.design(i),

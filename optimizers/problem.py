@@ -550,9 +550,36 @@ class Problem:
         self.implicit: tuple[StabilityConstraint, ...] = tuple(StabilityConstraint(g) for g in groups)
         self._check_applies()
 
+    def _check_damped(self) -> None:
+        """A damping objective (t_half, decay_rate) on a spacecraft without dampers: refused, in physical terms.
+
+        Without dissipation every root stays on or right of the imaginary axis (a conservative
+        gyroscopic system), so t_half is inf for every design and nothing can be descended. The
+        dampers are the joints' ``damping``: a spacecraft has none when each is the constant 0, or
+        is 0 at the base design and depends on no free key.
+        """
+        from ggopt.core.spacecraft import evaluate_expr, expr_names
+
+        if not (self.objective.eigen and self.objective.name != "stable"):
+            return
+        free = set(self.free) | set(self.ties)
+        p = {k: np.array([v]) for k, v in self.base_design.items()}
+        for body in self.spacecraft.bodies:
+            for e in body.damping:
+                names = expr_names(e) if isinstance(e, tuple) else set()
+                if names & free or float(np.ravel(evaluate_expr(e, p))[0]) != 0.0:
+                    return
+        joints = any(b.damping for b in self.spacecraft.bodies)
+        why = "its hinge dampers are zero and no free key changes them" if joints else "it has no damper (no joint)"
+        raise OptimizeError(f"{self.spacecraft.name} cannot be damped: {why}, so no free key can change "
+                            f"{self.objective.name} (inf for every design); valid: a description with hinge damping, "
+                            "or free the key that sets it")
+
     def _check_applies(self) -> None:
         """On a description: the objective and every constraint must apply to its equations (one line if not)."""
         from ggopt.core.errors import GGoptError as _Err
+
+        self._check_damped()
 
         ev = evaluate(self.group, self.base_design, spacecraft=self.spacecraft)
         names = [("objective", self.objective)] + [(f"constraints[{i}] {c.expr}", get_objective(c.name, self.group))
