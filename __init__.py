@@ -144,10 +144,26 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     check_group(group)
     sc = spacecraft_of(preset, group)
     given = {**(design or {}), **overrides}
+    scalar = all(np.ndim(v) == 0 for v in given.values())
+    if not vectors and scalar and given and all(k in sc.parameters for k in given):
+        try:
+            X = np.array([[float(v) for v in given.values()]])
+        except (TypeError, ValueError):
+            X = None  # not numbers: the full validation names the key
+        if X is not None:  # a library call with the same keys: the design space validated once
+            return _design_space(group, sc, tuple(given)).evaluate(X, scalar=True)
     full: dict[str, Any] = sc.defaults
     full.update(given)
-    scalar = all(np.ndim(v) == 0 for v in given.values())
     return core_evaluate(group, full, spacecraft=sc, vectors=vectors, scalar=scalar)
+
+
+def _design_space(group: str, spacecraft, keys: tuple):
+    """The :class:`~ggopt.core.fastmodal.DesignSpace` of ``keys`` over a spacecraft's defaults (cached per description)."""
+    from ggopt.core.fastmodal import DesignSpace
+    from ggopt.core.spacecraft import derived
+
+    return derived(spacecraft, ("design space", group, keys),
+                   lambda sc: DesignSpace(sc, group, sc.defaults, keys))
 
 
 def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | None = None,

@@ -19,7 +19,7 @@ from ggopt.core import GROUPS
 from ggopt.core.simulate import METHODS, MODELS, design_params, run as run_simulation
 
 from .errors import EXIT_FAILED, UsageError
-from .options import FiniteFloat, design_options
+from .options import FiniteFloat, Integer, check_number, design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
 
 group_argument = click.argument("group", type=click.Choice(GROUPS, case_sensitive=False),
@@ -39,12 +39,7 @@ def parse_initial(items) -> dict[str, float]:
         if not m:
             raise UsageError(f"--initial '{item}' is not NAME=VALUE; valid: e.g. theta=10deg, theta'=0.5deg, alpha=-0.1rad")
         name, rate, num, unit = m.groups()
-        try:
-            v = float(num)
-        except ValueError:
-            raise UsageError(f"--initial '{item}': '{num}' is not a number; valid: a finite number, unit deg or rad") from None
-        if not math.isfinite(v):
-            raise UsageError(f"--initial '{item}' is not finite; valid: a finite number, unit deg or rad")
+        v = check_number(num, f"--initial '{item}':", metavar="VALUE[deg|rad]")
         key = name + ("'" if rate else "")
         if key in out:
             raise UsageError(f"--initial {key} is given twice; valid: each coordinate once")
@@ -91,13 +86,13 @@ class _progress:
               help="Length of the run in orbits.")
 @click.option("--eccentricity", "-e", "ecc", type=FiniteFloat(0, 1, hi_open=True, metavar="E"), default=0.0,
               show_default=True, metavar="E", help="Orbit eccentricity, 0 <= E < 1 (the exact Keplerian orbit).")
-@click.option("--mode", type=int, metavar="K", help="Start on the K-th linear mode, least damped first (default 1).")
+@click.option("--mode", type=Integer(metavar="K"), metavar="K", help="Start on the K-th linear mode, least damped first (default 1).")
 @click.option("--amplitude", type=FiniteFloat(metavar="DEG"), metavar="DEG",
               help="The mode's largest angle at the start, degrees (default 1).")
 @click.option("--initial", multiple=True, metavar="NAME=VALUE[deg|rad]",
               help="Start from named angles (theta=10deg) and rates (theta'=0.5deg, per rad of orbit angle); "
               "repeatable; others zero.")
-@click.option("--steady", is_flag=True, help="Start on the forced periodic motion (for E > 0).")
+@click.option("--steady", is_flag=True, help="Start on the forced periodic motion (needs --eccentricity > 0).")
 @click.option("--method", type=click.Choice(METHODS), default="DOP853", show_default=True,
               help="solve_ivp's integrator; Radau for stiff dampers.")
 @click.option("--rtol", type=FiniteFloat(1e-14, 1e-2, metavar="RTOL"), default=1e-10, show_default=True, metavar="RTOL",
@@ -124,6 +119,9 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
     """
     if sum([mode is not None or amplitude is not None, bool(initial), steady]) > 1:
         raise UsageError("--mode/--amplitude, --initial and --steady are exclusive; valid: one of them")
+    if steady and ecc == 0:  # a circular orbit has no forced motion: the "steady" start is the rest state
+        raise UsageError("--steady needs --eccentricity > 0 (a circular orbit forces no periodic motion); "
+                         "valid: --eccentricity E with 0 < E < 1")
     r = resolve_design(group, preset, start, sets)
     params = design_params(r.design, r.spacecraft)
     outdir = ensure_dir(out, UsageError) if out else None
@@ -141,7 +139,7 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
                              progress=tick)
     doc = summary_document(res, r, orbits, method, rtol)
     if outdir is not None:
-        doc["files"] = [str(p) for p in write_outputs(res, outdir, series, doc)]
+        doc["files"] = [str(p) for p in write_outputs(res, outdir, series, doc, steady)]
     if fmt == "json":
         click.echo(dumps_json(doc))
         return
@@ -203,7 +201,7 @@ def summary_text(doc: dict, r) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(res, outdir: Path, series: str, doc: dict) -> list[Path]:
+def write_outputs(res, outdir: Path, series: str, doc: dict, steady: bool = False) -> list[Path]:
     """series.csv|parquet, simulate.png and summary.json, each atomically."""
     sim = res.sim
     n = len(sim.coordinates)
@@ -227,38 +225,19 @@ def write_outputs(res, outdir: Path, series: str, doc: dict) -> list[Path]:
         arr = np.column_stack([cols[k] for k in keys])
         body += [",".join("" if not np.isfinite(v) else repr(float(v)) for v in row) for row in arr]
         files.append(write_text_atomic(outdir / "series.csv", "\n".join(body) + "\n"))
-    files.append(plot_simulation(res, outdir / "simulate.png"))
+    files.append(plot_simulation(res, outdir / "simulate.png", steady))
     files.append(outdir / "summary.json")
     write_json(outdir / "summary.json", {**doc, "files": [str(f) for f in files]})
     return files
 
 
-def plot_simulation(res, path: Path) -> Path:
-    """Angles against orbits (solid), the linear prediction (dashed), the decay envelope (dotted)."""
-    from ggopt.reproduce.figures import _figure, _save
+def plot_simulation(res, path: Path, steady: bool = False) -> Path:
+    """Angles against orbits, the simulation beside the linear theory (:func:`ggopt.reproduce.plots.simulation_figure`),
+    300 dpi PNG, written atomically."""
+    from ggopt.reproduce.plots import simulation_figure
+    from ggopt.reproduce.style import save_figure
 
-    sim = res.sim
-    fig = _figure(8.0, 4.5)
-    ax = fig.subplots()
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink")
-    for i, c in enumerate(sim.coordinates):
-        col = colors[i % len(colors)]
-        ax.plot(sim.orbits, np.degrees(sim.x[0, :, i]), color=col, lw=1.3, label=f"{c}")
-        ax.plot(sim.orbits, np.degrees(res.linear_x[:, i]), color=col, lw=0.9, ls="--")
-    if res.decay is not None and np.isfinite(res.decay.envelope[0]).any():
-        env = np.degrees(res.decay.envelope[0])
-        ax.plot(sim.orbits, env, color="k", lw=0.9, ls=":", label="decay envelope (least-damped mode)")
-        ax.plot(sim.orbits, -env, color="k", lw=0.9, ls=":")
-    if sim.tumbled[0]:
-        ax.axvline(sim.tumble_orbit[0], color="k", lw=0.8)
-        ax.text(sim.tumble_orbit[0], ax.get_ylim()[1], " tumbled", va="top")
-    ax.plot([], [], color="gray", ls="--", lw=0.9, label="linear theory")
-    ax.set_xlabel("orbits")
-    ax.set_ylabel("angle [deg]")
-    ax.set_title(f"ggopt simulate {res.group} ({res.model}), e = {res.e:g}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    return _save(fig, path)
+    return save_figure(simulation_figure(res, steady=steady), path)
 
 
 # -- ggopt check ---------------------------------------------------------------

@@ -172,7 +172,7 @@ def _design_table(data: dict, source: str, table: Mapping | None) -> dict[str, f
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {rng}")
         if not math.isfinite(value):
-            raise DesignError(f"{source}: {key} = {value!r} is out of range; valid: {rng}")
+            raise DesignError(f"{source}: {key} = '{float(value)!r}' is not a finite number; valid: {rng}")
         out[key] = float(value) + 0.0
     return out
 
@@ -209,11 +209,44 @@ def load_preset(name: str) -> Preset:
     return Preset(sc.name, sc.description, check_group(sc.group), sc.defaults)
 
 
+def _start_file(name_or_path: str) -> tuple[Path, str]:
+    """(path, name) of a start point: an existing FILE.toml, or a shipped name (``A``, case-insensitive)."""
+    path = Path(name_or_path)
+    names = start_names()
+    valid = f"valid: {', '.join(names)}, or a FILE.toml"
+    if not str(name_or_path).strip():
+        raise ConfigError(f"--start is empty ('{name_or_path}'); {valid}")
+    if path.is_dir():
+        raise ConfigError(f"--start {name_or_path} is a directory; {valid}")
+    if path.is_file():
+        return path, str(path)  # an existing file wins over a shipped name
+    if _shipped(name_or_path, names):
+        name = _shipped(name_or_path, names)
+        return config_path("starts", f"{name}.toml"), name
+    if path.suffix == ".toml":
+        raise ConfigError(f"--start {name_or_path}: file not found; {valid}")
+    raise ConfigError(f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; {valid}")
+
+
+def _read_start(name_or_path: str, table: Mapping) -> tuple[str, dict]:
+    """(name, parsed TOML) of a start point, checked to set something."""
+    path, name = _start_file(name_or_path)
+    source = f"start {name}"
+    data = read_toml(path)
+    _check_top(data, ("description", "reconstructed", "design", "units"), source)
+    units, si = _units_table(data, source)
+    if not data.get("design") and not si:  # an empty file is a mistake, not "the preset unchanged"
+        raise ConfigError(f"{source}: no [design] keys (the file sets nothing); valid: a [design] table "
+                          f"of one or more of {', '.join(table)}, or SI values in [units]")
+    return name, data
+
+
 def load_start(name_or_path: str, spacecraft=None) -> Start:
-    """Load a start point: a shipped name (``A``) or a path to a TOML file.
+    """Load a start point: a shipped name (``A``) or a path to a TOML file (numbers only, for listings).
 
     The file holds an optional ``description`` and a ``[design]`` table of
-    any subset of the design keys.
+    any subset of the design keys. :func:`resolve_design` lays one over a
+    spacecraft (values with units, a ``[units]`` table converted there).
 
     Parameters
     ----------
@@ -223,44 +256,11 @@ def load_start(name_or_path: str, spacecraft=None) -> Start:
         Whose design keys the ``[design]`` table may hold (default: the
         paper's, ``three-axis``).
     """
-    if spacecraft is None:
-        from .spacecraft import load_spacecraft
-
-        spacecraft = load_spacecraft(DEFAULT_PRESETS["three-axis"])
-    table = spacecraft.parameters
-    path = Path(name_or_path)
-    names = start_names()
-    valid = f"valid: {', '.join(names)}, or a FILE.toml"
-    if not str(name_or_path).strip():
-        raise ConfigError(f"--start is empty ('{name_or_path}'); {valid}")
-    if path.is_dir():
-        raise ConfigError(f"--start {name_or_path} is a directory; {valid}")
-    if path.is_file():
-        name = str(path)  # an existing file wins over a shipped name
-    elif _shipped(name_or_path, names):
-        name = _shipped(name_or_path, names)
-        path = config_path("starts", f"{name}.toml")
-    elif path.suffix == ".toml":
-        raise ConfigError(f"--start {name_or_path}: file not found; {valid}")
-    else:
-        raise ConfigError(f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; {valid}")
+    table = spacecraft_of(spacecraft).parameters
+    name, data = _read_start(name_or_path, table)
     source = f"start {name}"
-    data = read_toml(path)
-    _check_top(data, ("description", "reconstructed", "design", "units"), source)
     units, si = _units_table(data, source)
-    if not data.get("design") and not si:  # an empty file is a mistake, not "the preset unchanged"
-        raise ConfigError(f"{source}: no [design] keys (the file sets nothing); valid: a [design] table "
-                          f"of one or more of {', '.join(table)}, or SI values in [units]")
     design = _design_table(data, source, table)
-    from ggopt.core.units import SI_KEYS
-
-    for k in si:
-        if SI_KEYS[k][0] not in table:
-            raise DesignError(f"{source}: [units] {k} converts to {SI_KEYS[k][0]}, which {spacecraft.name} does not "
-                              f"have; valid: its keys {', '.join(table)}")
-        if SI_KEYS[k][0] in design:
-            raise ConfigError(f"{source}: {SI_KEYS[k][0]} is given twice, in [design] and as [units] {k}; "
-                              "valid: one of them")
     return Start(name, str(data.get("description", "")), bool(data.get("reconstructed", False)), design, si, units)
 
 
@@ -344,8 +344,12 @@ def check_unique_sets(items: Iterable, where: str = "--set") -> None:
         seen.setdefault(key, text)
 
 
-def parse_finite(text: str, label: str, error: type[Exception] = ConfigError) -> float:
+def parse_finite(text: str, label: str, error: type[Exception] = ConfigError, valid: str | None = None) -> float:
     """Parse a finite number typed by a user, or raise ``error`` naming it.
+
+    The one wording of a bad number everywhere (the command line's ``ggopt.cli.options.check_number``
+    says the same): ``<label> '<text>' is not a number`` or ``<label> '<text>' is not a finite
+    number``, then ``; valid: <valid>`` when given.
 
     Parameters
     ----------
@@ -354,14 +358,17 @@ def parse_finite(text: str, label: str, error: type[Exception] = ConfigError) ->
     label : str
         What it is, the start of the message (``"--bounds 'b_a=1:x':"``).
     error : type of Exception
-        Raised as ``error("<label> '<text>' is not a number")`` or ``... must be finite``.
+        The exception raised.
+    valid : str, optional
+        The valid range, for the message's ``valid:`` part.
     """
+    tail = f"; valid: {valid}" if valid else ""
     try:
         x = float(text)
-    except ValueError:
-        raise error(f"{label} '{text}' is not a number") from None
+    except (ValueError, TypeError):
+        raise error(f"{label} '{text}' is not a number{tail}") from None
     if not math.isfinite(x):
-        raise error(f"{label} '{text}' must be finite")
+        raise error(f"{label} '{text}' is not a finite number{tail}")
     return x
 
 
@@ -383,13 +390,7 @@ def parse_set(text: str, table: Mapping | None = None) -> tuple[str, float]:
         raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. {eg}")
     if table is not None:
         _known_key(key, table)
-    rng = table[key].range_text if table is not None else "a finite number"
-    try:
-        number = float(value)
-    except ValueError:
-        raise DesignError(f"{key} = '{value}' is not a number; valid: {rng}") from None
-    if not math.isfinite(number):
-        raise DesignError(f"{key} = {value} is out of range; valid: {rng}")
+    number = parse_finite(value, f"{key} =", DesignError, table[key].range_text if table is not None else None)
     return key, number + 0.0  # -0.0 is 0.0
 
 
@@ -402,7 +403,7 @@ def _typed_set(item, table: Mapping) -> tuple[str, float]:
         raise DesignError(f"{key} = {value!r} is not a number; valid: {rng}")
     number = float(value)
     if not math.isfinite(number):
-        raise DesignError(f"{key} = {value!r} is out of range; valid: {rng}")
+        raise DesignError(f"{key} = '{number!r}' is not a finite number; valid: {rng}")
     return key, number + 0.0  # -0.0 is 0.0
 
 
@@ -465,21 +466,41 @@ def resolve_design(
     """
     from ggopt.core.linear import design_batch
 
+    from .spacecraft import _start_values
+
     check_group(group)
     sc = spacecraft_of(preset, group)
     table = sc.parameters
     design = sc.defaults
-    s = load_start(start, sc) if start is not None else None
-    conversions: list[str] = []
-    if s:
-        design.update(s.design)
-        si, conversions = si_conversions(s, design)
-        design.update(si)
+
+    def key_ok(k, where):
+        _known_key(k, table, where, sc.name)
+
+    start_name, reconstructed, conversions = None, False, []
+    if start is not None:
+        start_name, data = _read_start(start, table)
+        values, conversions = _start_values(data, sc, f"start {start_name}", design, key_ok)
+        design.update(values)
+        reconstructed = bool(data.get("reconstructed", False))
     overrides = {}
     for item in (sets.items() if isinstance(sets, Mapping) else sets):
-        key, value = parse_set(item, table) if isinstance(item, str) else _typed_set(item, table)
+        key, value = _text_set(item, sc) if isinstance(item, str) else _typed_set(item, table)
         overrides[key] = value
     design.update(overrides)
     design_batch(sc, design)
-    return ResolvedDesign(group, sc.name, s.name if s else None, design,
-                          bool(s and s.reconstructed), overrides, conversions, spacecraft=sc)
+    return ResolvedDesign(group, sc.name, start_name, design, reconstructed, overrides, conversions, spacecraft=sc)
+
+
+def _text_set(text: str, sc) -> tuple[str, float]:
+    """``KEY=VALUE`` of a description's key: a number in model units, or a value with a unit
+    (``L=30.5 m``) for a key the description gives with one (docs/spacecraft.md "Units")."""
+    from ggopt.core.units import parse_quantity
+
+    from .spacecraft import _key_value
+
+    key, sep, value = text.partition("=")
+    if sep and key.strip() in sc.parameters:
+        q = parse_quantity(value.strip(), f"--set {key.strip()}")
+        if q is not None:
+            return key.strip(), _key_value(sc, key.strip(), q, f"--set {key.strip()}") + 0.0
+    return parse_set(text, sc.parameters)

@@ -128,6 +128,13 @@ class Parameter:
         equations); None: the description does not say (a rule decides).
     kind : str
         The physical kind (``"rod length"``); keys of different kinds cannot be tied.
+    si_unit : str
+        The SI unit its value was given in (``"m"``, ``"N m s/rad"``; docs/spacecraft.md, "Units"),
+        "" for a number in model units.
+    si_per_unit : float
+        The value in ``si_unit`` of one model unit (the model value times it is the value in ``si_unit``).
+    si_dims : tuple of 3 int or None
+        Exponents of kg, m, s of ``si_unit``; None for a number in model units.
     """
 
     name: str
@@ -140,6 +147,9 @@ class Parameter:
     bounds: tuple | None = None
     free: tuple | None = None
     kind: str = ""
+    si_unit: str = ""
+    si_per_unit: float = 1.0
+    si_dims: tuple | None = None
 
     @property
     def range_text(self) -> str:
@@ -238,8 +248,11 @@ class Spacecraft:
     bodies: tuple
     group: str = "three-axis"
     source: str = field(default="", compare=False)
-    #: The raw ``[physical]`` table (docs/solar.md section 5), parsed by ggopt.configs.solar; {} if none.
-    physical: dict = field(default_factory=dict, compare=False)
+    #: The ``[physical]`` table parsed once at load (a ``ggopt.core.solar.Physical``, docs/solar.md
+    #: section 5), or None without one.
+    physical: object = field(default=None, compare=False)
+    #: Its scale m_b, a and orbit (a :class:`ggopt.core.units.Scale`, docs/spacecraft.md "Units"), or None.
+    scale: object = field(default=None, compare=False)
     #: The start point the optimizing commands (optimize, pareto, yield) begin from without ``--start``
     #: (the paper's presets: its point A); None: the defaults.
     start: str | None = field(default=None, compare=False)

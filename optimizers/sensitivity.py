@@ -76,7 +76,12 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
         X[2 + 2 * j, j] -= h * width[j]
     P = problem.perturb(X)  # (1 + 2n, p, n)
     p = P.shape[1]
-    designs = problem.designs(P.transpose(1, 0, 2).reshape(-1, n))  # point-major
+    flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
+    space = getattr(problem, "_design_space", None)
+    generated = space().state_matrices(flat) if space is not None else None
+    if generated is not None:  # the generated state matrices (ggopt.core.fastmodal), no block products
+        return _mode_gradients(generated, p, n, steps, group, symmetry)
+    designs = problem.designs(flat)
     params, _ = design_batch(problem.spacecraft, designs, check_ranges=False)  # a stencil may cross a bound
     group_systems = systems(problem.spacecraft, problem.group, params)
     s_all, g_all = [], []
@@ -97,6 +102,26 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
                 keep = np.imag(s) >= 0
                 s_all.append(s[keep])
                 g_all.append(ds[keep])
+    if not s_all:
+        raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
+    return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+
+
+def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
+    """:func:`mode_gradients` from the state matrices of every block of the (1 + 2n) x p stencil."""
+    s_all, g_all = [], []
+    for grp, sym, S in generated:
+        if (group is not None and grp != group) or (symmetry is not None and sym != symmetry):
+            continue
+        S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
+        for i in range(p):
+            s, V = np.linalg.eig(S[i, 0])
+            Y = np.linalg.inv(V)
+            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)
+            keep = np.imag(s) >= 0
+            s_all.append(s[keep])
+            g_all.append(ds[keep])
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
@@ -144,7 +169,7 @@ def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
     return central_differences(run, u, lambda bb: bb.g).T
 
 
-def design_sensitivity(group: str, design: dict, spacecraft, keys=None, rel_step: float = 1e-6) -> dict:
+def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6, *, spacecraft) -> dict:
     """d t_half / d key and d (max Re s) / d key of one design, by a batched central difference.
 
     max Re s is smooth wherever the least-damped mode is simple; t_half =
@@ -159,13 +184,14 @@ def design_sensitivity(group: str, design: dict, spacecraft, keys=None, rel_step
     group : str
     design : dict of str to float
         Every design key.
-    spacecraft : Spacecraft
-        The description the design is of.
     keys : sequence of str, optional
         Default: the keys that enter the group's equations
         (:meth:`ggopt.core.linear.LinearModel.keys_in`).
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
+    spacecraft : Spacecraft
+        The description (docs/spacecraft.md) whose keys ``design`` holds; its
+        parameters' ranges decide the one-sided steps.
 
     Returns
     -------
