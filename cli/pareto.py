@@ -175,8 +175,8 @@ def _plot(front, group, preset, path: Path, compare=None) -> Path:
     ax.plot([], [], "*", ms=14, color="tab:red", label="single-objective optima")
     for k, name in enumerate(_MARKED):
         try:
-            design = resolve_design(group, preset, name, []).design
-            v = compute(evaluate(group, design), list(front.objectives))
+            r = resolve_design(group, preset, name, [])
+            v = compute(evaluate(group, r.design, spacecraft=r.spacecraft), list(front.objectives))
         except GGoptError:  # a start that does not apply to this group is simply not marked
             continue
         a, b = float(v[f1][0]), float(v[f2][0])

@@ -429,6 +429,15 @@ def default_start(start: str | None, preset=None, group: str = "three-axis") -> 
     """``start``, or without one the spacecraft's own start point (``start`` in its file: the paper's A).
 
     Where the optimizing commands (optimize, pareto, yield) begin without ``--start``.
+
+    Parameters
+    ----------
+    start : str or None
+        The start point given, if any.
+    preset : str, Spacecraft or None
+        The spacecraft (:func:`spacecraft_of`).
+    group : str
+        Its group, for the default preset.
     """
     return start if start is not None else spacecraft_of(preset, group).start
 

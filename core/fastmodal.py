@@ -373,9 +373,7 @@ class DesignSpace:
 
     def __init__(self, spacecraft, group: str, base: Mapping[str, float], free: Sequence[str],
                  ties: Mapping[str, str] | None = None, coupled: Sequence[str] = ()):
-        from .linear import design_batch
-
-        from .linear import inertia_keys
+        from .linear import design_batch, inertia_keys
 
         self._args = (spacecraft, group, dict(base), tuple(free), dict(ties or {}), tuple(coupled))
         self.spacecraft, self.group = spacecraft, group
@@ -389,9 +387,9 @@ class DesignSpace:
         self.program = modal_program(spacecraft, group)
         moving = list(self.free) + [a for a, b in self.ties.items() if b in self.free]
         p = spacecraft.parameters
-        self._lo = np.array([p[k].lo for k in self.free], dtype=float)
-        self._hi = np.array([p[k].hi for k in self.free], dtype=float)
-        self._open = np.array([bool(p[k].lo_open) for k in self.free])
+        self._lo, self._hi, self._open = (np.array([p[k].lo for k in self.free], dtype=float),
+                                          np.array([p[k].hi for k in self.free], dtype=float),
+                                          np.array([bool(p[k].lo_open) for k in self.free]))
         self._lo_list, self._hi_list, self._open_list = self._lo.tolist(), self._hi.tolist(), self._open.tolist()
         self._rows = [self.keys.index(k) for k in self.free]
         self._ties = [(self.keys.index(a), self.keys.index(b)) for a, b in self.ties.items()]

@@ -34,7 +34,7 @@ from .system import Block, SecondOrderSystem
 from .tape import Tape
 
 __all__ = ["LinearModel", "linear_model", "linearize", "groups", "systems", "symmetry_map", "matrix_derivatives",
-           "design_batch", "inertia_keys", "GROUP_NAMES"]
+           "design_batch", "inertia_keys", "physical_rows", "GROUP_NAMES"]
 
 GROUP_NAMES = ("longitudinal", "lateral", "three-axis")
 _P = np.diag([0.0, 1.0, -3.0])  # V = r^T P r / 2, gravity gradient + centrifugal (docs/model.md section 8)
@@ -902,6 +902,28 @@ def design_batch(spacecraft: Spacecraft, design: Mapping[str, object], index_off
             raise DesignError(f"{where} inertia ({float(a[i]):g}, {float(b[i]):g}, {float(c[i]):g}){row} is not "
                               "physical; valid: each principal moment at most the sum of the other two")
     return out, n
+
+
+def physical_rows(spacecraft: Spacecraft, params: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(N,) bool: the designs that :func:`design_batch` accepts (each key in range, every solid's moments
+    each at most the sum of the other two), for a scan that must stop at the physical limits.
+
+    Parameters
+    ----------
+    spacecraft : Spacecraft
+    params : mapping of str to ndarray, shape (N,)
+        Every design key.
+    """
+    out, n = design_batch(spacecraft, params, check_ranges=False)
+    ok = np.ones(n, dtype=bool)
+    for k, p in spacecraft.parameters.items():
+        ok &= np.asarray(p.ok(out[k]), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for _, _, mom in _solid_moments(spacecraft):
+            a, b, c = (np.broadcast_to(evaluate_expr(e, out), (n,)) for e in mom)
+            tol = 1e-12 * (a + b + c)
+            ok &= ~((a > b + c + tol) | (b > a + c + tol) | (c > a + b + tol))
+    return ok
 
 
 def inertia_keys(spacecraft: Spacecraft) -> list[tuple[str, str, str]]:

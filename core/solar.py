@@ -1058,6 +1058,9 @@ def _objective_scale(ev, name: str):
     from .multibody import nonlinear_equations
 
     sc = ev.spacecraft
+    if not sc.physical:
+        raise ObjectiveError(f"objective '{name}' needs a spacecraft description with a [physical] table; "
+                             f"{sc.name} has none (no size, so no solar pressure); valid: e.g. the shipped typical-rod")
     from .physical import parse_physical  # it imports this module
 
     try:

@@ -563,7 +563,7 @@ class Problem:
         """
         from ggopt.core.spacecraft import evaluate_expr, expr_names
 
-        if not (self.objective.eigen and self.objective.name != "stable"):
+        if not self.objective.eigen:
             return
         free = set(self.free) | set(self.ties)
         p = {k: np.array([v]) for k, v in self.base_design.items()}

@@ -284,10 +284,18 @@ _REFINE = (16, 3)  # points per bracket, rounds
 
 
 def _stable_batch(ctx, rows: list[dict]) -> np.ndarray:
+    """Stable per row; a row beyond the physical limits (a body's moment above the sum of the other two)
+    takes the design's own verdict, so no limit is bracketed there."""
     from ggopt.core import evaluate
+    from ggopt.core.linear import physical_rows
 
+    sc = ctx["r"].spacecraft
     batch = {k: np.array([r[k] for r in rows], float) for k in ctx["r"].design}
-    return np.asarray(evaluate(ctx["group"], batch, spacecraft=ctx["r"].spacecraft).stable(), bool)
+    ok = physical_rows(sc, batch)
+    out = np.full(len(rows), bool(ctx["ev"].stable()[0]))
+    if ok.any():
+        out[ok] = np.asarray(evaluate(ctx["group"], {k: v[ok] for k, v in batch.items()}, spacecraft=sc).stable(), bool)
+    return out
 
 
 def stability_limits(ctx) -> dict:

@@ -50,9 +50,9 @@ def _equations(kind, name):
         sc = load_spacecraft(name)
         eqs = nonlinear_equations(sc)
         return eqs, {k: np.array([v]) for k, v in sc.defaults.items()}
-    pr = load_preset(name)
+    pr, sc = load_preset(name), load_spacecraft(name)
     group = {"etkin-lateral": "lateral", "etkin-longitudinal": "longitudinal"}.get(name, "three-axis")
-    return group_equations(group, design_params(dict(pr.design)))
+    return group_equations(group, design_params(dict(pr.design), sc), spacecraft=sc)
 
 
 def _rel(a, b):

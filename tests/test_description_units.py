@@ -185,7 +185,7 @@ def test_start_file_and_set_with_units(tmp_path):
     start.write_text('[design]\nL = "14 m"\nc_hinge = "0.2 N m s/rad"\n')
     from ggopt.configs import resolve_design
 
-    r = resolve_design("three-axis", "damped-boom-si", str(start), ["m_tip=6 kg"], descriptions=True)
+    r = resolve_design("three-axis", "damped-boom-si", str(start), ["m_tip=6 kg"])
     assert r.design["L"] == pytest.approx(7.0, rel=1e-15)
     assert r.design["c_hinge"] == pytest.approx(0.2 / (M_B * A_M**2 * _omega0(ALT_KM)), rel=1e-13)
     assert r.design["m_tip"] == pytest.approx(0.06, rel=1e-15)
@@ -200,7 +200,7 @@ def test_start_units_table_applies_or_refuses_on_a_description(tmp_path):
     start.write_text("[units]\nbody_mass_kg = 33.98\na_m = 5.083\nb_m = 12.0\n")
     from ggopt.configs import resolve_design
 
-    r = resolve_design("three-axis", "typical-rod", str(start), (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", str(start), ())
     assert r.design["b_a"] == pytest.approx(12.0 / 5.083, rel=1e-15)  # b / a (docs/model.md section 4)
     assert any("b_m = 12" in line for line in r.conversions)
     out = CliRunner().invoke(cli, ["modes", "three-axis", "--preset", "damped-boom", "--start", str(start)])

@@ -14,8 +14,8 @@ import pytest
 
 from ggopt.core import fastmodal
 from ggopt.core.errors import DesignError
-from ggopt.core.etkin import ETKIN
-from ggopt.core.evaluate import evaluate
+from .paper import PAPER as ETKIN  # the paper's spacecraft (configs/presets/three-axis.toml)
+from .paper import evaluate
 
 FREE = ("b_a", "bp_a", "gamma1", "gamma2", "i_hat")
 GROUPS = ("longitudinal", "lateral", "three-axis")

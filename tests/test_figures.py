@@ -154,7 +154,8 @@ def tumble_run():
     from ggopt.core.simulate import design_params, run as simulate_run
 
     r = resolve_design("longitudinal", None, None, ["b_a=0.2", "C_b0=1.0", "A_b0=0.4", "B_b0=1.2"])
-    return simulate_run("longitudinal", design_params(r.design), orbits=2, model="rigid")
+    return simulate_run("longitudinal", design_params(r.design, r.spacecraft), orbits=2, model="rigid",
+                        spacecraft=r.spacecraft)
 
 
 @pytest.fixture(scope="module")
@@ -163,7 +164,8 @@ def steady_run():
     from ggopt.core.simulate import design_params, run as simulate_run
 
     r = resolve_design("longitudinal", None, None, [])
-    return simulate_run("longitudinal", design_params(r.design), orbits=1, e=0.1, steady=True)
+    return simulate_run("longitudinal", design_params(r.design, r.spacecraft), orbits=1, e=0.1, steady=True,
+                        spacecraft=r.spacecraft)
 
 
 def test_after_a_tumble_the_linear_overlay_is_clipped_to_the_motion(tumble_run):

@@ -148,7 +148,7 @@ def test_sweep_writes_the_parameter_column(tmp_path, suffix, e):
     """docs/guide/objectives.md: the column is named NAME@VALUE in CSV and Parquet. An undamped rigid body
     (--preset rigid-body) has |rho| = 1 (marginal), so t_half_elliptic is inf (docs/simulate.md)."""
     out = tmp_path / f"s.{suffix}"
-    r = CliRunner().invoke(cli, ["sweep", "longitudinal", "--preset", "rigid-body", "--grid", "A=1.5:2:2",
+    r = CliRunner().invoke(cli, ["sweep", "longitudinal", "--preset", "rigid-body", "--grid", "A=1.1:1.4:2",
                                  "--objective", f"t_half_elliptic@{e}", "--out", str(out)])
     assert r.exit_code == 0, r.output
     if suffix == "csv":
@@ -169,7 +169,7 @@ def test_batch_sweep_expects_on_the_parameter_column(tmp_path):
     rigid body is marginal at e = 0 too (|rho| = 1: t_half_elliptic inf, docs/simulate.md)."""
     f = tmp_path / "b.toml"
     f.write_text('[[study]]\nname = "ecc"\nkind = "sweep"\ngroup = "longitudinal"\npreset = "rigid-body"\n'
-                 'grid = ["A=1.5:2:2"]\nobjectives = ["t_half_elliptic@0"]\n'
+                 'grid = ["A=1.1:1.4:2"]\nobjectives = ["t_half_elliptic@0"]\n'
                  'expect = ["rows == 2", "min(t_half_elliptic@0) >= 1e300"]\n')
     r = CliRunner().invoke(cli, ["batch", str(f), "--out", str(tmp_path / "out")])
     assert r.exit_code == 0, r.output

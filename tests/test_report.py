@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from .paper import PAPER
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
@@ -77,7 +79,7 @@ def test_report_numbers_are_the_librarys_and_its_commands_reproduce_them(typical
 
     out, _ = typical_report
     md = (out / "report.md").read_text()
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", None, ())
     t = float(evaluate("three-axis", r.design, spacecraft=r.spacecraft).t_half()[0])
     section = md[md.index("## Modes"):md.index("## Forced")]
     cmd = re.search(r"reproduce: `ggopt (.*?)`", section).group(1).split()
@@ -98,7 +100,7 @@ def test_stability_limits_bracket_a_change_of_stability(typical_report):
     from ggopt.core import evaluate
     from ggopt.reproduce.design_report import stability_limits
 
-    r = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    r = resolve_design("three-axis", "typical-rod", None, ())
     ev = evaluate("three-axis", r.design, spacecraft=r.spacecraft)
     ctx = {"group": "three-axis", "r": r, "sc": load_spacecraft("typical-rod"), "ev": ev}
     lim = stability_limits(ctx)
@@ -173,9 +175,9 @@ def test_sensitivity_of_a_description_is_the_papers():
     from ggopt.configs import resolve_design
     from ggopt.optimizers.sensitivity import design_sensitivity
 
-    b = resolve_design("three-axis", "typical-rod", None, (), descriptions=True)
+    b = resolve_design("three-axis", "typical-rod", None, ())
     paper = {k: v for k, v in b.design.items() if k != "k_h"}
-    sa = design_sensitivity("three-axis", paper)
+    sa = design_sensitivity("three-axis", paper, spacecraft=PAPER)
     sb = design_sensitivity("three-axis", b.design, spacecraft=b.spacecraft)
     assert set(sb["t_half_orbits"]) == set(sa["t_half_orbits"]) | {"k_h"}
     for k, d in sa["t_half_orbits"].items():

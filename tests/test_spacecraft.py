@@ -143,7 +143,6 @@ def test_pareto_takes_a_description():
     """pareto runs on a description like on the paper's presets (one model path): a tiny front of damped-boom."""
     r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom", "--objectives", "t_half,period",
                                  "--points", "2", "--anchor-evals", "20", "--evals-per-point", "10",
-                                 "--anchor-method", "nlopt:LN_COBYLA", "--method", "nlopt:LN_COBYLA",
                                  "--format", "json"])
     assert r.exit_code == 0, r.output
 
