@@ -24,13 +24,13 @@ __version__ = "0.1.0"
 
 #: Public name -> the module that defines it (imported on first use).
 _LAZY = {
-    "Evaluation": "ggopt.core.evaluate",
-    "Mode": "ggopt.core.evaluate",
+    "Evaluation": "ggopt.core.analysis.evaluate",
+    "Mode": "ggopt.core.analysis.evaluate",
     "Objective": "ggopt.core.objectives",
     "OBJECTIVES": "ggopt.core.objectives",
     "get_objective": "ggopt.core.objectives",
     "objectives_for": "ggopt.core.objectives",
-    "GROUPS": "ggopt.core.params",
+    "GROUPS": "ggopt.core.spacecraft.params",
     "GGoptError": "ggopt.core.errors",
     "DesignError": "ggopt.core.errors",
     "ConfigError": "ggopt.core.errors",
@@ -61,9 +61,9 @@ __all__ = sorted(["__version__", "evaluate", "optimize", "sweep", "objectives", 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from ggopt.configs import load_preset, load_start, preset_names, resolve_design
     from ggopt.core.errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveError
-    from ggopt.core.evaluate import Evaluation, Mode
+    from ggopt.core.analysis.evaluate import Evaluation, Mode
     from ggopt.core.objectives import OBJECTIVES, Objective, get_objective, objectives_for
-    from ggopt.core.params import GROUPS
+    from ggopt.core.spacecraft.params import GROUPS
     from ggopt.optimizers import Constraint, OptimizeError, OptimizeResult, Problem, method_names, minimize
     from ggopt.studies import (DesignList, Grid, GridAxis, LatinHypercube, SweepError, SweepResult, SweepSpec,
                                run_sweep)
@@ -138,8 +138,8 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     import numpy as np
 
     from ggopt.configs import spacecraft_of
-    from ggopt.core.evaluate import evaluate as core_evaluate
-    from ggopt.core.params import check_group
+    from ggopt.core.analysis.evaluate import evaluate as core_evaluate
+    from ggopt.core.spacecraft.params import check_group
 
     check_group(group)
     sc = spacecraft_of(preset, group)
@@ -158,9 +158,9 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
 
 
 def _design_space(group: str, spacecraft, keys: tuple):
-    """The :class:`~ggopt.core.fastmodal.DesignSpace` of ``keys`` over a spacecraft's defaults (cached per description)."""
-    from ggopt.core.fastmodal import DesignSpace
-    from ggopt.core.spacecraft import derived
+    """The :class:`~ggopt.core.analysis.fastmodal.DesignSpace` of ``keys`` over a spacecraft's defaults (cached per description)."""
+    from ggopt.core.analysis.fastmodal import DesignSpace
+    from ggopt.core.spacecraft.description import derived
 
     return derived(spacecraft, ("design space", group, keys),
                    lambda sc: DesignSpace(sc, group, sc.defaults, keys))

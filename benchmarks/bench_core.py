@@ -26,7 +26,8 @@ import scipy.linalg
 
 from ggopt.configs import load_preset, spacecraft_of
 from ggopt.core import evaluate as core_evaluate, inertias, lateral_system
-from ggopt.core.linear import design_batch
+from ggopt.core.analysis.modal import _state_matrices
+from ggopt.core.spacecraft.linear import design_batch
 
 LATERAL = spacecraft_of(None, "lateral")  # the paper's preset (configs/presets/etkin-lateral.toml)
 
@@ -34,7 +35,6 @@ LATERAL = spacecraft_of(None, "lateral")  # the paper's preset (configs/presets/
 def evaluate(group, design, **kw):
     """ggopt.core.evaluate on the paper's lateral preset."""
     return core_evaluate(group, design, spacecraft=LATERAL, **kw)
-from ggopt.core.modal import _state_matrices
 
 
 def random_lateral(n: int, seed: int = 0) -> dict[str, np.ndarray]:

@@ -1,7 +1,7 @@
 """Benchmark: the optimizers at the evaluator's speed (issue 19), beside the general path in the same process.
 
 Every case runs twice in this process: with the small-batch path
-(:mod:`ggopt.core.fastmodal`: generated modal code, one design on Python
+(:mod:`ggopt.core.analysis.fastmodal`: generated modal code, one design on Python
 floats, the design space validated once) and with it switched off
 (``fastmodal.ENABLED = False``), which is the batched general path called
 per design -- validation and broadcasting per call, block matrices by a
@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 import ggopt
-from ggopt.core import fastmodal
+from ggopt.core.analysis import fastmodal
 from ggopt.optimizers import Problem
 
 

@@ -9,8 +9,8 @@ import click
 
 from ggopt.configs import DEFAULT_PRESETS, load_preset, load_start, preset_names, resolve_design, start_names
 from ggopt.core import GROUPS, OBJECTIVES, evaluate
-from ggopt.core.documents import forced_document, modes_document, objectives_document, parameter_text
-from ggopt.core.evaluate import Evaluation
+from ggopt.configs.documents import forced_document, modes_document, objectives_document, parameter_text
+from ggopt.core.analysis.evaluate import Evaluation
 
 __all__ = ["modes", "forced", "objectives", "presets", "modes_document"]
 
@@ -93,8 +93,9 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     omega_n = |s| in units of the orbit rate. A growing mode shows its time
     to double, ln2/(2 pi Re s). The least-damped mode comes first. A design
     with a growing mode is reported as unstable (t_half inf), not as an
-    error. With --orbit-period or --altitude, times are also in min or h
-    and rates in rad/s.
+    error. With --orbit-period or --altitude (or a description's [physical]
+    orbit), times are also in min or h and rates in rad/s; a description
+    with a [physical] scale also shows its keys in the SI units it gives.
     """
     r = resolve_design(group, preset, start, sets)
     orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)  # else the description's [physical] orbit
@@ -102,7 +103,12 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     if ecc is not None:  # Floquet (ggopt.cli.simulate)
         from .simulate import floquet_document, floquet_text
 
-        fdoc = floquet_document(group, r, ecc)
+        from .progress import Ticker
+
+        with Ticker("modes").heartbeat() as tick:  # seconds per design: show that it runs (a TTY only)
+            tick.update(f"Floquet at e = {ecc:g}: the periodic motion by Newton shooting, then its monodromy",
+                        force=True)
+            fdoc = floquet_document(group, r, ecc)
         click.echo(dumps_json(fdoc) if fmt == "json" else floquet_text(fdoc))
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)

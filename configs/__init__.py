@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 from ggopt.core.errors import ConfigError, DesignError
-from ggopt.core.params import check_group, suggest
+from ggopt.core.spacecraft.params import check_group, suggest
 
 __all__ = [
     "Preset",
@@ -264,13 +264,13 @@ def load_start(name_or_path: str, spacecraft=None) -> Start:
     return Start(name, str(data.get("description", "")), bool(data.get("reconstructed", False)), design, si, units)
 
 
-#: The [units] table's own keys (the rest are SI design values, :data:`ggopt.core.units.SI_KEYS`).
+#: The [units] table's own keys (the rest are SI design values, :data:`ggopt.core.environment.units.SI_KEYS`).
 UNITS_KEYS = ("body_mass_kg", "a_m", "altitude_km", "orbit_period_min")
 
 
 def _units_table(data: dict, source: str) -> tuple[dict, dict]:
     """({body_mass_kg, a_m, altitude_km | orbit_period_min}, {SI key: value}) of a start file's [units]."""
-    from ggopt.core.units import SI_KEYS
+    from ggopt.core.environment.units import SI_KEYS
 
     table = data.get("units", {})
     if not isinstance(table, dict):
@@ -305,7 +305,7 @@ def si_conversions(start: Start, base: dict[str, float]) -> tuple[dict[str, floa
         The design it is laid over (the preset with the start's [design]),
         for A_b0 and B_b0 in the damping and coupler normalizations.
     """
-    from ggopt.core.units import SI_KEYS, orbit_from_altitude, orbit_from_period, si_to_design
+    from ggopt.core.environment.units import SI_KEYS, orbit_from_altitude, orbit_from_period, si_to_design
 
     if not start.si:
         return {}, []
@@ -416,7 +416,7 @@ def spacecraft_of(preset=None, group: str = "three-axis"):
         None: the group's preset (:data:`DEFAULT_PRESETS`).
     group : str
     """
-    from ggopt.core.spacecraft import Spacecraft
+    from ggopt.core.spacecraft.description import Spacecraft
 
     from .spacecraft import load_spacecraft
 
@@ -453,12 +453,12 @@ def resolve_design(
     Parameters
     ----------
     group : str
-        One of :data:`ggopt.core.params.GROUPS`.
+        One of :data:`ggopt.core.spacecraft.params.GROUPS`.
     preset : str or Spacecraft, optional
         A spacecraft description: a shipped preset (the paper's, default the
         group's own, :data:`DEFAULT_PRESETS`), a shipped description
         (``damped-boom``), a FILE.toml (docs/spacecraft.md) or a
-        :class:`~ggopt.core.spacecraft.Spacecraft` built in Python. Its
+        :class:`~ggopt.core.spacecraft.description.Spacecraft` built in Python. Its
         ``[parameters]`` are the design keys.
     start : str, optional
         A start point name or FILE.toml: a ``[design]`` table of some of the
@@ -473,7 +473,7 @@ def resolve_design(
     ResolvedDesign
         Carrying the spacecraft (``spacecraft``).
     """
-    from ggopt.core.linear import design_batch
+    from ggopt.core.spacecraft.linear import design_batch
 
     from .spacecraft import _start_values
 
@@ -503,7 +503,7 @@ def resolve_design(
 def _text_set(text: str, sc) -> tuple[str, float]:
     """``KEY=VALUE`` of a description's key: a number in model units, or a value with a unit
     (``L=30.5 m``) for a key the description gives with one (docs/spacecraft.md "Units")."""
-    from ggopt.core.units import parse_quantity
+    from ggopt.core.environment.units import parse_quantity
 
     from .spacecraft import _key_value
 

@@ -5,13 +5,13 @@ response and the objective registry.
 """
 
 from .errors import ConfigError, DesignError, GGoptError, GroupError, ObjectiveError
-from .evaluate import Evaluation, Mode, evaluate
-from .forced import ForcedResponse, forced_response
-from .modal import GroupModes, solve_modes, t_half_orbits, period_orbits
-from .model import inertias, lateral_system, longitudinal_system, paper_systems
+from .analysis.evaluate import Evaluation, Mode, evaluate
+from .analysis.forced import ForcedResponse, forced_response
+from .analysis.modal import GroupModes, solve_modes, t_half_orbits, period_orbits
+from .spacecraft.model import inertias, lateral_system, longitudinal_system, paper_systems
 from .objectives import OBJECTIVES, Objective, compute, default_objectives, get_objective, objectives_for
-from .params import GROUPS, check_group
-from .system import Block, SecondOrderSystem
+from .spacecraft.params import GROUPS, check_group
+from .spacecraft.system import Block, SecondOrderSystem
 
 __all__ = [
     "ConfigError", "DesignError", "GGoptError", "GroupError", "ObjectiveError",

@@ -46,10 +46,10 @@ import numpy as np
 
 from ggopt.configs import ResolvedDesign, resolve_design
 from ggopt.core.errors import GGoptError
-from ggopt.core.evaluate import Evaluation, evaluate
+from ggopt.core.analysis.evaluate import Evaluation, evaluate
 from ggopt.core.objectives import STABILITY_MARGIN, Objective, get_objective
-from ggopt.core.linear import inertia_keys, linear_model
-from ggopt.core.params import check_group, suggest
+from ggopt.core.spacecraft.linear import inertia_keys, linear_model
+from ggopt.core.spacecraft.params import check_group, suggest
 
 __all__ = [
     "OptimizeError",
@@ -384,7 +384,7 @@ def description_bounds(param) -> tuple[float, float] | str:
 
     Parameters
     ----------
-    param : ggopt.core.spacecraft.Parameter
+    param : ggopt.core.spacecraft.description.Parameter
 
     Returns
     -------
@@ -421,10 +421,10 @@ def description_free(spacecraft, group: str = "three-axis") -> tuple[str, ...]:
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     group : str
     """
-    from ggopt.core.spacecraft import expr_names
+    from ggopt.core.spacecraft.description import expr_names
 
     enters = set(linear_model(spacecraft).keys_in(group))
     if spacecraft.declares_free:
@@ -478,7 +478,7 @@ class Problem:
     free : sequence of str, optional
         Free keys; default :func:`description_free` of the group (the
         parameters' ``free``). Each must enter the group's equations
-        (:meth:`ggopt.core.linear.LinearModel.keys_in`).
+        (:meth:`ggopt.core.spacecraft.linear.LinearModel.keys_in`).
     bounds : mapping key -> (lo, hi), optional
         Overrides of the default bounds (:func:`description_bounds`: the
         parameters' ``bounds``); required for free keys without a default.
@@ -561,7 +561,7 @@ class Problem:
         dampers are the joints' ``damping``: a spacecraft has none when each is the constant 0, or
         is 0 at the base design and depends on no free key.
         """
-        from ggopt.core.spacecraft import evaluate_expr, expr_names
+        from ggopt.core.spacecraft.description import evaluate_expr, expr_names
 
         if not self.objective.eigen:
             return
@@ -802,9 +802,15 @@ class Problem:
         return (np.asarray(x, dtype=float) - self.lower) / (self.upper - self.lower)
 
     def from_unit(self, u: np.ndarray) -> np.ndarray:
-        """Scaled coordinates -> physical values, clipped to the bounds."""
+        """Scaled coordinates -> physical values, clipped to the bounds.
+
+        A coordinate exactly at the start's scaled value is the start's value as given (4.0, not
+        the round trip's 3.9999999999999996): the start and every key a method leaves unmoved are
+        evaluated and reported exactly.
+        """
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        return np.clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
+        x = np.clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
+        return np.where(u == self.to_unit(self.x0), self.x0, x)
 
     def designs(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every design key for an (N, n) batch ``x`` of free values (ties applied)."""
@@ -951,10 +957,10 @@ class Problem:
         }
 
     def _design_space(self):
-        """The :class:`~ggopt.core.fastmodal.DesignSpace` of the free keys: the base validated once."""
+        """The :class:`~ggopt.core.analysis.fastmodal.DesignSpace` of the free keys: the base validated once."""
         space = self.__dict__.get("_space")
         if space is None:
-            from ggopt.core.fastmodal import DesignSpace
+            from ggopt.core.analysis.fastmodal import DesignSpace
 
             space = self._space = DesignSpace(self.spacecraft, self.group, self.base_design, self.free, self.ties)
         return space

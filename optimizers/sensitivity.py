@@ -8,7 +8,7 @@ simple eigenvalue with respect to a parameter p is
     ds_i/dp = y_i (dS/dp) v_i.
 
 dS/dp comes from the model's closed-form matrices (for a spacecraft
-description, the generated matrices of :mod:`ggopt.core.linear`) by a
+description, the generated matrices of :mod:`ggopt.core.spacecraft.linear`) by a
 central difference, across a bound where a key sits on it (the matrices
 are analytic there)
 (the matrices are smooth rational functions of the design, so the error is
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ggopt.core.linear import design_batch, systems
+from ggopt.core.spacecraft.linear import design_batch, systems
 
 __all__ = ["mode_gradients", "state_matrices"]
 
@@ -79,7 +79,7 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
     space = getattr(problem, "_design_space", None)
     generated = space().state_matrices(flat) if space is not None else None
-    if generated is not None:  # the generated state matrices (ggopt.core.fastmodal), no block products
+    if generated is not None:  # the generated state matrices (ggopt.core.analysis.fastmodal), no block products
         return _mode_gradients(generated, p, n, steps, group, symmetry)
     designs = problem.designs(flat)
     params, _ = design_batch(problem.spacecraft, designs, check_ranges=False)  # a stencil may cross a bound
@@ -186,7 +186,7 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
         Every design key.
     keys : sequence of str, optional
         Default: the keys that enter the group's equations
-        (:meth:`ggopt.core.linear.LinearModel.keys_in`).
+        (:meth:`ggopt.core.spacecraft.linear.LinearModel.keys_in`).
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
     spacecraft : Spacecraft
@@ -200,7 +200,7 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
         of the key: 1/rad per unit, orbits per unit); ``step``: key -> h.
     """
     from ggopt.core import evaluate
-    from ggopt.core.linear import linear_model
+    from ggopt.core.spacecraft.linear import linear_model
 
     keys = tuple(keys or linear_model(spacecraft).keys_in(group))
     base = {k: float(v) for k, v in design.items()}

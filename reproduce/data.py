@@ -14,7 +14,7 @@ from scipy.optimize import brentq, minimize_scalar
 from ggopt.configs import load_start, resolve_design, spacecraft_of
 from ggopt.core import evaluate as core_evaluate
 from ggopt.core.errors import GGoptError
-from ggopt.core.linear import design_batch
+from ggopt.core.spacecraft.linear import design_batch
 
 
 def evaluate(group: str, design, **kw):
@@ -170,7 +170,7 @@ def fig4_modes():
     Returns
     -------
     design : dict of str to float
-    modes : list of :class:`ggopt.core.evaluate.Mode`, least damped first, with shapes
+    modes : list of :class:`ggopt.core.analysis.evaluate.Mode`, least damped first, with shapes
     """
     design = _design("longitudinal", "fig5")
     ev = evaluate("longitudinal", design, vectors=True)
@@ -386,7 +386,7 @@ def figure_facts(d5: dict, d7: dict, d89: dict) -> dict:
         forced pitch on the grid; ``rigid_limit`` (b_a, 2/(3 sigma_p - 1)) at
         the largest b_a of Fig. 7; ``fig9_best`` (t_half, b_a, bp_a, gamma2).
     """
-    from ggopt.core.model import rigid_forced_pitch
+    from ggopt.core.spacecraft.model import rigid_forced_pitch
 
     i = int(np.argmin(d5["t_half_antisymmetric"]))
     out = {"fig5_best": (float(d5["t_half_antisymmetric"][i]), float(d5["b_a"][i]), float(d5["gamma1"][i]))}

@@ -2,9 +2,9 @@
 
 A thin layer over the library: :func:`ggopt.core.evaluate` (modes, forced
 pitch, margins), :func:`ggopt.optimizers.sensitivity.design_sensitivity`,
-:func:`ggopt.core.simulate.run` (a short free decay beside the linear
-prediction), :func:`ggopt.core.floquet.floquet` (t_half in an elliptic
-orbit) and :mod:`ggopt.core.solar` (trim and ceiling, for a description with
+:func:`ggopt.core.analysis.simulate.run` (a short free decay beside the linear
+prediction), :func:`ggopt.core.analysis.floquet.floquet` (t_half in an elliptic
+orbit) and :mod:`ggopt.core.environment.solar` (trim and ceiling, for a description with
 a ``[physical]`` table). Every section names the ``ggopt`` command that
 reproduces its numbers. Nothing here computes physics of its own.
 
@@ -107,17 +107,10 @@ def parse_sections(text: str | None) -> tuple[str, ...]:
 
 
 def _num(x, digits: int = 4) -> str:
-    """A number for a table: 4 significant digits, ``inf``, ``-`` for None."""
-    if x is None:
-        return "-"
-    x = float(x)
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if x == 0:
-        return "0"
-    return f"{x:.{digits}g}"
+    """A number as the commands print it (:func:`ggopt.configs.files.fmt_num`, docs/conventions.md "Numbers")."""
+    from ggopt.configs.files import fmt_num
+
+    return fmt_num(x, digits)
 
 
 def _cmd(command: str, args: list, *extra: str) -> str:
@@ -238,7 +231,7 @@ def _design(ctx) -> Section:
 
 
 def _modes(ctx) -> Section:
-    from ggopt.core.documents import modes_document
+    from ggopt.configs.documents import modes_document
 
     ev = ctx["ev"]
     doc = modes_document(ev)
@@ -253,7 +246,7 @@ def _modes(ctx) -> Section:
 
 
 def _forced(ctx) -> Section | None:
-    from ggopt.core.documents import forced_document
+    from ggopt.configs.documents import forced_document
 
     ev = ctx["ev"]
     if ev.pitch_group is None:
@@ -287,7 +280,7 @@ def _stable_batch(ctx, rows: list[dict]) -> np.ndarray:
     """Stable per row; a row beyond the physical limits (a body's moment above the sum of the other two)
     takes the design's own verdict, so no limit is bracketed there."""
     from ggopt.core import evaluate
-    from ggopt.core.linear import physical_rows
+    from ggopt.core.spacecraft.linear import physical_rows
 
     sc = ctx["r"].spacecraft
     batch = {k: np.array([r[k] for r in rows], float) for k in ctx["r"].design}
@@ -296,6 +289,13 @@ def _stable_batch(ctx, rows: list[dict]) -> np.ndarray:
     if ok.any():
         out[ok] = np.asarray(evaluate(ctx["group"], {k: v[ok] for k, v in batch.items()}, spacecraft=sc).stable(), bool)
     return out
+
+
+def _physical(ctx, row: dict) -> bool:
+    """The row's bodies are physical: each principal moment at most the sum of the other two."""
+    from ggopt.core.spacecraft.linear import physical_rows
+
+    return bool(physical_rows(ctx["r"].spacecraft, {k: np.array([v], float) for k, v in row.items()})[0])
 
 
 def stability_limits(ctx) -> dict:
@@ -318,18 +318,22 @@ def stability_limits(ctx) -> dict:
         vals = (x * _SCAN) if x != 0 else np.concatenate([-_SCAN[::-1] * 0.1, _SCAN * 0.1])
         vals = vals[np.asarray(p.ok(vals), bool) & (vals != x)]
         cand[k] = (np.sort(vals[vals < x])[::-1], np.sort(vals[vals > x]))
+    for k in keys:  # only physical bodies (the scan stops at the triangle inequality)
+        cand[k] = tuple(np.array([v for v in seq if _physical(ctx, {**base, k: float(v)})]) for seq in cand[k])
     rows, where = [], []
     for k in keys:
         for side in (0, 1):
             for v in cand[k][side]:
                 rows.append({**base, k: float(v)})
                 where.append((k, side, float(v)))
-    st = _stable_batch(ctx, rows) if rows else np.zeros(0, bool)
-    brackets = {}
+    st = _stable_batch(ctx, rows) if rows else np.zeros(0, object)
+    brackets, stopped = {}, set()
     for (k, side, v), ok in zip(where, st):
-        if (k, side) in brackets:
+        if (k, side) in brackets or (k, side) in stopped:
             continue
-        if ok != here:
+        if ok is None:  # the model refuses this value: the scan on this side ends here
+            stopped.add((k, side))
+        elif ok != here:
             brackets[(k, side)] = v
     # the bracket of each change: from the last value still like the design to the first that differs
     out = {k: [None, None] for k in keys}
@@ -353,7 +357,7 @@ def stability_limits(ctx) -> dict:
             grid = [(v, ok) for (kk, ss, v), ok in zip(where, st) if (kk, ss) == (k, side)]
             lo = a
             for v, ok in grid:
-                if ok != here:
+                if ok is not None and ok != here:
                     new[(k, side)] = (lo, v)
                     break
                 lo = v
@@ -410,7 +414,7 @@ def _sensitivity(ctx) -> Section:
 
 
 def _simulation(ctx) -> Section:
-    from ggopt.core.simulate import design_params, run
+    from ggopt.core.analysis.simulate import design_params, run
 
     from .plots import simulation_figure
     from .style import figure_bytes
@@ -434,8 +438,8 @@ def _simulation(ctx) -> Section:
 
 
 def _floquet(ctx) -> Section:
-    from ggopt.core.floquet import floquet
-    from ggopt.core.simulate import design_params, group_equations
+    from ggopt.core.analysis.floquet import floquet
+    from ggopt.core.analysis.simulate import design_params, group_equations
 
     r, e = ctx["r"], ctx["opts"]["eccentricity"]
     eqs, p = group_equations(ctx["group"], design_params(r.design, r.spacecraft), spacecraft=r.spacecraft)
@@ -444,18 +448,26 @@ def _floquet(ctx) -> Section:
     rows = [["stability", str(fl.stability[0]), "-"],
             ["t_half [orbits]", _num(float(fl.t_half[0])), _num(float(ctx["ev"].t_half()[0]))],
             ["largest |multiplier|", _num(float(np.max(np.abs(fl.multipliers[0]))), 6), "-"]]
+    notes = ["t_half from the largest Floquet multiplier of the periodic motion (docs/simulate.md)"]
     if math.isfinite(amp):
+        fp = float(ctx["ev"].forced_pitch()[0]) if ctx["ev"].pitch_group else float("nan")
         rows.append(["periodic pitch amplitude [deg]", _num(math.degrees(amp)),
-                     _num(math.degrees(float(ctx["ev"].forced_pitch()[0]) * e)) if ctx["ev"].pitch_group else "-"])
+                     _num(math.degrees(fp * e)) if math.isfinite(fp) else "-"])
+        if str(fl.stability[0]) == "marginal":
+            notes.append("the periodic motion is marginal: motions near it neither decay nor grow (no damping)")
+        elif str(fl.stability[0]) != "stable":
+            notes.append("the periodic motion exists but is unstable: the spacecraft does not stay on it")
+        if ctx["ev"].pitch_group and not math.isfinite(fp):
+            notes.append("first order in e: no steady state (pitch is not asymptotically stable)")
     return Section("floquet", _TITLES["floquet"], _cmd("modes", ctx["args"], "--eccentricity", f"{e:g}"),
                    ["quantity", f"e = {e:g} (Floquet, exact orbit)", "circular orbit / first order in e"], rows,
-                   ["t_half from the largest Floquet multiplier of the periodic motion (docs/simulate.md)"])
+                   notes)
 
 
 def _solar_setup(ctx):
     from ggopt.configs.solar import physical_of
-    from ggopt.core.multibody import nonlinear_equations
-    from ggopt.core.solar import SolarEquations
+    from ggopt.core.spacecraft.multibody import nonlinear_equations
+    from ggopt.core.environment.solar import SolarEquations
 
     sc = ctx["sc"]
     if not sc.physical:
@@ -469,7 +481,7 @@ def _solar_args(ctx) -> list:
 
 
 def _solar(ctx) -> Section | None:
-    from ggopt.core.solar import solar_params, trim
+    from ggopt.core.environment.solar import solar_params, trim
 
     from .style import figure_bytes, new_figure
 
@@ -497,7 +509,7 @@ def _solar(ctx) -> Section | None:
 
 
 def _ceiling(ctx) -> Section | None:
-    from ggopt.core.solar import ceiling
+    from ggopt.core.environment.solar import ceiling
 
     setup = _solar_setup(ctx)
     if setup is None:

@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from ggopt.configs import parse_finite
-from ggopt.core.params import suggest
+from ggopt.core.spacecraft.params import suggest
 from .errors import MAX_DESIGNS, SweepError
 
 
@@ -42,7 +42,7 @@ def _check_key(key: str, what: str, table=None) -> None:
 
 def _check_swept_key(key: str, group: str, option: str, spacecraft) -> None:
     """A swept key: one of the spacecraft's, and one that changes the group's equations."""
-    from ggopt.core.linear import linear_model
+    from ggopt.core.spacecraft.linear import linear_model
 
     _check_key(key, f"{option} key", spacecraft.parameters)
     keys = linear_model(spacecraft).keys_in(group)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from ggopt.core.spacecraft import Body, Parameter, Part, Spacecraft
+from ggopt.core.spacecraft.description import Body, Parameter, Part, Spacecraft
 
 __all__ = ["etkin_spacecraft", "ETKIN"]
 

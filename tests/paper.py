@@ -7,8 +7,8 @@ helpers give the tests the paper's, with the design keys of docs/model.md sectio
 from __future__ import annotations
 
 from ggopt.configs import spacecraft_of
-from ggopt.core.evaluate import evaluate as core_evaluate
-from ggopt.core.linear import design_batch, systems as general_systems
+from ggopt.core.analysis.evaluate import evaluate as core_evaluate
+from ggopt.core.spacecraft.linear import design_batch, systems as general_systems
 
 #: The paper's spacecraft (the three-axis preset; the three presets share one tree and differ in defaults).
 PAPER = spacecraft_of()

@@ -21,8 +21,8 @@ import pytest
 
 import ggopt
 from ggopt.configs.spacecraft import load_spacecraft
-from ggopt.core.modal import solve_modes
-from ggopt.core.model import paper_systems
+from ggopt.core.analysis.modal import solve_modes
+from ggopt.core.spacecraft.model import paper_systems
 
 from .capabilities import SHIPPED, USER_FILE, commands, run_case, write_batch
 from .paper import as_batch
@@ -52,7 +52,7 @@ def user_file(tmp_path_factory):
 @pytest.fixture
 def linear_equations(monkeypatch):
     """The nonlinear commands' plumbing through the linear equations of the same description (fast)."""
-    import ggopt.core.simulate as sim_mod
+    import ggopt.core.analysis.simulate as sim_mod
 
     real = sim_mod.group_equations
     monkeypatch.setattr(sim_mod, "group_equations", lambda g, p, model="nonlinear", **kw: real(

@@ -1,4 +1,4 @@
-"""The generated modal code and the small-batch path (ggopt.core.fastmodal).
+"""The generated modal code and the small-batch path (ggopt.core.analysis.fastmodal).
 
 Invariants: a design's roots do not depend on the batch it is evaluated in
 (one at a time on Python floats, a few, or many on numpy arrays: the same
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ggopt.core import fastmodal
+from ggopt.core.analysis import fastmodal
 from ggopt.core.errors import DesignError
 from .paper import PAPER as ETKIN  # the paper's spacecraft (configs/presets/three-axis.toml)
 from .paper import evaluate

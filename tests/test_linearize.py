@@ -1,7 +1,7 @@
-"""The general linearizer (core/linear.py, core/multibody.py; docs/spacecraft.md).
+"""The general linearizer (core/spacecraft/linear.py, core/spacecraft/multibody.py; docs/spacecraft.md).
 
 Sources: the paper's Eqs. (26)-(27) (docs/model.md section 3, kept as the
-oracle in core/model.py: paper_systems); invariants of a conservative
+oracle in core/spacecraft/model.py: paper_systems); invariants of a conservative
 gyroscopic system; classical rigid-body limits (docs/model.md section 8); the
 complex-step Jacobian of the nonlinear equations (an independent formulation).
 """
@@ -20,11 +20,11 @@ from ggopt.core import model
 from .paper import evaluate, systems as paper_preset_systems
 from ggopt.core.errors import GGoptError, GroupError
 from .etkin_tree import ETKIN
-from ggopt.core.forced import forced_response
-from ggopt.core.linear import groups, linearize, systems
-from ggopt.core.modal import solve_modes
-from ggopt.core.multibody import TrimError, linearize as linearize_numeric, nonlinear_equations
-from ggopt.core.spacecraft import Body, Parameter, Part, Spacecraft
+from ggopt.core.analysis.forced import forced_response
+from ggopt.core.spacecraft.linear import groups, linearize, systems
+from ggopt.core.analysis.modal import solve_modes
+from ggopt.core.spacecraft.multibody import TrimError, linearize as linearize_numeric, nonlinear_equations
+from ggopt.core.spacecraft.description import Body, Parameter, Part, Spacecraft
 
 PRESETS = ("etkin-longitudinal", "etkin-lateral", "three-axis")
 
@@ -356,7 +356,7 @@ def test_every_shipped_description_loads():
 @pytest.mark.parametrize("key", ["b_a", "bp_a", "gamma1", "gamma2", "i_hat", "mu", "A_b0"])
 def test_matrix_derivatives_by_complex_step(key):
     """dM, d(D+G), dK of the generated code equal central differences of Eqs. (26)-(27) (docs/model.md 3)."""
-    from ggopt.core.linear import matrix_derivatives
+    from ggopt.core.spacecraft.linear import matrix_derivatives
 
     p = _random_paper(10, seed=8)
     d = matrix_derivatives(ETKIN, p, key)

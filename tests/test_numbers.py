@@ -5,7 +5,7 @@ repr, from the library after the CLI let nan through click's FloatRange), ``forc
 value for '--eccentricity' / '-e': 'nan' is not a finite number", ``--set b_a=nan`` "b_a = nan is out
 of range", ``--grid b_a=1:nan:3`` "STOP value 'nan' must be finite"; ``solar trim --altitude 1e7`` and
 ``modes --altitude 0`` were accepted. Now each says ``<option> '<value>' is not a finite number;
-valid: <range>`` (exit 2, one line), and every altitude is in the one range of core/units.py.
+valid: <range>`` (exit 2, one line), and every altitude is in the one range of core/environment/units.py.
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def test_numbers_inside_option_text_have_the_same_wording(args, needle, tmp_path
     assert "np.float64" not in r.output and "must be finite" not in r.output
 
 
-# -- item 4: one altitude range, 100 <= KM < 1e6 (core/units.py) ----------------------------------
+# -- item 4: one altitude range, 100 <= KM < 1e6 (core/environment/units.py) ----------------------------------
 
 @pytest.mark.parametrize("args", [
     ["modes", "lateral", "--altitude", "0"],        # accepted before: the Earth's surface is no orbit
@@ -128,8 +128,9 @@ def test_altitudes_outside_the_one_range_are_refused(args):
 
 
 def test_the_range_is_stated_once():
-    """The CLI options, the solar library and the objectives' ALT parameter use core/units.py's bounds."""
-    from ggopt.core import objectives, solar, units
+    """The CLI options, the solar library and the objectives' ALT parameter use core/environment/units.py's bounds."""
+    from ggopt.core import objectives
+    from ggopt.core.environment import solar, units
 
     assert (solar.MIN_ALTITUDE_KM, solar.OBJECTIVE_MAX_ALTITUDE_KM) == (units.MIN_ALTITUDE_KM, units.MAX_ALTITUDE_KM)
     assert (objectives.ALTITUDE.lo, objectives.ALTITUDE.hi) == (units.MIN_ALTITUDE_KM, units.MAX_ALTITUDE_KM)

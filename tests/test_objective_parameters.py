@@ -21,7 +21,7 @@ from ggopt.cli.main import cli
 from ggopt.core import get_objective
 from .paper import evaluate
 from ggopt.core.errors import GGoptError, ObjectiveError
-from ggopt.core.floquet import ELLIPTIC_E
+from ggopt.core.analysis.floquet import ELLIPTIC_E
 from ggopt.core.objectives import OBJECTIVES
 from ggopt.optimizers.text import parse_constraint
 

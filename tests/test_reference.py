@@ -12,7 +12,7 @@ from scipy.optimize import minimize_scalar
 
 from ggopt.core import inertias
 from .paper import evaluate, as_batch
-from ggopt.core.modal import t_half_orbits
+from ggopt.core.analysis.modal import t_half_orbits
 
 from .conftest import design
 

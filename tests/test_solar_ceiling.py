@@ -10,8 +10,8 @@ import pytest
 from ggopt.configs import resolve_design
 from ggopt.configs.solar import parse_physical
 from ggopt.core.errors import GGoptError
-from ggopt.core.multibody import nonlinear_equations
-from ggopt.core.solar import SolarEquations, SolarError, ceiling_search, pointing_error, solar_params
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+from ggopt.core.environment.solar import SolarEquations, SolarError, ceiling_search, pointing_error, solar_params
 
 BUDGET = math.radians(5.0)
 LO, HI = 500.0, 40_000.0
@@ -126,7 +126,7 @@ def test_ceiling_km_is_the_ceiling_command(monkeypatch):
 
     from click.testing import CliRunner
 
-    import ggopt.core.solar as solar
+    import ggopt.core.environment.solar as solar
     from ggopt.cli.main import cli
     from ggopt.core import get_objective
     from .paper import evaluate
@@ -152,7 +152,7 @@ def test_ceiling_km_is_the_ceiling_command(monkeypatch):
 def test_ceiling_km_forms_clip_to_the_range(monkeypatch):
     """inf (never over budget) clips to the range's top and nan (always over) to its bottom, so that
     `ceiling_km@B>=V` is continuous and finite (docs/solar.md, "Objectives"); the value keeps inf and nan."""
-    import ggopt.core.solar as solar
+    import ggopt.core.environment.solar as solar
     from ggopt.core import get_objective
     from .paper import evaluate
 
@@ -232,7 +232,7 @@ def test_without_radiation_the_pitch_error_is_the_forced_pitch(rod):
     assert pe.error[0] == pytest.approx(exact, rel=1e-3)
 
 
-@pytest.mark.parametrize("value,needle", [("1", "1 is out of range"), ("-0.1", "-0.1 is out of range"),
+@pytest.mark.parametrize("value,needle", [("1", "'1' is out of range"), ("-0.1", "'-0.1' is out of range"),
                                           ("nan", "'nan' is not a finite number")])
 @pytest.mark.parametrize("command", [["pointing", "--altitude", "500"], ["ceiling", "--budget", "5"]])
 def test_bad_eccentricity_is_one_line_exit_2(command, value, needle):
@@ -257,7 +257,7 @@ def test_optimize_takes_a_ceiling_constraint(monkeypatch):
 
     from click.testing import CliRunner
 
-    import ggopt.core.solar as solar
+    import ggopt.core.environment.solar as solar
     from ggopt.cli.main import cli
 
     monkeypatch.setattr(solar, "ceiling_km",

@@ -139,6 +139,14 @@ def test_expressions_are_never_evaluated_as_python(tmp_path):
             load_spacecraft(str(f))
 
 
+def test_pareto_of_a_description_speaks_its_keys():
+    """pareto takes descriptions (docs/spacecraft.md, Limits): a paper key on damped-boom is refused with
+    one line naming the description's own keys, exit 2, before any solve."""
+    r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom", "--free", "b_a"])
+    assert r.exit_code == 2 and "unknown design key 'b_a'" in r.output and "k_hinge" in r.output
+    assert len(r.output.strip().splitlines()) == 1 and "Traceback" not in r.output
+
+
 def test_pareto_takes_a_description():
     """pareto runs on a description like on the paper's presets (one model path): a tiny front of damped-boom."""
     r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom", "--objectives", "t_half,period",
@@ -154,8 +162,8 @@ def test_sweep_of_a_description_uses_its_keys(tmp_path):
 
     import numpy as np
 
-    from ggopt.core import model
-    from ggopt.core.modal import solve_modes, t_half_orbits
+    from ggopt.core.spacecraft import model
+    from ggopt.core.analysis.modal import solve_modes, t_half_orbits
 
     out = tmp_path / "s.csv"
     r = CliRunner().invoke(cli, ["sweep", "lateral", "--preset", "etkin-tip-masses", "--set", "m_tip=0",

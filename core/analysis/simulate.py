@@ -16,7 +16,7 @@ variation omega^2/omega_0^2 = (1 + e cos gamma)^4, (g_0/R)/omega_0^2 =
 This module gives two implementations of that contract that need no
 multibody derivation: :class:`RigidBodyEquations` (a single rigid body, in
 pitch or in three axes, hand-derived) and :class:`LinearEquations` (any
-linear :class:`~ggopt.core.system.SecondOrderSystem` with its first-order
+linear :class:`~ggopt.core.spacecraft.system.SecondOrderSystem` with its first-order
 eccentricity forcing, docs/model.md section 3), and the simulation itself:
 :func:`simulate` (a batch of designs or initial states integrated at once by
 :func:`scipy.integrate.solve_ivp`), initial states, tumbling detection, the
@@ -34,7 +34,8 @@ from typing import Mapping, Protocol, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import GGoptError
+from ..errors import GGoptError
+from ..spacecraft.vectors import cross as _cross
 
 __all__ = [
     "NonlinearEquations",
@@ -151,12 +152,6 @@ def _euler_rates(phi, theta):
     Sf = np.stack([np.stack([z, z, z], -1), np.stack([z, -sf, cf * ct], -1), np.stack([z, -cf, -sf * ct], -1)], -2)
     St = np.stack([np.stack([z, z, -ct], -1), np.stack([z, z, -sf * st], -1), np.stack([z, z, -cf * st], -1)], -2)
     return S, Sf, St
-
-
-def _cross(a, b):
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], -1)
 
 
 class RigidBodyEquations:
@@ -419,8 +414,8 @@ class RestrictedEquations:
 def state_rhs(eqs, params, e):
     """x' = f(gamma, x) for the stacked state x = (q, q'), shape (N, 2n) -> (N, 2n).
 
-    Multibody equations (:func:`ggopt.core.multibody.nonlinear_equations`, possibly
-    restricted) use the compiled kernel (:mod:`ggopt.core.compiled`) when it is
+    Multibody equations (:func:`ggopt.core.spacecraft.multibody.nonlinear_equations`, possibly
+    restricted) use the compiled kernel (:mod:`ggopt.core.analysis.compiled`) when it is
     enabled; the numpy expressions below are the reference and the fallback.
     """
     from . import compiled
@@ -708,7 +703,7 @@ def named_state(coordinates: Sequence[str], values: Mapping[str, float], n_desig
             if name.endswith(suf):
                 base, rate = name[: -len(suf)], True
         if base not in coordinates:
-            from .params import suggest
+            from ..spacecraft.params import suggest
 
             raise SimulationError(f"initial coordinate '{name}'{suggest(base, coordinates)} is not known; "
                                   f"valid: {', '.join(coordinates)} (a rate with a trailing ')")
@@ -980,7 +975,7 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
 
 
 def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress):
-    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.compiled.integrate`), one design at a time.
+    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.analysis.compiled.integrate`), one design at a time.
 
     Each design has its own step control at ``rtol`` and ``atol`` (as if
     integrated alone) and stops at its own tumble; None when the equations
@@ -1216,7 +1211,7 @@ def undamped(spacecraft):
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     """
     from dataclasses import replace
 
@@ -1233,7 +1228,7 @@ def design_params(design: Mapping[str, object], spacecraft) -> dict[str, np.ndar
     spacecraft : Spacecraft
         A description (docs/spacecraft.md); the paper's is configs/presets/*.toml.
     """
-    from .linear import design_batch
+    from ..spacecraft.linear import design_batch
 
     return design_batch(spacecraft, design)[0]
 
@@ -1249,7 +1244,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
         Validated design keys (:func:`design_params`).
     model : {"nonlinear", "rigid", "linear"}
         ``"nonlinear"``: the multibody equations of the whole spacecraft
-        (:func:`ggopt.core.multibody.nonlinear_equations`), restricted to the
+        (:func:`ggopt.core.spacecraft.multibody.nonlinear_equations`), restricted to the
         group's coordinates (:class:`RestrictedEquations`); ``"rigid"``: the
         spacecraft with its hinges locked, one rigid body with the total
         inertias A, B, C about its mass centre (docs/model.md section 3's rigid
@@ -1265,7 +1260,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
     eqs : NonlinearEquations
     eq_params : dict of str to ndarray (N,)
     """
-    from .linear import systems as general_systems
+    from ..spacecraft.linear import systems as general_systems
 
     if model not in MODELS:
         raise SimulationError(f"model = {model!r} is not known; valid: {', '.join(MODELS)}")
@@ -1273,7 +1268,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
     if model == "linear":
         return LinearEquations(general_systems(sc, group, params)), dict(params)
     if model == "rigid":
-        from .linear import linearize as exact_linearize
+        from ..spacecraft.linear import linearize as exact_linearize
 
         I = exact_linearize(spacecraft, params).M[:, :3, :3]  # the hub's rows: the whole, locked, about its mass centre
         off = np.abs(I - np.einsum("nii->ni", I)[:, :, None] * np.eye(3)).max()
@@ -1284,7 +1279,7 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
         if group == "lateral":
             eqs = RestrictedEquations(eqs, ("phi", "psi"))
         return eqs, rigid_params(I[:, 0, 0], I[:, 1, 1], I[:, 2, 2])
-    from .multibody import nonlinear_equations
+    from ..spacecraft.multibody import nonlinear_equations
 
     coords = tuple(c for s_ in general_systems(spacecraft, group, params) for c in s_.coords)
     eqs = nonlinear_equations(sc)
@@ -1378,7 +1373,7 @@ def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e:
     initial : mapping, optional
         Named angles and rates (rad, rad/rad), see :func:`named_state`.
     steady : bool
-        Start on the periodic solution (:func:`ggopt.core.floquet.periodic_solution`).
+        Start on the periodic solution (:func:`ggopt.core.analysis.floquet.periodic_solution`).
     method, rtol, samples_per_orbit
         As :func:`simulate`.
     spacecraft : Spacecraft

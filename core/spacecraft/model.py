@@ -1,7 +1,7 @@
 """The Etkin two-rod gravity-gradient satellite (docs/model.md sections 2-3, 6).
 
 Production goes through one path: the paper's spacecraft is a description
-(configs/presets/*.toml) that the general linearizer of :mod:`ggopt.core.linear`
+(configs/presets/*.toml) that the general linearizer of :mod:`ggopt.core.spacecraft.linear`
 linearizes like any other. The paper's Eqs. (26)-(27), typed in below
 (:func:`longitudinal_system`, :func:`lateral_system`, :func:`inertias`,
 :func:`paper_systems`), are kept as the test oracle the general path is
@@ -11,7 +11,7 @@ derived constants (sigma_p).
 Nondimensional units: masses in m_b, lengths in a, inertias in m_b a^2, the
 orbit angle gamma as the independent variable (omega_0 = 1). Every function
 is batch-first: it takes a dict of (N,) arrays (a validated design,
-:func:`ggopt.core.linear.design_batch`) and returns (N, ...) arrays.
+:func:`ggopt.core.spacecraft.linear.design_batch`) and returns (N, ...) arrays.
 """
 
 from __future__ import annotations

@@ -16,12 +16,12 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import DesignError, GGoptError
+from ..errors import DesignError, GGoptError
 from .forced import ForcedResponse, forced_response
-from .linear import design_batch, systems
-from .modal import LN2, MARGINAL_ATOL, MARGINAL_RTOL, GroupModes, marginal_tolerance, period_orbits, solve_modes, t_half_orbits
-from .params import check_group
-from .system import SecondOrderSystem
+from .modal import LN2, MARGINAL_ATOL, MARGINAL_RTOL, GroupModes, marginal_tolerance, period_orbits, inaccurate_designs, solve_modes, t_half_orbits
+from ..spacecraft.linear import design_batch, systems
+from ..spacecraft.params import check_group
+from ..spacecraft.system import SecondOrderSystem
 
 __all__ = ["Mode", "Evaluation", "evaluate"]
 
@@ -346,6 +346,7 @@ def evaluate(
     params, n = design_batch(spacecraft, design)
     fast = _fast_modes(group, params, n, spacecraft, vectors, split)
     if fast is not None:
+        raise_if_inaccurate(group, params, *fast, n, index_offset, spacecraft)
         return Evaluation(group, params, *fast, scalar=scalar, spacecraft=spacecraft)
     with np.errstate(all="ignore"):
         syss = systems(spacecraft, group, params)
@@ -365,11 +366,12 @@ def evaluate(
                         bad |= ~np.isfinite(b.eigenvalues).all(axis=1)
     if bad.any():
         raise _unevaluable(group, params, bad, n, index_offset, spacecraft)
+    raise_if_inaccurate(group, params, syss, modes, n, index_offset, spacecraft)
     return Evaluation(group, params, syss, modes, scalar=scalar, spacecraft=spacecraft)
 
 
 def _fast_modes(group, params, n, spacecraft, vectors, split):
-    """(systems, modes) through the generated modal code (:mod:`ggopt.core.fastmodal`), or None where
+    """(systems, modes) through the generated modal code (:mod:`ggopt.core.analysis.fastmodal`), or None where
     the general path is needed (mode shapes, no split, a description it does not cover, or a design
     whose matrices or roots are not finite: the general path names it)."""
     from . import fastmodal
@@ -386,9 +388,21 @@ def _fast_modes(group, params, n, spacecraft, vectors, split):
         return None
 
 
-def _unevaluable(group, params, bad, n, index_offset, spacecraft) -> DesignError:
-    """The error for designs the model cannot evaluate in float64: the most extreme key of the first."""
-    from .linear import linear_model
+def raise_if_inaccurate(group, params, syss, modes, n, index_offset=0, spacecraft=None) -> None:
+    """Raise DesignError ("cannot be evaluated accurately") for the designs whose verdict float64 cannot
+    resolve (:func:`ggopt.core.analysis.modal.inaccurate_designs`); nothing for every ordinary design."""
+    bad, errors = inaccurate_designs(syss, modes)
+    if bad is not None:
+        raise _unevaluable(group, params, bad, n, index_offset, spacecraft, modes=modes, errors=errors)
+
+
+def _unevaluable(group, params, bad, n, index_offset, spacecraft, modes=None, errors=None) -> DesignError:
+    """The error for designs the model cannot evaluate in float64: the most extreme key of the first.
+
+    With ``modes``, the designs evaluated but whose verdict cannot be trusted
+    (:func:`ggopt.core.modal.accuracy_check`): the message says why.
+    """
+    from ..spacecraft.linear import linear_model
 
     rows = np.flatnonzero(bad)
 
@@ -404,6 +418,13 @@ def _unevaluable(group, params, bad, n, index_offset, spacecraft) -> DesignError
     key = max(keys, key=lambda k: magnitude(i, k))
     where = f" (design {i + index_offset})" if n > 1 or index_offset else ""
     rng = spacecraft.parameters[key].range_text
+    if modes is not None:
+        s, err = errors[i]
+        why = ("its inertia matrix is singular to working precision" if not np.isfinite(err) else
+               f"its least-damped root (Re s = {s.real:.3g}) is uncertain by {err:.2g} in float64")
+        return DesignError(
+            f"{key} = {float(params[key][i])!r}{where} cannot be evaluated accurately: {why} (terms of very "
+            f"different sizes); valid: {rng}, of a size the model resolves in float64")
     return DesignError(
         f"{key} = {float(params[key][i])!r}{where} cannot be evaluated: the model's terms overflow or vanish in float64; "
         f"valid: {rng}, of a size for which the model stays finite"

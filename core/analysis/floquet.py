@@ -1,7 +1,7 @@
 """Floquet stability of the forced periodic motion in an elliptic orbit (docs/simulate.md).
 
 For e > 0 the equilibrium of the nonlinear equations (the contract of
-:mod:`ggopt.core.simulate`) becomes a 2 pi-periodic motion in true anomaly,
+:mod:`ggopt.core.analysis.simulate`) becomes a 2 pi-periodic motion in true anomaly,
 the forced pitching. This module finds it by shooting with Newton's method
 (the Jacobian of the shot from the variational equations, continued in e
 from the circular orbit), and from the monodromy matrix Phi(2 pi) gives the
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import GGoptError
+from ..errors import GGoptError
 from .simulate import (METHODS, TWO_PI, RigidBodyEquations, _e_batch, _n_of, rhs_and_jacobian, rigid_params,
                        state_rhs)
 
@@ -43,7 +43,7 @@ __all__ = [
     "ELLIPTIC_E",
     "t_half_elliptic",
     "pitch_amplitude",
-    "elliptic_objectives",
+    "floquet_rate",
 ]
 
 #: |rho| within this of 1 counts as on the unit circle (marginal), from the integration's accuracy.
@@ -91,9 +91,9 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     e : float or ndarray (N,)
     rtol : float
         Relative tolerance of solve_ivp (atol = rtol * 1e-3); divided by
-        sqrt(N) for the stacked batch, as in :func:`ggopt.core.simulate.simulate`.
+        sqrt(N) for the stacked batch, as in :func:`ggopt.core.analysis.simulate.simulate`.
     jacobian : {"auto", "complex", "central"}
-        See :func:`ggopt.core.simulate.state_jacobian`.
+        See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     samples : int
         Also return the state at this many anomalies over the orbit.
     """
@@ -585,7 +585,7 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     method : {"DOP853", "Radau"}
         solve_ivp's integrator.
     jacobian : {"auto", "complex", "central"}
-        See :func:`ggopt.core.simulate.state_jacobian`.
+        See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     tol : float
         Newton converges when max |x(2 pi) - x(0)| <= tol (1 + max |x|) (rad).
     max_iter : int
@@ -790,10 +790,10 @@ def stability_chart(sigma, e, *, rtol: float = 1e-9, tol: float = 1e-8) -> Chart
     return Chart(sigma, e, trace, stable, amp)
 
 
-# -- objectives (registered in ggopt.core.objectives) ----------------------------------
+# -- the exact-orbit figures of an Evaluation (the objectives of ggopt.core.objectives.elliptic) --------
 
-#: The eccentricity of the registered objectives: the paper's example, 100 miles between apogee and
-#: perigee of a low orbit (docs/model.md section 3's discussion of Fig. 7).
+#: The eccentricity of the registered objectives (ggopt.core.objectives.elliptic): the paper's example,
+#: 100 miles between apogee and perigee of a low orbit (docs/model.md section 3's discussion of Fig. 7).
 ELLIPTIC_E = 0.012
 
 
@@ -861,48 +861,6 @@ def floquet_rate(ev, e: float = ELLIPTIC_E) -> np.ndarray:
     fl = _floquet_of(ev, e)
     rate = np.max(np.log(np.abs(fl.multipliers)), axis=1) / (2.0 * np.pi)
     return np.where(np.isfinite(rate), rate, 1.0)
-
-
-#: The pitch amplitude (deg) the optimizers see where no stable periodic motion exists.
-_NO_PERIODIC_DEG = 180.0
-
-
-def elliptic_objectives(e: float = ELLIPTIC_E) -> list:
-    """The exact-orbit objectives at eccentricity ``e``, as registry entries (docs/simulate.md).
-
-    Each carries its continuous forms, as the linear objectives do: t_half_elliptic
-    works on :func:`floquet_rate` (t_half <= V  <=>  rate <= -ln2/(2 pi V)), and
-    pitch_amplitude on the amplitude itself, capped at 180 degrees where no stable
-    periodic motion exists.
-
-    Parameters
-    ----------
-    e : float
-        Eccentricity of both objectives, 0 <= e < 1. The registry holds them at
-        :data:`ELLIPTIC_E` and builds them at any e for ``NAME@e``
-        (:func:`ggopt.core.objectives.get_objective`).
-    """
-    from .modal import LN2
-    from .objectives import Objective, _positive, _sign
-
-    def t_half_g(ev, op, limit):
-        return _sign(op) * (floquet_rate(ev, e) + LN2 / (2.0 * np.pi * limit))
-
-    def pitch_form(ev):
-        a = pitch_amplitude(ev, e)
-        return np.where(np.isfinite(a), a, _NO_PERIODIC_DEG)
-
-    return [
-        Objective("t_half_elliptic", "orbits", ("longitudinal", "lateral", "three-axis"),
-                  f"t_half of the periodic motion in an exact orbit of e = {e:g} (Floquet, nonlinear equations); "
-                  "inf unless asymptotically stable", lambda ev: t_half_elliptic(ev, e), expensive=True,
-                  form=lambda ev: floquet_rate(ev, e), constraint_form=t_half_g, limit_range=_positive),
-        Objective("pitch_amplitude", "deg", ("longitudinal", "three-axis"),
-                  f"steady pitch amplitude of the periodic motion at e = {e:g}, degrees (nonlinear, exact orbit); "
-                  "inf unless stable", lambda ev: pitch_amplitude(ev, e), expensive=True,
-                  form=pitch_form, constraint_form=lambda ev, op, limit: _sign(op) * (pitch_form(ev) - limit),
-                  limit_range=_positive),
-    ]
 
 
 def trace_crossings(chart: Chart, level: float = -2.0) -> list[list[float]]:

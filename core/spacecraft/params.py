@@ -1,17 +1,17 @@
 """The groups of equations, and the one-line suggestions of the error messages.
 
 A design's keys, meanings, units and ranges belong to its spacecraft
-description (:class:`ggopt.core.spacecraft.Parameter`, the ``[parameters]``
+description (:class:`ggopt.core.spacecraft.description.Parameter`, the ``[parameters]``
 of a description file; the paper's in configs/presets/*.toml, docs/model.md
 section 4); which keys enter a group's equations is computed from the
-generated equations (:meth:`ggopt.core.linear.LinearModel.keys_in`).
+generated equations (:meth:`ggopt.core.spacecraft.linear.LinearModel.keys_in`).
 """
 
 from __future__ import annotations
 
 import difflib
 
-from .errors import GroupError
+from ..errors import GroupError
 
 __all__ = ["GROUPS", "check_group", "suggest"]
 

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError, DesignError
+from ..errors import ConfigError, DesignError
 
 __all__ = ["EARTH_MU_KM3_S2", "EARTH_RADIUS_KM", "MIN_ALTITUDE_KM", "MAX_ALTITUDE_KM", "ALTITUDE_RANGE_TEXT", "Orbit",
            "orbit_from_altitude", "orbit_from_period", "damping_ratio", "natural_frequency", "time_to_double",
            "si_to_design", "SI_KEYS", "Quantity", "Scale", "UnitError", "QUANTITIES", "parse_quantity", "parse_unit",
-           "check_fits", "si_number", "design_si"]
+           "check_fits", "si_number", "design_si", "model_unit"]
 
 #: Earth's gravitational parameter, km^3/s^2 (docs/model.md section 8).
 EARTH_MU_KM3_S2 = 398600.4418
@@ -263,7 +263,7 @@ def dims_text(dims) -> str:
     return "a quantity in " + " ".join(parts)
 
 
-def check_fits(q: Quantity, quantity: str, where: str) -> None:
+def check_fits(q: Quantity, quantity: str, where: str, bare: str = "a number in model units") -> None:
     """UnitError unless ``q`` has the dimension of ``quantity``.
 
     Parameters
@@ -273,11 +273,13 @@ def check_fits(q: Quantity, quantity: str, where: str) -> None:
         A key of :data:`QUANTITIES`.
     where : str
         The key or field, the start of the message.
+    bare : str
+        What a bare number is there, the last valid choice.
     """
     d, accepted = QUANTITIES[quantity]
     if tuple(q.dims) != tuple(d):
         raise UnitError(f"{where} = \"{q.text}\": '{q.unit}' is {dims_text(q.dims)}, not {dims_text(d)}; "
-                        f"valid: {accepted}, or a number in model units")
+                        f"valid: {accepted}, or {bare}")
 
 
 def si_number(v, quantity: str, unit: str, where: str, *, positive: bool = False) -> float:
@@ -297,12 +299,28 @@ def si_number(v, quantity: str, unit: str, where: str, *, positive: bool = False
     """
     q = parse_quantity(v, where)
     if q is not None:
-        check_fits(q, quantity, where)
+        check_fits(q, quantity, where, f"a number in {unit}")
         v = q.si / UNIT_SYMBOLS[unit][0]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
         raise ConfigError(f"{where} = {v!r} is out of range; valid: a finite number {'> 0' if positive else '>= 0'} "
                           f"in {unit}, or a value with a unit ({QUANTITIES[quantity][1]})")
     return float(v)
+
+
+def model_unit(dims, body_mass, length, rate=1.0):
+    """The SI value of one model unit of a quantity: m_b^M a^L omega_0^-T (docs/model.md sections 1, 4).
+
+    Parameters
+    ----------
+    dims : tuple of 3 int
+        Exponents M, L, T of kg, m, s (a key of :data:`QUANTITIES` gives them).
+    body_mass, length : float
+        m_b (kg) and a (m).
+    rate : float or ndarray
+        omega_0, rad/s (an array for several orbits).
+    """
+    m, n, t = dims
+    return body_mass ** m * length ** n * np.asarray(rate, dtype=float) ** (-t)
 
 
 @dataclass(frozen=True)
@@ -329,12 +347,10 @@ class Scale:
 
     def unit_si(self, dims, where: str = "") -> float:
         """The SI value of one model unit of dimension ``dims`` (UnitError if it needs a missing orbit)."""
-        m, length, t = dims
-        if t and self.orbit is None:
+        if dims[2] and self.orbit is None:
             raise UnitError(f"{where}: {dims_text(dims)} needs the orbit rate to be made "
                             "nondimensional; valid: [physical] altitude (km) or orbit_period (min)")
-        rate = self.orbit.rate if t else 1.0
-        return self.body_mass ** m * self.length ** length * rate ** (-t)
+        return float(model_unit(dims, self.body_mass, self.length, self.orbit.rate if dims[2] else 1.0))
 
     def to_model(self, q: Quantity, where: str = "") -> float:
         """The model value of a quantity: its SI value over one model unit."""
@@ -346,7 +362,7 @@ def design_si(spacecraft, design) -> dict[str, tuple[float, str]]:
 
     Parameters
     ----------
-    spacecraft : ggopt.core.spacecraft.Spacecraft
+    spacecraft : ggopt.core.spacecraft.description.Spacecraft
     design : mapping of str to float
         Model values of its keys.
 

@@ -1,6 +1,6 @@
 """The ``[physical]`` table of a spacecraft description (docs/solar.md section 5).
 
-A pure mapping -> :class:`~ggopt.core.solar.Physical` parser (no file I/O), in core so that the
+A pure mapping -> :class:`~ggopt.core.environment.solar.Physical` parser (no file I/O), in core so that the
 registry objectives ``trim_angle`` and ``pointing_error`` can read an Evaluation's spacecraft;
 ``ggopt.configs.solar`` re-exports it.
 
@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import ConfigError, DesignError
+from ..errors import ConfigError, DesignError
 from .radiation import ABSORBING, Optics
 from .solar import Physical, RodSurface, SolarError
 from .units import Scale, orbit_from_altitude, orbit_from_period, si_number
@@ -104,7 +104,7 @@ def parse_scale(raw, where: str) -> Scale | None:
 
 
 def read_physical(raw, sc, scale: Scale) -> Physical:
-    """The :class:`~ggopt.core.solar.Physical` model of a raw ``[physical]`` table, once, at load.
+    """The :class:`~ggopt.core.environment.solar.Physical` model of a raw ``[physical]`` table, once, at load.
 
     Rod diameters are needed by the radiation commands only: without them the result's
     ``missing`` says so (and :func:`parse_physical` raises it), so a table that gives only the
@@ -114,7 +114,7 @@ def read_physical(raw, sc, scale: Scale) -> Physical:
     ----------
     raw : dict
         The table as read (checked by :func:`parse_scale`, which gave ``scale``).
-    sc : ggopt.core.spacecraft.Spacecraft
+    sc : ggopt.core.spacecraft.description.Spacecraft
         The description (its parameters and bodies).
     scale : Scale
     """
@@ -152,11 +152,11 @@ def read_physical(raw, sc, scale: Scale) -> Physical:
 
 
 def parse_physical(sc) -> Physical:
-    """The :class:`~ggopt.core.solar.Physical` scale of a description, as parsed when it was loaded.
+    """The :class:`~ggopt.core.environment.solar.Physical` scale of a description, as parsed when it was loaded.
 
     Parameters
     ----------
-    sc : ggopt.core.spacecraft.Spacecraft
+    sc : ggopt.core.spacecraft.description.Spacecraft
 
     Raises
     ------

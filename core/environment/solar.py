@@ -1,9 +1,9 @@
 """Solar radiation pressure on a whole spacecraft description: trim, pointing error, ceiling.
 
-docs/solar.md sections 5-8. The force laws are those of :mod:`ggopt.core.radiation`
+docs/solar.md sections 5-8. The force laws are those of :mod:`ggopt.core.environment.radiation`
 (docs/solar.md section 2); this module puts them on every rod part of a
-:class:`~ggopt.core.spacecraft.Spacecraft` and into its nonlinear equations
-(:mod:`ggopt.core.multibody`), in the model's units (docs/model.md section 1:
+:class:`~ggopt.core.spacecraft.description.Spacecraft` and into its nonlinear equations
+(:mod:`ggopt.core.spacecraft.multibody`), in the model's units (docs/model.md section 1:
 masses in m_b, lengths in a, omega_0 = 1, forces in m_b a omega_0^2).
 
 Nondimensional radiation strength. A rod of diameter d (m) and nondimensional
@@ -34,9 +34,10 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import GGoptError
+from ..errors import GGoptError
 from .radiation import ABSORBING, SOLAR_PRESSURE, Optics
-from .spacecraft import evaluate_expr
+from ..spacecraft.description import evaluate_expr
+from ..spacecraft.vectors import cross as _cross
 
 __all__ = [
     "MU_EARTH",
@@ -73,8 +74,8 @@ MU_EARTH = 398_600.4418e9
 R_EARTH = 6_378_137.0
 #: Synchronous altitude, km.
 GEO_ALTITUDE_KM = 35_786.0
-#: The altitudes a radiation command accepts, km: one range for every command (core/units.py).
-from .units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM  # noqa: E402
+#: The altitudes a radiation command accepts, km: one range for every command (core/environment/units.py).
+from .units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM, QUANTITIES, model_unit  # noqa: E402
 
 #: Keys that :class:`SolarEquations` adds to a design's parameters (per design, shape (N,)).
 EPS_KEY, RADIUS_KEY, BETA_KEY, LAMBDA_KEY, SHADOW_KEY = "srp_eps", "srp_radius", "srp_beta", "srp_lambda0", "srp_shadow"
@@ -152,11 +153,12 @@ class Physical:
         omega0 : float or ndarray
             rad/s.
         """
-        return np.asarray(stiffness_si, float) / (self.body_mass * self.length**2 * np.asarray(omega0, float) ** 2)
+        return np.asarray(stiffness_si, float) / model_unit(QUANTITIES["stiffness"][0], self.body_mass, self.length,
+                                                            omega0)
 
 
 def check_altitudes(altitude_km) -> np.ndarray:
-    """Validate circular-orbit altitudes: MIN_ALTITUDE_KM <= h < MAX_ALTITUDE_KM (core/units.py); returns them as an (N,) float array.
+    """Validate circular-orbit altitudes: MIN_ALTITUDE_KM <= h < MAX_ALTITUDE_KM (core/environment/units.py); returns them as an (N,) float array.
 
     Raises
     ------
@@ -222,13 +224,6 @@ def in_earth_shadow(s, radius_ratio) -> np.ndarray:
     """
     sz = s[..., 2]
     return (sz > 0.0) & (np.asarray(radius_ratio) ** 2 * (1.0 - sz**2) < 1.0)
-
-
-def _cross(a, b):
-    """a x b over the last axis (faster than np.cross for small batches)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
 def _where_less(a, b, x, y):
@@ -304,13 +299,13 @@ def _cyl_shape(u, t, optics: Optics):
 class SolarEquations:
     """A description's nonlinear equations with solar radiation forces added (docs/solar.md section 6).
 
-    Implements the simulator's contract (:mod:`ggopt.core.simulate`): ``coordinates``,
+    Implements the simulator's contract (:mod:`ggopt.core.analysis.simulate`): ``coordinates``,
     ``n``, ``mass_matrix``, ``forces``, ``jacobi``. The design parameters carry, per
     design, the keys of :data:`SOLAR_KEYS` (see :func:`solar_params`).
 
     Parameters
     ----------
-    base : ggopt.core.multibody.NonlinearEquations
+    base : ggopt.core.spacecraft.multibody.NonlinearEquations
     physical : Physical
     """
 
@@ -367,7 +362,7 @@ class SolarEquations:
         return np.stack([np.broadcast_to(evaluate_expr(e, p), (N,)).astype(float) for e in v], -1)
 
     def mass_matrix(self, q, params):
-        """M(q), as :meth:`ggopt.core.multibody.NonlinearEquations.mass_matrix`."""
+        """M(q), as :meth:`ggopt.core.spacecraft.multibody.NonlinearEquations.mass_matrix`."""
         return self._state(q, params)[-1]
 
     def jacobi(self, q, qd, params):
@@ -427,7 +422,7 @@ class SolarEquations:
 
     def forces(self, gamma, q, qd, params, e=0.0):
         """Everything but M q'': NonlinearEquations.forces (the same terms, one kinematics) plus Q / nu^2."""
-        from .multibody import _Y
+        from ..spacecraft.multibody import _Y
 
         p, N, dtype, q, props, kin, M = self._state(q, params)
         cc = self.base._c
@@ -743,7 +738,7 @@ def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.nd
     """|theta0|/e of each case's design, rad per unit eccentricity (docs/model.md sections 3.2 and 8.2).
 
     The linearized spacecraft's steady pitch under the first-order eccentricity forcing
-    (:meth:`ggopt.core.evaluate.Evaluation.forced_pitch`), with the case's own design
+    (:meth:`ggopt.core.analysis.evaluate.Evaluation.forced_pitch`), with the case's own design
     keys (a spring given in N m/rad is the model's k at that altitude, Eq. (5.3)).
 
     Parameters
@@ -752,7 +747,7 @@ def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.nd
     params : mapping of str to ndarray (N,)
         From :func:`solar_params`.
     """
-    from .evaluate import evaluate
+    from ..analysis.evaluate import evaluate
 
     design = {k: np.atleast_1d(np.asarray(v, float)) for k, v in eqs._split(params).items()}
     return np.asarray(evaluate("three-axis", design, spacecraft=eqs.spacecraft).forced_pitch(), float)
@@ -760,7 +755,7 @@ def forced_pitch(eqs: SolarEquations, params: Mapping[str, np.ndarray]) -> np.nd
 
 def _shoot_polish(eqs, p, x, ok, iterations, rtol, samples, peak, per, limit):
     """Newton on x(2 pi; x) = x from the simulation's end state (docs/solar.md section 8), where it helps."""
-    from .floquet import FloquetError, shoot
+    from ..analysis.floquet import FloquetError, shoot
 
     idx = np.flatnonzero(ok)
     sub = {k: v[idx] for k, v in p.items()}
@@ -793,7 +788,7 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
 
     Starts from the joints' trim with the sun where it is at gamma = 0 and the hub at rest,
     integrates ``orbits`` orbits of the nonlinear equations with radiation (and the shadow
-    if on) by :func:`ggopt.core.simulate.simulate`, and measures the last orbit. The
+    if on) by :func:`ggopt.core.analysis.simulate.simulate`, and measures the last orbit. The
     damping removes the start's transient; ``periodicity`` says how well.
 
     Parameters
@@ -810,7 +805,7 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
         inf): a result, and what keeps a ceiling search cheap. The joints' limit is 90 deg
         (a rod blown over), whatever this is: a rod's trim is not a pointing error.
     shoot : int
-        Newton iterations of shooting for the periodic motion (:func:`ggopt.core.floquet.shoot`)
+        Newton iterations of shooting for the periodic motion (:func:`ggopt.core.analysis.floquet.shoot`)
         from the simulation's end; kept where they make the last orbit more periodic.
     eccentricity : float
         0 <= E < 1: the orbit's forced pitch E |theta0|/e (:func:`forced_pitch`) is added to
@@ -821,7 +816,7 @@ def pointing_error(eqs: SolarEquations, params: Mapping[str, np.ndarray], *, orb
     -------
     Pointing
     """
-    from .simulate import simulate
+    from ..analysis.simulate import simulate
 
     ecc = check_eccentricity(eccentricity)
 
@@ -936,7 +931,7 @@ def _classify(h, e, budget):
 
 
 def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, points: int = 8, rounds: int = 2,
-                   split: int = 3) -> Ceiling:
+                   split: int = 3, progress=None) -> Ceiling:
     """The ceiling and every crossing of ``budget`` by an error law over altitude (docs/solar.md section 8).
 
     Scans ``points`` altitudes evenly in log from ``lo_km`` to ``hi_km`` (one batch), then
@@ -958,6 +953,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         Scan altitudes (>= 3).
     rounds, split : int
         Refinement rounds (>= 0) and altitudes per bracket per round (>= 1).
+    progress : callable, optional
+        ``progress(altitudes_done, round)`` after the scan (round 0) and after each refinement round.
 
     Returns
     -------
@@ -973,7 +970,9 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
             raise SolarError(f"{name} = {v!r}; valid: an integer >= {least}")
     h = np.geomspace(lo_km, hi_km, points)
     e, per = (np.asarray(a, float) for a in error_fn(h))
-    for _ in range(rounds):
+    if progress is not None:
+        progress(len(h), 0)
+    for k in range(rounds):
         over = _over(e, budget)
         idx = np.flatnonzero(over[1:] != over[:-1])
         if idx.size == 0:
@@ -983,6 +982,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
         h, e, per = np.concatenate([h, new]), np.concatenate([e, en]), np.concatenate([per, pn])
         order = np.argsort(h)
         h, e, per = h[order], e[order], per[order]
+        if progress is not None:
+            progress(len(h), k + 1)
     ceil, bracket, crossings, windows = _classify(h, e, budget)
     return Ceiling(ceil, bracket, h, e, budget, per, crossings, windows)
 
@@ -990,7 +991,8 @@ def ceiling_search(error_fn, budget: float, lo_km: float, hi_km: float, *, point
 def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physical, budget: float, *,
             lo_km: float = 500.0, hi_km: float = 40_000.0, points: int = 8, rounds: int = 2, split: int = 3,
             beta: float = 0.0, shadow: bool = True, spring_si: float | None = None, orbits: float = 3.0,
-            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False) -> Ceiling:
+            rtol: float = 1e-6, shoot: int = 2, eccentricity: float = 0.0, body_shadow: bool = False,
+            progress=None) -> Ceiling:
     """The ceiling for one design: :func:`ceiling_search` on :func:`pointing_error` over altitude.
 
     A case whose hub angle passes twice the budget is stopped there (it is over budget;
@@ -1011,6 +1013,8 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
     orbits, rtol, shoot, eccentricity : float, float, int, float
         As in :func:`pointing_error` (simulated orbits, tolerance, shooting iterations, the
         orbit's eccentricity whose forced pitch is added).
+    progress : callable, optional
+        As in :func:`ceiling_search`.
 
     Returns
     -------
@@ -1024,10 +1028,10 @@ def ceiling(eqs: SolarEquations, design: Mapping[str, object], physical: Physica
         pe = pointing_error(eqs, p, orbits=orbits, rtol=rtol, limit_deg=limit, shoot=shoot, eccentricity=eccentricity)
         return pe.error, pe.periodicity
 
-    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split)
+    return ceiling_search(error_fn, budget, lo_km, hi_km, points=points, rounds=rounds, split=split, progress=progress)
 
 
-# -- registry objectives (docs/solar.md, "Objectives") --------------------------------
+# -- the figures of an Evaluation that ggopt.core.objectives.solar registers (docs/solar.md, "Objectives") --
 
 #: The default altitude of ``trim_angle`` and ``pointing_error``, km (4000 statute miles, the paper's figure).
 OBJECTIVE_ALTITUDE_KM = 6437.0
@@ -1054,8 +1058,8 @@ def _objective_setup(ev, name: str, altitude_km: float):
 
 def _objective_scale(ev, name: str):
     """(description, Physical, SolarEquations) of an Evaluation (ObjectiveError without a [physical] table)."""
-    from .errors import ObjectiveError
-    from .multibody import nonlinear_equations
+    from ..errors import ObjectiveError
+    from ..spacecraft.multibody import nonlinear_equations
 
     sc = ev.spacecraft
     if not sc.physical:
@@ -1092,7 +1096,7 @@ def ceiling_km(ev, budget_deg: float = CEILING_BUDGET_DEG, name: str = "ceiling_
         km; inf where the error stays within the budget up to the range's top, NaN where it
         exceeds it over the whole range (docs/solar.md section 8).
     """
-    from .spacecraft import derived
+    from ..spacecraft.description import derived
 
     sc, ph, eqs = _objective_scale(ev, name)
     cache = derived(sc, "ceiling_km", lambda _: {})
@@ -1108,34 +1112,6 @@ def ceiling_km(ev, budget_deg: float = CEILING_BUDGET_DEG, name: str = "ceiling_
             cache[key] = ceiling(eqs, design, ph, math.radians(budget_deg), **CEILING_OBJECTIVE).ceiling_km
         out[i] = cache[key]
     return out
-
-
-def ceiling_objectives(budget_deg: float = CEILING_BUDGET_DEG) -> list:
-    """``ceiling_km`` at ``budget_deg`` as a registry entry (docs/solar.md, "Objectives").
-
-    Larger is better. Its continuous form (minimized) is minus the ceiling clipped to the
-    search's range (inf -> its top, NaN -> its bottom), and ``ceiling_km >= V`` is
-    ``V - clipped <= 0`` (``<=`` reversed). ``expensive``: asked for by name only.
-
-    Parameters
-    ----------
-    budget_deg : float
-        deg (CEILING_MIN_BUDGET_DEG <= budget < CEILING_MAX_BUDGET_DEG).
-    """
-    from .objectives import Objective, _positive, _sign
-
-    lo, hi = CEILING_OBJECTIVE["lo_km"], CEILING_OBJECTIVE["hi_km"]
-
-    def clipped(ev):
-        c = ceiling_km(ev, budget_deg)
-        return np.clip(np.where(np.isnan(c), lo, c), lo, hi)
-
-    return [Objective("ceiling_km", "km", ("longitudinal", "lateral", "three-axis"),
-                      f"altitude above which the peak pointing error exceeds {budget_deg:g} deg, searched over "
-                      f"{lo:g}-{hi:g} km (solar ceiling, docs/solar.md section 8); inf if never, nan if always; "
-                      "needs a [physical] table", lambda ev: ceiling_km(ev, budget_deg), "max", expensive=True,
-                      form=lambda ev: -clipped(ev),
-                      constraint_form=lambda ev, op, v: _sign(op) * (clipped(ev) - v), limit_range=_positive)]
 
 
 def trim_angle_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "trim_angle") -> np.ndarray:
@@ -1171,49 +1147,3 @@ def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str
     eqs, p = _objective_setup(ev, name, altitude_km)
     p = {**p, SHADOW_KEY: np.ones_like(p[SHADOW_KEY])}
     return np.degrees(pointing_error(eqs, p).error)
-
-
-def solar_objectives(altitude_km: float = OBJECTIVE_ALTITUDE_KM) -> list:
-    """``trim_angle`` and ``pointing_error`` at ``altitude_km`` as registry entries (docs/solar.md, "Objectives").
-
-    trim_angle's value is inf where the rods are blown over; its continuous form and
-    constraint form (``trim_angle <= V`` is ``angle - V <= 0``) use the angle capped at
-    :data:`BLOWN_OVER_DEG` there. pointing_error (a nonlinear simulation, seconds per
-    design) has forms that use the error capped at the simulator's tumble limit, 90 deg.
-    Both are ``expensive`` (asked for by name only): they need a ``[physical]`` table, which
-    the paper's presets lack, so "every objective" of a group must not include them.
-
-    Parameters
-    ----------
-    altitude_km : float
-        Circular orbit altitude, km (MIN_ALTITUDE_KM <= altitude < OBJECTIVE_MAX_ALTITUDE_KM).
-    """
-    from .objectives import Objective, _positive, _sign
-
-    groups = ("longitudinal", "lateral", "three-axis")
-
-    def trim_value(ev):
-        a = trim_angle_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), a, np.inf)
-
-    def trim_form(ev):
-        a = trim_angle_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), a, BLOWN_OVER_DEG)
-
-    def point_form(ev):
-        a = pointing_error_deg(ev, altitude_km)
-        return np.where(np.isfinite(a), np.minimum(a, 90.0), 90.0)
-
-    return [
-        Objective("trim_angle", "deg", groups,
-                  f"largest rod trim angle at {altitude_km:g} km, light across the rods (solar trim, docs/solar.md); "
-                  "inf where blown over; needs a [physical] table", trim_value, expensive=True,
-                  form=trim_form, constraint_form=lambda ev, op, v: _sign(op) * (trim_form(ev) - v),
-                  limit_range=_positive),
-        Objective("pointing_error", "deg", groups,
-                  f"peak body roll/pitch/yaw over an orbit at {altitude_km:g} km under the turning sun "
-                  "(nonlinear simulation, docs/solar.md section 8); inf where it tumbles; needs a [physical] table",
-                  lambda ev: pointing_error_deg(ev, altitude_km), expensive=True,
-                  form=point_form, constraint_form=lambda ev, op, v: _sign(op) * (point_form(ev) - v),
-                  limit_range=_positive),
-    ]
