@@ -16,7 +16,7 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 from ggopt.configs.spacecraft import description_names, load_spacecraft, spacecraft_from_dict
-from ggopt.core import model
+from ggopt.core.spacecraft import model
 from .paper import evaluate, systems as paper_preset_systems
 from ggopt.core.errors import GGoptError, GroupError
 from .etkin_tree import ETKIN

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ggopt.core import model
+from ggopt.core.spacecraft import model
 from ggopt.core.spacecraft.multibody import linearize, nonlinear_equations
 from .etkin_tree import etkin_spacecraft
 from ggopt.core.spacecraft.description import Spacecraft
