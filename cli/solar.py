@@ -310,7 +310,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
 def _search_springs(setup, items, identity, out, resume, scheduler, workers, text):
     """Every spring's ceiling as a task (journaled in ``out``); on Ctrl-C ``text(rows done)`` is printed and
     :class:`Interrupted` says what is kept. Returns (rows, journal or None)."""
-    from ggopt.optimizers.executor import TaskJournal, get_executor, task_key
+    from ggopt.execution import TaskJournal, get_executor, task_key
 
     rounds = items[0][4]["rounds"]
     rows: list = [None] * len(items)
@@ -408,13 +408,10 @@ def _ceiling_text(r, budget, beta, shadow, eccentricity, rows) -> str:
 
 
 def _ceiling_row(spring, c):
-    """One spring's ceiling, its crossings and windows, and the grid, for the JSON and the table."""
-    return {"spring_N_m_per_rad": spring, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
-            "crossings": [{"altitude_km": h, "direction": d} for h, d in c.crossings],
-            "windows_km": [list(w) for w in c.windows],
-            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp),
-                      "over_limit": bool(not np.isfinite(e))}
-                     for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
+    """One spring's ceiling, its crossings and windows, and the grid (:func:`ggopt.reproduce.plots.ceiling_row`)."""
+    from ggopt.reproduce.plots import ceiling_row
+
+    return ceiling_row(spring, c)
 
 
 def _figure(path, rows, budget):

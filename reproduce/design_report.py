@@ -215,7 +215,7 @@ def _design(ctx) -> Section:
     for k, v in r.design.items():
         p = sc.parameters.get(k)
         desc = p.description if p is not None else ""
-        rows.append([k, _num(v, 6), desc, "" if p is None else p.range_text])
+        rows.append([k, repr(float(v)), desc, "" if p is None else p.range_text])  # as the design line prints it
     notes = []
     ph = getattr(sc, "physical", None)
     if isinstance(ph, dict) and ph:
@@ -523,9 +523,15 @@ def _ceiling(ctx) -> Section | None:
              "the ceiling (docs/solar.md section 8)"]
     if c.windows:
         notes.append("over budget below the ceiling at " + ", ".join(f"{a:.0f}-{b:.0f} km" for a, b in c.windows))
+    from .plots import ceiling_figure, ceiling_row
+    from .style import figure_bytes
+
+    fig = ceiling_figure([ceiling_row(None, c)], budget, size=(6.4, 3.8))
     return Section("ceiling", _TITLES["ceiling"],
                    _cmd("solar", ["ceiling"] + _solar_args(ctx), "--budget", f"{budget:g}"),
-                   ["quantity", "value"], rows, notes)
+                   ["quantity", "value"], rows, notes, figure_bytes(fig, "svg"),
+                   "The peak pointing error of the periodic motion at the simulated altitudes, the budget, the "
+                   "ceiling and its bracket.")
 
 
 _BUILDERS = {"drawing": _drawing, "design": _design, "modes": _modes, "forced": _forced, "margins": _margins,
