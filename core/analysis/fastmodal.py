@@ -386,16 +386,19 @@ class DesignSpace:
         self.keys = tuple(spacecraft.keys)
         self.program = modal_program(spacecraft, group)
         moving = list(self.free) + [a for a, b in self.ties.items() if b in self.free]
-        p = spacecraft.parameters
-        self._lo, self._hi, self._open = (np.array([p[k].lo for k in self.free], dtype=float),
-                                          np.array([p[k].hi for k in self.free], dtype=float),
-                                          np.array([bool(p[k].lo_open) for k in self.free]))
-        self._lo_list, self._hi_list, self._open_list = self._lo.tolist(), self._hi.tolist(), self._open.tolist()
+        self._ranges(spacecraft.parameters)
         self._rows = [self.keys.index(k) for k in self.free]
         self._ties = [(self.keys.index(a), self.keys.index(b)) for a, b in self.ties.items()]
         self._base_col = np.array([self.base[k] for k in self.keys], dtype=float)
         # keys whose validity involves other keys are checked by the full validation every call
         self._coupled = any(k in coupled for k in moving)
+
+    def _ranges(self, p) -> None:
+        """The free keys' valid ranges (arrays and lists), for the per-call range check."""
+        self._lo, self._hi, self._open = (np.array([p[k].lo for k in self.free], dtype=float),
+                                          np.array([p[k].hi for k in self.free], dtype=float),
+                                          np.array([bool(p[k].lo_open) for k in self.free]))
+        self._lo_list, self._hi_list, self._open_list = self._lo.tolist(), self._hi.tolist(), self._open.tolist()
 
     def __reduce__(self):  # the generated code is not picklable: rebuilt where it is unpickled
         return (DesignSpace, self._args)
