@@ -49,7 +49,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
-    print(f"load average {os.getloadavg()[0]:.2f}; CPU time (process_time), best of {args.repeat}; threads=1")
+    print(f"load average {os.getloadavg()[0]:.2f}; CPU time (process_time), best of {args.repeat}, interleaved; threads=1")
     print(f"{'group':13s} {'batch':>6s} {'designs':>8s} {'with check':>14s} {'without':>14s} {'ratio':>7s}")
     from ggopt.core.analysis import evaluate as ev_module
 
@@ -64,10 +64,12 @@ def main() -> None:
                 for c in chunks:
                     evaluate(group, c, threads=1)
 
-            ev_module.inaccurate_designs = real
-            with_check = best_time(run, args.repeat)
-            ev_module.inaccurate_designs = _no_check
-            without = best_time(run, args.repeat)
+            with_check = without = float("inf")
+            for _ in range(args.repeat):  # interleaved: a change of the machine's load hits both alike
+                ev_module.inaccurate_designs = real
+                with_check = min(with_check, best_time(run, 1))
+                ev_module.inaccurate_designs = _no_check
+                without = min(without, best_time(run, 1))
             ev_module.inaccurate_designs = real
             n = k * batch
             print(f"{group:13s} {batch:6d} {n:8d} {1e6 * with_check / n:11.2f} us {1e6 * without / n:11.2f} us "
