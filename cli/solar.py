@@ -17,6 +17,7 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.configs.files import ensure_dir, write_json
+from ggopt.execution import JOURNAL_FOLDER, has_journal
 from ggopt.core.errors import Interrupted
 from ggopt.configs.solar import physical_of
 from ggopt.core.spacecraft.multibody import nonlinear_equations
@@ -277,8 +278,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
-    if resume and not (Path(out) / ".tasks" / "run.json").exists():
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
+    if resume and not has_journal(out):
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the search
     cases = list(springs) if springs else [None]
@@ -309,7 +310,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
 def _search_springs(setup, items, identity, out, resume, scheduler, workers, text):
     """Every spring's ceiling as a task (journaled in ``out``); on Ctrl-C ``text(rows done)`` is printed and
     :class:`Interrupted` says what is kept. Returns (rows, journal or None)."""
-    from ggopt.optimizers.executor import TaskJournal, get_executor, task_key
+    from ggopt.execution import TaskJournal, get_executor, task_key
 
     rounds = items[0][4]["rounds"]
     rows: list = [None] * len(items)
@@ -407,13 +408,10 @@ def _ceiling_text(r, budget, beta, shadow, eccentricity, rows) -> str:
 
 
 def _ceiling_row(spring, c):
-    """One spring's ceiling, its crossings and windows, and the grid, for the JSON and the table."""
-    return {"spring_N_m_per_rad": spring, "ceiling_km": c.ceiling_km, "bracket_km": list(c.bracket),
-            "crossings": [{"altitude_km": h, "direction": d} for h, d in c.crossings],
-            "windows_km": [list(w) for w in c.windows],
-            "grid": [{"altitude_km": float(a), "error_deg": math.degrees(float(e)), "periodicity": float(pp),
-                      "over_limit": bool(not np.isfinite(e))}
-                     for a, e, pp in zip(c.altitudes, c.errors, c.periodicity)]}
+    """One spring's ceiling, its crossings and windows, and the grid (:func:`ggopt.reproduce.plots.ceiling_row`)."""
+    from ggopt.reproduce.plots import ceiling_row
+
+    return ceiling_row(spring, c)
 
 
 def _figure(path, rows, budget):

@@ -56,7 +56,7 @@ def test_resume_after_k_tasks_gives_the_uninterrupted_result(tmp_path):
 
 
 def test_resume_refuses_a_different_run(tmp_path):
-    from ggopt.optimizers.executor import SchedulerError
+    from ggopt.execution import SchedulerError
 
     minimize(_problem(), "global", seed=2, max_evals=300, checkpoint=tmp_path, callback=lambda s: True)
     with pytest.raises(SchedulerError, match="different run"):
@@ -96,7 +96,7 @@ def test_resume_without_a_journal_is_one_line(tmp_path):
 _CLUSTER_CHILD = """
 import hashlib, json
 from ggopt.optimizers import Problem, minimize
-from ggopt.optimizers.executor import get_executor
+from ggopt.execution import get_executor
 def digest(r):
     return {"x": r.x.tolist(), "fun": r.fun, "nfev": r.nfev,
             "history": hashlib.sha256(r.log.csv_text().encode()).hexdigest()}
@@ -122,3 +122,21 @@ def test_a_local_cluster_gives_the_identical_result():
     assert p.returncode == 0, p.stderr[-2000:]
     here, there = json.loads(p.stdout.strip().splitlines()[-1])
     assert here == there
+
+
+def test_a_methods_capabilities_not_its_name_decide_resume(monkeypatch, tmp_path):
+    """Registry invariant: --resume and --scheduler follow Capabilities.tasks. With epigraph's capabilities
+    declaring tasks, the CLI's check lets it journal; with global's withdrawn, global is refused."""
+    from dataclasses import replace
+
+    from ggopt.cli.errors import UsageError
+    from ggopt.cli.optimize import _check_tasks
+    from ggopt.optimizers.base import METHODS
+
+    assert [name for name, m in METHODS.items() if m.capabilities.tasks] == ["global"]
+    for name, tasks in (("epigraph", True), ("global", False)):
+        m = METHODS[name]
+        monkeypatch.setitem(METHODS, name, replace(m, capabilities=replace(m.capabilities, tasks=tasks)))
+    assert _check_tasks("epigraph", tmp_path, True, "local") is True
+    with pytest.raises(UsageError, match="--resume continues a --method epigraph run"):
+        _check_tasks("global", tmp_path, True, None)
