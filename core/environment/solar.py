@@ -1115,7 +1115,8 @@ def _objective_scale(ev, name: str):
     sc = ev.spacecraft
     if not sc.physical:
         raise ObjectiveError(f"objective '{name}' needs a spacecraft description with a [physical] table; "
-                             f"{sc.name} has none (no size, so no solar pressure); valid: e.g. the shipped typical-rod")
+                             f"{sc.name} has no [physical] table (no size, so no solar pressure); valid: e.g. the shipped "
+                             "typical-rod")
     from .physical import parse_physical  # it imports this module
 
     try:
