@@ -31,7 +31,7 @@ COMMANDS = (
     ("ggopt.cli.sweep", "sweep", "Many designs, one row each, to CSV or Parquet (resumable)."),
     ("ggopt.cli.reproduce", "reproduce", "Reproduce the paper's Figs. 4-10, the optimization and a report."),
     ("ggopt.cli.batch", "batch", "Run a batch of design studies and check their expectations."),
-    ("ggopt.cli.plot", "plot", "Plot a sweep result (CSV or Parquet) as a PNG."),
+    ("ggopt.cli.plot", "plot", "Plot a sweep result (CSV or Parquet) as a PNG, SVG or PDF."),
     ("ggopt.cli.linearize", "linearize", "M, D, G, K and the eccentricity forcing of a spacecraft, linearized."),
     ("ggopt.cli.simulate", "simulate", "The nonlinear motion in an exact elliptic orbit, against the linear theory."),
     ("ggopt.cli.simulate", "check", "Linear against nonlinear at a small amplitude and a small e (exit 1 on disagreement)."),
