@@ -58,7 +58,7 @@ def nsga2_front(group: str, n_evals: int, seed: int, pop: int = 40, start: str =
 
         def _evaluate(self, X, out, *args, **kwargs):
             b = p.evaluate(X)
-            v = compute(evaluate(group, p.designs(X)), list(names))
+            v = compute(evaluate(group, p.designs(X), spacecraft=p.spacecraft), list(names))
             F = np.column_stack([v[names[0]], v[names[1]]])
             out["F"] = np.where(np.isfinite(F), F, 1e6)
             out["G"] = (b.max_real + 1e-6)[:, None]

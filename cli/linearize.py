@@ -7,7 +7,6 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.core.errors import GroupError
-from ggopt.core.spacecraft.etkin import ETKIN
 from ggopt.core.spacecraft.linear import GROUP_NAMES, groups, linearize as linearize_design
 
 from .errors import UsageError
@@ -35,9 +34,9 @@ def linearize(group, preset, start, sets, orbit_min, altitude_km, fmt):
     scale, the matrices are also printed in SI, with the time of its orbit
     (or of --altitude / --orbit-period).
     """
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     echo_conversions(r)
-    sc = r.spacecraft if r.spacecraft is not None else ETKIN
+    sc = r.spacecraft
     lin = linearize_design(sc, {k: np.array([v]) for k, v in r.design.items()})
     gr = groups(lin)
     found = {k: list(v) for k, v in gr.names(lin.coordinates).items()}

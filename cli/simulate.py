@@ -123,7 +123,7 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
     if steady and ecc == 0:  # a circular orbit has no forced motion: the "steady" start is the rest state
         raise UsageError("--steady needs --eccentricity > 0 (a circular orbit forces no periodic motion); "
                          "valid: --eccentricity E with 0 < E < 1")
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     params = design_params(r.design, r.spacecraft)
     outdir = ensure_dir(out, UsageError) if out else None
     values = parse_initial(initial) if initial else None
@@ -267,7 +267,7 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     """
     from ggopt.core import evaluate
 
-    r = resolve_design(group, preset, start, sets, descriptions=True)
+    r = resolve_design(group, preset, start, sets)
     params = design_params(r.design, r.spacecraft)
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
     tick = Ticker("check").heartbeat()  # on a terminal: the stage and the elapsed time
@@ -288,6 +288,9 @@ def _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick)
     from ggopt.core.analysis.simulate import group_equations
 
     s = complex(ev.least_damped()[0])
+    if res.decay is not None and not bool(ev.stable()[0]):  # undamped: modes tie, compare the one the start excites
+        s = complex(res.lin.eigenvalues[0, int(res.decay.mode[0])])
+        s = complex(s.real, abs(s.imag))
     rows = []
     if res.decay is not None:
         sig, w = float(res.decay.sigma[0]), (1.0 / res.decay.period[0] if np.isfinite(res.decay.period[0]) else 0.0)
@@ -295,8 +298,8 @@ def _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick)
         rows.append(("frequency Im s [1/rad]", w, abs(s.imag), abs(w - abs(s.imag)) / abs(s)))
     else:
         rows.append(("free decay", float("nan"), -s.real, float("inf")))
-    if group != "lateral" and r.spacecraft is None and bool(ev.stable("longitudinal")[0]):
-        eqs, p = group_equations(group, params)
+    if group != "lateral" and _forced_pitch_stable(ev):
+        eqs, p = group_equations(group, params, spacecraft=r.spacecraft)
         fl = floquet(eqs, p, ecc, strict=True)
         lin = float(ev.forced_pitch()[0])
         a = float(fl.pitch_amplitude[0]) / ecc
@@ -356,3 +359,12 @@ def floquet_text(doc: dict) -> str:
             for z, x in zip(doc["multipliers"], doc["exponents"])]
     lines.append(table(["Re rho", "Im rho", "|rho|", "Re lambda [1/rad]", "Im lambda [1/rad]"], rows, right=[True] * 5))
     return "\n".join(lines)
+
+
+def _forced_pitch_stable(ev) -> bool:
+    """True when the eccentricity forces pitch and pitch is asymptotically stable (a steady pitch to compare)."""
+    try:
+        ev.forced  # noqa: B018 - raises where nothing forces the spacecraft
+    except ValueError:
+        return False
+    return bool(ev.stable(ev.pitch_group)[0])

@@ -17,6 +17,7 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.configs.files import ensure_dir, write_json
+from ggopt.execution import JOURNAL_FOLDER, has_journal
 from ggopt.core.errors import Interrupted
 from ggopt.configs.solar import physical_of
 from ggopt.core.spacecraft.multibody import nonlinear_equations
@@ -106,10 +107,11 @@ def _png_path(ctx, param, value):
 def _setup(preset, start, sets, spring=None):
     from ggopt.core.environment.solar import SolarError
 
-    r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets, descriptions=True)
-    if r.spacecraft is None:
-        raise SolarError(f"{r.preset}: no [physical] table (the paper's nondimensional preset); valid: a description "
-                         "with [physical] body_mass, length and rod diameter (e.g. the shipped typical-rod)")
+    r = resolve_design("three-axis", preset or DEFAULT_PRESET, start, sets)
+    if not r.spacecraft.physical:
+        raise SolarError(f"{r.preset}: no [physical] table (a nondimensional description: no size, so no solar "
+                         "pressure); valid: a description with [physical] body_mass, length and rod diameter "
+                         "(e.g. the shipped typical-rod)")
     ph = physical_of(r.spacecraft)
     given = {str(item).split("=", 1)[0].strip() for item in sets}
     asked = spring is not None and not (isinstance(spring, (tuple, list)) and len(spring) == 0)
@@ -277,8 +279,8 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
-    if resume and not (Path(out) / ".tasks" / "run.json").exists():
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / '.tasks'}); run without --resume")
+    if resume and not has_journal(out):
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the search
     cases = list(springs) if springs else [None]

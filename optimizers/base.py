@@ -46,6 +46,9 @@ class Capabilities:
         Uses random numbers (seeded by ``seed``).
     objectives : str
         ``"any"``, or ``"eigen"`` for max Re s objectives only (t_half family, decay_rate).
+    tasks : bool
+        Runs independent tasks: on an ``executor`` (a Dask cluster with ``--scheduler``),
+        journaled in ``checkpoint`` and resumable with ``resume`` (:mod:`ggopt.execution`).
     """
 
     bounds: bool = True
@@ -54,6 +57,7 @@ class Capabilities:
     scope: str = "local"
     stochastic: bool = False
     objectives: str = "any"
+    tasks: bool = False
 
 
 class Stop(Exception):
@@ -91,7 +95,7 @@ class Run:
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.history = History([c.expr for c in problem.constraints], robust=problem.tolerance is not None,
-                               keys=getattr(problem, "keys", None))
+                               keys=problem.keys)
         self.nfev = 0
         self.nit = 0
         self.njev = 0

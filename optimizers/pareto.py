@@ -274,7 +274,7 @@ _SPACECRAFT: dict = {}
 
 
 def _spacecraft(spec: dict):
-    """The spec's spacecraft description (None for the paper's), loaded once per process."""
+    """The spec's spacecraft description, loaded once per process."""
     key = (spec["group"], spec["preset"], spec["start"])
     if key not in _SPACECRAFT:
         _SPACECRAFT[key] = _problem(spec, spec["names"][0], []).spacecraft
@@ -311,9 +311,10 @@ def _as_bounds(bounds):
 
 def _spec(group, names, start, preset, sets, constraints, free, bounds) -> dict:
     """The problem's data as plain values (picklable, JSON-able, the same on every worker), checked once.
-    ``start`` None: point A on the paper's spacecraft, a description's own defaults on a description."""
-    if start is None and Problem(group, preset=preset, objective=names[0]).spacecraft is None:
-        start = "A"
+    ``start`` None: the spacecraft's own start (the paper's presets: A), else its defaults."""
+    from ggopt.configs import default_start
+
+    start = default_start(start, preset, group)  # the spacecraft's own start (the paper's presets: A)
     spec = {"group": group, "names": list(names), "start": start, "preset": preset,
             "sets": [(str(k), float(v)) for k, v in (sets.items() if isinstance(sets, dict) else sets)],
             "constraints": [_as_constraint(c) for c in constraints],

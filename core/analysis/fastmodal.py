@@ -356,8 +356,8 @@ class DesignSpace:
 
     Parameters
     ----------
-    spacecraft : Spacecraft or None
-        None: the paper's (as :func:`ggopt.core.analysis.evaluate.evaluate`).
+    spacecraft : Spacecraft
+        The description (the paper's: configs/presets/*.toml).
     group : str
     base : mapping of str to float
         Every design key of the description (validated here, once).
@@ -366,42 +366,39 @@ class DesignSpace:
     ties : mapping of str to str, optional
         follower -> leader: the follower takes the leader's value.
     coupled : sequence of str
-        Keys whose validity depends on other keys (the paper's body inertias,
-        each at most the sum of the other two): when one of them varies, every
-        call goes through the full validation.
+        Keys whose validity depends on other keys (besides a solid part's
+        principal moments, each at most the sum of the other two, always):
+        when one of them varies, every call goes through the full validation.
     """
 
     def __init__(self, spacecraft, group: str, base: Mapping[str, float], free: Sequence[str],
                  ties: Mapping[str, str] | None = None, coupled: Sequence[str] = ()):
-        from ..spacecraft.linear import design_batch
+        from ..spacecraft.linear import design_batch, inertia_keys
 
         self._args = (spacecraft, group, dict(base), tuple(free), dict(ties or {}), tuple(coupled))
         self.spacecraft, self.group = spacecraft, group
-        if spacecraft is None:  # the paper's spacecraft; its body inertias obey the triangle inequality
-            from ..spacecraft.etkin import ETKIN as spacecraft
-
-            coupled = tuple(coupled) + ("A_b0", "B_b0", "C_b0")
+        # a body's principal moments obey the triangle inequality: the full validation checks them
+        coupled = tuple(coupled) + tuple(k for body in inertia_keys(spacecraft) for k in body)
         self.free = tuple(free)
         self.ties = dict(ties or {})
-        if self.spacecraft is None:
-            from .evaluate import evaluate
-
-            evaluate(group, dict(base))  # the paper's full validation of the base (raises DesignError)
         params, _ = design_batch(spacecraft, {k: float(v) for k, v in base.items()})  # raises DesignError
         self.base = {k: float(v[0]) for k, v in params.items()}
         self.keys = tuple(spacecraft.keys)
         self.program = modal_program(spacecraft, group)
         moving = list(self.free) + [a for a, b in self.ties.items() if b in self.free]
-        p = spacecraft.parameters
-        self._lo = np.array([p[k].lo for k in self.free], dtype=float)
-        self._hi = np.array([p[k].hi for k in self.free], dtype=float)
-        self._open = np.array([bool(p[k].lo_open) for k in self.free])
-        self._lo_list, self._hi_list, self._open_list = self._lo.tolist(), self._hi.tolist(), self._open.tolist()
+        self._ranges(spacecraft.parameters)
         self._rows = [self.keys.index(k) for k in self.free]
         self._ties = [(self.keys.index(a), self.keys.index(b)) for a, b in self.ties.items()]
         self._base_col = np.array([self.base[k] for k in self.keys], dtype=float)
         # keys whose validity involves other keys are checked by the full validation every call
         self._coupled = any(k in coupled for k in moving)
+
+    def _ranges(self, p) -> None:
+        """The free keys' valid ranges (arrays and lists), for the per-call range check."""
+        self._lo, self._hi, self._open = (np.array([p[k].lo for k in self.free], dtype=float),
+                                          np.array([p[k].hi for k in self.free], dtype=float),
+                                          np.array([bool(p[k].lo_open) for k in self.free]))
+        self._lo_list, self._hi_list, self._open_list = self._lo.tolist(), self._hi.tolist(), self._open.tolist()
 
     def __reduce__(self):  # the generated code is not picklable: rebuilt where it is unpickled
         return (DesignSpace, self._args)
@@ -440,8 +437,7 @@ class DesignSpace:
             return None
         P = np.array([[values[k]] for k in self.keys])
         raise_if_inaccurate(self.group, dict(zip(self.keys, P)), syss, modes, 1, 0, self.spacecraft)
-        ev = Evaluation(self.group, dict(zip(self.keys, P)), syss, modes, scalar=scalar)
-        ev.spacecraft = self.spacecraft
+        ev = Evaluation(self.group, dict(zip(self.keys, P)), syss, modes, scalar=scalar, spacecraft=self.spacecraft)
         ev._derived = {("one", None, None): roots}
         return ev
 
@@ -501,6 +497,4 @@ class DesignSpace:
         except FloatingPointError:
             return evaluate(self.group, params, spacecraft=self.spacecraft, scalar=scalar)
         raise_if_inaccurate(self.group, params, syss, modes, N, 0, self.spacecraft)
-        ev = Evaluation(self.group, params, syss, modes, scalar=scalar)
-        ev.spacecraft = self.spacecraft
-        return ev
+        return Evaluation(self.group, params, syss, modes, scalar=scalar, spacecraft=self.spacecraft)

@@ -1112,10 +1112,10 @@ def _objective_scale(ev, name: str):
     from ..errors import ObjectiveError
     from ..spacecraft.multibody import nonlinear_equations
 
-    sc = getattr(ev, "spacecraft", None)
-    if sc is None:
+    sc = ev.spacecraft
+    if not sc.physical:
         raise ObjectiveError(f"objective '{name}' needs a spacecraft description with a [physical] table; "
-                             "the paper's preset has no physical scale (valid: e.g. the shipped typical-rod)")
+                             f"{sc.name} has none (no size, so no solar pressure); valid: e.g. the shipped typical-rod")
     from .physical import parse_physical  # it imports this module
 
     try:
