@@ -40,10 +40,16 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ggopt.configs import load_preset
+from ggopt.configs import load_preset, spacecraft_of
 from ggopt.core.analysis import compiled
 from ggopt.core.analysis.floquet import floquet
 from ggopt.core.analysis.simulate import design_params, group_equations, linearize, mode_state, simulate
+
+
+def evaluate(group, design, **kw):
+    """ggopt.core.evaluate on the group's paper preset."""
+    return core_evaluate(group, design, spacecraft=spacecraft_of(None, group), **kw)
+
 
 BASE = dict(b_a=3.0, bp_a=1.5, gamma1=0.3, gamma2=1.5, i_hat=0.1)
 E = 0.1
@@ -60,7 +66,7 @@ def designs(n: int, seed: int = 0) -> dict[str, np.ndarray]:
         f = 1 + 0.05 * rng.uniform(-1, 1, n)
         f[0] = 1.0
         out[k] = out[k] * f
-    return design_params(out)
+    return design_params(out, spacecraft_of())
 
 
 def timed(fn):
@@ -87,7 +93,7 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
 
     one = designs(1)
-    eqs, p = group_equations("three-axis", one)
+    eqs, p = group_equations("three-axis", one, spacecraft=spacecraft_of())
     x0 = mode_state(linearize(eqs, p), 0, np.radians(1.0))
     w, c, _ = timed(lambda: simulate(eqs, p, x0, 0.01, E, rtol=RTOL))
     print(f"first compiled call (numba cache load or compile): {w:.2f} s wall, {c:.2f} s CPU")
@@ -107,7 +113,7 @@ def main() -> None:
 
     # (b) N designs
     many = designs(a.n)
-    eqb, pb = group_equations("three-axis", many)
+    eqb, pb = group_equations("three-axis", many, spacecraft=spacecraft_of())
     xb = mode_state(linearize(eqb, pb), 0, np.radians(1.0))
     wb, cb, _ = timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL))
     on(False)

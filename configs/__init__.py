@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 from ggopt.core.errors import ConfigError, DesignError
-from ggopt.core.spacecraft.params import KEYS, PARAMS, as_batch, check_group, check_keys, suggest, validate
+from ggopt.core.spacecraft.params import check_group, suggest
 
 __all__ = [
     "Preset",
@@ -31,6 +31,8 @@ __all__ = [
     "parse_finite",
     "check_unique_sets",
     "resolve_design",
+    "spacecraft_of",
+    "default_start",
     "config_path",
     "si_conversions",
 ]
@@ -82,8 +84,13 @@ class ResolvedDesign:
     overrides: dict[str, float] = field(default_factory=dict)
     #: One line per SI value converted from the start's [units] table (printed by the CLI).
     conversions: list[str] = field(default_factory=list)
-    #: A spacecraft description (docs/spacecraft.md) when the preset is not one of the paper's.
+    #: The spacecraft description (docs/spacecraft.md) the design is of: the paper's presets are descriptions too.
     spacecraft: object = None
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The design keys, the description's ``[parameters]`` in order."""
+        return self.spacecraft.keys
 
     @property
     def start_label(self) -> str | None:
@@ -152,21 +159,31 @@ def start_names() -> list[str]:
     return _names("starts")
 
 
-def _design_table(data: dict, source: str) -> dict[str, float]:
-    table = data.get("design", {})
-    if not isinstance(table, dict):
+def _design_table(data: dict, source: str, table: Mapping | None) -> dict[str, float]:
+    """A start file's [design] table; keys checked against ``table`` (a description's parameters) when given."""
+    design = data.get("design", {})
+    if not isinstance(design, dict):
         raise ConfigError(f"{source}: [design] must be a table of key = number")
     out = {}
-    for key, value in table.items():
-        if key not in PARAMS:
-            raise DesignError(f"{source}: unknown design key '{key}'{suggest(key, KEYS)}; valid: {', '.join(KEYS)}")
+    for key, value in design.items():
+        if table is not None:
+            _known_key(key, table, f"{source}: ")
+        rng = table[key].range_text if table is not None else "a finite number"
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
+            raise DesignError(f"{source}: {key} = {value!r} is not a number; valid: {rng}")
         if not math.isfinite(value):
-            raise DesignError(f"{source}: {key} = '{float(value)!r}' is not a finite number; "
-                              f"valid: {PARAMS[key].range_text}")
+            raise DesignError(f"{source}: {key} = '{float(value)!r}' is not a finite number; valid: {rng}")
         out[key] = float(value) + 0.0
     return out
+
+
+def _known_key(key: str, table: Mapping, where: str = "", name: str | None = None) -> None:
+    """Raise DesignError unless ``key`` is one of a description's design keys (``table``)."""
+    if key not in table:
+        keys = list(table)
+        of = f" for {name}" if name else ""
+        raise DesignError(f"{where}unknown design key '{key}'{suggest(key, keys)}{of}; "
+                          f"valid: {', '.join(keys) or 'none (no [parameters] table)'}")
 
 
 def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:
@@ -176,7 +193,7 @@ def _check_top(data: dict, allowed: Iterable[str], source: str) -> None:
 
 
 def load_preset(name: str) -> Preset:
-    """Load a shipped preset by name (case-insensitive).
+    """A shipped preset by name (case-insensitive): its spacecraft description's defaults and group.
 
     Parameters
     ----------
@@ -186,29 +203,14 @@ def load_preset(name: str) -> Preset:
     names = preset_names()
     if _shipped(name, names) is None:
         raise ConfigError(f"unknown preset '{name}'{suggest(name, names)}; valid: {', '.join(names)}")
-    name = _shipped(name, names)
-    source = f"preset {name}"
-    from .spacecraft import spacecraft_from_dict  # the presets are spacecraft descriptions (docs/spacecraft.md)
+    from .spacecraft import load_spacecraft  # the presets are spacecraft descriptions (docs/spacecraft.md)
 
-    sc = spacecraft_from_dict(read_toml(config_path("presets", f"{name}.toml")), source, name)
-    design = sc.defaults
-    missing = [k for k in KEYS if k not in design]
-    if missing or len(design) != len(KEYS):
-        raise ConfigError(f"{source}: [parameters] must be the design keys {', '.join(KEYS)}")
-    return Preset(name, sc.description, check_group(sc.group), design)
+    sc = load_spacecraft(_shipped(name, names))
+    return Preset(sc.name, sc.description, check_group(sc.group), sc.defaults)
 
 
-def load_start(name_or_path: str) -> Start:
-    """Load a start point: a shipped name (``A``) or a path to a TOML file.
-
-    The file holds an optional ``description`` and a ``[design]`` table of
-    any subset of the design keys.
-
-    Parameters
-    ----------
-    name_or_path : str
-        A shipped start point (``A``, ``paper-optimum``, ``fig5``) or a TOML file.
-    """
+def _start_file(name_or_path: str) -> tuple[Path, str]:
+    """(path, name) of a start point: an existing FILE.toml, or a shipped name (``A``, case-insensitive)."""
     path = Path(name_or_path)
     names = start_names()
     valid = f"valid: {', '.join(names)}, or a FILE.toml"
@@ -217,28 +219,48 @@ def load_start(name_or_path: str) -> Start:
     if path.is_dir():
         raise ConfigError(f"--start {name_or_path} is a directory; {valid}")
     if path.is_file():
-        name = str(path)  # an existing file wins over a shipped name
-    elif _shipped(name_or_path, names):
+        return path, str(path)  # an existing file wins over a shipped name
+    if _shipped(name_or_path, names):
         name = _shipped(name_or_path, names)
-        path = config_path("starts", f"{name}.toml")
-    elif path.suffix == ".toml":
+        return config_path("starts", f"{name}.toml"), name
+    if path.suffix == ".toml":
         raise ConfigError(f"--start {name_or_path}: file not found; {valid}")
-    else:
-        raise ConfigError(f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; {valid}")
+    raise ConfigError(f"unknown start point '{name_or_path}'{suggest(name_or_path, names)}; {valid}")
+
+
+def _read_start(name_or_path: str, table: Mapping) -> tuple[str, dict]:
+    """(name, parsed TOML) of a start point, checked to set something."""
+    path, name = _start_file(name_or_path)
     source = f"start {name}"
     data = read_toml(path)
     _check_top(data, ("description", "reconstructed", "design", "units"), source)
     units, si = _units_table(data, source)
     if not data.get("design") and not si:  # an empty file is a mistake, not "the preset unchanged"
         raise ConfigError(f"{source}: no [design] keys (the file sets nothing); valid: a [design] table "
-                          f"of one or more of {', '.join(KEYS)}, or SI values in [units]")
-    design = _design_table(data, source)
-    from ggopt.core.environment.units import SI_KEYS
+                          f"of one or more of {', '.join(table)}, or SI values in [units]")
+    return name, data
 
-    for k in si:
-        if SI_KEYS[k][0] in design:
-            raise ConfigError(f"{source}: {SI_KEYS[k][0]} is given twice, in [design] and as [units] {k}; "
-                              "valid: one of them")
+
+def load_start(name_or_path: str, spacecraft=None) -> Start:
+    """Load a start point: a shipped name (``A``) or a path to a TOML file (numbers only, for listings).
+
+    The file holds an optional ``description`` and a ``[design]`` table of
+    any subset of the design keys. :func:`resolve_design` lays one over a
+    spacecraft (values with units, a ``[units]`` table converted there).
+
+    Parameters
+    ----------
+    name_or_path : str
+        A shipped start point (``A``, ``paper-optimum``, ``fig5``) or a TOML file.
+    spacecraft : Spacecraft, optional
+        Whose design keys the ``[design]`` table may hold (default: the
+        paper's, ``three-axis``).
+    """
+    table = spacecraft_of(spacecraft).parameters
+    name, data = _read_start(name_or_path, table)
+    source = f"start {name}"
+    units, si = _units_table(data, source)
+    design = _design_table(data, source, table)
     return Start(name, str(data.get("description", "")), bool(data.get("reconstructed", False)), design, si, units)
 
 
@@ -317,7 +339,7 @@ def check_unique_sets(items: Iterable, where: str = "--set") -> None:
     for item in items:
         text = item.strip() if isinstance(item, str) else f"{item[0]}={item[1]!r}"
         key = text.partition("=")[0].strip()
-        if key in PARAMS and key in seen:
+        if key in seen:
             raise DesignError(f"{where} {key} is given twice ({seen[key]} and {text}); valid: each key at most once")
         seen.setdefault(key, text)
 
@@ -350,33 +372,74 @@ def parse_finite(text: str, label: str, error: type[Exception] = ConfigError, va
     return x
 
 
-def parse_set(text: str) -> tuple[str, float]:
+def parse_set(text: str, table: Mapping | None = None) -> tuple[str, float]:
     """Parse one ``KEY=VALUE`` override into (key, float).
 
     Parameters
     ----------
     text : str
         The override as typed, e.g. ``"b_a=3.2"``.
+    table : mapping of str to Parameter, optional
+        A description's parameters: the key must be one of them (checked later,
+        by :func:`resolve_design`, when not given).
     """
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key or not value:
-        raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. b_a=3.0")
-    check_keys([key])
-    number = parse_finite(value, f"{key} =", DesignError, PARAMS[key].range_text)
+        eg = f"{next(iter(table))}=1.0" if table else "b_a=3.0"
+        raise DesignError(f"malformed --set '{text}': expected KEY=VALUE, e.g. {eg}")
+    if table is not None:
+        _known_key(key, table)
+    number = parse_finite(value, f"{key} =", DesignError, table[key].range_text if table is not None else None)
     return key, number + 0.0  # -0.0 is 0.0
 
 
-def _typed_set(item) -> tuple[str, float]:
+def _typed_set(item, table: Mapping) -> tuple[str, float]:
     """A typed override (key, number), checked like :func:`parse_set` checks text."""
     key, value = item
-    check_keys([key])
+    _known_key(key, table)
+    rng = table[key].range_text
     if isinstance(value, (bool, str)) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
-        raise DesignError(f"{key} = {value!r} is not a number; valid: {PARAMS[key].range_text}")
+        raise DesignError(f"{key} = {value!r} is not a number; valid: {rng}")
     number = float(value)
     if not math.isfinite(number):
-        raise DesignError(f"{key} = '{number!r}' is not a finite number; valid: {PARAMS[key].range_text}")
+        raise DesignError(f"{key} = '{number!r}' is not a finite number; valid: {rng}")
     return key, number + 0.0  # -0.0 is 0.0
+
+
+def spacecraft_of(preset=None, group: str = "three-axis"):
+    """The spacecraft description ``preset`` names: a Spacecraft as is, a shipped name or FILE.toml loaded.
+
+    Parameters
+    ----------
+    preset : str, Spacecraft or None
+        None: the group's preset (:data:`DEFAULT_PRESETS`).
+    group : str
+    """
+    from ggopt.core.spacecraft.description import Spacecraft
+
+    from .spacecraft import load_spacecraft
+
+    if isinstance(preset, Spacecraft):
+        return preset
+    return load_spacecraft(preset or DEFAULT_PRESETS[check_group(group)])
+
+
+def default_start(start: str | None, preset=None, group: str = "three-axis") -> str | None:
+    """``start``, or without one the spacecraft's own start point (``start`` in its file: the paper's A).
+
+    Where the optimizing commands (optimize, pareto, yield) begin without ``--start``.
+
+    Parameters
+    ----------
+    start : str or None
+        The start point given, if any.
+    preset : str, Spacecraft or None
+        The spacecraft (:func:`spacecraft_of`).
+    group : str
+        Its group, for the default preset.
+    """
+    return start if start is not None else spacecraft_of(preset, group).start
 
 
 def resolve_design(
@@ -384,54 +447,69 @@ def resolve_design(
     preset: str | None = None,
     start: str | None = None,
     sets: Mapping[str, float] | Iterable[str | tuple[str, float]] = (),
-    *,
-    descriptions: bool = False,
 ) -> ResolvedDesign:
-    """Lay a start point and overrides over a preset, and validate the result.
+    """Lay a start point and overrides over a spacecraft's defaults, and validate the result.
 
     Parameters
     ----------
     group : str
         One of :data:`ggopt.core.spacecraft.params.GROUPS`.
-    preset : str, optional
-        Defaults to the group's (:data:`DEFAULT_PRESETS`).
+    preset : str or Spacecraft, optional
+        A spacecraft description: a shipped preset (the paper's, default the
+        group's own, :data:`DEFAULT_PRESETS`), a shipped description
+        (``damped-boom``), a FILE.toml (docs/spacecraft.md) or a
+        :class:`~ggopt.core.spacecraft.description.Spacecraft` built in Python. Its
+        ``[parameters]`` are the design keys.
     start : str, optional
-        A start point name or FILE.toml.
+        A start point name or FILE.toml: a ``[design]`` table of some of the
+        description's keys (and SI values in ``[units]``).
     sets : mapping key -> float, or iterable of (key, value) or ``"KEY=VALUE"``
         Overrides, applied last, in order (a later one for the same key wins;
         callers that take a list from one person check it with
         :func:`check_unique_sets`).
-    descriptions : bool
-        Accept any spacecraft description (a shipped name or FILE.toml,
-        docs/spacecraft.md) as ``preset``; the result then carries it in
-        ``spacecraft`` and its design holds the description's own keys. Callers
-        that handle only the paper's keys leave it False and get a one-line
-        error for such a preset.
-    """
-    check_group(group)
-    if preset is not None and _shipped(preset, preset_names()) is None:
-        from .spacecraft import find_description, resolve_spacecraft_design  # a description file or shipped one
 
-        if not descriptions:
-            find_description(preset)  # an unknown name or a missing file says so first
-            raise ConfigError(
-                f"--preset {preset}: spacecraft descriptions with their own design keys are not supported by "
-                f"this command yet (they are by modes, forced, linearize, sweep, optimize and batch studies of those kinds); valid: {', '.join(preset_names())}")
-        return resolve_spacecraft_design(group, preset, start, sets)
-    p = load_preset(preset or DEFAULT_PRESETS[group])
-    design = dict(p.design)
-    s = load_start(start) if start is not None else None
-    conversions: list[str] = []
-    if s:
-        design.update(s.design)
-        si, conversions = si_conversions(s, design)
-        design.update(si)
+    Returns
+    -------
+    ResolvedDesign
+        Carrying the spacecraft (``spacecraft``).
+    """
+    from ggopt.core.spacecraft.linear import design_batch
+
+    from .spacecraft import _start_values
+
+    check_group(group)
+    sc = spacecraft_of(preset, group)
+    table = sc.parameters
+    design = sc.defaults
+
+    def key_ok(k, where):
+        _known_key(k, table, where, sc.name)
+
+    start_name, reconstructed, conversions = None, False, []
+    if start is not None:
+        start_name, data = _read_start(start, table)
+        values, conversions = _start_values(data, sc, f"start {start_name}", design, key_ok)
+        design.update(values)
+        reconstructed = bool(data.get("reconstructed", False))
     overrides = {}
     for item in (sets.items() if isinstance(sets, Mapping) else sets):
-        key, value = parse_set(item) if isinstance(item, str) else _typed_set(item)
+        key, value = _text_set(item, sc) if isinstance(item, str) else _typed_set(item, table)
         overrides[key] = value
     design.update(overrides)
-    params, _ = as_batch(design)
-    validate(params)
-    return ResolvedDesign(group, p.name, s.name if s else None, design,
-                          bool(s and s.reconstructed), overrides, conversions)
+    design_batch(sc, design)
+    return ResolvedDesign(group, sc.name, start_name, design, reconstructed, overrides, conversions, spacecraft=sc)
+
+
+def _text_set(text: str, sc) -> tuple[str, float]:
+    """``KEY=VALUE`` of a description's key: a number in model units, or a value with a unit
+    (``L=30.5 m``) for a key the description gives with one (docs/spacecraft.md "Units")."""
+    from ggopt.core.environment.units import parse_quantity
+
+    from .spacecraft import _key_value
+
+    key, sep, value = text.partition("=")
+    if sep and key.strip() in sc.parameters:
+        q = parse_quantity(value.strip(), f"--set {key.strip()}")
+        if q is not None:
+            return key.strip(), _key_value(sc, key.strip(), q, f"--set {key.strip()}") + 0.0
+    return parse_set(text, sc.parameters)

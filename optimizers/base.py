@@ -46,6 +46,9 @@ class Capabilities:
         Uses random numbers (seeded by ``seed``).
     objectives : str
         ``"any"``, or ``"eigen"`` for max Re s objectives only (t_half family, decay_rate).
+    tasks : bool
+        Runs independent tasks: on an ``executor`` (a Dask cluster with ``--scheduler``),
+        journaled in ``checkpoint`` and resumable with ``resume`` (:mod:`ggopt.execution`).
     """
 
     bounds: bool = True
@@ -54,6 +57,7 @@ class Capabilities:
     scope: str = "local"
     stochastic: bool = False
     objectives: str = "any"
+    tasks: bool = False
 
 
 class Stop(Exception):
@@ -78,7 +82,7 @@ class Run:
     def __init__(self, problem: Problem, method: str, *, max_evals=None, max_iter=None, max_time=None,
                  callback=None, seed=None, executor=None, checkpoint=None, resume=False):
         self.problem = problem
-        #: Where a method's independent tasks run (an :class:`~ggopt.optimizers.executor.Executor`;
+        #: Where a method's independent tasks run (an :class:`~ggopt.execution.Executor`;
         #: None: in this process), and the folder that journals finished tasks (None: none).
         self.executor = executor
         self.checkpoint = checkpoint
@@ -91,7 +95,7 @@ class Run:
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.history = History([c.expr for c in problem.constraints], robust=problem.tolerance is not None,
-                               keys=getattr(problem, "keys", None))
+                               keys=problem.keys)
         self.nfev = 0
         self.nit = 0
         self.njev = 0
@@ -457,7 +461,7 @@ def minimize(problem: Problem, method: str = "steepest-descent", *, max_evals: i
         Method options; unknown ones are an error.
     executor : Executor, optional
         Where the independent tasks of a method that has them (``global``) run
-        (:func:`ggopt.optimizers.executor.get_executor`); default in this process.
+        (:func:`ggopt.execution.get_executor`); default in this process.
         The result is the same wherever they run.
     checkpoint : path, optional
         A folder where such a method journals its finished tasks (``DIR/.tasks``).

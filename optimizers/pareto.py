@@ -38,7 +38,10 @@ computes the front of any two minimized registry objectives (``F1`` against
    objective registry, no optimizer state) and checked against every other
    and the anchors. A level whose solution another point dominates (that
    point meets the level, so the level's optimum is at least as good) is
-   solved again from the dominating point, at most twice. A level that
+   solved again from the dominating point, at most twice; a level whose point
+   lies on the worse side of the chord between its final neighbours (normalized
+   space), and was not solved from them (an early level starts from the far
+   anchors), is solved once more from both, the better solve kept. A level that
    adds no point is listed in ``dropped`` with its reason: no feasible
    design, the same design as another point (the level is slack there: the
    front jumps), or dominated after its re-solves. The hypervolume of the
@@ -47,7 +50,7 @@ computes the front of any two minimized registry objectives (``F1`` against
 Every anchor and level is a task, a top-level pure function
 (:func:`solve_anchor`, :func:`solve_level`) of the problem's data, the
 level, the warm starts and the seed, run through
-:mod:`ggopt.optimizers.executor` (in this process or on Dask). Which levels
+:mod:`ggopt.execution` (in this process or on Dask). Which levels
 a round holds depends only on earlier rounds' results, never on the number
 of workers or on the order in which tasks finish, so a run gives the same
 front wherever its tasks ran, and a journal of finished tasks
@@ -70,7 +73,7 @@ from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 
 from .base import minimize
-from .executor import TaskJournal, get_executor, task_key
+from ggopt.execution import TaskJournal, get_executor, task_key
 from .global_ import GlobalStrategy
 from .global_tasks import LocalTask, TaskStopped, run_task
 from .problem import Constraint, OptimizeError, Problem
@@ -134,8 +137,8 @@ class ParetoFront:
         The free keys.
     levels : list of dict
         Per level solve, in order: ``epsilon``, ``feasible``, ``converged``, ``evaluations``,
-        ``round`` (the round of tasks it ran in) and ``resolve`` (0, or 1 and 2 for the solves
-        again from a dominating point).
+        ``round`` (the round of tasks it ran in) and ``resolve`` (0; 1 and 2 for the solves
+        again from a dominating point; ``"neighbours"`` for the solve again from its final neighbours).
     journal : TaskJournal or None
         The journal of the run's finished tasks (with ``checkpoint``); clear it once the
         outputs are written. Not part of :meth:`document`.
@@ -271,7 +274,7 @@ _SPACECRAFT: dict = {}
 
 
 def _spacecraft(spec: dict):
-    """The spec's spacecraft description (None for the paper's), loaded once per process."""
+    """The spec's spacecraft description, loaded once per process."""
     key = (spec["group"], spec["preset"], spec["start"])
     if key not in _SPACECRAFT:
         _SPACECRAFT[key] = _problem(spec, spec["names"][0], []).spacecraft
@@ -308,9 +311,10 @@ def _as_bounds(bounds):
 
 def _spec(group, names, start, preset, sets, constraints, free, bounds) -> dict:
     """The problem's data as plain values (picklable, JSON-able, the same on every worker), checked once.
-    ``start`` None: point A on the paper's spacecraft, a description's own defaults on a description."""
-    if start is None and Problem(group, preset=preset, objective=names[0]).spacecraft is None:
-        start = "A"
+    ``start`` None: the spacecraft's own start (the paper's presets: A), else its defaults."""
+    from ggopt.configs import default_start
+
+    start = default_start(start, preset, group)  # the spacecraft's own start (the paper's presets: A)
     spec = {"group": group, "names": list(names), "start": start, "preset": preset,
             "sets": [(str(k), float(v)) for k, v in (sets.items() if isinstance(sets, dict) else sets)],
             "constraints": [_as_constraint(c) for c in constraints],
@@ -496,9 +500,9 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     batch : int
         Levels per round (the round's tasks run at once; the front depends on it, not on the workers).
     scheduler, workers
-        Where the tasks run (:func:`ggopt.optimizers.executor.get_executor`; None: this process).
+        Where the tasks run (:func:`ggopt.execution.get_executor`; None: this process).
     checkpoint : path, optional
-        A folder for the journal of finished tasks (:class:`~ggopt.optimizers.executor.TaskJournal`).
+        A folder for the journal of finished tasks (:class:`~ggopt.execution.TaskJournal`).
     resume : bool
         Continue the interrupted run journaled in ``checkpoint``.
     on_task : callable, optional
@@ -537,6 +541,8 @@ class _Front:
         self.solves: list = []    # every level solve, in order (the result's ``levels``)
         self.found: dict = {}     # level -> (values, design, converged, solve index) of its latest solve
         self.dropped: dict = {}   # level -> reason
+        self.started: dict = {}   # level -> the (F1, F2) of every warm start it was solved from
+        self.kinked: set = set()  # levels solved again from their final neighbours
         self._cache: dict = {}
 
     def values(self, design: dict) -> tuple:
@@ -558,21 +564,27 @@ class _Front:
             if not todo and left > 0:
                 todo = self._gaps(min(batch, left), resolution)
             if not todo:
+                todo = self._kinks()[:batch]
+            if not todo:
                 break
             items = [(spec, lv, starts, self.seed, self.budgets[2]) for lv, starts, _ in todo]
             results = _run(self.ex, self.journal, solve_level, items, "pareto-level",
                            lambda result: self.note("level", result))
-            for (lv, _, again), res in zip(todo, results):
+            for (lv, starts, again), res in zip(todo, results):
                 self.nfev += res["nfev"]
                 self.solves.append({"epsilon": res["epsilon"], "feasible": res["feasible"],
                                     "converged": res["converged"], "evaluations": res["nfev"], "round": rnd,
                                     "resolve": again})
+                self.started.setdefault(lv, []).extend(self.values(d)[:2] for d in starts)
+                old = self.found.get(lv)
                 if res["design"] is None:
-                    self.found.pop(lv, None)
-                    self.dropped[lv] = "no feasible design found at this level"
+                    if old is None:
+                        self.dropped[lv] = "no feasible design found at this level"
                 else:
+                    new = (self.values(res["design"]), res["design"], res["converged"])
+                    if old is None or new[0][:2] < old[0][:2]:  # the same level: the better solve is kept
+                        self.found[lv] = new
                     self.dropped.pop(lv, None)
-                    self.found[lv] = (self.values(res["design"]), res["design"], res["converged"])
             rnd += 1
         return self._assemble(reference)
 
@@ -608,6 +620,28 @@ class _Front:
                 self.dropped[a[3]] = (f"dominated by the point ({s1 * best[0]:.6g}, {s2 * best[1]:.6g}) after "
                                       f"{RESOLVES} solves from it")
         return todo
+
+    def _kinks(self) -> list:
+        """Levels whose point lies on the worse side of the chord between its final neighbours on the
+        front (normalized space), when it was not solved from those neighbours: solved again from both,
+        once (an early level is started from the anchors, far away where the front bends)."""
+        front = self._front()
+        if len(front) < 3:
+            return []
+        N = normalized(np.array([p[:2] for p in front]))
+        out = []
+        for i in range(1, len(front) - 1):
+            a, p, b = front[i - 1], front[i], front[i + 1]
+            lv = p[3]
+            if lv is None or lv in self.kinked or not N[i - 1][1] > N[i + 1][1]:
+                continue
+            w = (N[i - 1][1] - N[i][1]) / (N[i - 1][1] - N[i + 1][1])
+            chord = N[i - 1][0] + w * (N[i + 1][0] - N[i - 1][0])
+            known = self.started.get(lv, [])
+            if N[i][0] > chord + 1e-3 and not (a[:2] in known and b[:2] in known):
+                self.kinked.add(lv)
+                out.append((lv, [b[2], a[2]], "neighbours"))
+        return out
 
     def _front(self) -> list[tuple]:
         """The current non-dominated points (duplicates once, the anchors kept first), ordered by F1."""

@@ -8,8 +8,9 @@ simple eigenvalue with respect to a parameter p is
     ds_i/dp = y_i (dS/dp) v_i.
 
 dS/dp comes from the model's closed-form matrices (for a spacecraft
-description, the generated matrices of :mod:`ggopt.core.spacecraft.linear`, one-sided
-where a key sits on its bound) by a central difference
+description, the generated matrices of :mod:`ggopt.core.spacecraft.linear`) by a
+central difference, across a bound where a key sits on it (the matrices
+are analytic there)
 (the matrices are smooth rational functions of the design, so the error is
 about h^2 ~ 1e-12 relative); the eigenvalue derivative itself is analytic, so
 no mode matching between perturbed designs is needed, even where two modes'
@@ -21,8 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ggopt.core.spacecraft.model import systems
-from ggopt.core.spacecraft.params import as_batch
+from ggopt.core.spacecraft.linear import design_batch, systems
 
 __all__ = ["mode_gradients", "state_matrices"]
 
@@ -71,14 +71,9 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     x = problem.from_unit(u)
     X = np.repeat(x[None, :], 1 + 2 * n, axis=0)
     steps = np.full(n, 2 * h)  # the stencil's width per key, in scaled units
-    sc = getattr(problem, "spacecraft", None)
     for j in range(n):
         X[1 + 2 * j, j] += h * width[j]
         X[2 + 2 * j, j] -= h * width[j]
-        if sc is not None:  # a description's key may end at its bound (c = 0): a one-sided step there
-            X[1 + 2 * j, j] = min(X[1 + 2 * j, j], problem.upper[j])
-            X[2 + 2 * j, j] = max(X[2 + 2 * j, j], problem.lower[j])
-            steps[j] = (X[1 + 2 * j, j] - X[2 + 2 * j, j]) / width[j]
     P = problem.perturb(X)  # (1 + 2n, p, n)
     p = P.shape[1]
     flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
@@ -87,35 +82,16 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     if generated is not None:  # the generated state matrices (ggopt.core.analysis.fastmodal), no block products
         return _mode_gradients(generated, p, n, steps, group, symmetry)
     designs = problem.designs(flat)
-    if sc is None:
-        params, _ = as_batch(designs)
-        group_systems = systems(problem.group, params)
-    else:  # the description's generated matrices (ggopt.core.spacecraft.linear), differenced the same way
-        from ggopt.core.spacecraft.linear import design_batch, systems as general_systems
-
-        params, _ = design_batch(sc, designs)
-        group_systems = general_systems(sc, problem.group, params)
-    s_all, g_all = [], []
+    params, _ = design_batch(problem.spacecraft, designs, check_ranges=False)  # a stencil may cross a bound
+    group_systems = systems(problem.spacecraft, problem.group, params)
+    mats = []
     for sys in group_systems:
         if group is not None and sys.group != group:
             continue
         blocks = [(b.symmetry, sys.block_matrices(b)) for b in sys.blocks] or [("full", (sys.M, sys.D, sys.K))]
-        for sym, (M, D, K) in blocks:
-            if symmetry is not None and sym != symmetry:
-                continue
-            S = state_matrices(M, D, K)
-            S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
-            for i in range(p):
-                s, V = np.linalg.eig(S[i, 0])
-                Y = np.linalg.inv(V)
-                dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
-                ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
-                keep = np.imag(s) >= 0
-                s_all.append(s[keep])
-                g_all.append(ds[keep])
-    if not s_all:
-        raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
-    return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+        mats += [(sys.group, sym, state_matrices(M, D, K)) for sym, (M, D, K) in blocks
+                 if symmetry is None or sym == symmetry]
+    return _mode_gradients(mats, p, n, steps, group, symmetry)
 
 
 def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
@@ -128,8 +104,8 @@ def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
         for i in range(p):
             s, V = np.linalg.eig(S[i, 0])
             Y = np.linalg.inv(V)
-            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]
-            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)
+            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
             keep = np.imag(s) >= 0
             s_all.append(s[keep])
             g_all.append(ds[keep])
@@ -180,7 +156,7 @@ def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
     return central_differences(run, u, lambda bb: bb.g).T
 
 
-def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6, spacecraft=None) -> dict:
+def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6, *, spacecraft) -> dict:
     """d t_half / d key and d (max Re s) / d key of one design, by a batched central difference.
 
     max Re s is smooth wherever the least-damped mode is simple; t_half =
@@ -196,12 +172,12 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
     design : dict of str to float
         Every design key.
     keys : sequence of str, optional
-        Default: the group's keys (:data:`ggopt.core.spacecraft.params.GROUP_KEYS`), or
-        every key of ``spacecraft``.
+        Default: the keys that enter the group's equations
+        (:meth:`ggopt.core.spacecraft.linear.LinearModel.keys_in`).
     rel_step : float
         Step h = rel_step * max(|x|, 1), in the key's unit.
-    spacecraft : Spacecraft, optional
-        A description (docs/spacecraft.md) whose keys ``design`` holds; its
+    spacecraft : Spacecraft
+        The description (docs/spacecraft.md) whose keys ``design`` holds; its
         parameters' ranges decide the one-sided steps.
 
     Returns
@@ -211,16 +187,15 @@ def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e
         of the key: 1/rad per unit, orbits per unit); ``step``: key -> h.
     """
     from ggopt.core import evaluate
-    from ggopt.core.spacecraft.params import GROUP_KEYS, PARAMS
+    from ggopt.core.spacecraft.linear import linear_model
 
-    ranges = spacecraft.parameters if spacecraft is not None else PARAMS
-    keys = tuple(keys or (spacecraft.keys if spacecraft is not None else GROUP_KEYS[group]))
+    keys = tuple(keys or linear_model(spacecraft).keys_in(group))
     base = {k: float(v) for k, v in design.items()}
     rows = [dict(base)]
     steps, forward = {}, {}
     for k in keys:
         h = rel_step * max(abs(base[k]), 1.0)
-        lo_ok = bool(ranges[k].ok(np.asarray([base[k] - h]))[0])
+        lo_ok = bool(spacecraft.parameters[k].ok(np.asarray([base[k] - h]))[0])
         steps[k], forward[k] = h, not lo_ok
         up, down = dict(base), dict(base)
         up[k] = base[k] + h

@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 from ggopt.core.spacecraft import model
 from ggopt.core.spacecraft.multibody import linearize, nonlinear_equations
-from ggopt.core.spacecraft.etkin import etkin_spacecraft
+from .etkin_tree import etkin_spacecraft
 from ggopt.core.spacecraft.description import Spacecraft
 
 

@@ -1,4 +1,4 @@
-"""Designing for yield (optimizers/yield_opt.py) and yield batches on Dask (optimizers/executor.py).
+"""Designing for yield (optimizers/yield_opt.py) and yield batches on Dask (execution/executor.py).
 
 Known answers come from root-finding on the deterministic one-parameter curve t_half(key)
 (docs/model.md section 5: t_half = ln2 / (2 pi |max Re s|)), independent of the sampling and the
@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.optimizers import OptimizeError
 from ggopt.optimizers.text import parse_constraint
 from ggopt.optimizers.yield_ import design_yield

@@ -119,6 +119,17 @@ class Parameter:
     lo, hi : float
         Valid range (``-inf``/``inf`` when open); ``lo_open`` excludes ``lo``.
     description : str
+        Its meaning.
+    unit : str
+        Its unit or normalization (``"b/a"``, ``"m_b a^2"``), for tables and column metadata.
+    bounds : (float, float) or None
+        The optimizer's default bounds when the key is free; None: from the range
+        (:func:`ggopt.optimizers.problem.description_bounds`).
+    free : tuple of str or None
+        The groups in which the key is free by default (where it enters the
+        equations); None: the description does not say (a rule decides).
+    kind : str
+        The physical kind (``"rod length"``); keys of different kinds cannot be tied.
     si_unit : str
         The SI unit its value was given in (``"m"``, ``"N m s/rad"``; docs/spacecraft.md, "Units"),
         "" for a number in model units.
@@ -134,6 +145,10 @@ class Parameter:
     hi: float = np.inf
     description: str = ""
     lo_open: bool = False
+    unit: str = ""
+    bounds: tuple | None = None
+    free: tuple | None = None
+    kind: str = ""
     si_unit: str = ""
     si_per_unit: float = 1.0
     si_dims: tuple | None = None
@@ -240,11 +255,19 @@ class Spacecraft:
     physical: object = field(default=None, compare=False)
     #: Its scale m_b, a and orbit (a :class:`ggopt.core.units.Scale`, docs/spacecraft.md "Units"), or None.
     scale: object = field(default=None, compare=False)
+    #: The start point the optimizing commands (optimize, pareto, yield) begin from without ``--start``
+    #: (the paper's presets: its point A); None: the defaults.
+    start: str | None = field(default=None, compare=False)
 
     @property
     def keys(self) -> tuple[str, ...]:
         """The design keys, in the file's order."""
         return tuple(self.parameters)
+
+    @property
+    def declares_free(self) -> bool:
+        """True when some parameter says in which groups it is free by default (``free = ...``)."""
+        return any(p.free is not None for p in self.parameters.values())
 
     @property
     def defaults(self) -> dict[str, float]:
