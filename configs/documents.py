@@ -17,7 +17,6 @@ import numpy as np
 
 from ggopt.core.analysis.evaluate import Evaluation, Mode
 from ggopt.core.objectives import OBJECTIVES, get_objective
-from ggopt.core.spacecraft.params import KEYS, PARAMS
 from ggopt.core.environment.units import Orbit, mode_figures, orbit_document
 
 __all__ = ["modes_document", "mode_document", "forced_document", "objectives_document", "sweep_row_schema"]
@@ -140,7 +139,7 @@ def forced_document(ev: Evaluation, preset: str | None = None, start: str | None
         not asymptotically stable: there is no steady state.
     """
     resp = ev.forced
-    stable = bool(_row(ev.stable(group="longitudinal"), i))
+    stable = bool(_row(ev.stable(group=ev.pitch_group), i))  # the coupled system where pitch does not decouple
     amp = {c: (float(a) if stable else None) for c, a in zip(resp.coords, resp.amplitude[i])}
     ph = {c: (float(p) if stable else None) for c, p in zip(resp.coords, resp.phase_deg[i])}
     doc = {"group": ev.group, "preset": preset, "start": start, "design": ev.design(i),
@@ -184,8 +183,8 @@ def parameter_text(par) -> str:
     return "" if par is None else f"{par.name}={par.default:g} ({par.range_text})"
 
 
-def sweep_row_schema(group: str, objectives: Iterable[str]) -> list[dict]:
-    """The columns of a sweep's rows: every design key (KEYS order), then each objective.
+def sweep_row_schema(group: str, objectives: Iterable[str], spacecraft) -> list[dict]:
+    """The columns of a sweep's rows: every design key (the description's order), then each objective.
 
     Parameters
     ----------
@@ -193,15 +192,18 @@ def sweep_row_schema(group: str, objectives: Iterable[str]) -> list[dict]:
         The sweep's group (each objective must apply to it).
     objectives : iterable of str
         Registry names, in column order.
+    spacecraft : ggopt.core.spacecraft.Spacecraft
+        Whose ``[parameters]`` are the design columns (unit, description).
 
     Returns
     -------
     list of dict
         Per column: ``name``, ``kind`` (``design`` or ``objective``),
-        ``unit`` (docs/model.md section 4 for the keys) and ``description``;
+        ``unit`` (the description's, docs/model.md section 4 for the paper's keys) and ``description``;
         every value is a float64 (``stable`` 0/1, t_half inf when unstable).
     """
-    cols = [{"name": k, "kind": "design", "unit": PARAMS[k].unit, "description": PARAMS[k].meaning} for k in KEYS]
+    cols = [{"name": k, "kind": "design", "unit": p.unit, "description": p.description}
+            for k, p in spacecraft.parameters.items()]
     for name in objectives:
         o = get_objective(name, group)
         cols.append({"name": o.name, "kind": "objective", "unit": o.unit, "description": o.description})

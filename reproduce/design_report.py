@@ -163,12 +163,11 @@ def build_report(group: str, preset: str | None = None, start: str | None = None
 
 def _page(group, preset, start, sets, sections, opts, progress) -> DesignPage:
     from ggopt.configs import resolve_design
-    from ggopt.configs.spacecraft import load_spacecraft
     from ggopt.core import evaluate
 
     t0 = time.perf_counter()
-    r = resolve_design(group, preset, start, sets, descriptions=True)
-    sc = r.spacecraft if r.spacecraft is not None else load_spacecraft(r.preset)
+    r = resolve_design(group, preset, start, sets)
+    sc = r.spacecraft
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
     args = _design_args(group, preset, start, sets)
     label = (preset or r.preset) + (f" + {start}" if start else "") + "".join(f", {s}" for s in sets)
@@ -278,32 +277,25 @@ _REFINE = (16, 3)  # points per bracket, rounds
 
 
 def _stable_batch(ctx, rows: list[dict]) -> np.ndarray:
-    """Asymptotic stability of each row (one batch); a row the model refuses (not physical) counts as None."""
+    """Stable per row; a row beyond the physical limits (a body's moment above the sum of the other two)
+    takes the design's own verdict, so no limit is bracketed there."""
     from ggopt.core import evaluate
-    from ggopt.core.errors import DesignError
+    from ggopt.core.spacecraft.linear import physical_rows
 
-    def one(batch_rows):
-        batch = {k: np.array([r[k] for r in batch_rows], float) for k in ctx["r"].design}
-        return np.asarray(evaluate(ctx["group"], batch, spacecraft=ctx["r"].spacecraft).stable(), object)
-
-    try:
-        return one(rows)
-    except DesignError:  # some row is not a physical body: evaluate row by row, those rows None
-        out = np.empty(len(rows), object)
-        for i, r in enumerate(rows):
-            try:
-                out[i] = bool(one([r])[0])
-            except DesignError:
-                out[i] = None
-        return out
+    sc = ctx["r"].spacecraft
+    batch = {k: np.array([r[k] for r in rows], float) for k in ctx["r"].design}
+    ok = physical_rows(sc, batch)
+    out = np.full(len(rows), bool(ctx["ev"].stable()[0]))
+    if ok.any():
+        out[ok] = np.asarray(evaluate(ctx["group"], {k: v[ok] for k, v in batch.items()}, spacecraft=sc).stable(), bool)
+    return out
 
 
 def _physical(ctx, row: dict) -> bool:
-    """The paper's body: each principal moment at most the sum of the other two (docs/model.md section 4)."""
-    if ctx["r"].spacecraft is not None or not {"A_b0", "B_b0", "C_b0"} <= set(row):
-        return True
-    a, b, c = row["A_b0"], row["B_b0"], row["C_b0"]
-    return a <= b + c and b <= a + c and c <= a + b
+    """The row's bodies are physical: each principal moment at most the sum of the other two."""
+    from ggopt.core.spacecraft.linear import physical_rows
+
+    return bool(physical_rows(ctx["r"].spacecraft, {k: np.array([v], float) for k, v in row.items()})[0])
 
 
 def stability_limits(ctx) -> dict:
@@ -478,7 +470,7 @@ def _solar_setup(ctx):
     from ggopt.core.environment.solar import SolarEquations
 
     sc = ctx["sc"]
-    if not getattr(sc, "physical", None) or ctx["r"].spacecraft is None:
+    if not sc.physical:
         return None
     ph = physical_of(sc)
     return ph, SolarEquations(nonlinear_equations(sc), ph)

@@ -147,6 +147,14 @@ def test_pareto_of_a_description_speaks_its_keys():
     assert len(r.output.strip().splitlines()) == 1 and "Traceback" not in r.output
 
 
+def test_pareto_takes_a_description():
+    """pareto runs on a description like on the paper's presets (one model path): a tiny front of damped-boom."""
+    r = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "damped-boom", "--objectives", "t_half,period",
+                                 "--points", "2", "--anchor-evals", "20", "--evals-per-point", "10",
+                                 "--format", "json"])
+    assert r.exit_code == 0, r.output
+
+
 def test_sweep_of_a_description_uses_its_keys(tmp_path):
     """etkin-tip-masses with m_tip = 0 is the paper's spacecraft: the sweep's t_half equals the roots of
     Eqs. (26)-(27) (docs/model.md section 3, the oracle), row by row, and the columns are the file's keys."""
