@@ -83,8 +83,15 @@ def test_every_public_method_of_the_api_classes_documents_its_parameters():
     assert not missing, f"undocumented: {missing}"
 
 
-#: Functions allowed over MAX_FUNCTION_LINES, with the reason a reader sees at once. None today.
-LONG_FUNCTIONS: dict[str, str] = {}
+#: Functions allowed over MAX_FUNCTION_LINES, with the reason a reader sees at once.
+LONG_FUNCTIONS: dict[str, str] = {
+    "core/analysis/compiled.py:_mass_forces": "one numba kernel: the tree's kinematics, M(q) and the forces in one "
+                                              "loop over the bodies, so the per-body intermediates never leave the frame",
+    "core/analysis/compiled.py:_dop853": "scipy's DOP853 step loop (stages, error norm, step control, dense output, "
+                                         "the tumble's bisection) as one compiled function, line for line with scipy's",
+    "core/analysis/fastmodal.py:__init__": "traces the whole modal program once (blocks, inverses, state matrices) "
+                                           "on one tape; split, the tape's shared subexpressions would be traced twice",
+}
 MAX_FUNCTION_LINES = 60
 
 
@@ -93,7 +100,7 @@ def function_lengths(root: Path):
     import ast
 
     files = [root / "__init__.py", root / "__main__.py"]
-    for sub in ("core", "configs", "optimizers", "studies", "reproduce", "cli"):
+    for sub in ("core", "configs", "execution", "optimizers", "studies", "reproduce", "cli"):
         files += sorted((root / sub).rglob("*.py"))
     for f in files:
         rel = f.relative_to(root)

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..environment import solar as _solar
 from ..environment.solar import (BLOWN_OVER_DEG, CEILING_BUDGET_DEG, CEILING_MAX_BUDGET_DEG, CEILING_MIN_BUDGET_DEG,
                                  CEILING_OBJECTIVE, MIN_ALTITUDE_KM, OBJECTIVE_ALTITUDE_KM,
-                                 OBJECTIVE_MAX_ALTITUDE_KM, ceiling_km, pointing_error_deg, trim_angle_deg)
+                                 OBJECTIVE_MAX_ALTITUDE_KM, pointing_error_deg, trim_angle_deg)
 from .registry import ALL_GROUPS, Parameter, positive, register, sign
 
 __all__ = ["ALTITUDE", "BUDGET"]
@@ -43,8 +44,14 @@ def _point_form(ev, altitude_km):
     return np.where(np.isfinite(a), np.minimum(a, 90.0), 90.0)
 
 
+def _ceiling(ev, budget_deg):
+    """The ceiling search of :func:`ggopt.core.environment.solar.ceiling_km`, looked up at call time (so the
+    value, its form and its constraint form are one function, which a test may replace by an analytic law)."""
+    return _solar.ceiling_km(ev, budget_deg)
+
+
 def _clipped_ceiling(ev, budget_deg):
-    c = ceiling_km(ev, budget_deg)
+    c = _ceiling(ev, budget_deg)
     return np.clip(np.where(np.isnan(c), _LO, c), _LO, _HI)
 
 
@@ -71,4 +78,4 @@ register("ceiling_km", "km", ALL_GROUPS,
          "needs a [physical] table", parameter=BUDGET, sense="max", expensive=True,
          form=lambda ev, b: -_clipped_ceiling(ev, b),
          constraint_form=lambda ev, op, v, b: sign(op) * (_clipped_ceiling(ev, b) - v),
-         limit_range=positive)(ceiling_km)
+         limit_range=positive)(_ceiling)
