@@ -16,7 +16,7 @@ import pytest
 from click.testing import CliRunner
 
 from ggopt.cli.main import cli
-from ggopt.core import evaluate
+from .paper import evaluate
 from ggopt.core.errors import DesignError
 from ggopt.core.analysis.modal import LN2, accuracy_check, marginal_tolerance
 
@@ -83,7 +83,7 @@ def test_a_massless_vanishing_rod_is_refused(tmp_path):
     path.write_text(TWO_RODS)
     r = CliRunner().invoke(cli, ["modes", "three-axis", "--preset", str(path), "--set", "m2=0", "--set", "L2=1e-9"])
     assert _one_line(r) == ("Error: L2 = 1e-09 cannot be evaluated accurately: its inertia matrix is singular to "
-                            "working precision (terms of very different sizes); valid: a value, of a size the model "
+                            "working precision (terms of very different sizes); valid: > 0 and finite, of a size the model "
                             "resolves in float64")
     ok = CliRunner().invoke(cli, ["modes", "three-axis", "--preset", str(path)])  # the same spacecraft, resolved
     assert ok.exit_code == 0 and "stable  yes" in ok.stdout

@@ -70,6 +70,6 @@ def test_the_implicit_constraint_row_names_its_number():
     from ggopt.configs import resolve_design
     from ggopt.core import evaluate
 
-    d = resolve_design("longitudinal", None, "A", ()).design
-    start_max_re = float(evaluate("longitudinal", d).max_real()[0])
+    r = resolve_design("longitudinal", None, "A", ())
+    start_max_re = float(evaluate("longitudinal", r.design, spacecraft=r.spacecraft).max_real()[0])
     assert start_max_re > 0 and f"{start_max_re:.4f} VIOLATED" in row

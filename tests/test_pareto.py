@@ -104,7 +104,7 @@ def test_a_level_stopped_by_its_budget_says_so():
 def test_a_maximized_objective_enters_as_its_negation():
     import ggopt.optimizers.pareto as pareto
 
-    spec = pareto._spec("three-axis", ("t_half", "ceiling_km@1"), "A", None, (), (), None, None)
+    spec = pareto._spec("three-axis", ("t_half", "ceiling_km@1"), None, "typical-rod", (), (), None, None)
     assert spec["signs"] == [1.0, -1.0]  # ceiling_km is maximized (its registry sense)
     c = pareto._bound(spec, 1, -300.0)  # a cost of -300 is a ceiling of at least 300 km
     assert (c.name, c.op, c.limit) == ("ceiling_km@1", ">=", 300.0)
