@@ -16,6 +16,9 @@ from ggopt.studies.batch import BatchError, Expectation, load_batch, parse_expec
 from ggopt.cli.main import cli
 from ggopt.configs import config_path
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_batch")
+
 
 def run(*args):
     return CliRunner().invoke(cli, ["batch", *map(str, args)])

@@ -27,6 +27,9 @@ from ggopt.core.spacecraft.model import paper_systems
 from .capabilities import SHIPPED, USER_FILE, commands, run_case, write_batch
 from .paper import as_batch
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_every_description")
+
 #: Cases whose refusal is the physics, per (case, description): the words the one line must hold.
 REFUSALS = {
     ("solar trim", "*"): "no [physical] table",

@@ -27,6 +27,9 @@ from ggopt.execution import executor as exe
 from ggopt.execution import (DaskExecutor, InProcess, SchedulerError, TaskJournal, check_scheduler,
                                        get_executor, ordered, task_key)
 
+
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_executor")
 distributed = pytest.importorskip("distributed")
 
 

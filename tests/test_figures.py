@@ -14,6 +14,9 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_figures")
+
 
 def run(*args):
     return CliRunner().invoke(cli, [str(a) for a in args])

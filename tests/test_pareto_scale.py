@@ -9,6 +9,9 @@ import pytest
 import ggopt.optimizers.pareto as pareto
 from ggopt.optimizers.pareto import pareto_front
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_pareto_scale")
+
 #: A small longitudinal front (fig5's spacecraft: docs/model.md section 7), cheap enough to run three times.
 SMALL = dict(start="fig5", points=5, anchor_evals=600, evals_per_point=150, batch=1, seed=3)
 

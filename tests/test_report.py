@@ -21,6 +21,9 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_report")
+
 #: Cheap sections: two figures (the drawing and the solar trim), no simulation or Floquet (seconds each).
 SECTIONS = "drawing,design,modes,forced,margins,sensitivity,solar"
 

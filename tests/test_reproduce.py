@@ -29,6 +29,9 @@ from ggopt.reproduce import (
 )
 from ggopt.configs.files import write_bytes_atomic, write_text_atomic
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_reproduce")
+
 #: Wall time of the module's one reproduce run, s (measured around the CLI call).
 WALL: dict[str, float] = {}
 

@@ -20,6 +20,9 @@ from ggopt.core.errors import ObjectiveError
 from ggopt.core.spacecraft.multibody import nonlinear_equations
 from ggopt.core.environment.solar import BLOWN_OVER_DEG, SolarEquations, solar_params, trim
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_solar_objectives")
+
 
 @pytest.fixture(scope="module")
 def rod():

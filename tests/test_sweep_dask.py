@@ -23,6 +23,9 @@ from ggopt.execution import executor as exe
 from ggopt.execution import SchedulerError, get_executor
 from ggopt.studies import DesignList, Grid, SweepSpec, run_sweep, state_paths
 
+#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_sweep_dask")
+
 pytest.importorskip("distributed")
 
 FORMATS = ["csv", "parquet"]
