@@ -880,6 +880,17 @@ def pack_design(eqs, params):
     return t[0].design(params)
 
 
+def _prepared(eqs, params, e):
+    """(tree, free, design, N, e as a contiguous (N,) array), or None if these equations have no kernel."""
+    t = tree_of(eqs)
+    design = pack_design(eqs, params)
+    if t is None or design is None:
+        return None
+    tree, free = t
+    N = design[0].shape[0]
+    return tree, free, design, N, np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+
+
 def rhs(eqs, params, e):
     """x' = f(gamma, X) for X of shape (N, 2n_free), compiled; None if these equations have no kernel.
 
@@ -889,13 +900,10 @@ def rhs(eqs, params, e):
     params : mapping of str to ndarray (N,)
     e : ndarray, shape (N,) or float
     """
-    t = tree_of(eqs)
-    design = pack_design(eqs, params)
-    if t is None or design is None:
+    prep = _prepared(eqs, params, e)
+    if prep is None:
         return None
-    tree, free = t
-    N = design[0].shape[0]
-    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    tree, free, design, N, ee = prep
     nfull = tree.n
 
     def f(gamma, X):
@@ -924,13 +932,10 @@ def jacobian(eqs, params, e):
     params : mapping of str to ndarray (N,)
     e : ndarray, shape (N,) or float
     """
-    t = tree_of(eqs)
-    design = pack_design(eqs, params)
-    if t is None or design is None:
+    prep = _prepared(eqs, params, e)
+    if prep is None:
         return None
-    tree, free = t
-    N = design[0].shape[0]
-    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    tree, free, design, N, ee = prep
     m = 2 * free.size
 
     def fj(gamma, X):
@@ -965,15 +970,12 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None):
     Y (N, T, 2n) with NaN after a tumble, status (N,) 0 done, 1 tumbled, -1 failed; event (N, 1 + 2n)
     the tumble's anomaly and state.
     """
-    t = tree_of(eqs)
-    design = pack_design(eqs, params)
-    if t is None or design is None:
+    prep = _prepared(eqs, params, e)
+    if prep is None:
         return None
-    tree, free = t
-    N = design[0].shape[0]
+    tree, free, design, N, ee = prep
     m = 2 * free.size
     t_eval = np.ascontiguousarray(t_eval, float)
-    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
     use_event = lim is not None
     limv = np.ascontiguousarray(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
     Y = np.full((N, t_eval.size, m), np.nan)
@@ -1008,12 +1010,10 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
     (x_end (N, m), monodromy (N, m, m), trace integral (N,), samples (N, S, m) or None, status (N,), nfev)
     or None when these equations have no kernel.
     """
-    t = tree_of(eqs)
-    design = pack_design(eqs, params)
-    if t is None or design is None:
+    prep = _prepared(eqs, params, e)
+    if prep is None:
         return None
-    tree, free = t
-    N = design[0].shape[0]
+    tree, free, design, N, ee = prep
     m = 2 * free.size
     size = m + m * m + 1
     Y0 = np.zeros((N, size))
@@ -1022,7 +1022,6 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
     g1 = gamma0 + 2.0 * np.pi
     t_eval = gamma0 + np.linspace(0.0, 2.0 * np.pi, samples) if samples else np.array([g1])
     t_eval = np.ascontiguousarray(t_eval, float)
-    ee = np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
     Y = np.full((N, t_eval.size, size), np.nan)
     EV = np.full((N, 1 + size), np.nan)
     status = np.zeros(N, np.int64)
