@@ -93,14 +93,16 @@ _SPRING = FiniteFloat(0.0, metavar="NM_PER_RAD")
 _BUDGET = FiniteFloat(0.0, 45.0, lo_open=True, hi_open=True, metavar="DEG")
 
 
-def _png_path(ctx, param, value):
-    """``--figure FILE.png``: a .png name in an existing folder that can be written, checked before the
-    search (one-line usage error otherwise)."""
+def _figure_path(ctx, param, value):
+    """``--figure FILE.png|.svg|.pdf``: a figure name in an existing folder that can be written, its format
+    from its extension as every figure's (reproduce/style.py FORMATS), checked before the search (one-line
+    usage error otherwise)."""
     if value is None:
         return None
     from ggopt.configs.files import check_output_file
+    from ggopt.reproduce.style import FORMATS
 
-    check_output_file(value, UsageError, "--figure", suffixes=(".png",))
+    check_output_file(value, UsageError, "--figure", suffixes=tuple(FORMATS))
     return value
 
 
@@ -241,8 +243,9 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
                    "detected on it).")
 @click.option("--rounds", type=Integer(0, 10), default=2, show_default=True,
               help="Refinement rounds of each crossing (3 altitudes inside each bracket per round).")
-@click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png", callback=_png_path,
-              help="Also draw ceiling and t_half against spring stiffness.")
+@click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png|.svg|.pdf",
+              callback=_figure_path,
+              help="Also draw the ceiling figure; its format follows the extension (PNG at 300 dpi, SVG, PDF).")
 @eccentricity_option
 @body_shadow_option
 @out_option("Write DIR/ceiling.json after the result is printed, and keep each finished spring in DIR/.tasks "
@@ -416,7 +419,8 @@ def _ceiling_row(spring, c):
 
 
 def _figure(path, rows, budget):
-    """The ceiling figure (:func:`ggopt.reproduce.plots.ceiling_figure`), 300 dpi PNG, written atomically."""
+    """The ceiling figure (:func:`ggopt.reproduce.plots.ceiling_figure`) in the extension's format (PNG at 300
+    dpi, SVG, PDF), written atomically."""
     from ggopt.reproduce.plots import ceiling_figure
     from ggopt.reproduce.style import save_figure
 

@@ -300,3 +300,19 @@ def test_ceiling_figure_with_one_spring_is_readable(tmp_path):
     lo, hi = ax.get_xlim()
     assert lo <= 0.0 and hi >= 1e-4 and hi - lo < 2e-4
     assert ax.get_legend() is not None or fig.legends
+
+
+def test_ceiling_figure_format_follows_the_extension(tmp_path):
+    """Old: `solar ceiling --figure` took only FILE.png. Now its format follows the extension as every figure's
+    (reproduce/style.py FORMATS): an SVG file is SVG text, a PDF file starts with %PDF; another extension is a
+    one-line usage error before the search."""
+    from ggopt.cli.solar import _figure
+
+    rows = _ceiling_rows([0.0, 3e-5, 1e-4])
+    _figure(str(tmp_path / "c.svg"), rows, 5.0)
+    assert b"<svg" in (tmp_path / "c.svg").read_bytes()[:400]
+    _figure(str(tmp_path / "c.pdf"), rows, 5.0)
+    assert (tmp_path / "c.pdf").read_bytes().startswith(b"%PDF")
+    r = CliRunner().invoke(cli, ["solar", "ceiling", "--budget", "5", "--figure", str(tmp_path / "c.jpg")])
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "FILE.png or FILE.svg or FILE.pdf" in r.stderr and not (tmp_path / "c.jpg").exists()
