@@ -192,15 +192,19 @@ def front_text(front) -> str:
         headers.append(k)
     rows = [list(r) for r in zip(*cols)] if front.points else []
     budget = sum(not p.converged for p in front.points)
+    unsolved = sum(bool(d.get("anchor")) for d in front.dropped)
     lines = [f"pareto {front.group}   {f1} against {f2}   {len(front.points)} points "
-             f"({len(front.dropped)} levels dropped, {budget} stopped on their budget), "
+             f"({len(front.dropped) - unsolved} levels dropped, "
+             + (f"{unsolved} anchor{'s' if unsolved > 1 else ''} unsolved, " if unsolved else "")
+             + f"{budget} stopped on their budget), "
              f"{front.evaluations} evaluations",
              f"hypervolume {front.hypervolume:.6g} against the reference "
              f"({front.reference[0]:.6g}, {front.reference[1]:.6g})",
              table(headers, rows, right=[False] + [True] * (len(headers) - 2 - len(front.free)) + [False]
                    + [True] * len(front.free))]
     for d in front.dropped:  # no silent drop: each level that added no point, with its reason
-        lines.append(f"dropped: level {'-' if d['epsilon'] is None else fmt_num(d['epsilon'])}: {d['reason']}")
+        lines.append(f"dropped: {d['reason']}" if d.get("anchor") else
+                     f"dropped: level {'-' if d['epsilon'] is None else fmt_num(d['epsilon'])}: {d['reason']}")
     return "\n".join(lines)
 
 

@@ -131,8 +131,10 @@ class ParetoFront:
     evaluations : int
         Design evaluations of every optimization run.
     dropped : list of dict
-        Levels that added no point: ``epsilon``, ``reason`` (text), ``values`` (None when no
-        feasible design was found).
+        Anchors and levels that added no point: ``epsilon`` (None for an anchor), ``anchor`` (the
+        objective of an unsolved anchor: no feasible design, an objective not finite, or a design
+        another point dominates; else None), ``reason`` (text), ``values`` (None when no feasible
+        design was found).
     free : tuple of str
         The free keys.
     levels : list of dict
@@ -157,8 +159,8 @@ class ParetoFront:
 
     @property
     def converged(self) -> bool:
-        """Every point ended on its method's convergence test."""
-        return all(p.converged for p in self.points)
+        """Every point ended on its method's convergence test, and both anchors were solved."""
+        return all(p.converged for p in self.points) and not any(d.get("anchor") for d in self.dropped)
 
     def rows(self) -> list[dict]:
         """One flat dict per point: the objectives, t_half, kind, epsilon, converged and every design key."""
@@ -387,6 +389,8 @@ def _augment(spec, design: dict, seed: int, budget: int) -> tuple[dict, int]:
     better design and the evaluations."""
     f1, f2 = spec["names"]
     v1, v2, _ = _values(spec, design)
+    if not (np.isfinite(v1) and np.isfinite(v2)):  # nothing to hold (an unstable design): never a level of inf
+        return dict(design), 0
     cons = [STABLE, _bound(spec, 0, _held(v1, HOLD_F1))]
     r = _solve(_problem(spec, f2, cons, design), "nlopt:LN_COBYLA", seed, max(20, budget // 10))
     if r.feasible and _values(spec, r.design)[1] < v2:
@@ -407,21 +411,32 @@ def solve_anchor(item: tuple) -> dict:
     Returns
     -------
     dict
-        ``design`` (every key), ``converged`` (both solves ended on their own test) and ``nfev``.
+        ``design`` (every key), ``converged`` (both solves ended on their own test), ``nfev``, and
+        ``unsolved``: None, or why the search found no design for the anchor (none feasible: unstable
+        or outside a constraint; or an objective not finite). An unsolved anchor is not made
+        lexicographic (its values are never turned into a constraint level) and adds no point.
     """
     spec, which, seed, (anchor_method, anchor_evals, evals) = item
     f1, f2 = spec["names"]
     r = _solve(_problem(spec, spec["names"][which], [STABLE]), anchor_method, seed, anchor_evals)
     nfev, converged = int(r.nfev), r.status == 0
     design = dict(r.design)
+    v = _values(spec, design)
+    if not r.feasible or not (np.isfinite(v[0]) and np.isfinite(v[1])):
+        if r.feasible:
+            why = f"{spec['names'][0 if not np.isfinite(v[0]) else 1]} is not finite at the search's design"
+        else:
+            why = (f"no feasible design found in {nfev} evaluations (the best one is "
+                   + ("unstable: t_half inf)" if not np.isfinite(v[2]) else "outside a constraint)"))
+        return {"design": design, "converged": False, "nfev": nfev, "unsolved": why}
     if which == 0:
         design, n = _augment(spec, design, seed, evals)
-        return {"design": design, "converged": converged, "nfev": nfev + n}
+        return {"design": design, "converged": converged, "nfev": nfev + n, "unsolved": None}
     p = _problem(spec, f1, [STABLE, _bound(spec, 1, _held(_values(spec, design)[1], HOLD_F2))], design)
     better, conv, n = _polish_at(p, [design], seed, evals)
     if better is not None and _values(spec, better)[0] < _values(spec, design)[0]:
         design, converged = better, converged and conv
-    return {"design": design, "converged": converged, "nfev": nfev + n}
+    return {"design": design, "converged": converged, "nfev": nfev + n, "unsolved": None}
 
 
 def solve_level(item: tuple) -> dict:
@@ -543,6 +558,8 @@ class _Front:
         self.dropped: dict = {}   # level -> reason
         self.started: dict = {}   # level -> the (F1, F2) of every warm start it was solved from
         self.kinked: set = set()  # levels solved again from their final neighbours
+        self.unsolved: dict = {}  # objective index -> why its anchor adds no point
+        self.anchor_of: list = [0, 1]  # the objective of each entry of self.anchors
         self._cache: dict = {}
 
     def values(self, design: dict) -> tuple:
@@ -556,7 +573,10 @@ class _Front:
         anchors = _run(self.ex, self.journal, solve_anchor, [(spec, w, self.seed, self.budgets) for w in (0, 1)],
                        "pareto-anchor", lambda result: self.note("anchor", result))
         self.nfev += sum(a["nfev"] for a in anchors)
-        self.anchors = [(self.values(a["design"]), a["design"], bool(a["converged"])) for a in anchors]
+        self.unsolved = {j: a["unsolved"] for j, a in enumerate(anchors) if a.get("unsolved")}
+        self.anchor_of = [j for j in (0, 1) if j not in self.unsolved]  # which objective's anchor each is
+        self.anchors = [(self.values(anchors[j]["design"]), anchors[j]["design"], bool(anchors[j]["converged"]))
+                        for j in self.anchor_of]
         rnd, resolves = 0, {}
         while True:
             todo = self._dominated(resolves)
@@ -693,7 +713,14 @@ class _Front:
         front = self._front()
         on = {id(p[2]) for p in front}
         dropped = dict(self.dropped)
+        s1, s2 = spec["signs"]
         for p in self._points():
+            if p[3] is None and id(p[2]) not in on and not any(_same(p, b) for b in front):
+                j = self.anchor_of[next(i for i, a in enumerate(self.anchors) if a[1] is p[2])]
+                best = min((b for b in front if b[0] <= p[0] and b[1] <= p[1]), key=lambda b: (b[0], b[1]))
+                self.unsolved[j] = (f"its search's design ({s1 * p[0]:.6g}, {s2 * p[1]:.6g}) is dominated by the "
+                                    f"point ({s1 * best[0]:.6g}, {s2 * best[1]:.6g}): the search stopped short of "
+                                    "the optimum")
             if p[3] is None or id(p[2]) in on:
                 continue
             twin = next((b for b in front if _same(p, b)), None)
@@ -702,7 +729,6 @@ class _Front:
                                                                  else "of an anchor")
                              + " (the level is slack there: the front jumps)") if twin else \
                 "dominated by another point"
-        s1, s2 = spec["signs"]
         pts, C = [], []
         for f1, f2, d, lv, conv in front:
             c1, c2, th = _values(spec, d)  # afresh: no cache
@@ -710,17 +736,16 @@ class _Front:
             pts.append(ParetoPoint(design=dict(d), values=(s1 * c1, s2 * c2), t_half=th,
                                    epsilon=None if lv is None else s2 * lv, kind="anchor" if lv is None else "epsilon",
                                    converged=bool(conv)))
-        for (v, d, c) in self.anchors:
-            if not (np.isfinite(v[0]) and np.isfinite(v[1])):
-                dropped[None] = "an anchor has no finite value (no stable design found)"
         Cf = np.array(C).reshape(-1, 2)
         if reference is None:  # 1.1 x the worst of each objective (a tenth of the worst cost beyond it)
             ref = tuple(float(_held(Cf[:, j].max(), 0.1)) for j in range(2)) if len(Cf) else (np.inf, np.inf)
         else:
             ref = (s1 * float(reference[0]), s2 * float(reference[1]))
-        drops = [{"epsilon": None if lv is None else s2 * lv, "reason": why,
-                  "values": None if lv not in self.found else [s1 * self.found[lv][0][0], s2 * self.found[lv][0][1]]}
-                 for lv, why in sorted(dropped.items(), key=lambda kv: -np.inf if kv[0] is None else kv[0])]
+        drops = [{"epsilon": None, "anchor": spec["names"][j], "reason": f"the {spec['names'][j]} anchor is unsolved: "
+                  + why, "values": None} for j, why in sorted(self.unsolved.items())]
+        drops += [{"epsilon": s2 * lv, "anchor": None, "reason": why,
+                   "values": None if lv not in self.found else [s1 * self.found[lv][0][0], s2 * self.found[lv][0][1]]}
+                  for lv, why in sorted(dropped.items())]
         levels = [dict(lv, epsilon=s2 * lv["epsilon"]) for lv in self.solves]
         return ParetoFront(group=spec["group"], objectives=tuple(spec["names"]), points=pts,
                            reference=(s1 * ref[0], s2 * ref[1]),

@@ -109,3 +109,55 @@ def test_a_maximized_objective_enters_as_its_negation():
     c = pareto._bound(spec, 1, -300.0)  # a cost of -300 is a ceiling of at least 300 km
     assert (c.name, c.op, c.limit) == ("ceiling_km@1", ">=", 300.0)
     assert pareto._held(-300.0, 1e-3) == pytest.approx(-299.7, rel=1e-12)  # relaxed towards the worse side
+
+
+def test_an_unsolved_anchor_is_reported_never_made_a_constraint_level():
+    # bug B1: an anchor search that found no feasible design (t_half inf: unstable) was held as the level
+    # t_half <= inf of the lexicographic step, which Problem refuses ("limit = 'inf' is not a finite number").
+    # t_half <= 0.01 orbits is below the three-axis optimum from A (0.9588, docs/pareto.md's reference), so
+    # no design meets it: both anchors are unsolved, each reported with its reason, and the front is empty.
+    import json
+
+    from ggopt.configs.files import dumps_json
+
+    f = pareto_front("three-axis", constraints=["t_half<=0.01"], points=3, anchor_evals=10, evals_per_point=10)
+    assert f.points == [] and f.levels == [] and f.converged is False
+    assert [d["anchor"] for d in f.dropped] == ["t_half", "forced_pitch"]
+    assert all("no feasible design found in" in d["reason"] and d["epsilon"] is None for d in f.dropped)
+    doc = json.loads(dumps_json(f.document()))  # valid JSON: no inf reference or value leaks out
+    assert doc["reference"] == [None, None] and doc["hypervolume"] == 0.0
+
+
+def test_a_dominated_anchor_is_reported(monkeypatch):
+    # an anchor search stopped short: F2's anchor (3, 2) is dominated by F1's (1, 1.5); the front keeps
+    # (1, 1.5) alone and lists F2's anchor with the point that dominates it (no silent drop), not converged
+    import ggopt.optimizers.pareto as pareto
+
+    monkeypatch.setattr(pareto, "_values", lambda spec, d: (d["f1"], d["f2"], d["f1"]))
+    spec = {"group": "three-axis", "names": ["t_half", "forced_pitch"], "signs": [1.0, 1.0], "free_keys": []}
+    f = pareto._Front(spec, None, None, 0, None, None)
+    f.anchors = [((1.0, 1.5, 1.0), {"f1": 1.0, "f2": 1.5}, True), ((3.0, 2.0, 3.0), {"f1": 3.0, "f2": 2.0}, True)]
+    front = f._assemble(None)
+    assert [p.values for p in front.points] == [(1.0, 1.5)]
+    assert [d["anchor"] for d in front.dropped] == ["forced_pitch"]
+    assert "dominated by the point (1, 1.5)" in front.dropped[0]["reason"] and front.converged is False
+
+
+def test_tiny_budgets_give_a_front_or_reasons_never_an_error():
+    # the capability table's case (tests/capabilities.py, "pareto" on the three-axis description) with the
+    # budget that raised B1: exit 0; every point finite and stable (re-evaluated by the core), every anchor
+    # that added no point listed with its reason
+    import json
+
+    from click.testing import CliRunner
+
+    from ggopt.cli.main import cli
+
+    res = CliRunner().invoke(cli, ["pareto", "three-axis", "--preset", "three-axis", "--objectives", "t_half,period",
+                                   "--points", "3", "--anchor-evals", "10", "--evals-per-point", "10",
+                                   "--format", "json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert all(np.isfinite(p["t_half"]) and np.isfinite(p["period"]) for p in doc["points"])
+    anchors = sum(p["kind"] == "anchor" for p in doc["points"]) + sum(bool(d["anchor"]) for d in doc["dropped"])
+    assert anchors == 2 and all(d["reason"] for d in doc["dropped"])
