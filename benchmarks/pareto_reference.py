@@ -83,7 +83,7 @@ def solve(group: str, names, level, *, start: str, seed: int, minimize_f2: bool 
     cpu = time.process_time() - t
     if r.status == 4:  # interrupted (Ctrl-C, SIGTERM): not recorded
         raise KeyboardInterrupt
-    v = compute(evaluate(group, r.design), [f1, f2])
+    v = compute(evaluate(group, r.design, spacecraft=p.spacecraft), [f1, f2])
     return {"kind": "f2-anchor" if minimize_f2 else ("f1-anchor" if level is None else "level"),
             "level": None if level is None else float(level), f1: float(v[f1][0]), f2: float(v[f2][0]),
             "feasible": bool(r.feasible), "status": int(r.status), "message": str(r.message),

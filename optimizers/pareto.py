@@ -40,8 +40,10 @@ computes the front of any two minimized registry objectives (``F1`` against
    point meets the level, so the level's optimum is at least as good) is
    solved again from the dominating point, at most twice; a level whose point
    lies on the worse side of the chord between its final neighbours (normalized
-   space), and was not solved from them (an early level starts from the far
-   anchors), is solved once more from both, the better solve kept. A level that
+   space) is solved once more from both, the better solve kept, the looser
+   neighbour followed to the level by continuation through the middle level
+   (an early level starts from the far anchors; a restart from a neighbour far
+   outside the level can land on another branch of local optima). A level that
    adds no point is listed in ``dropped`` with its reason: no feasible
    design, the same design as another point (the level is slack there: the
    front jumps), or dominated after its re-solves. The hypervolume of the
@@ -445,19 +447,31 @@ def solve_level(item: tuple) -> dict:
     Parameters
     ----------
     item : tuple
-        ``(spec, level, starts, seed, evals)``: the problem's data, the level of the second
-        objective's cost (its value, negated when it is maximized), the warm starts (designs: the front's points on both sides of the level, or the
-        dominating point of a re-solve), the seed and the level's budget.
+        ``(spec, level, starts, seed, evals[, path])``: the problem's data, the level of the second
+        objective's cost (its value, negated when it is maximized), the warm starts (designs: the
+        front's points on both sides of the level, or the dominating point of a re-solve), the seed,
+        the level's budget, and optionally a continuation path: levels between the last start's cost
+        and ``level``, each solved in turn from the previous one's design (the last start first), whose
+        end replaces the last start (each step has the level's budget).
 
     Returns
     -------
     dict
         ``epsilon``, ``feasible``, ``converged``, ``design`` (None when infeasible) and ``nfev``.
     """
-    spec, level, starts, seed, evals = item
+    spec, level, starts, seed, evals = item[:5]
     f1, f2 = spec["names"]
+    starts, nfev = list(starts), 0
+    for step in (item[5] if len(item) > 5 else ()):
+        q = _problem(spec, f1, [STABLE, _bound(spec, 1, step)], starts[-1])
+        d, _, n = _polish_at(q, [starts[-1]], seed, evals)
+        nfev += n
+        if d is None:
+            break
+        starts[-1] = d
     p = _problem(spec, f1, [STABLE, _bound(spec, 1, level)], starts[0])
-    design, converged, nfev = _polish_at(p, list(starts), seed, evals)
+    design, converged, n = _polish_at(p, starts, seed, evals)
+    nfev += n
     out = {"epsilon": float(level), "feasible": design is not None, "converged": bool(converged),
            "design": None, "nfev": int(nfev)}
     if design is not None:
@@ -556,7 +570,6 @@ class _Front:
         self.solves: list = []    # every level solve, in order (the result's ``levels``)
         self.found: dict = {}     # level -> (values, design, converged, solve index) of its latest solve
         self.dropped: dict = {}   # level -> reason
-        self.started: dict = {}   # level -> the (F1, F2) of every warm start it was solved from
         self.kinked: set = set()  # levels solved again from their final neighbours
         self.unsolved: dict = {}  # objective index -> why its anchor adds no point
         self.anchor_of: list = [0, 1]  # the objective of each entry of self.anchors
@@ -587,15 +600,14 @@ class _Front:
                 todo = self._kinks()[:batch]
             if not todo:
                 break
-            items = [(spec, lv, starts, self.seed, self.budgets[2]) for lv, starts, _ in todo]
+            items = [(spec, t[0], t[1], self.seed, self.budgets[2]) + tuple(t[3:]) for t in todo]
             results = _run(self.ex, self.journal, solve_level, items, "pareto-level",
                            lambda result: self.note("level", result))
-            for (lv, starts, again), res in zip(todo, results):
+            for (lv, starts, again, *_), res in zip(todo, results):
                 self.nfev += res["nfev"]
                 self.solves.append({"epsilon": res["epsilon"], "feasible": res["feasible"],
                                     "converged": res["converged"], "evaluations": res["nfev"], "round": rnd,
                                     "resolve": again})
-                self.started.setdefault(lv, []).extend(self.values(d)[:2] for d in starts)
                 old = self.found.get(lv)
                 if res["design"] is None:
                     if old is None:
@@ -643,8 +655,10 @@ class _Front:
 
     def _kinks(self) -> list:
         """Levels whose point lies on the worse side of the chord between its final neighbours on the
-        front (normalized space), when it was not solved from those neighbours: solved again from both,
-        once (an early level is started from the anchors, far away where the front bends)."""
+        front (normalized space): solved again, once, from both, the looser neighbour followed to the level
+        by continuation through the middle level (an early level is started from the anchors, far away
+        where the front bends; a restart from a neighbour far outside the level can fall onto another
+        branch of local optima, where the continuation stays on the neighbour's)."""
         front = self._front()
         if len(front) < 3:
             return []
@@ -657,10 +671,9 @@ class _Front:
                 continue
             w = (N[i - 1][1] - N[i][1]) / (N[i - 1][1] - N[i + 1][1])
             chord = N[i - 1][0] + w * (N[i + 1][0] - N[i - 1][0])
-            known = self.started.get(lv, [])
-            if N[i][0] > chord + 1e-3 and not (a[:2] in known and b[:2] in known):
+            if N[i][0] > chord + 1e-3:
                 self.kinked.add(lv)
-                out.append((lv, [b[2], a[2]], "neighbours"))
+                out.append((lv, [b[2], a[2]], "neighbours", [0.5 * (a[1] + lv)]))
         return out
 
     def _front(self) -> list[tuple]:

@@ -161,3 +161,15 @@ def test_tiny_budgets_give_a_front_or_reasons_never_an_error():
     assert all(np.isfinite(p["t_half"]) and np.isfinite(p["period"]) for p in doc["points"])
     anchors = sum(p["kind"] == "anchor" for p in doc["points"]) + sum(bool(d["anchor"]) for d in doc["dropped"])
     assert anchors == 2 and all(d["reason"] for d in doc["dropped"])
+
+
+def test_a_continuation_path_is_solved_step_by_step_and_counted():
+    import ggopt.optimizers.pareto as pareto
+    from ggopt.configs import resolve_design
+
+    spec = pareto._spec("longitudinal", ("t_half", "forced_pitch"), "fig5", None, (), (), None, None)
+    fig5 = resolve_design("longitudinal", None, "fig5", []).design  # forced pitch 4.21 (docs/model.md section 7)
+    plain = pareto.solve_level((spec, 3.5, [fig5], 0, 60))
+    path = pareto.solve_level((spec, 3.5, [fig5], 0, 60, [3.9]))  # through forced pitch 3.9 first
+    assert path["feasible"] and pareto._values(spec, path["design"])[1] <= 3.5 * (1 + 1e-9)  # the level holds
+    assert path["nfev"] > plain["nfev"]  # the step's evaluations are counted with the level's

@@ -161,3 +161,16 @@ def test_cli_resume_needs_out_and_parses_constraints_and_bounds(tmp_path):
     assert (df["forced_pitch"] <= 4.5).all()             # the user's constraint holds on every point
     assert df["b_a"].between(2.0, 8.0).all()             # and the bounds
     assert not (out / ".tasks").exists()                 # the checkpoint is removed once the outputs are written
+
+
+def test_a_level_above_the_chord_is_solved_again_by_continuation_from_its_looser_neighbour():
+    # normalized: (0, 1), (0.5, 0.5), (1, 0) lies on the chord: nothing to do. Moving the middle point to
+    # f1 = 40 (log10 40 / 2 = 0.80 > 0.5) puts it on the worse side: solved again, once, from both neighbours,
+    # the looser one (f2 = 5, outside the level 3) through the level halfway to it, (5 + 3) / 2 = 4
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {3.0: (10.0, 3.0)})
+    assert f._kinks() == []
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {3.0: (40.0, 3.0)})
+    todo = f._kinks()
+    assert [(lv, [d["k"] for d in starts], again, path) for lv, starts, again, path in todo] == \
+        [(3.0, [100.0, 1.0], "neighbours", [4.0])]
+    assert f._kinks() == []  # once per level
