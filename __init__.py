@@ -191,8 +191,9 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
     options : dict, optional
         Method options, e.g. ``{"step": 0.05}``.
     **problem
-        The typed problem (:class:`Problem`): ``start``, ``preset``, ``sets``
-        ({key: value}), ``objective``, ``constraints``
+        The typed problem (:class:`Problem`): ``spacecraft`` (a Spacecraft, a
+        description mapping, a shipped name or FILE.toml), ``design`` ({key: value},
+        over its defaults and the start), ``start``, ``objective``, ``constraints``
         ([("forced_pitch", "<=", 2.5)]), ``free``, ``bounds``
         ({key: (lo, hi)}), ``ties`` ({follower: leader}), ``tolerance``.
 

@@ -167,8 +167,8 @@ def _check_tasks(method: str, out, resume: bool, scheduler) -> bool:
 
 #: The library's parameter names (``bounds['b_a']``) as this command's flags (``--bounds b_a``).
 _FLAGS = {"bounds": "--bounds", "ties": "--tie", "tolerance": "--tolerance", "free": "--free",
-          "sets": "--set", "constraints": "--constraint"}
-_PARAM_RE = re.compile(r"\b(bounds|ties|tolerance|free|sets|constraints)\[('[^']*'|\d+)\]")
+          "sets": "--set", "design": "--set", "constraints": "--constraint"}
+_PARAM_RE = re.compile(r"\b(bounds|ties|tolerance|free|sets|design|constraints)\[('[^']*'|\d+)\]")
 
 
 def _flagged(message: str) -> str:
@@ -193,7 +193,7 @@ def _problem(group, start, preset, sets, objective, constraints, free, bounds, t
 
         table = description_table(preset, group)
         pairs = [parse_set(x, table) for x in sets]
-        return Problem(group, start=start, preset=preset, sets=pairs, objective=objective,
+        return Problem(group, preset, pairs, start=start, objective=objective,
                        constraints=[parse_constraint(c, "--constraint") for c in constraints],
                        free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
                        ties=[parse_tie(t, "--tie") for t in ties],

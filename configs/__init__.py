@@ -408,20 +408,25 @@ def _typed_set(item, table: Mapping) -> tuple[str, float]:
 
 
 def spacecraft_of(preset=None, group: str = "three-axis"):
-    """The spacecraft description ``preset`` names: a Spacecraft as is, a shipped name or FILE.toml loaded.
+    """The spacecraft ``preset`` gives: a Spacecraft as is, a description mapping built, a name or FILE.toml loaded.
 
     Parameters
     ----------
-    preset : str, Spacecraft or None
-        None: the group's preset (:data:`DEFAULT_PRESETS`).
+    preset : str, Spacecraft, mapping or None
+        A mapping is a description's tables as a description file has them
+        (``parameters``, ``body``, ...; docs/spacecraft.md), checked as a file is;
+        its name (in error messages) is ``spacecraft``. None: the group's paper
+        preset (:data:`DEFAULT_PRESETS`).
     group : str
     """
     from ggopt.core.spacecraft.description import Spacecraft
 
-    from .spacecraft import load_spacecraft
+    from .spacecraft import load_spacecraft, spacecraft_from_dict
 
     if isinstance(preset, Spacecraft):
         return preset
+    if isinstance(preset, Mapping):
+        return spacecraft_from_dict(dict(preset), "spacecraft")
     return load_spacecraft(preset or DEFAULT_PRESETS[check_group(group)])
 
 
@@ -454,11 +459,12 @@ def resolve_design(
     ----------
     group : str
         One of :data:`ggopt.core.spacecraft.params.GROUPS`.
-    preset : str or Spacecraft, optional
+    preset : str, Spacecraft or mapping, optional
         A spacecraft description: a shipped preset (the paper's, default the
         group's own, :data:`DEFAULT_PRESETS`), a shipped description
-        (``damped-boom``), a FILE.toml (docs/spacecraft.md) or a
-        :class:`~ggopt.core.spacecraft.description.Spacecraft` built in Python. Its
+        (``damped-boom``), a FILE.toml (docs/spacecraft.md), a
+        :class:`~ggopt.core.spacecraft.description.Spacecraft` built in Python or
+        a description as a mapping (:func:`spacecraft_of`). Its
         ``[parameters]`` are the design keys.
     start : str, optional
         A start point name or FILE.toml: a ``[design]`` table of some of the

@@ -10,10 +10,11 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     result.document()                                       # the JSON contract
 
 :class:`Problem` (``ggopt.optimizers.problem``)
-    ``Problem(group, *, start=None, preset=None, sets=(), objective="t_half",
-    constraints=(), free=None, bounds=None, ties=(), tolerance=None)``. The base design comes
-    from :func:`ggopt.configs.resolve_design`; every argument is typed: ``sets``
-    ``{"b_a": 3.1}``; free keys default to the description's (its parameters'
+    ``Problem(group, spacecraft=None, design=None, *, start=None, objective="t_half",
+    constraints=(), free=None, bounds=None, ties=(), tolerance=None)``. ``spacecraft`` is a
+    ``Spacecraft`` built in Python, a description as a mapping, a shipped name or a FILE.toml
+    (default: the group's paper preset); ``design`` ``{"b_a": 3.1}`` is laid over its defaults and
+    the start (:func:`ggopt.configs.resolve_design`). Every argument is typed; free keys default to the description's (its parameters'
     ``free``) and must enter the group's equations; ``bounds`` ``{"b_a": (1, 10)}``
     override its ``bounds``; ``constraints`` ``[("forced_pitch", "<=", 2.5)]`` or
     :class:`Constraint` objects on registry objectives; ``ties``

@@ -332,7 +332,7 @@ def _problem(spec: dict, objective: str, extra, design=None) -> Problem:
     if design is not None:
         sets += [(k, float(design[k])) for k in spec.get("free_keys", ())]
     cons = [Constraint(*c) for c in spec["constraints"]] + list(extra)
-    return Problem(spec["group"], start=spec["start"], preset=spec["preset"], sets=sets, objective=objective,
+    return Problem(spec["group"], spec["preset"], sets, start=spec["start"], objective=objective,
                    constraints=cons, free=spec["free"], bounds=spec["bounds"])
 
 

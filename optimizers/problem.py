@@ -458,17 +458,21 @@ class Problem:
     ----------
     group : {"longitudinal", "lateral", "three-axis"}
         The equations (docs/model.md section 3).
+    spacecraft : Spacecraft, mapping or str, optional
+        The spacecraft (docs/spacecraft.md): a
+        :class:`~ggopt.core.spacecraft.description.Spacecraft` built in Python, a
+        description as a mapping (the tables of a description file: ``parameters``,
+        ``body``, ...), a shipped name (``damped-boom``, a paper preset) or a
+        FILE.toml. Default: the group's paper preset. Its ``[parameters]`` are the
+        design keys: default free keys :func:`description_free`, default bounds
+        :func:`description_bounds`, ties between any two keys; :attr:`spacecraft`
+        holds it.
+    design : mapping key -> float, or iterable of (key, value), optional
+        The base design: values laid over the spacecraft's defaults and the start
+        point, last (normalized units, docs/model.md section 4). The keys not given
+        keep the start's or the defaults' values.
     start : str, optional
-        A start point name (``A``) or FILE.toml, laid over the preset.
-    preset : str, optional
-        Defaults to the group's own. A spacecraft description (a shipped name
-        such as ``damped-boom`` or a FILE.toml, docs/spacecraft.md) makes its
-        ``[parameters]`` the design keys: default free keys
-        :func:`description_free`, default bounds :func:`description_bounds`,
-        ties between any two keys; :attr:`spacecraft` holds it.
-    sets : mapping key -> float, or iterable of (key, value)
-        Overrides of the base design, applied last (normalized units,
-        docs/model.md section 4).
+        A start point name (``A``) or FILE.toml, laid over the spacecraft's defaults.
     objective : str
         A registry objective (case-insensitive); default ``t_half``, minimized
         through its continuous form (max Re s). ``sense "max"`` objectives are maximized.
@@ -502,10 +506,10 @@ class Problem:
     def __init__(
         self,
         group: str,
+        spacecraft=None,
+        design: Mapping[str, float] | Iterable[tuple[str, float]] | None = None,
         *,
         start: str | None = None,
-        preset: str | None = None,
-        sets: Mapping[str, float] | Iterable[tuple[str, float]] = (),
         objective: str = "t_half",
         constraints: Iterable[Constraint | tuple[str, str, float]] = (),
         free: Sequence[str] | None = None,
@@ -514,7 +518,7 @@ class Problem:
         tolerance=None,
     ):
         self.group = check_group(group)
-        self.resolved: ResolvedDesign = resolve_design(group, preset, start, _pairs(sets, "sets", 2))
+        self.resolved: ResolvedDesign = resolve_design(group, spacecraft, start, _pairs(design, "design", 2))
         #: The spacecraft description (docs/spacecraft.md): the paper's presets are descriptions too.
         self.spacecraft = self.resolved.spacecraft
         #: The design keys' table: the description's parameters.
@@ -654,7 +658,7 @@ class Problem:
                 raise OptimizeError(f"{what} = ({lo:g}, {hi:g}): lo {lo:g} > hi {hi:g}; valid: lo < hi")
             if lo == hi:
                 raise OptimizeError(f"{what} = ({lo:g}, {hi:g}): lo equals hi; valid: lo < hi (to fix {key}, "
-                                    f"set it with sets[{key!r}] = {lo:g} and leave it out of free)")
+                                    f"set it with design[{key!r}] = {lo:g} and leave it out of free)")
             p = self.table[key]
             for v in (lo, hi):
                 if not p.ok(np.array([v]))[0]:

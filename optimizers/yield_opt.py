@@ -304,7 +304,7 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
     """
     pairs = set_pairs(sets)
     start = default_start(start, preset, group)  # without one: the spacecraft's own (the paper's A)
-    problem = Problem(group, start=start, preset=preset, sets=pairs, free=free, bounds=bounds)
+    problem = Problem(group, preset, pairs, start=start, free=free, bounds=bounds)
     spec = spread_spec(relative, absolute, distribution, problem.spacecraft)
     n = _count(samples)
     m = _count(n if check_samples is None else check_samples, "check_samples")

@@ -243,7 +243,7 @@ def _optimize_prepare(study: "Study"):
     seed = t.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise BatchError(f"seed = {seed!r} is out of range; valid: an integer >= 0")
-    problem = Problem(study.group, start=t.get("start"), preset=t.get("preset"), sets=study.sets,
+    problem = Problem(study.group, t.get("preset"), study.sets, start=t.get("start"),
                       objective=objective,
                       constraints=[parse_constraint(c) for c in _strings(t.get("constraint"), "constraint")],
                       free=free, bounds=bounds, ties=[parse_tie(x) for x in _strings(t.get("tie"), "tie")])

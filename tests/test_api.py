@@ -134,7 +134,7 @@ def test_sweep_to_a_file_writes_the_same_rows(tmp_path):
 # -- typed Problem -------------------------------------------------------------
 
 def test_problem_takes_typed_values():
-    p = Problem("lateral", start="A", sets={"b_a": 3.1}, bounds={"b_a": (2, 4)}, ties={},
+    p = Problem("lateral", start="A", design={"b_a": 3.1}, bounds={"b_a": (2, 4)}, ties={},
                 constraints=[("t_half", "<=", 2.5), Constraint("PERIOD", ">=", 0.5)])
     assert p.base_design["b_a"] == 3.1
     assert (p.lower[0], p.upper[0]) == (2.0, 4.0)
@@ -151,7 +151,7 @@ def test_problem_takes_typed_values():
     ({"free": ["gamma1"]}, "free[0]: gamma1 does not enter the lateral equations"),
     ({"tolerance": {"mu": 0.1}}, "tolerance['mu'] = 0.1: mu is not free"),
     ({"tolerance": 1.5}, "the relative tolerance must be >= 0 and < 1"),
-    ({"sets": "b_a=3"}, "sets = 'b_a=3' is text"),
+    ({"design": "b_a=3"}, "design = 'b_a=3' is text"),
 ])
 def test_problem_errors_name_the_parameter_not_a_flag(kw, needle):
     with pytest.raises(OptimizeError) as e:

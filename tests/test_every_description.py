@@ -135,7 +135,7 @@ def test_library_functions_take_every_description(name, user_file, tmp_path):
     key = next(k for k in sc.keys if sc.defaults[k] > 0)
     ev = ggopt.evaluate(sc.group, preset=name, **{key: sc.defaults[key] * 1.01})
     assert ev.scalar and np.isfinite(ev.max_real())
-    r = ggopt.optimize(sc.group, preset=name, max_evals=4)
+    r = ggopt.optimize(sc.group, spacecraft=name, max_evals=4)
     assert set(r.design) == set(sc.keys)
     cols = ggopt.sweep(sc.group, {key: (sc.defaults[key], 1.1 * sc.defaults[key], 2)}, preset=name)
     assert list(cols)[:len(sc.keys)] == list(sc.keys) and len(cols["t_half"]) == 2
@@ -156,7 +156,7 @@ def test_a_spacecraft_built_in_python_is_evaluated_and_optimized():
 
     sc = load_spacecraft("etkin-lateral")
     mine = replace(sc, name="mine")
-    a = Problem("lateral", preset=mine, sets={"b_a": 3.5})
-    b = Problem("lateral", preset="etkin-lateral", sets={"b_a": 3.5})
+    a = Problem("lateral", spacecraft=mine, design={"b_a": 3.5})
+    b = Problem("lateral", spacecraft="etkin-lateral", design={"b_a": 3.5})
     assert a.spacecraft is mine and a.free == b.free
     np.testing.assert_array_equal(a.evaluate(a.x0[None, :]).surrogate, b.evaluate(b.x0[None, :]).surrogate)

@@ -32,7 +32,7 @@ SHALLOW = {"b_a": 2.651755783047512, "bp_a": 3.448720074913324, "gamma2": 0.4936
 _CHILD = """
 import json, sys
 from ggopt.optimizers import Problem, minimize
-p = Problem("lateral", start="A", sets=list(json.loads(sys.argv[1]).items()))
+p = Problem("lateral", start="A", design=list(json.loads(sys.argv[1]).items()))
 r = minimize(p, "global", seed=0, max_evals=12000, options={"starts": 1, "keep": 0, "polish_share": 0.1})
 print(json.dumps({"t_half": r.t_half, "design": r.design, "feasible": r.feasible}))
 """
@@ -66,7 +66,7 @@ def _result(proc: subprocess.Popen) -> dict:
 
 def test_shallow_start_is_a_local_optimum_of_the_gradient_polish():
     """The premise: epigraph (SLSQP on every mode) from the shallow point stays there, 0.77 % above."""
-    p = Problem("lateral", start="A", sets=list(SHALLOW.items()))
+    p = Problem("lateral", start="A", design=list(SHALLOW.items()))
     r = minimize(p, "epigraph", max_evals=300)
     assert r.t_half > BEST_LATERAL * 1.005
 

@@ -32,7 +32,7 @@ def fresh_t_half(sc, design) -> float:
 def test_default_bounds_follow_the_descriptions_parameters():
     """damped-boom: L has min 0 (open), no max -> 0.01 of the way to the default .. 3 x 6; c_hinge, k_hinge min 0,
     no max -> 0 .. 3 x default (docs/guide/optimize.md); the default free keys are the boom's length and hinge."""
-    p = Problem("three-axis", preset=BOOM)
+    p = Problem("three-axis", spacecraft=BOOM)
     assert p.free == ("L", "c_hinge", "k_hinge")
     np.testing.assert_allclose(p.lower, [0.06, 0.0, 0.0], rtol=0, atol=1e-15)
     np.testing.assert_allclose(p.upper, [18.0, 0.9, 1.5], rtol=1e-15)
@@ -45,7 +45,7 @@ def test_optimize_lowers_t_half_of_damped_boom(method, budget):
     """Both methods lower t_half from the default design; the best is feasible, inside the bounds, and a fresh
     evaluation of it equals the reported t_half (invariant, rtol 1e-12)."""
     sc = load_spacecraft(BOOM)
-    p = Problem("three-axis", preset=BOOM)
+    p = Problem("three-axis", spacecraft=BOOM)
     t0 = fresh_t_half(sc, sc.defaults)
     r = minimize(p, method, **budget)
     assert r.start["t_half_orbits"] == pytest.approx(t0, rel=1e-12)
@@ -60,7 +60,7 @@ def test_optimize_lowers_t_half_of_damped_boom(method, budget):
 def test_mode_gradients_of_a_description_match_differences_of_its_eigenvalues():
     """d Re s / du of the least-damped mode (eigenvalue sensitivity, description matrices) equals a central
     difference of max Re s between two fresh evaluations (an independent formulation), to 1e-5 relative."""
-    p = Problem("three-axis", preset=BOOM)
+    p = Problem("three-axis", spacecraft=BOOM)
     u = p.to_unit(p.x0)
     s, g = mode_gradients(p, u)
     i = int(np.argmax(s.real))
@@ -114,11 +114,11 @@ def test_no_default_bounds_without_a_min_and_objectives_that_do_not_apply(tmp_pa
     f = tmp_path / "nomin.toml"
     f.write_text(text.replace(old, "k_hinge = 0.5"))
     with pytest.raises(OptimizeError, match=r"k_hinge .* has no min .* bounds\['k_hinge'\]"):
-        Problem("three-axis", preset=str(f))
-    p = Problem("three-axis", preset=str(f), bounds={"k_hinge": (0.0, 1.0)})
+        Problem("three-axis", spacecraft=str(f))
+    p = Problem("three-axis", spacecraft=str(f), bounds={"k_hinge": (0.0, 1.0)})
     assert (p.lower[2], p.upper[2]) == (0.0, 1.0)
     with pytest.raises(OptimizeError, match="t_half_symmetric' does not apply to damped-boom"):
-        Problem("three-axis", preset=BOOM, objective="t_half_symmetric")
+        Problem("three-axis", spacecraft=BOOM, objective="t_half_symmetric")
 
 
 def test_batch_optimize_study_on_a_description(tmp_path):
@@ -162,10 +162,61 @@ def test_tip_masses_at_zero_follow_the_papers_optimization_path():
     bounds = {"b_a": (1.0, 10.0), "gamma1": (0.01, 3.0), "gamma2": (0.01, 3.0)}
     paper = Problem("three-axis", free=free, bounds=bounds)
     sets = dict(load_preset("three-axis").design, m_tip=0.0)
-    general = Problem("three-axis", preset="etkin-tip-masses", sets=sets, free=free, bounds=bounds)
+    general = Problem("three-axis", spacecraft="etkin-tip-masses", design=sets, free=free, bounds=bounds)
     r1 = minimize(paper, "steepest-descent", max_iter=4)
     r2 = minimize(general, "steepest-descent", max_iter=4)
     assert r1.t_half < r1.start["t_half_orbits"]
     assert r2.t_half == pytest.approx(r1.t_half, rel=1e-9)
     for k in free:
         assert r2.design[k] == pytest.approx(r1.design[k], abs=1e-8)
+
+
+#: damped-boom (configs/descriptions/damped-boom.toml) typed in Python: the same tables as the file.
+BOOM_IN_PYTHON = {
+    "group": "three-axis",
+    "parameters": {
+        "L": {"value": 6.0, "min": 0, "min_open": True}, "mu": {"value": 0.005, "min": 0},
+        "m_tip": {"value": 0.05, "min": 0}, "c_hinge": {"value": 0.3, "min": 0},
+        "k_hinge": {"value": 0.5, "min": 0}, "A": {"value": 0.4, "min": 0, "min_open": True},
+        "B": {"value": 0.6, "min": 0, "min_open": True}, "C": {"value": 0.3, "min": 0, "min_open": True},
+    },
+    "body": [
+        {"name": "body", "parts": [{"solid": {"at": [0, 0, 0], "mass": 1, "inertia": ["A", "B", "C"]}}]},
+        {"name": "boom", "parent": "body", "hinge": [0, 0, -1], "joint": "universal", "axes": ["y", "x"],
+         "coordinates": ["alpha", "kappa"], "damping": ["c_hinge", "c_hinge"],
+         "stiffness": ["k_hinge", "k_hinge"],
+         "parts": [{"rod": {"from": [0, 0, 0], "to": [0, 0, "-L"], "mass_per_length": "mu"}},
+                   {"point": {"at": [0, 0, "-L"], "mass": "m_tip"}}]},
+    ],
+}
+
+
+@pytest.mark.parametrize("method, budget", [("steepest-descent", {"max_iter": 3}),
+                                            ("global", {"max_evals": 30, "seed": 1})])
+def test_a_spacecraft_and_design_built_in_python_optimize_as_the_shipped_name(method, budget):
+    """Problem(group, spacecraft, design): damped-boom as a mapping typed in Python (and as the Spacecraft
+    object built from it) with a design dict gives, bit for bit, the optimization of the shipped name with
+    the same design (one model path: the same description, the same equations)."""
+    from ggopt.configs import spacecraft_of
+
+    design = {"L": 5.0, "m_tip": 0.08}
+    by_name = ggopt_optimize("three-axis", BOOM, design, method, budget)
+    obj = spacecraft_of(BOOM_IN_PYTHON)
+    shipped = load_spacecraft(BOOM)
+    assert obj.name == "spacecraft" and obj.bodies == shipped.bodies and obj.defaults == shipped.defaults
+    for sc in (BOOM_IN_PYTHON, obj):
+        r = ggopt_optimize("three-axis", sc, design, method, budget)
+        assert r.design == by_name.design  # every key, to the last digit
+        np.testing.assert_array_equal(r.x, by_name.x)
+        assert (r.t_half, r.objective_value, r.nfev) == (by_name.t_half, by_name.objective_value, by_name.nfev)
+    assert by_name.start["design"]["L"] == 5.0 and by_name.start["design"]["m_tip"] == 0.08
+    import ggopt
+
+    assert ggopt.evaluate("three-axis", design, preset=BOOM_IN_PYTHON).t_half() == \
+        ggopt.evaluate("three-axis", design, preset=BOOM).t_half()
+
+
+def ggopt_optimize(group, spacecraft, design, method, budget):
+    import ggopt
+
+    return ggopt.optimize(group, spacecraft=spacecraft, design=design, method=method, **budget)

@@ -120,7 +120,7 @@ def test_box_points_and_physical_clipping():
     assert P.shape == (1, 3, 4)
     assert sorted(P[0, :, 3]) == pytest.approx([0.0, 0.03, 0.08])
     # a body inertia stays at most the sum of the other two (principal moments; B_b0 = C_b0 = 0.4)
-    p = Problem("lateral", start="A", free=["b_a", "A_b0"], bounds={"A_b0": (0.2, 0.8)}, sets={"A_b0": 0.8},
+    p = Problem("lateral", start="A", free=["b_a", "A_b0"], bounds={"A_b0": (0.2, 0.8)}, design={"A_b0": 0.8},
                 tolerance=0.01)
     P = p.perturb(p.x0[None])
     assert P[0, :, 1].max() == pytest.approx(0.8, rel=1e-15) and P[0, :, 1].min() == pytest.approx(0.792)
@@ -131,7 +131,7 @@ def test_the_dense_check_finds_an_interior_worst_case():
     # forced pitch has an interior maximum in b_a at the resonance of Fig. 7 (docs/model.md 7: b_a 4,
     # gamma1 0.1 is near it). With the peak half-way between the centre and a corner of the box,
     # no box point sees it but the 5-level grid (levels at +-0.5 half-widths) does.
-    kw = dict(start="fig5", sets={"gamma1": 0.1}, objective="forced_pitch", free=["b_a"])
+    kw = dict(start="fig5", design={"gamma1": 0.1}, objective="forced_pitch", free=["b_a"])
     nominal = Problem("longitudinal", **kw)
     peak = minimize_scalar(lambda b: -float(nominal.evaluate(np.array([[b]])).objective[0]),
                            bounds=(3.8, 4.6), method="bounded", options={"xatol": 1e-10}).x
@@ -165,7 +165,7 @@ def test_a_box_across_the_pitch_stability_limit_is_unstable():
 
     limit = brentq(pitch, 1.0, 2.0, xtol=1e-12)
     bp = limit * (1 - 0.002)
-    p = Problem("three-axis", start="A", sets={"bp_a": bp}, constraints=[("forced_pitch", "<=", 100)],
+    p = Problem("three-axis", start="A", design={"bp_a": bp}, constraints=[("forced_pitch", "<=", 100)],
                 tolerance=0.01)
     b = p.evaluate(p.x0[None])
     assert pitch(bp) < 0 and math.isfinite(b.t_half[0])
