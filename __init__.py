@@ -135,6 +135,15 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     DesignError, ConfigError, GroupError
         An unknown key, a value out of range, an unknown preset or group.
     """
+    given = {**design, **overrides} if design else overrides
+    if not vectors and given and (preset is None or type(preset) is str):
+        # one design as Python numbers, the keys of an earlier call: its design space, no per-call checks
+        space = _SPACES.get((group, preset, tuple(given)))
+        if space is not None and all(type(v) is float or type(v) is int for v in given.values()):
+            from ggopt.configs import spacecraft_of
+
+            if spacecraft_of(preset, group) is space.spacecraft:  # the description file is unchanged
+                return space.evaluate_one([float(v) for v in given.values()])
     import numpy as np
 
     from ggopt.configs import spacecraft_of
@@ -143,18 +152,26 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
 
     check_group(group)
     sc = spacecraft_of(preset, group)
-    given = {**(design or {}), **overrides}
     scalar = all(np.ndim(v) == 0 for v in given.values())
     if not vectors and scalar and given and all(k in sc.parameters for k in given):
         try:
-            X = np.array([[float(v) for v in given.values()]])
+            row = [float(v) for v in given.values()]
         except (TypeError, ValueError):
-            X = None  # not numbers: the full validation names the key
-        if X is not None:  # a library call with the same keys: the design space validated once
-            return _design_space(group, sc, tuple(given)).evaluate(X, scalar=True)
+            row = None  # not numbers: the full validation names the key
+        if row is not None:  # a library call with the same keys: the design space validated once
+            space = _design_space(group, sc, tuple(given))
+            if preset is None or type(preset) is str:
+                if len(_SPACES) >= 64:
+                    _SPACES.clear()
+                _SPACES[(group, preset, tuple(given))] = space
+            return space.evaluate_one(row)
     full: dict[str, Any] = sc.defaults
     full.update(given)
     return core_evaluate(group, full, spacecraft=sc, vectors=vectors, scalar=scalar)
+
+
+#: (group, preset name or None, keys) -> the DesignSpace of ggopt.evaluate's last call with them.
+_SPACES: dict = {}
 
 
 def _design_space(group: str, spacecraft, keys: tuple):

@@ -36,6 +36,11 @@ from ggopt.core.analysis import fastmodal
 from ggopt.optimizers import Problem
 
 
+#: Issue 19's figures (seconds; the library before it, measured in one process on this 2-core machine,
+#: the global searches "14.1 s (9.0 s at low load)", "about 20 s" three-axis): the goals' reference.
+ISSUE = {"evaluate": 743e-6, "global lateral": 14.1, "global three-axis": 20.0}
+
+
 def _load() -> str:
     try:
         return "load %.2f %.2f %.2f" % os.getloadavg()
@@ -81,7 +86,8 @@ def case_evaluate() -> None:
     fast = per_call(one, True, 2000)
     slow = per_call(one, False, 200)
     print(f"ggopt.evaluate, one lateral design + t_half(): {fast * 1e6:.1f} us CPU; general path "
-          f"{slow * 1e6:.1f} us; ratio {slow / fast:.1f}x  [{_load()}]", flush=True)
+          f"{slow * 1e6:.1f} us; ratio {slow / fast:.1f}x; vs the issue's {ISSUE['evaluate'] * 1e6:.0f} us: "
+          f"{ISSUE['evaluate'] / fast:.1f}x  [{_load()}]", flush=True)
 
 
 def case_problem() -> None:

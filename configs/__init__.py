@@ -416,13 +416,15 @@ def spacecraft_of(preset=None, group: str = "three-axis"):
         None: the group's preset (:data:`DEFAULT_PRESETS`).
     group : str
     """
-    from ggopt.core.spacecraft.description import Spacecraft
-
     from .spacecraft import load_spacecraft
+
+    if preset is None or type(preset) is str:  # the common case first: one cached lookup (a library call in a loop)
+        return load_spacecraft(preset or DEFAULT_PRESETS[check_group(group)])
+    from ggopt.core.spacecraft.description import Spacecraft
 
     if isinstance(preset, Spacecraft):
         return preset
-    return load_spacecraft(preset or DEFAULT_PRESETS[check_group(group)])
+    return load_spacecraft(preset)
 
 
 def default_start(start: str | None, preset=None, group: str = "three-axis") -> str | None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import math
+import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -596,6 +597,9 @@ def find_description(name_or_path: str) -> Path:
 
 
 _LOADED: dict[str, tuple[float, Spacecraft]] = {}
+#: A shipped name (no ``.toml``, so not relative to the working directory) -> (its file, mtime, description):
+#: a library call in a loop resolves it with one ``stat``, not a listing of the shipped folders.
+_NAMED: dict[str, tuple[str, float, Spacecraft]] = {}
 
 
 def load_spacecraft(name_or_path: str) -> Spacecraft:
@@ -605,19 +609,27 @@ def load_spacecraft(name_or_path: str) -> Spacecraft:
     ----------
     name_or_path : str
     """
+    named = _NAMED.get(name_or_path)
+    if named is not None:
+        try:
+            if os.stat(named[0]).st_mtime == named[1]:
+                return named[2]
+        except OSError:
+            pass
     from . import read_toml
 
     path = find_description(name_or_path)
     key = str(path.resolve())
     mtime = path.stat().st_mtime
     hit = _LOADED.get(key)
-    if hit is not None and hit[0] == mtime:
-        return hit[1]
-    shipped = path.parent.name in ("descriptions", "presets") and not Path(name_or_path).suffix
-    source = path.stem if shipped else str(name_or_path)
-    sc = spacecraft_from_dict(read_toml(path), source, path.stem if shipped else str(name_or_path))
-    _LOADED[key] = (mtime, sc)
-    return sc
+    if hit is None or hit[0] != mtime:
+        shipped = path.parent.name in ("descriptions", "presets") and not Path(name_or_path).suffix
+        source = path.stem if shipped else str(name_or_path)
+        sc = spacecraft_from_dict(read_toml(path), source, path.stem if shipped else str(name_or_path))
+        hit = _LOADED[key] = (mtime, sc)
+    if isinstance(name_or_path, str) and not Path(name_or_path).suffix:
+        _NAMED[name_or_path] = (key, mtime, hit[1])
+    return hit[1]
 
 
 def _key_value(sc: Spacecraft, key: str, q, where: str) -> float:

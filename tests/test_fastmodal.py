@@ -98,3 +98,29 @@ def test_mode_gradients_from_generated_state_matrices(group, monkeypatch):
     s0, g0 = mode_gradients(p, u)
     assert np.allclose(s1, s0, rtol=1e-12, atol=1e-13)
     assert np.abs(g1 - g0).max() <= 1e-8 * np.abs(g0).max()
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
+    """ggopt.evaluate of numbers (its cached design space from the second call on, the arrays built only
+    when asked for) against one batch of the same designs: the same bits, the same lazily built arrays."""
+    import ggopt
+    from ggopt.configs import spacecraft_of
+
+    sc = spacecraft_of(None, group)
+    keys = [k for k in FREE if k in sc.parameters]
+    X = designs[:6, [FREE.index(k) for k in keys]]
+    batch = evaluate(group, {**sc.defaults, **{k: X[:, j] for j, k in enumerate(keys)}}, spacecraft=sc)
+    for i in range(len(X)):
+        for _ in range(2):  # the first call builds the design space, the second takes it from the cache
+            one = ggopt.evaluate(group, **dict(zip(keys, X[i].tolist())))
+            assert isinstance(one, fastmodal._OneEvaluation)  # the one-design path, not the general one
+            th = one.t_half()
+            assert type(th) is float and (th == batch.t_half()[i] or np.isinf(th) and np.isinf(batch.t_half()[i]))
+            assert one.max_real() == batch.max_real()[i] and one.stable() == batch.stable()[i]
+            assert np.array_equal(one.eigenvalues(), batch.eigenvalues()[i])
+            assert all(np.array_equal(one.params[k], batch.params[k][i:i + 1]) for k in batch.params)
+            for a, b in zip(one.systems, batch.systems):
+                assert all(np.array_equal(getattr(a, m), getattr(b, m)[i:i + 1]) for m in ("M", "D", "K"))
+            if group != "lateral":
+                assert one.forced_pitch() == batch.forced_pitch()[i]

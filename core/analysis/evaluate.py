@@ -10,6 +10,7 @@ This is the library's main entry point::
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Mapping
@@ -225,15 +226,22 @@ class Evaluation:
 
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
+        if self.n == 1:  # one design (an optimizer's step, a library call): Python numbers end to end
+            value = self._cached("t_half one", group, symmetry, lambda: self._t_half_one(group, symmetry))
+            return value if self.scalar else np.array([value])
+
         def compute():
-            if self.n == 1:
-                sigma = -self._least_damped(group, symmetry)[0].real
-                ok = bool(self._stable(group, symmetry)[0]) and sigma > 0
-                return np.array([LN2 / (2.0 * np.pi * sigma) if ok else np.inf])
             th = t_half_orbits(self._least_damped(group, symmetry))
             return np.where(self._stable(group, symmetry), th, np.inf)
 
         return self._out(self._cached("t_half", group, symmetry, compute).copy())
+
+    def _t_half_one(self, group, symmetry) -> float:
+        """t_half of the only design: :meth:`_least_damped`'s and :meth:`_stable`'s operations on Python numbers."""
+        roots = self._one(group, symmetry)
+        sigma = -max(roots, key=lambda z: z.real).real
+        ok = sigma > 0 and all(z.real < -(MARGINAL_RTOL * abs(z) + MARGINAL_ATOL) for z in roots)
+        return LN2 / (2.0 * math.pi * sigma) if ok else math.inf
 
     def period(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Period (orbits) of the least-damped mode; inf where it is aperiodic.

@@ -33,12 +33,14 @@ from __future__ import annotations
 
 import cmath
 import math
+from functools import cached_property
 from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.linalg import _umath_linalg
 
-from .modal import BlockModes, GroupModes, _quadratic_roots
+from .evaluate import Evaluation, raise_if_inaccurate
+from .modal import BlockModes, GroupModes, _quadratic_roots, _screen
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
 
@@ -139,7 +141,9 @@ class ModalProgram:
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
         namespace = {"sqrt": _float_sqrt, "full": np.full}
-        exec(compile(batch.source, "<ggopt generated modal code>", "exec"), namespace)  # noqa: S102
+        # on Python floats the arrays' ``del`` lines only cost time: the same operations without them
+        floats = "\n".join(line for line in batch.source.splitlines() if not line.lstrip().startswith("del "))
+        exec(compile(floats, "<ggopt generated modal code>", "exec"), namespace)  # noqa: S102
         self._run_floats = namespace["run"]
         self.n_ops = batch.n_ops
         self._powers = "**" in batch.source  # a float power can be complex where numpy's is nan
@@ -185,13 +189,54 @@ class ModalProgram:
         """(systems, modes, roots) of one design from :meth:`outputs_one` (Python floats), with as few
         numpy calls as it takes: the same numbers as :meth:`solve` of the same outputs. ``roots`` is
         every root as Python complex numbers, in the order of ``Evaluation.eigenvalues()``."""
-        from ..spacecraft.linear import _system
+        blocks, roots, _ = self.roots_one(out)
+        return self.systems_one(out), self.modes_one(blocks), roots
 
+    def roots_one(self, out: list):
+        """(per block (1, 2nb) complex roots, every root as Python complex numbers, screened) of one
+        design's outputs; ``screened`` is True where some block's roots spread enough to need
+        :func:`ggopt.core.analysis.modal.accuracy_check` (:func:`ggopt.core.analysis.modal._screen`)."""
         if not math.isfinite(sum(out)):
             raise FloatingPointError("non-finite matrices")
+        blocks, roots, screened = [], [], False
+        for info in self.systems:
+            for b in info["blocks"]:
+                nb, a = b["nb"], b["at"]
+                if nb == 1:
+                    try:
+                        r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
+                    except (ZeroDivisionError, OverflowError, ValueError):
+                        raise FloatingPointError("no roots in floats") from None
+                    s = None
+                else:
+                    s = eigvals(np.array(_top_list(nb) + out[a:a + 2 * nb * nb]).reshape(1, 2 * nb, 2 * nb))
+                    r = s[0].tolist()
+                    screened = screened or _screen(s).size > 0
+                if not cmath.isfinite(sum(r)):
+                    raise FloatingPointError("non-finite roots")
+                roots += r
+                blocks.append((s, r))
+        return blocks, roots, screened
+
+    def modes_one(self, blocks: list) -> tuple:
+        """The GroupModes of one design from :meth:`roots_one`'s blocks."""
+        modes, i = [], 0
+        for info in self.systems:
+            bm = []
+            for b in info["blocks"]:
+                s, r = blocks[i]
+                i += 1
+                bm.append(BlockModes(info["name"], b["symmetry"], np.array([r]) if s is None else s, None))
+            modes.append(GroupModes(info["name"], tuple(self.lm.coordinates[j] for j in info["idx"]), tuple(bm)))
+        return tuple(modes)
+
+    def systems_one(self, out: list) -> tuple:
+        """The SecondOrderSystems (N = 1) of one design's outputs."""
+        from ..spacecraft.linear import _system
+
         lm = self.lm
         symmap = lm.symmetry_candidate()
-        syss, modes, roots = [], [], []
+        syss = []
         for info in self.systems:
             m = info["m"]
             mm = m * m
@@ -201,26 +246,8 @@ class ModalProgram:
             if not info["unforced"]:
                 f = info["forcing"]
                 F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
-            sys = _system(lm, symmap, info["name"], info["idx"], mats[0], mats[1], mats[2], F, verified=True)
-            blocks = []
-            for b in info["blocks"]:
-                nb, a = b["nb"], b["at"]
-                if nb == 1:
-                    try:
-                        r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
-                    except (ZeroDivisionError, OverflowError, ValueError):
-                        raise FloatingPointError("no roots in floats") from None
-                    s = np.array([r])
-                else:
-                    s = eigvals(np.array(_top_list(nb) + out[a:a + 2 * nb * nb]).reshape(1, 2 * nb, 2 * nb))
-                    r = s[0].tolist()
-                if not cmath.isfinite(sum(r)):
-                    raise FloatingPointError("non-finite roots")
-                roots += r
-                blocks.append(BlockModes(info["name"], b["symmetry"], s, None))
-            syss.append(sys)
-            modes.append(GroupModes(info["name"], sys.coords, tuple(blocks)))
-        return tuple(syss), tuple(modes), roots
+            syss.append(_system(lm, symmap, info["name"], info["idx"], mats[0], mats[1], mats[2], F, verified=True))
+        return tuple(syss)
 
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
@@ -403,10 +430,13 @@ class DesignSpace:
     def __reduce__(self):  # the generated code is not picklable: rebuilt where it is unpickled
         return (DesignSpace, self._args)
 
+    def _row_in_range(self, row) -> bool:
+        return all((lo < v if op else lo <= v) and v <= hi and math.isfinite(v)
+                   for v, lo, hi, op in zip(row, self._lo_list, self._hi_list, self._open_list))
+
     def _in_range(self, X: np.ndarray) -> bool:
         if X.shape[0] == 1:
-            return all((lo < v if op else lo <= v) and v <= hi and math.isfinite(v)
-                       for v, lo, hi, op in zip(X[0].tolist(), self._lo_list, self._hi_list, self._open_list))
+            return self._row_in_range(X[0].tolist())
         with np.errstate(invalid="ignore"):
             ok = np.isfinite(X) & (X <= self._hi) & np.where(self._open, X > self._lo, X >= self._lo)
         return bool(ok.all())
@@ -420,9 +450,7 @@ class DesignSpace:
         return dict(zip(self.keys, P))
 
     def _evaluate_one(self, row: list, scalar: bool):
-        """One design on Python floats (:meth:`ModalProgram.solve_one`), or None to take the array path."""
-        from .evaluate import Evaluation, raise_if_inaccurate
-
+        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
         values = dict(self.base)
         for k, v in zip(self.free, row):
             values[k] = v
@@ -432,14 +460,23 @@ class DesignSpace:
         if out is None:
             return None
         try:
-            syss, modes, roots = self.program.solve_one(out)
+            blocks, roots, screened = self.program.roots_one(out)
         except FloatingPointError:
             return None
-        P = np.array([[values[k]] for k in self.keys])
-        raise_if_inaccurate(self.group, dict(zip(self.keys, P)), syss, modes, 1, 0, self.spacecraft)
-        ev = Evaluation(self.group, dict(zip(self.keys, P)), syss, modes, scalar=scalar, spacecraft=self.spacecraft)
-        ev._derived = {("one", None, None): roots}
+        ev = _OneEvaluation(self, values, out, blocks, roots, scalar)
+        if screened:  # roots of very different sizes: the accuracy check, which needs the matrices
+            raise_if_inaccurate(self.group, ev.params, ev.systems, ev.groups, 1, 0, self.spacecraft)
         return ev
+
+    def evaluate_one(self, row: Sequence[float], *, scalar: bool = True):
+        """The evaluation of one design given as its free values (Python floats, in :attr:`free`'s order):
+        :meth:`evaluate` of ``[row]`` without building an array first (a library call in a loop)."""
+        if (self.program is not None and ENABLED and not self._coupled and len(row) == len(self.free)
+                and self._row_in_range(row)):
+            ev = self._evaluate_one(row, scalar)
+            if ev is not None:
+                return ev
+        return self.evaluate(np.array([row], dtype=float), scalar=scalar)
 
     def state_matrices(self, X: np.ndarray) -> list | None:
         """:meth:`ModalProgram.state_matrices` of free values X (N, n), or None where the program does
@@ -459,7 +496,7 @@ class DesignSpace:
 
         The same numbers as :func:`ggopt.core.analysis.evaluate.evaluate` of the full designs, to the last bit.
         """
-        from .evaluate import Evaluation, evaluate, raise_if_inaccurate
+        from .evaluate import evaluate
 
         X = np.asarray(X, dtype=float)
         if X.ndim == 1:
@@ -498,3 +535,32 @@ class DesignSpace:
             return evaluate(self.group, params, spacecraft=self.spacecraft, scalar=scalar)
         raise_if_inaccurate(self.group, params, syss, modes, N, 0, self.spacecraft)
         return Evaluation(self.group, params, syss, modes, scalar=scalar, spacecraft=self.spacecraft)
+
+
+class _OneEvaluation(Evaluation):
+    """The :class:`~ggopt.core.analysis.evaluate.Evaluation` of one design computed on Python floats.
+
+    Its roots are computed (the same numbers as the batch's, :meth:`ModalProgram.roots_one`); its
+    ``params``, ``systems`` and ``groups`` arrays are built the first time they are asked for, so an
+    optimizer's step or a library call in a loop that wants only t_half builds none of them.
+    """
+
+    def __init__(self, space: DesignSpace, values: dict, out: list, blocks: list, roots: list, scalar: bool):
+        self.group = space.group
+        self.spacecraft = space.spacecraft
+        self.n = 1
+        self.scalar = scalar
+        self._space, self._values, self._outputs, self._block_roots = space, values, out, blocks
+        self._derived = {("one", None, None): roots}
+
+    @cached_property
+    def params(self) -> dict:
+        return {k: np.array([self._values[k]]) for k in self._space.keys}
+
+    @cached_property
+    def systems(self) -> tuple:
+        return self._space.program.systems_one(self._outputs)
+
+    @cached_property
+    def groups(self) -> tuple:
+        return self._space.program.modes_one(self._block_roots)
