@@ -41,6 +41,7 @@ _LAZY = {
     "preset_names": "ggopt.configs",
     "resolve_design": "ggopt.configs",
     "Problem": "ggopt.optimizers",
+    "RobustProblem": "ggopt.optimizers",
     "Constraint": "ggopt.optimizers",
     "OptimizeError": "ggopt.optimizers",
     "OptimizeResult": "ggopt.optimizers",
@@ -64,7 +65,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from ggopt.core.analysis.evaluate import Evaluation, Mode
     from ggopt.core.objectives import OBJECTIVES, Objective, get_objective, objectives_for
     from ggopt.core.spacecraft.params import GROUPS
-    from ggopt.optimizers import Constraint, OptimizeError, OptimizeResult, Problem, method_names, minimize
+    from ggopt.optimizers import (Constraint, OptimizeError, OptimizeResult, Problem, RobustProblem, method_names,
+                                  minimize)
     from ggopt.studies import (DesignList, Grid, GridAxis, LatinHypercube, SweepError, SweepResult, SweepSpec,
                                run_sweep)
 
@@ -185,7 +187,7 @@ def _design_space(group: str, spacecraft, keys: tuple):
 
 def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | None = None,
              max_iter: int | None = None, max_time: float | None = None, seed: int | None = None,
-             history=None, callback=None, options: dict | None = None, **problem):
+             history=None, callback=None, options: dict | None = None, tolerance=None, **problem):
     """Optimize a design of ``group``: :class:`Problem` then :func:`minimize`.
 
     Parameters
@@ -212,7 +214,10 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
         description mapping, a shipped name or FILE.toml), ``design`` ({key: value},
         over its defaults and the start), ``start``, ``objective``, ``constraints``
         ([("forced_pitch", "<=", 2.5)]), ``free``, ``bounds``
-        ({key: (lo, hi)}), ``ties`` ({follower: leader}), ``tolerance``.
+        ({key: (lo, hi)}), ``ties`` ({follower: leader}).
+    tolerance : float, mapping key -> float, or (float or None, mapping), optional
+        Design to a tolerance: the problem wrapped in a :class:`RobustProblem`
+        (each design's values the worst case over its tolerance box).
 
     Returns
     -------
@@ -220,9 +225,11 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
         ``design``, ``t_half`` (orbits), ``objective_value``, ``success``...;
         ``document()`` gives the JSON of ``ggopt optimize --format json``.
     """
-    from ggopt.optimizers import Problem, minimize
+    from ggopt.optimizers import Problem, RobustProblem, minimize
 
-    return minimize(Problem(group, **problem), method, max_evals=max_evals, max_iter=max_iter,
+    p = Problem(group, **problem)
+    return minimize(p if tolerance is None else RobustProblem(p, tolerance), method, max_evals=max_evals,
+                    max_iter=max_iter,
                     max_time=max_time, seed=seed, history=history, callback=callback, options=options)
 
 

@@ -181,7 +181,7 @@ def _flagged(message: str) -> str:
 
 def _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance) -> "Problem":
     """The typed Problem from this command's text options (errors name the flags)."""
-    from ggopt.optimizers import Problem
+    from ggopt.optimizers import Problem, RobustProblem
     from ggopt.optimizers.text import parse_bounds, parse_constraint, parse_free, parse_tie, parse_tolerance
 
     try:
@@ -193,11 +193,11 @@ def _problem(group, start, preset, sets, objective, constraints, free, bounds, t
 
         table = description_table(preset, group)
         pairs = [parse_set(x, table) for x in sets]
-        return Problem(group, preset, pairs, start=start, objective=objective,
-                       constraints=[parse_constraint(c, "--constraint") for c in constraints],
-                       free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
-                       ties=[parse_tie(t, "--tie") for t in ties],
-                       tolerance=parse_tolerance(tolerance, "--tolerance") if tolerance else None)
+        problem = Problem(group, preset, pairs, start=start, objective=objective,
+                          constraints=[parse_constraint(c, "--constraint") for c in constraints],
+                          free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
+                          ties=[parse_tie(t, "--tie") for t in ties])
+        return RobustProblem(problem, parse_tolerance(tolerance, "--tolerance")) if tolerance else problem
     except GGoptError as exc:
         raise type(exc)(_flagged(str(exc))) from None
 

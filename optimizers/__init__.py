@@ -11,7 +11,7 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
 
 :class:`Problem` (``ggopt.optimizers.problem``)
     ``Problem(group, spacecraft=None, design=None, *, start=None, objective="t_half",
-    constraints=(), free=None, bounds=None, ties=(), tolerance=None)``. ``spacecraft`` is a
+    constraints=(), free=None, bounds=None, ties=())``. ``spacecraft`` is a
     ``Spacecraft`` built in Python, a description as a mapping, a shipped name or a FILE.toml
     (default: the group's paper preset); ``design`` ``{"b_a": 3.1}`` is laid over its defaults and
     the start (:func:`ggopt.configs.resolve_design`). Every argument is typed; free keys default to the description's (its parameters'
@@ -29,13 +29,16 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     ``max_real``, ``constraint_values``, ``g`` (continuous constraint forms,
     <= 0 feasible), ``violation``, ``feasible``. Optimizers minimize the
     continuous forms each objective of :mod:`ggopt.core.objectives` carries,
-    never t_half itself (infinite past the stability boundary). ``tolerance``
-    (``0.01``, ``{"gamma2": 0.01}`` or ``(0.01, {"gamma2": 0.005})``) makes every objective and
+    never t_half itself (infinite past the stability boundary).
+
+:class:`RobustProblem` (``ggopt.optimizers.robust``)
+    ``RobustProblem(problem, tolerance)`` wraps a Problem: ``tolerance`` (``0.01``,
+    ``{"gamma2": 0.01}`` or ``(0.01, {"gamma2": 0.005})``) makes every objective and
     constraint value the worst case over the tolerance box of each design
     (centre + 2^n corners; :class:`Tolerance`, :func:`box_points`); then
     ``Evaluated.nominal_objective`` and ``worst_t_half`` hold the nominal
-    objective and the worst t_half, and ``problem.worst_case_check(x)``
-    re-evaluates one design on a denser grid.
+    objective and the worst t_half, and ``robust.worst_case_check(x)``
+    re-evaluates one design on a denser grid. :func:`minimize` takes either.
 
 :func:`minimize`
     ``minimize(problem, method="steepest-descent", *, max_evals=None,
@@ -93,9 +96,8 @@ from .problem import (
     OptimizeError,
     Problem,
     StabilityConstraint,
-    Tolerance,
-    box_points,
 )
+from .robust import RobustProblem, Tolerance, box_points
 from .text import parse_bounds, parse_constraint, parse_free, parse_tie, parse_tolerance
 from .result import STATUS, History, OptimizeResult
 
@@ -106,5 +108,5 @@ __all__ = [
     "minimize", "get_method", "method_names", "METHODS", "Method", "Capabilities", "Algorithm", "Run", "Stop",
     "register", "FEASIBILITY_TOL",
     "StabilityConstraint", "parse_bounds", "parse_constraint", "parse_free", "parse_tie", "parse_tolerance",
-    "Tolerance", "box_points",
+    "RobustProblem", "Tolerance", "box_points",
 ]

@@ -16,28 +16,13 @@ objects. The text spellings (``KEY=LO:HI``, ``NAME<=VALUE``) are parsed at
 the edge, by :mod:`ggopt.optimizers.text` (the CLI and the study loader).
 Errors name the parameter and entry, e.g. ``bounds['b_a']``.
 
-Designing to a tolerance (``Problem(..., tolerance=...)``): every free key
-may be off by a half-width, ``REL * abs(value)`` (relative) or an absolute
-``{KEY: ABS}`` (which overrides the relative one for that key). Each design is
-then evaluated at a set of perturbed designs (:func:`box_points`): the centre
-and the 2^n corners of the box of the n toleranced keys (n <= 6), or for
-n > 6 the centre, the 2n face centres and the distinct corners of a fixed
-64-point Latin hypercube (seed 0) -- deterministic. Tied keys follow their leader; perturbed
-values are clipped to the physical range of each key (its ``[parameters]``
-min and max: i_hat >= 0, b_a > 0, ...; a body's principal moment at most the
-sum of the other two), not to the optimizer's bounds. The objective, its continuous
-form and every constraint (registry value and continuous form) are the
-worst over these points (one batch of N * points designs), so every method
-optimizes the worst case. The corners are a sampling, not a guarantee: the
-largest Re s over a box need not be at a corner (near a coalescence of
-roots it often is not), so :meth:`Problem.worst_case_check` re-evaluates the
-best design on a denser set (a 5-level grid, 5^n points, or 2000 seeded
-random points plus the box points when 5^n > 4096) and the result reports it.
+Designing to a tolerance (the worst case over a box around each design) is a
+wrapper around a problem: :class:`ggopt.optimizers.robust.RobustProblem`. A
+Problem itself is nominal (:attr:`Problem.tolerance` is None, one point per design).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping, Sequence
@@ -48,7 +33,7 @@ from ggopt.configs import ResolvedDesign, resolve_design
 from ggopt.core.errors import GGoptError
 from ggopt.core.analysis.evaluate import Evaluation, evaluate
 from ggopt.core.objectives import STABILITY_MARGIN, Objective, get_objective
-from ggopt.core.spacecraft.linear import inertia_keys, linear_model
+from ggopt.core.spacecraft.linear import linear_model
 from ggopt.core.spacecraft.params import check_group, suggest
 
 __all__ = [
@@ -59,8 +44,6 @@ __all__ = [
     "StabilityConstraint",
     "Evaluated",
     "Problem",
-    "Tolerance",
-    "box_points",
     "description_bounds",
     "description_free",
 ]
@@ -147,98 +130,6 @@ class StabilityConstraint:
             N designs.
         """
         return ev.max_real(group=self.group) + STABILITY_MARGIN
-
-
-#: Rounding allowance of :meth:`Problem.worst_case_check` (relative, and absolute on violations).
-CHECK_ROUNDING = 1e-9
-
-#: Up to this many toleranced keys, every corner of the box is evaluated.
-FULL_CORNERS = 6
-#: Above FULL_CORNERS, this many corners (a fixed Latin hypercube, seed 0) besides the face centres.
-SUBSET_CORNERS = 64
-
-
-def box_points(n: int) -> tuple[np.ndarray, str]:
-    """The perturbation pattern of an n-key tolerance box, in units of the half-widths.
-
-    Parameters
-    ----------
-    n : int
-        The number of toleranced keys (the box's dimensions), >= 0.
-
-    Returns
-    -------
-    Z : ndarray (p, n), entries in {-1, 0, 1}
-        Row 0 is the centre (zeros). For n <= :data:`FULL_CORNERS` the other
-        rows are the 2^n corners; above, the 2n face centres (+-1 on one key)
-        and the distinct corners nearest to a :data:`SUBSET_CORNERS`-point
-        Latin hypercube (``numpy.random.default_rng(0)``; before duplicates
-        are dropped every key is at -1 and +1 equally often), so the set is
-        deterministic.
-    sampling : str
-        Its description, e.g. ``"centre + 16 corners"``.
-    """
-    if n == 0:
-        return np.zeros((1, 0)), "centre only (no toleranced key)"
-    if n <= FULL_CORNERS:
-        corners = np.array(list(itertools.product((-1.0, 1.0), repeat=n)))
-        return np.vstack([np.zeros((1, n)), corners]), f"centre + {len(corners)} corners"
-    faces = np.vstack([np.eye(n), -np.eye(n)])
-    rng = np.random.default_rng(0)
-    k = SUBSET_CORNERS
-    u = (rng.random((k, n)) + np.arange(k)[:, None]) / k
-    for j in range(n):
-        u[:, j] = u[rng.permutation(k), j]
-    corners = np.unique(np.where(u < 0.5, -1.0, 1.0), axis=0)
-    return (np.vstack([np.zeros((1, n)), faces, corners]),
-            f"centre + {2 * n} face centres + {len(corners)} Latin-hypercube corners (seed 0)")
-
-
-@dataclass(frozen=True, eq=False)
-class Tolerance:
-    """A manufacturing tolerance box around each design.
-
-    Attributes
-    ----------
-    relative : float
-        Half-width as a fraction of each free key's value (0: none).
-    absolute : dict of str to float
-        Absolute half-widths (key's unit) of single keys; they override ``relative``.
-    keys : tuple of str
-        The free keys with a nonzero half-width (the box's dimensions).
-    columns : tuple of int
-        Their columns in the problem's free vector.
-    pattern : ndarray (p, len(keys))
-        :func:`box_points`: the centre first.
-    sampling : str
-    """
-
-    relative: float
-    absolute: dict
-    keys: tuple
-    columns: tuple
-    pattern: np.ndarray = field(repr=False)
-    sampling: str = ""
-
-    @property
-    def points(self) -> int:
-        """Perturbed designs per design (the centre included)."""
-        return len(self.pattern)
-
-    def half_widths(self, x: np.ndarray) -> np.ndarray:
-        """(N, len(keys)) half-widths at free values ``x`` (N, n), in the keys' units."""
-        x = np.atleast_2d(np.asarray(x, dtype=float))
-        h = np.empty((len(x), len(self.keys)))
-        for i, (k, j) in enumerate(zip(self.keys, self.columns)):
-            h[:, i] = self.absolute[k] if k in self.absolute else self.relative * np.abs(x[:, j])
-        return h
-
-    def document(self, x: np.ndarray | None = None) -> dict:
-        """``{"relative", "absolute", "half_widths" (at x, when given)}``."""
-        doc = {"relative": self.relative, "absolute": dict(self.absolute)}
-        if x is not None:
-            doc["half_widths"] = {k: float(v) for k, v in zip(self.keys, self.half_widths(x)[0])}
-        return doc
 
 
 @dataclass
@@ -489,13 +380,6 @@ class Problem:
     ties : mapping follower -> leader, or iterable of (follower, leader)
         The follower equals the leader (same ``kind`` where the parameters say); it leaves
         the free set and its bounds are intersected with the leader's.
-    tolerance : float, mapping key -> float, or (float or None, mapping), optional
-        A manufacturing tolerance: ``0.01`` puts every free key off by +-1 %
-        of its value, ``{"gamma2": 0.01}`` gives one key an absolute
-        half-width (overriding the relative one), ``(0.01, {"gamma2": 0.005})``
-        both. Each design's objective and constraints are then the worst case
-        over the box's points (see the module docstring); ``None`` (default)
-        is the nominal problem.
 
     Raises
     ------
@@ -515,7 +399,6 @@ class Problem:
         free: Sequence[str] | None = None,
         bounds: Mapping[str, tuple[float, float]] | None = None,
         ties: Mapping[str, str] | Iterable[tuple[str, str]] = (),
-        tolerance=None,
     ):
         self.group = check_group(group)
         self.resolved: ResolvedDesign = resolve_design(group, spacecraft, start, _pairs(design, "design", 2))
@@ -549,7 +432,6 @@ class Problem:
             base[a] = base[b]
         self.base_design: dict[str, float] = base
         self.x0 = self._start_point()
-        self.tolerance: Tolerance | None = self._tolerance(tolerance)
         needs = [obj.requires_stable] + [get_objective(c.name).requires_stable
                                         for c in self.constraints if c.op == "<="]
         groups = list(dict.fromkeys(g for g in needs if g))
@@ -727,42 +609,6 @@ class Problem:
                                     f"widen bounds[{k!r}] or choose another start")
         return x0
 
-    def _tolerance(self, spec) -> "Tolerance | None":
-        """The tolerance box: a relative half-width and absolute ones of free keys."""
-        if spec is None:
-            return None
-        if isinstance(spec, str):
-            raise OptimizeError(f"tolerance = {spec!r} is text; valid: a number, a mapping key -> half-width, "
-                                "or (relative, mapping) (parse text with ggopt.optimizers.text)")
-        if isinstance(spec, Mapping):
-            rel, absolute = None, spec
-        elif isinstance(spec, (tuple, list)) and len(spec) == 2 and (spec[1] is None or isinstance(spec[1], Mapping)):
-            rel, absolute = spec[0], spec[1] or {}
-        else:
-            rel, absolute = spec, {}
-        if rel is not None:
-            rel = _number(rel, "tolerance (relative)")
-            if not (math.isfinite(rel) and 0 <= rel < 1):
-                raise OptimizeError(f"tolerance = {rel:g}: the relative tolerance must be >= 0 and < 1; "
-                                    "valid: 0 <= REL < 1, e.g. 0.01 for +-1 %")
-        checked: dict[str, float] = {}
-        for k, v in absolute.items():
-            what = f"tolerance[{k!r}]"
-            _design_key(k, what, self.table)
-            x = _number(v, what)
-            if not (math.isfinite(x) and x >= 0):
-                raise OptimizeError(f"{what} = {x:g}: the half-width of {k} must be >= 0 and finite")
-            if k in self.ties:
-                raise OptimizeError(f"{what} = {x:g}: {k} follows {self.ties[k]} (ties[{k!r}]); "
-                                    f"give the tolerance of {self.ties[k]}")
-            if k not in self.free:
-                raise OptimizeError(f"{what} = {x:g}: {k} is not free; valid: the free keys {', '.join(self.free)}")
-            checked[k] = x
-        rel = rel or 0.0
-        cols = [j for j, k in enumerate(self.free) if checked.get(k, rel) > 0]
-        pattern, sampling = box_points(len(cols))
-        return Tolerance(rel, checked, tuple(self.free[j] for j in cols), tuple(cols), pattern, sampling)
-
     def __repr__(self) -> str:
         parts = [repr(self.group), f"objective={self.objective.name!r}", f"free={list(self.free)}"]
         if self.resolved.start:
@@ -771,8 +617,6 @@ class Problem:
             parts.append(f"ties={self.ties}")
         if self.constraints:
             parts.append(f"constraints={[c.expr for c in self.constraints]}")
-        if self.tolerance is not None:
-            parts.append(f"tolerance={self.tolerance.points} points")
         return f"Problem({', '.join(parts)})"
 
     # -- coordinates -----------------------------------------------------
@@ -832,133 +676,28 @@ class Problem:
         return {k: float(v[0]) for k, v in self.designs(np.asarray(x)[None, :]).items()}
 
     # -- evaluation ------------------------------------------------------
+    #: None: a Problem is nominal (:class:`ggopt.optimizers.robust.RobustProblem` wraps one with a tolerance box).
+    tolerance = None
+    #: Designs evaluated per design (a :class:`~ggopt.optimizers.robust.RobustProblem`: its box's points).
+    points = 1
+
     def evaluate(self, x: np.ndarray) -> Evaluated:
         """Evaluate an (N, n) batch of free values (physical units; clipped to bounds).
 
-        With a tolerance, each design is the worst case over its box's points
-        (one batch of N * :attr:`points` designs).
+        Parameters
+        ----------
+        x : ndarray (N, n) or (n,)
+            Free values, in the order of :attr:`free`.
 
         Returns
         -------
         Evaluated
         """
-        x = np.clip(np.atleast_2d(np.asarray(x, dtype=float)), self.lower, self.upper)
-        if self.tolerance is None:
-            return self._evaluate(x)
-        p = self.tolerance.points
-        b = self._evaluate(self.perturb(x).reshape(-1, self.n))
-        return self._worst(x, b, p)
+        return self._evaluate(np.clip(np.atleast_2d(np.asarray(x, dtype=float)), self.lower, self.upper))
 
-    @property
-    def points(self) -> int:
-        """Designs evaluated per design: 1, or the tolerance box's points."""
-        return 1 if self.tolerance is None else self.tolerance.points
-
-    def perturb(self, x: np.ndarray, pattern: np.ndarray | None = None) -> np.ndarray:
-        """The perturbed designs of an (N, n) batch: shape (N, p, n), the centre first.
-
-        ``pattern`` (p, k) in [-1, 1] (default the tolerance's box points) is in
-        units of the half-widths of the k toleranced keys. Values are clipped to
-        each key's physical range (its min and max; a body inertia to at most the sum
-        of the other two), not to the bounds.
-        """
-        x = np.atleast_2d(np.asarray(x, dtype=float))
-        tol = self.tolerance
-        if tol is None:
-            return x[:, None, :].copy()
-        Z = tol.pattern if pattern is None else np.asarray(pattern, dtype=float)
-        X = np.repeat(x[:, None, :], len(Z), axis=1)
-        if tol.keys:
-            cols = list(tol.columns)
-            X[:, :, cols] += tol.half_widths(x)[:, None, :] * Z[None, :, :]
-            for k, j in zip(tol.keys, cols):
-                prm = self.table[k]
-                lo = np.nextafter(prm.lo, np.inf) if prm.lo_open else prm.lo
-                X[:, :, j] = np.minimum(np.maximum(X[:, :, j], lo), prm.hi)
-            # principal moments of a body: each at most the sum of the other two (core design_batch)
-            for body in inertia_keys(self.spacecraft):
-                for k in body:
-                    if k in tol.keys:
-                        j = self.free.index(k)
-                        others = [X[:, :, self.free.index(o)] if o in self.free else self.base_design[o]
-                                  for o in body if o != k]
-                        X[:, :, j] = np.minimum(X[:, :, j], others[0] + others[1])
-        return X
-
-    def _worst(self, x: np.ndarray, b: Evaluated, p: int) -> Evaluated:
-        """Reduce an evaluated (N * p) batch of perturbed designs to each design's worst case."""
-        N = len(x)
-
-        def r(a, how=np.max):
-            return how(np.asarray(a).reshape((N, p) + np.shape(a)[1:]), axis=1)
-
-        sense_max = self.objective.sense == "max"
-        cvals = np.empty((N, len(self.constraints)))
-        for j, c in enumerate(self.constraints):
-            cvals[:, j] = r(b.constraint_values[:, j], np.max if c.op == "<=" else np.min)
-        g = r(b.g)
-        violation = np.maximum(0.0, g.max(axis=1)) if g.shape[1] else np.zeros(N)
-        centre = slice(0, None, p)
-        return Evaluated(
-            x=x, design=self.designs(x), objective=r(b.objective, np.min if sense_max else np.max),
-            surrogate=r(b.surrogate), t_half=b.t_half[centre], max_real=b.max_real[centre],
-            constraint_values=cvals, g=g, violation=violation, feasible=violation <= FEASIBILITY_TOL,
-            evaluation=b.evaluation, nominal_objective=b.objective[centre], worst_t_half=r(b.t_half),
-        )
-
-    def worst_case_check(self, x: np.ndarray, *, levels: int = 5, max_grid: int = 4096, n_random: int = 2000,
-                         seed: int = 0) -> dict:
-        """Re-evaluate one design's tolerance box densely (the box points are only a sampling).
-
-        Parameters
-        ----------
-        x : ndarray (n,)
-            Free values (physical units).
-        levels : int
-            Grid levels per toleranced key (5: -1, -0.5, 0, 0.5, 1 half-widths).
-        max_grid : int
-            Largest grid; above it ``n_random`` uniform points (``default_rng(seed)``)
-            and the box points are used instead.
-
-        Returns
-        -------
-        dict
-            ``sampling`` (text), ``points``, ``t_half_orbits`` (worst t_half),
-            ``objective`` (worst registry value), ``max_violation`` (of the
-            continuous constraint forms), ``feasible`` (every point, up to
-            :data:`CHECK_ROUNDING`), and ``exceeds_box_points`` (True when the
-            dense set found a worse t_half, objective or violation than the box
-            points by more than :data:`CHECK_ROUNDING`, relative; the grid holds
-            the box points).
-        """
-        if self.tolerance is None:
-            raise OptimizeError("worst_case_check needs a problem with a tolerance")
-        k = len(self.tolerance.keys)
-        if k == 0:
-            Z, sampling = np.zeros((1, 0)), "the centre (no toleranced key)"
-        elif levels ** k <= max_grid:
-            Z = np.array(list(itertools.product(np.linspace(-1.0, 1.0, levels), repeat=k))).reshape(-1, k)
-            sampling = f"{levels}-level grid over the box ({levels}^{k} points)"
-        else:
-            Z = np.vstack([self.tolerance.pattern, np.random.default_rng(seed).uniform(-1.0, 1.0, (n_random, k))])
-            sampling = f"the box points + {n_random} uniform random points (seed {seed})"
-        x = np.clip(np.asarray(x, dtype=float).reshape(1, -1), self.lower, self.upper)
-        dense = self._worst(x, self._evaluate(self.perturb(x, Z)[0]), len(Z))
-        box = self.evaluate(x)
-        sense_max = self.objective.sense == "max"
-
-        def worse(a, b):  # a is worse than b beyond rounding
-            return bool(a > b + CHECK_ROUNDING * max(1.0, abs(b))) if np.isfinite(b) else False
-
-        worse_obj = (worse(-dense.objective[0], -box.objective[0]) if sense_max
-                     else worse(dense.objective[0], box.objective[0]))
-        return {
-            "sampling": sampling, "points": len(Z), "t_half_orbits": float(dense.worst_t_half[0]),
-            "objective": float(dense.objective[0]), "max_violation": float(dense.violation[0]),
-            "feasible": bool(dense.violation[0] <= CHECK_ROUNDING),
-            "exceeds_box_points": bool(worse(dense.worst_t_half[0], box.worst_t_half[0]) or worse_obj
-                                       or dense.violation[0] > box.violation[0] + CHECK_ROUNDING),
-        }
+    def perturb(self, x: np.ndarray) -> np.ndarray:
+        """The designs evaluated for an (N, n) batch ``x`` of free values, shape (N, 1, n): each design itself (no box)."""
+        return np.atleast_2d(np.asarray(x, dtype=float))[:, None, :].copy()
 
     def _design_space(self):
         """The :class:`~ggopt.core.analysis.fastmodal.DesignSpace` of the free keys: the base validated once."""

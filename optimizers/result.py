@@ -69,7 +69,7 @@ class OptimizeResult(_ScipyResult):
         With a tolerance: ``t_half_orbits`` and ``objective`` (the worst over the box's points),
         ``tolerance`` (``relative``, ``absolute``, ``half_widths`` at the best design),
         ``points`` (per design), ``sampling``, and ``worst_case_check`` (the denser
-        re-evaluation of :meth:`Problem.worst_case_check`). None without a tolerance.
+        re-evaluation of :meth:`RobustProblem.worst_case_check`). None without a tolerance.
     feasible : bool
     max_violation : float
         Largest continuous constraint form (0 when feasible).

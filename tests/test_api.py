@@ -18,7 +18,7 @@ from ggopt.optimizers import Constraint, OptimizeError, Problem
 PUBLIC = [
     "ConfigError", "Constraint", "DesignError", "DesignList", "Evaluation", "GGoptError", "GROUPS", "Grid",
     "GridAxis", "GroupError", "LatinHypercube", "Mode", "OBJECTIVES", "Objective", "ObjectiveError",
-    "OptimizeError", "OptimizeResult", "Problem", "SweepError", "SweepResult", "SweepSpec", "__version__",
+    "OptimizeError", "OptimizeResult", "Problem", "RobustProblem", "SweepError", "SweepResult", "SweepSpec", "__version__",
     "evaluate", "get_objective", "load_preset", "load_start", "method_names", "minimize", "objectives",
     "objectives_for", "optimize", "preset_names", "resolve_design", "run_sweep", "sweep",
 ]
@@ -154,8 +154,13 @@ def test_problem_takes_typed_values():
     ({"design": "b_a=3"}, "design = 'b_a=3' is text"),
 ])
 def test_problem_errors_name_the_parameter_not_a_flag(kw, needle):
+    from ggopt.optimizers import RobustProblem
+
+    tolerance = kw.pop("tolerance", None)
     with pytest.raises(OptimizeError) as e:
-        Problem("lateral", start="A", **kw)
+        p = Problem("lateral", start="A", **kw)
+        if tolerance is not None:
+            RobustProblem(p, tolerance)
     assert needle in str(e.value)
     assert "--" not in str(e.value)
 

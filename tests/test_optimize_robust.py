@@ -1,4 +1,4 @@
-"""Tests of tolerance-aware (robust) optimization: ``Problem(..., tolerance=...)``, ``--tolerance``.
+"""Tests of tolerance-aware (robust) optimization: ``RobustProblem(Problem(...), tolerance)``, ``--tolerance``.
 
 Known answers used here:
 - the symmetric pitch mode, docs/model.md section 6: (B2 - B3) s^2 + G1 s + 3 B1 = 0, G1 = gamma1 B_b.
@@ -27,8 +27,8 @@ from scipy.optimize import brentq, minimize_scalar
 from ggopt.cli.main import cli
 from ggopt.configs import resolve_design
 from .paper import evaluate
-from ggopt.optimizers import Problem, minimize
-from ggopt.optimizers.problem import box_points
+from ggopt.optimizers import Problem, RobustProblem, minimize
+from ggopt.optimizers.robust import box_points
 
 MU, B_B0, B = 0.0025, 0.6, 5.0  # etkin-longitudinal preset and the fig5 start (docs/model.md 5)
 LN2 = math.log(2)
@@ -57,9 +57,10 @@ M_SYM, K_SYM = symmetric_coefficients()
 GAMMA1_CRIT = 2 * math.sqrt(M_SYM * K_SYM) / B_B0
 
 
-def sym_problem(**kw):
-    return Problem("longitudinal", start="fig5", objective="t_half_symmetric", free=["gamma1"],
-                   bounds={"gamma1": (0.1, 10.0)}, **kw)
+def sym_problem(tolerance=None):
+    p = Problem("longitudinal", start="fig5", objective="t_half_symmetric", free=["gamma1"],
+                bounds={"gamma1": (0.1, 10.0)})
+    return p if tolerance is None else RobustProblem(p, tolerance)
 
 
 def lhs(n_points, n_dims, seed=0):
@@ -91,7 +92,7 @@ def test_symmetric_worst_case_is_at_the_high_end_above_critical_damping():
 
 def test_worst_case_is_never_better_than_nominal():
     nominal = Problem("lateral", start="A")
-    robust = Problem("lateral", start="A", tolerance=(0.02, {"gamma2": 0.01}))
+    robust = RobustProblem(Problem("lateral", start="A"), (0.02, {"gamma2": 0.01}))
     X = nominal.from_unit(lhs(60, nominal.n))
     bn, br = nominal.evaluate(X), robust.evaluate(X)
     assert robust.points == 17 and br.evaluation.n == 60 * 17
@@ -115,13 +116,13 @@ def test_box_points_and_physical_clipping():
     assert np.all(np.abs(Z[17:]) == 1) and len(Z) <= 1 + 16 + 64
     assert np.all(np.abs((Z[17:] > 0).mean(axis=0) - 0.5) <= 0.1)  # each key low and high alike
     # an absolute half-width past i_hat = 0 is clipped to the physical range, not to the bounds
-    p = Problem("lateral", start="A", tolerance={"i_hat": 0.05}, bounds={"i_hat": (0.02, 1)})
+    p = RobustProblem(Problem("lateral", start="A", bounds={"i_hat": (0.02, 1)}), {"i_hat": 0.05})
     P = p.perturb(np.array([[3.0, 2.5, 0.73, 0.03]]))
     assert P.shape == (1, 3, 4)
     assert sorted(P[0, :, 3]) == pytest.approx([0.0, 0.03, 0.08])
     # a body inertia stays at most the sum of the other two (principal moments; B_b0 = C_b0 = 0.4)
-    p = Problem("lateral", start="A", free=["b_a", "A_b0"], bounds={"A_b0": (0.2, 0.8)}, design={"A_b0": 0.8},
-                tolerance=0.01)
+    p = RobustProblem(Problem("lateral", start="A", free=["b_a", "A_b0"], bounds={"A_b0": (0.2, 0.8)},
+                              design={"A_b0": 0.8}), 0.01)
     P = p.perturb(p.x0[None])
     assert P[0, :, 1].max() == pytest.approx(0.8, rel=1e-15) and P[0, :, 1].min() == pytest.approx(0.792)
     assert p.evaluate(p.x0[None]).worst_t_half.shape == (1,)  # evaluated, not a DesignError
@@ -136,7 +137,7 @@ def test_the_dense_check_finds_an_interior_worst_case():
     peak = minimize_scalar(lambda b: -float(nominal.evaluate(np.array([[b]])).objective[0]),
                            bounds=(3.8, 4.6), method="bounded", options={"xatol": 1e-10}).x
     h = 0.2
-    p = Problem("longitudinal", **kw, tolerance={"b_a": h})
+    p = RobustProblem(Problem("longitudinal", **kw), {"b_a": h})
     x = np.array([peak - h / 2])
     box = p.evaluate(x[None])
     chk = p.worst_case_check(x)
@@ -148,7 +149,7 @@ def test_the_dense_check_finds_an_interior_worst_case():
 
 
 def test_tied_key_follows_its_leader_in_the_box():
-    p = Problem("three-axis", start="A", ties={"gamma1": "gamma2"}, tolerance=0.01)
+    p = RobustProblem(Problem("three-axis", start="A", ties={"gamma1": "gamma2"}), 0.01)
     assert "gamma1" not in p.free and "gamma2" in p.tolerance.keys
     d = p.designs(p.perturb(p.x0[None])[0])
     np.testing.assert_array_equal(d["gamma1"], d["gamma2"])
@@ -165,8 +166,8 @@ def test_a_box_across_the_pitch_stability_limit_is_unstable():
 
     limit = brentq(pitch, 1.0, 2.0, xtol=1e-12)
     bp = limit * (1 - 0.002)
-    p = Problem("three-axis", start="A", design={"bp_a": bp}, constraints=[("forced_pitch", "<=", 100)],
-                tolerance=0.01)
+    p = RobustProblem(Problem("three-axis", start="A", design={"bp_a": bp},
+                              constraints=[("forced_pitch", "<=", 100)]), 0.01)
     b = p.evaluate(p.x0[None])
     assert pitch(bp) < 0 and math.isfinite(b.t_half[0])
     assert b.worst_t_half[0] == math.inf
@@ -179,7 +180,7 @@ def test_a_box_across_the_pitch_stability_limit_is_unstable():
 def test_zero_tolerance_is_the_nominal_run():
     for method, kw in (("steepest-descent", {"max_iter": 8}), ("global", {"seed": 1, "max_evals": 400})):
         a = minimize(Problem("lateral", start="A"), method, **kw)
-        b = minimize(Problem("lateral", start="A", tolerance=0.0), method, **kw)
+        b = minimize(RobustProblem(Problem("lateral", start="A"), 0.0), method, **kw)
         ra, rb = list(a.log.rows()), list(b.log.rows())
         cols = b.log.columns
         assert len(ra) == len(rb) > 0
@@ -213,7 +214,7 @@ def test_every_method_finds_the_robust_critical_damping(method, kw, tol):
 
 def test_robust_optimum_beats_the_nominal_optimum_in_the_worst_case():
     nominal = minimize(Problem("lateral", start="A"), "global", seed=1, max_evals=1500)
-    robust_problem = Problem("lateral", start="A", tolerance=0.01)
+    robust_problem = RobustProblem(Problem("lateral", start="A"), 0.01)
     robust = minimize(robust_problem, "global", seed=1, max_evals=1500)
     nominal_worst = float(robust_problem.evaluate(nominal.x[None]).worst_t_half[0])
     wc = robust.worst_case
@@ -273,3 +274,26 @@ def test_tolerance_on_a_tied_key_names_its_leader():
                                    "--tolerance", "gamma1=0.01"])
     assert res.exit_code == 2
     assert "gamma1 follows gamma2 (--tie gamma1); give the tolerance of gamma2" in res.output
+
+
+def test_the_wrapper_is_the_worst_over_the_nominal_problems_box_points():
+    """RobustProblem (a wrapper) evaluates the nominal Problem at the box's points and keeps the worst: its
+    objective, continuous form and constraint forms equal the max over separate nominal evaluations of each
+    perturbed design (an independent computation, the centre and 2^4 corners built here), bit for bit; the
+    wrapped problem is unchanged (still nominal) and the wrapper has its coordinates."""
+    import itertools
+
+    nominal = Problem("lateral", start="A", constraints=[("period", ">=", 0.5)])
+    robust = RobustProblem(nominal, 0.02)
+    assert nominal.tolerance is None and nominal.points == 1 and robust.points == 17
+    assert (robust.free, robust.x0.tolist(), robust.group) == (nominal.free, nominal.x0.tolist(), nominal.group)
+    X = nominal.from_unit(np.random.default_rng(5).random((3, nominal.n)))
+    b = robust.evaluate(X)
+    for i, x in enumerate(X):
+        corners = [x + 0.02 * np.abs(x) * np.array(z) for z in itertools.product((-1.0, 1.0), repeat=nominal.n)]
+        points = np.vstack([x] + corners)
+        e = nominal._evaluate(points)  # each perturbed design, nominal (no clipping to the bounds)
+        assert b.objective[i] == e.objective.max() and b.surrogate[i] == e.surrogate.max()
+        np.testing.assert_array_equal(b.g[i], e.g.max(axis=0))
+        assert b.nominal_objective[i] == e.objective[0] and b.worst_t_half[i] == e.t_half.max()
+        assert b.t_half[i] == nominal.evaluate(x[None, :]).t_half[0]
