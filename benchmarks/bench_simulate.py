@@ -43,7 +43,7 @@ from scipy.integrate import solve_ivp
 from ggopt.configs import load_preset, spacecraft_of
 from ggopt.core.analysis import compiled
 from ggopt.core.analysis.floquet import floquet
-from ggopt.core.analysis.simulate import design_params, group_equations, linearize, mode_state, simulate
+from ggopt.core.analysis.simulate import design_params, group_equations, mode_state, simulate
 
 
 def evaluate(group, design, **kw):
@@ -94,7 +94,7 @@ def main() -> None:
 
     one = designs(1)
     eqs, p = group_equations("three-axis", one, spacecraft=spacecraft_of())
-    x0 = mode_state(linearize(eqs, p), 0, np.radians(1.0))
+    x0 = mode_state(eqs.linearize(p), 0, np.radians(1.0))
     w, c, _ = timed(lambda: simulate(eqs, p, x0, 0.01, E, rtol=RTOL))
     print(f"first compiled call (numba cache load or compile): {w:.2f} s wall, {c:.2f} s CPU")
 
@@ -114,7 +114,7 @@ def main() -> None:
     # (b) N designs
     many = designs(a.n)
     eqb, pb = group_equations("three-axis", many, spacecraft=spacecraft_of())
-    xb = mode_state(linearize(eqb, pb), 0, np.radians(1.0))
+    xb = mode_state(eqb.linearize(pb), 0, np.radians(1.0))
     wb, cb, _ = timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL))
     on(False)
     wbn, cbn, _ = timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL))

@@ -111,7 +111,7 @@ def _si_matrices(r, doc: dict, orbit_min, altitude_km) -> dict | None:
     (the equation M q'' + (D + G) q' + K q = e f in the orbit angle, times omega_0^2, is the
     one in time, docs/model.md section 1).
     """
-    scale = getattr(r.spacecraft, "scale", None)
+    scale = r.spacecraft.scale
     if scale is None:
         if orbit_min is not None or altitude_km is not None:
             raise UsageError(f"--{'altitude' if altitude_km is not None else 'orbit-period'}: {r.preset} has no "

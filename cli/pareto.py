@@ -219,7 +219,7 @@ def _plot(front, group, preset, path: Path, compare=None) -> Path:
     against the same reference to the caption."""
     import numpy as np
 
-    from ggopt.reproduce.style import COLORS, label, new_figure, save_figure
+    from ggopt.reproduce.style import COLORS, LABELS, new_figure, save_figure
 
     fig = new_figure(FRONT_SIZE)
     ax = fig.add_subplot()
@@ -253,8 +253,8 @@ def _plot(front, group, preset, path: Path, compare=None) -> Path:
             ax.plot(a, b, marks[k], color=COLORS[2 + k], ms=5, zorder=5, label=f"{name} (paper)")
     if len(x) and min(x) > 0 and max(x) / min(x) > 20:
         ax.set_xscale("log")  # one end of the front can be nearly undamped: thousands of orbits
-    ax.set_xlabel(label(f1) if f1 in _LABELLED else _header(f1), fontsize=9)
-    ax.set_ylabel(label(f2) if f2 in _LABELLED else _header(f2), fontsize=9)
+    ax.set_xlabel(LABELS[f1] if f1 in _LABELLED else _header(f1), fontsize=9)
+    ax.set_ylabel(LABELS[f2] if f2 in _LABELLED else _header(f2), fontsize=9)
     ax.tick_params(labelsize=8)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="best", framealpha=0.9)

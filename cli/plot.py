@@ -84,17 +84,15 @@ def swept_keys(cols: dict, meta: dict | None = None) -> list[str]:
 
 def _labeller(meta: dict):
     """key -> axis label: the paper's symbols, or the description's own words and unit."""
+    from ggopt.configs import spacecraft_of
+    from ggopt.core.spacecraft.params import GROUPS
     from ggopt.reproduce.style import label
 
-    spacecraft = None
-    preset = meta.get("preset")
-    if preset:
-        try:
-            from ggopt.configs.spacecraft import load_spacecraft
-
-            spacecraft = load_spacecraft(preset)
-        except Exception:  # noqa: BLE001 - a label is not worth an error: the key's own name
-            spacecraft = None
+    group = meta.get("group") if meta.get("group") in GROUPS else "three-axis"
+    try:  # the spacecraft the file's metadata names; without one (or moved since), the group's paper preset
+        spacecraft = spacecraft_of(meta.get("preset") or None, group)
+    except Exception:  # noqa: BLE001 - a label is not worth an error
+        spacecraft = spacecraft_of(None, group)
     return lambda key: label(key, spacecraft)
 
 

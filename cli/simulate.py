@@ -129,10 +129,10 @@ def simulate(group, preset, start, sets, orbits, ecc, mode, amplitude, initial, 
     values = parse_initial(initial) if initial else None
     k = None
     if mode is not None:
-        from ggopt.core.analysis.simulate import _pair_index, group_equations, linearize
+        from ggopt.core.analysis.simulate import _pair_index, group_equations
 
         eqs, p = group_equations(group, params, model, spacecraft=r.spacecraft)
-        k = _mode_index(mode, _pair_index(linearize(eqs, p).eigenvalues).shape[1])
+        k = _mode_index(mode, _pair_index(eqs.linearize(p).eigenvalues).shape[1])
     with _progress(orbits) as tick:
         res = run_simulation(group, params, orbits=orbits, e=ecc, model=model, mode=k,
                              amplitude=None if amplitude is None else math.radians(amplitude),

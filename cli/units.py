@@ -43,13 +43,13 @@ def orbit_of(orbit_min: float | None, altitude_km: float | None, spacecraft=None
         return orbit_from_period(orbit_min)
     if altitude_km is not None:
         return orbit_from_altitude(altitude_km)
-    scale = getattr(spacecraft, "scale", None)
+    scale = spacecraft.scale
     return None if scale is None else scale.orbit
 
 
 def si_lines(spacecraft, design) -> list[str]:
     """``scale`` (m_b, a from [physical]) and ``SI`` (the keys given with units, in them) lines, if any."""
-    scale = getattr(spacecraft, "scale", None)
+    scale = spacecraft.scale
     if scale is None:
         return []
     lines = [f"scale   m_b = {scale.body_mass:g} kg, a = {scale.length:g} m ([physical]): masses in m_b, "
@@ -62,7 +62,7 @@ def si_lines(spacecraft, design) -> list[str]:
 
 def si_document(spacecraft, design) -> dict | None:
     """JSON: the scale and the keys given with units, in them (None without a [physical] table)."""
-    scale = getattr(spacecraft, "scale", None)
+    scale = spacecraft.scale
     if scale is None:
         return None
     return {"body_mass_kg": scale.body_mass, "length_m": scale.length,

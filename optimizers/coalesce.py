@@ -68,7 +68,7 @@ class CoalescePolish:
             History label.
         """
         problem = run.problem
-        if getattr(problem, "points", 1) > 1 or not problem.eigen_objective or problem.n < 2:
+        if problem.points > 1 or not problem.eigen_objective or problem.n < 2:
             return 0, "coalesce: not applicable"
         phase = phase or self.name
         u0 = np.clip(np.asarray(u0, dtype=float), 0.0, 1.0)

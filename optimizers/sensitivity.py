@@ -77,8 +77,7 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     P = problem.perturb(X)  # (1 + 2n, p, n)
     p = P.shape[1]
     flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
-    space = getattr(problem, "_design_space", None)
-    generated = space().state_matrices(flat) if space is not None else None
+    generated = problem._design_space().state_matrices(flat)
     if generated is not None:  # the generated state matrices (ggopt.core.analysis.fastmodal), no block products
         return _mode_gradients(generated, p, n, steps, group, symmetry)
     designs = problem.designs(flat)

@@ -217,10 +217,8 @@ def _design(ctx) -> Section:
         desc = p.description if p is not None else ""
         rows.append([k, repr(float(v)), desc, "" if p is None else p.range_text])  # as the design line prints it
     notes = []
-    ph = getattr(sc, "physical", None)
-    if isinstance(ph, dict) and ph:
-        notes.append("physical scale: " + ", ".join(f"{k} = {v}" for k, v in ph.items() if not isinstance(v, dict)))
-    elif ph is not None and getattr(ph, "length", None):
+    ph = sc.physical  # the [physical] table, parsed at load (docs/solar.md section 5), or None
+    if ph is not None:
         notes.append(f"physical scale ([physical]): body mass m_b = {ph.body_mass:g} kg, a = {ph.length:g} m"
                      + (f", hinge spring key {ph.spring}" if ph.spring else "")
                      + (f", {len(ph.rods)} rods with their diameters" if ph.rods else ""))

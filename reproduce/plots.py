@@ -138,13 +138,8 @@ def spacecraft_figure(spacecraft, design: dict, *, title: str | None = None, siz
 
 
 def _physical_length(spacecraft) -> float | None:
-    """The description's ``[physical]`` length a in metres, or None."""
-    ph = getattr(spacecraft, "physical", None)
-    try:
-        v = float(ph.get("length") if isinstance(ph, dict) else getattr(ph, "length", None))
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) and v > 0 else None
+    """The description's ``[physical]`` length a in metres (parsed and checked at load), or None without one."""
+    return None if spacecraft.physical is None else float(spacecraft.physical.length)
 
 
 # -- a simulation against the linear theory -----------------------------------------------------

@@ -52,19 +52,26 @@ def style(i: int) -> dict:
             "marker": MARKERS[i % len(MARKERS)], "markevery": 0.1, "ms": 4}
 
 
-def label(key: str, spacecraft=None) -> str:
-    """The axis label of a column: the paper's symbol and unit, a description's own words and unit, or the key.
+def label(key: str, spacecraft) -> str:
+    """The axis label of a column of a spacecraft's study: the paper's symbol and unit, the description's
+    own words and unit, or the key.
 
     A description's parameter ``L = { ..., description = "boom length, a" }``
     is labelled ``boom length L [a]`` (the text after the last comma is the
     unit, docs/spacecraft.md). Text outside ``$...$`` is plain: an underscore
     is drawn as an underscore (``c_h``), never as ``c\\_h``.
+
+    Parameters
+    ----------
+    key : str
+        A design key or an objective (a sweep's column).
+    spacecraft : Spacecraft
+        The description whose study it is (the paper's presets are descriptions too).
     """
-    if key in LABELS and (spacecraft is None or key not in getattr(spacecraft, "parameters", {})
-                          or key in _PAPER_KEYS):
+    p = spacecraft.parameters.get(key)
+    if key in LABELS and (p is None or key in _PAPER_KEYS):
         return LABELS[key]
-    p = getattr(spacecraft, "parameters", {}).get(key) if spacecraft is not None else None
-    desc = " ".join(str(getattr(p, "description", "") or "").split()).replace("$", r"\$")
+    desc = " ".join((p.description if p is not None else "").split()).replace("$", r"\$")
     if not desc:
         return key
     meaning, _, unit = desc.rpartition(", ") if ", " in desc else (desc, "", "")

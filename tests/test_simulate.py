@@ -15,12 +15,13 @@ import pytest
 
 from .paper import PAPER, evaluate, systems, as_batch, validate
 from ggopt.core.analysis.simulate import (
-    LinearEquations, RigidBodyEquations, SimulationError, group_equations, linearize, measure_decay, mode_state,
+    LinearEquations, RigidBodyEquations, SimulationError, group_equations, measure_decay, mode_state,
     named_state,
     rigid_params, simulate, state_jacobian, steady_amplitude,
 )
 
 from .conftest import design
+from .oracles import linearize
 
 SIGMA = np.array([0.5, 0.8, 1.0])
 
@@ -60,18 +61,24 @@ def test_rigid_forced_amplitude_small_e():
 def test_three_axis_rigid_body_linearizes_to_the_papers_equations():
     """docs/model.md section 3 with no rods (A1 = A2 = A3 = 0): pitch B theta'' + 3 (A - C) theta = -2 e sin
     gamma B; roll A phi'' - E psi' + 4 (A - E) phi = 0; yaw C psi'' + E phi' + (C - E) psi = 0 with
-    E = A - B + C. Independent of the hand-derived Euler equations; to 1e-7."""
+    E = A - B + C. Independent of the hand-derived Euler equations (differenced, the oracle, to 1e-7) and of
+    the multibody derivation (the exact linearization of rigid_spacecraft, used by `simulate --model rigid`, 1e-12)."""
+    from ggopt.core.analysis.simulate import rigid_spacecraft
+    from ggopt.core.spacecraft.linear import linearize as exact
+
     A, B, C = np.array([0.5, 0.7]), np.array([0.6, 0.9]), np.array([0.3, 0.4])
     lin = linearize(RigidBodyEquations("three-axis"), rigid_params(A, B, C))
+    ex = exact(rigid_spacecraft(), rigid_params(A, B, C))
     E = A - B + C
     z = np.zeros_like(A)
     K = np.stack([np.stack([4 * (A - E), z, z], -1), np.stack([z, 3 * (A - C), z], -1), np.stack([z, z, C - E], -1)], 1)
     D = np.stack([np.stack([z, z, -E], -1), np.stack([z, z, z], -1), np.stack([E, z, z], -1)], 1)
     M = np.stack([np.stack([A, z, z], -1), np.stack([z, B, z], -1), np.stack([z, z, C], -1)], 1)
-    np.testing.assert_allclose(lin.M, M, atol=1e-12)
-    np.testing.assert_allclose(lin.K, K, atol=1e-7)
-    np.testing.assert_allclose(lin.D, D, atol=1e-7)
-    np.testing.assert_allclose(lin.F, np.stack([z, -2 * B, z], -1) + 0j, atol=1e-7)
+    for L, tol in ((lin, 1e-7), (ex, 1e-12)):
+        np.testing.assert_allclose(L.M, M, atol=1e-12)
+        np.testing.assert_allclose(L.K, K, atol=tol)
+        np.testing.assert_allclose(L.D + L.G, D, atol=tol)  # no damper: D = 0, the gyroscopic G
+        np.testing.assert_allclose(L.F, np.stack([z, -2 * B, z], -1) + 0j, atol=tol)
 
 
 def test_jacobi_integral_conserved_without_damping():
@@ -223,3 +230,30 @@ def test_start_outside_the_well_is_a_tumble_at_once():
     eq, p = _pitch([1.0])
     sim = simulate(eq, p, np.array([[np.radians(100), 0.0]]), orbits=1)
     assert sim.tumbled[0] and sim.tumble_orbit[0] == 0.0
+
+
+@pytest.mark.parametrize("name, group, model", [
+    ("etkin-lateral", "lateral", "nonlinear"), ("three-axis", "three-axis", "nonlinear"),
+    ("etkin-longitudinal", "longitudinal", "rigid"), ("three-axis", "lateral", "rigid"),
+    ("damped-boom", "three-axis", "linear"), ("skewed-hinges", "three-axis", "nonlinear"),
+])
+def test_the_exact_linearization_of_the_simulated_equations_matches_the_difference_oracle(name, group, model):
+    """eqs.linearize (the exact linearization of the simulated equations, restricted to their coordinates) equals
+    the finite-difference linearization of the very equations simulated (tests/oracles.py: complex step for
+    M^-1 K and M^-1 (D + G), O(h^2) differences in e): M to 1e-12, K, D + G to 1e-7 relative, the forcing
+    to 1e-7; the eigenvalues (what mode_state, measure_decay and linear_prediction use) to 1e-7."""
+    from ggopt.configs.spacecraft import load_spacecraft
+    from ggopt.core.analysis.simulate import design_params
+
+    sc = load_spacecraft(name)
+    p = design_params(sc.defaults, sc)
+    eqs, ep = group_equations(group, p, model, spacecraft=sc)
+    lin = eqs.linearize(ep)
+    oracle = linearize(eqs, ep)
+    assert lin.coordinates == oracle.coordinates == tuple(eqs.coordinates)
+    scale = np.abs(lin.M).max()
+    np.testing.assert_allclose(lin.M, oracle.M, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(lin.K, oracle.K, rtol=0, atol=1e-7 * scale)
+    np.testing.assert_allclose(lin.D + lin.G, oracle.D + oracle.G, rtol=0, atol=1e-7 * scale)
+    np.testing.assert_allclose(lin.F, oracle.F, rtol=0, atol=1e-7 * max(1.0, np.abs(lin.F).max()))
+    np.testing.assert_allclose(lin.eigenvalues, oracle.eigenvalues, rtol=0, atol=1e-7)

@@ -482,8 +482,6 @@ def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacob
         The designs solved at their target (the others need the continuation).
     iterations : int
     """
-    from .simulate import linearize
-
     N = x.shape[0]
     rows = np.flatnonzero(conv & (target > 0))
     direct = np.zeros(N, dtype=bool)
@@ -491,7 +489,7 @@ def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacob
         return x, direct, 0
     sub = _sub(params, rows)
     with np.errstate(all="ignore"):
-        Q = linearize(eqs, sub).forced()  # q = e Im(Q e^{i gamma}): at gamma = 0, q = e Im Q, q' = e Re Q
+        Q = eqs.linearize(sub).forced()  # q = e Im(Q e^{i gamma}): at gamma = 0, q = e Im Q, q' = e Re Q
     ok = np.isfinite(Q).all(axis=1)
     rows, Q = rows[ok], Q[ok]
     if not rows.size:

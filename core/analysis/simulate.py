@@ -8,6 +8,7 @@ equations of the multibody derivation)::
     eqs.mass_matrix(q, params)            # (N, n, n)
     eqs.forces(gamma, q, qd, params, e)   # (N, n): M(q) q'' = forces
     eqs.jacobi(q, qd, params)             # (N,) Jacobi integral at e = 0
+    eqs.linearize(params)                 # the exact Linearization about rest (e = 0)
 
 with primes d/d(gamma), gamma the true anomaly (rad), and the orbit's exact
 variation omega^2/omega_0^2 = (1 + e cos gamma)^4, (g_0/R)/omega_0^2 =
@@ -35,6 +36,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import GGoptError
+from ..spacecraft.multibody import Linearization
 from ..spacecraft.vectors import cross as _cross
 
 __all__ = [
@@ -44,7 +46,7 @@ __all__ = [
     "LinearEquations",
     "RestrictedEquations",
     "Linearization",
-    "linearize",
+    "rigid_spacecraft",
     "rigid_params",
     "state_rhs",
     "state_jacobian",
@@ -91,6 +93,8 @@ class NonlinearEquations(Protocol):  # pragma: no cover - a typing contract
     def forces(self, gamma, q, qd, params, e=0.0): ...
 
     def jacobi(self, q, qd, params): ...
+
+    def linearize(self, params) -> Linearization: ...
 
 
 # -- params -------------------------------------------------------------------
@@ -189,6 +193,13 @@ class RigidBodyEquations:
 
     def __repr__(self) -> str:
         return f"RigidBodyEquations({self.axes!r})"
+
+    def linearize(self, params) -> Linearization:
+        """The exact linearization about rest: that of :func:`rigid_spacecraft` (the multibody derivation of
+        the same body, an independent formulation of these hand-derived equations), of these coordinates."""
+        from ..spacecraft.linear import linearize
+
+        return linearize(rigid_spacecraft(), params).restrict(self.coordinates)
 
     @staticmethod
     def _inertia(params):
@@ -350,6 +361,13 @@ class LinearEquations:
         return (-np.einsum("nij,nj->ni", self.D[r], qd) - np.einsum("nij,nj->ni", self.K[r], q)
                 + (e[..., None] if e.ndim else e) * f)
 
+    def linearize(self, params) -> Linearization:
+        """These equations as they are (linear): D's symmetric part the damping, its skew part G."""
+        N, n = self.M.shape[0], self.n
+        D = 0.5 * (self.D + np.swapaxes(self.D, 1, 2))
+        return Linearization(self.coordinates, np.zeros((N, n)), self.M, D, self.D - D, self.K, self.F.real,
+                             self.F.imag, np.zeros((N, n, 3)))
+
     def jacobi(self, q, qd, params):
         """(1/2) q'.M.q' + (1/2) q.K_sym.q (the gyroscopic part of D does no work)."""
         r = self._rows(q)
@@ -407,6 +425,10 @@ class RestrictedEquations:
     def jacobi(self, q, qd, params):
         """The base equations' Jacobi integral with the locked coordinates at zero."""
         return self.base.jacobi(self._full(q), self._full(qd), params)
+
+    def linearize(self, params) -> Linearization:
+        """The base equations' exact linearization, restricted to the free coordinates."""
+        return self.base.linearize(params).restrict(self.coordinates)
 
 
 # -- the first-order state equations and their Jacobian ---------------------------
@@ -560,87 +582,10 @@ def rhs_and_jacobian(eqs, params, e, method: str = "auto"):
 
 
 # -- linearization -------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Linearization:
-    """The linear system of the nonlinear equations about q = 0 at e = 0.
-
-    Attributes
-    ----------
-    coordinates : tuple of str
-    M, D, K : ndarray, shape (N, n, n)
-        M(0), -dF/dq', -dF/dq (docs/model.md section 3's M, D, K).
-    F : ndarray, shape (N, n), complex
-        First-order forcing per unit e: dF/de = Im(F e^{i gamma}).
-    eigenvalues : ndarray, shape (N, 2n), complex
-        Of the state matrix, least damped first (largest Re s, then Im s >= 0 first).
-    right, left : ndarray, shape (N, 2n, 2n), complex
-        Right eigenvectors (columns) and the rows of their inverse: the
-        modal coordinate of mode j is z_j = left[:, j] . x, x = (q, q').
-    """
-
-    coordinates: tuple[str, ...]
-    M: np.ndarray
-    D: np.ndarray
-    K: np.ndarray
-    F: np.ndarray
-    eigenvalues: np.ndarray
-    right: np.ndarray
-    left: np.ndarray
-
-    @property
-    def A(self) -> np.ndarray:
-        """The state matrix [[0, I], [-M^-1 K, -M^-1 D]], shape (N, 2n, 2n)."""
-        n = len(self.coordinates)
-        N = self.M.shape[0]
-        Minv = np.linalg.inv(self.M)
-        A = np.zeros((N, 2 * n, 2 * n))
-        A[:, :n, n:] = np.eye(n)
-        A[:, n:, :n] = -Minv @ self.K
-        A[:, n:, n:] = -Minv @ self.D
-        return A
-
-    def forced(self) -> np.ndarray:
-        """Q with the steady response q = e Im(Q e^{i gamma}): (K - M + i D) Q = F, shape (N, n)."""
-        return np.linalg.solve(self.K - self.M + 1j * self.D, self.F[..., None])[..., 0]
-
-
-def linearize(eqs, params, h: float = 1e-5) -> Linearization:
-    """Linearize the nonlinear equations about rest at q = 0 (e = 0), with the e-forcing.
-
-    Uses :func:`state_jacobian` (complex step where the equations allow) for
-    M^-1 K and M^-1 D, and a one-sided second-order difference in e (step
-    ``h``, error O(h^2)) for F.
-
-    Parameters
-    ----------
-    eqs : NonlinearEquations
-    params : mapping of str to ndarray (N,)
-    h : float
-        Step in e of the forcing's difference.
-    """
-    n = eqs.n
-    N = _n_of(params)
-    jac, _ = state_jacobian(eqs, params, 0.0)
-    X0 = np.zeros((N, 2 * n))
-    A = jac(0.0, X0)
-    M = np.asarray(eqs.mass_matrix(X0[:, :n], params), float)
-    K = -M @ A[:, n:, :n]
-    D = -M @ A[:, n:, n:]
-    q0 = np.zeros((N, n))
-
-    def dfde(g):  # one-sided (the contract asks 0 <= e), second order: (4 f(h) - f(2h) - 3 f(0)) / 2h
-        f = [np.asarray(eqs.forces(g, q0, q0, params, x), float) for x in (0.0, h, 2 * h)]
-        return (4 * f[1] - f[2] - 3 * f[0]) / (2 * h)
-
-    F = dfde(np.pi / 2) + 1j * dfde(0.0)  # Im(F e^{ig}) = Im F cos g + Re F sin g
-    s, V = np.linalg.eig(A)
-    idx = np.stack([np.lexsort((-np.imag(si), -np.round(np.real(si), 12))) for si in s])
-    s = np.take_along_axis(s, idx, 1)
-    V = np.take_along_axis(V, idx[:, None, :], 2)
-    W = np.linalg.inv(V)
-    return Linearization(tuple(eqs.coordinates), M, D, K, F, s, V, W)
-
+# One Linearization type: the exact one of ggopt.core.spacecraft.multibody (M, D, G, K and the
+# e-forcing; its modes, forced response and restriction to a group). The equations simulated here
+# are linearized exactly by their own ``linearize(params)`` (the contract, module docstring); a
+# finite-difference linearization of any equations is a test oracle only (tests/oracles.py).
 
 # -- initial states ------------------------------------------------------------------
 
@@ -1157,7 +1102,7 @@ def measure_decay(sim: Simulation, lin: Linearization, floor: float = 1e-6, ceil
     ----------
     sim : Simulation
     lin : Linearization
-        Of the simulated equations (:func:`linearize`).
+        Of the simulated equations (``eqs.linearize(params)``).
     floor, ceiling : float
         The range of |z| / |z0| fitted.
     """
@@ -1288,6 +1233,27 @@ def group_equations(group: str, params: Mapping[str, np.ndarray], model: str = "
     return eqs, dict(params)
 
 
+def rigid_spacecraft():
+    """The description of one rigid body with principal inertias A, B, C (m_b a^2) along the frame's axes.
+
+    The spacecraft of :class:`RigidBodyEquations` (its exact linearization is that of the rigid limit,
+    docs/model.md section 3), with the keys of :func:`rigid_params`.
+    """
+    from ..spacecraft.description import Body, Parameter, Part, Spacecraft
+
+    global _RIGID
+    if _RIGID is None:
+        keys = {k: Parameter(k, 1.0, 0.0, np.inf, f"principal inertia about {ax}, m_b a^2", lo_open=True)
+                for k, ax in zip("ABC", "xyz")}
+        hub = Body("body", None, parts=(Part("solid", (0.0, 0.0, 0.0), mass=1.0,
+                                             inertia=tuple(("name", k) for k in "ABC")),))
+        _RIGID = Spacecraft("rigid body", "one rigid body, principal inertias A, B, C", keys, (hub,))
+    return _RIGID
+
+
+_RIGID = None
+
+
 # -- one design, end to end ------------------------------------------------------------
 
 @dataclass
@@ -1389,7 +1355,7 @@ def run(group: str, params: Mapping[str, np.ndarray], *, orbits: float = 5.0, e:
     if sum(given) > 1:
         raise SimulationError("initial state given twice; valid: one of mode/amplitude, initial, steady")
     eqs, p = group_equations(group, params, model, spacecraft=spacecraft)
-    lin = linearize(eqs, p)
+    lin = eqs.linearize(p)
     if steady:
         from .floquet import periodic_solution
 

@@ -30,6 +30,7 @@ field in a circular orbit is V = (y^2 - 3 z^2)/2 (docs/model.md section 8).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Mapping
 
 import numpy as np
@@ -340,6 +341,18 @@ class NonlinearEquations:
         self.n: int = self._c.n
         self._cache = None
 
+    def linearize(self, params) -> "Linearization":
+        """The exact linearization of these equations about the equilibrium, e = 0
+        (:func:`ggopt.core.spacecraft.linear.linearize` of the spacecraft).
+
+        Parameters
+        ----------
+        params : mapping of str to ndarray (N,)
+        """
+        from .linear import linearize
+
+        return linearize(self.spacecraft, params)
+
     def _setup(self, q, params, *extra):
         p, N, dtype = self._c.batch(params)
         q = np.asarray(q)
@@ -466,6 +479,71 @@ class Linearization:
     forcing_sin: np.ndarray
     forcing_cos: np.ndarray
     axes: np.ndarray
+
+    @property
+    def F(self) -> np.ndarray:
+        """The forcing as one complex vector, (N, n): e Im(F e^{i gamma}) = e (forcing_sin sin gamma +
+        forcing_cos cos gamma), so F = forcing_sin + i forcing_cos (docs/model.md section 3's form)."""
+        return self.forcing_sin + 1j * self.forcing_cos
+
+    @property
+    def A(self) -> np.ndarray:
+        """The state matrix of x = (q, q'): [[0, I], [-M^-1 K, -M^-1 (D + G)]], shape (N, 2n, 2n)."""
+        n = len(self.coordinates)
+        N = self.M.shape[0]
+        Minv = np.linalg.inv(self.M)
+        A = np.zeros((N, 2 * n, 2 * n))
+        A[:, :n, n:] = np.eye(n)
+        A[:, n:, :n] = -Minv @ self.K
+        A[:, n:, n:] = -Minv @ (self.D + self.G)
+        return A
+
+    @cached_property
+    def _modes(self):
+        """(s, V, W) of :attr:`A`: eigenvalues least damped first (largest Re s, then Im s >= 0 first),
+        right eigenvectors (columns) and the rows of their inverse."""
+        s, V = np.linalg.eig(self.A)
+        idx = np.stack([np.lexsort((-np.imag(si), -np.round(np.real(si), 12))) for si in s])
+        s = np.take_along_axis(s, idx, 1)
+        V = np.take_along_axis(V, idx[:, None, :], 2)
+        return s, V, np.linalg.inv(V)
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """Of the state matrix, (N, 2n) complex, least damped first (largest Re s, then Im s >= 0 first)."""
+        return self._modes[0]
+
+    @property
+    def right(self) -> np.ndarray:
+        """Right eigenvectors (columns, in the order of :attr:`eigenvalues`), (N, 2n, 2n)."""
+        return self._modes[1]
+
+    @property
+    def left(self) -> np.ndarray:
+        """The rows of the inverse of :attr:`right`: the modal coordinate of mode j is z_j = left[:, j] . x."""
+        return self._modes[2]
+
+    def forced(self) -> np.ndarray:
+        """Q with the steady response q = e Im(Q e^{i gamma}): (K - M + i (D + G)) Q = F, shape (N, n)."""
+        return np.linalg.solve(self.K - self.M + 1j * (self.D + self.G), self.F[..., None])[..., 0]
+
+    def restrict(self, coordinates) -> "Linearization":
+        """The equations of some coordinates, the others locked at zero (their rows and columns removed).
+
+        Parameters
+        ----------
+        coordinates : sequence of str
+            The coordinates kept, in the order given.
+        """
+        idx = np.array([self.coordinates.index(c) for c in coordinates], dtype=int)
+        if len(idx) == len(self.coordinates) and (idx == np.arange(len(idx))).all():
+            return self
+
+        def sq(a):
+            return a[:, idx][:, :, idx]
+
+        return Linearization(tuple(coordinates), self.trim[:, idx], sq(self.M), sq(self.D), sq(self.G), sq(self.K),
+                             self.forcing_sin[:, idx], self.forcing_cos[:, idx], self.axes[:, idx])
 
 
 def linearize(spacecraft: Spacecraft, params: Mapping[str, object], *, trim_tol: float = 1e-12,
