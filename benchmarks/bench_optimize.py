@@ -113,9 +113,12 @@ def case_global(group: str, seed: int, constraints=None) -> None:
     p = Problem(group, start="A", **kw)
     X = p.from_unit(np.random.default_rng(seed).random((rf.nfev, p.n)))
     cb, wb, _ = timed(lambda: p.evaluate(X), True)
+    issue = ISSUE.get(f"global {group}") if not constraints else None
+    versus = f"; vs the issue's {issue:g} s: {issue / cf:.1f}x (CPU), {issue / wf:.1f}x (wall)" if issue else ""
     report(label, (cf, wf), (cs, ws),
            f"; {rf.nfev} evaluations (general path {rs.nfev}), one batch of as many {cb:.3f} s CPU "
-           f"({cf / cb:.1f}x of it); t_half {rf.t_half:.7f} / {rs.t_half:.7f}, status {rf.status} / {rs.status}")
+           f"({cf / cb:.1f}x of it); t_half {rf.t_half!r} / {rs.t_half!r}, status {rf.status} / {rs.status}"
+           + versus)
 
 
 def case_pareto(seed: int) -> None:
@@ -127,7 +130,8 @@ def case_pareto(seed: int) -> None:
     cf, wf, ff = timed(run, True)
     cs, ws, fs = timed(run, False)
     report("default Pareto front, three-axis", (cf, wf), (cs, ws),
-           f"; evaluations {getattr(ff, 'nfev', '?')} / {getattr(fs, 'nfev', '?')}")
+           f"; evaluations {getattr(ff, 'nfev', '?')} / {getattr(fs, 'nfev', '?')}, "
+           f"points {len(getattr(ff, 'points', ()) or ())} / {len(getattr(fs, 'points', ()) or ())}")
 
 
 def main(argv=None) -> None:

@@ -168,9 +168,11 @@ class Run:
         raise LocalStop()
 
     def _track(self, b: Evaluated) -> None:
-        feas_key, viol = self.merit(b)
-        order = np.lexsort((viol, feas_key))
-        i = int(order[0])
+        if len(b) == 1:  # one design (a line search's step): it is the batch's best
+            i = 0
+        else:
+            feas_key, viol = self.merit(b)
+            i = int(np.lexsort((viol, feas_key))[0])
         key = (0 if b.feasible[i] else 1, float(b.surrogate[i]) if b.feasible[i] else float(b.violation[i]))
         if self._best_key is None or key < self._best_key:
             self._best_key = key

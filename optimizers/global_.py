@@ -15,16 +15,18 @@ __all__ = ["GlobalStrategy", "latin_hypercube"]
 def latin_hypercube(rng: np.random.Generator, n_points: int, n_dims: int) -> np.ndarray:
     """A Latin-hypercube sample of [0, 1]^n_dims: one point per stratum of every axis.
 
-    :class:`scipy.stats.qmc.LatinHypercube` (random points within their strata)
-    drawing from ``rng``, so a seed gives the same sample.
+    The algorithm of :class:`scipy.stats.qmc.LatinHypercube` (scrambled, strength 1:
+    uniform points within their strata, one permutation of the strata per axis),
+    drawing from a child of ``rng`` (:meth:`numpy.random.Generator.spawn`) in the same order, so a seed gives the same sample to the
+    last bit (tests/test_global_sampling.py checks it against scipy's), without
+    importing :mod:`scipy.stats` (0.5-3 s, more than a lateral search's sampling).
     """
-    from scipy.stats import qmc
-
-    try:
-        sampler = qmc.LatinHypercube(d=n_dims, rng=rng)
-    except TypeError:  # scipy < 1.15 names it seed
-        sampler = qmc.LatinHypercube(d=n_dims, seed=rng)
-    return sampler.random(n_points)
+    child = rng.spawn(1)[0]  # scipy draws from a child of the generator's seed sequence
+    samples = child.uniform(size=(n_points, n_dims))
+    perms = np.tile(np.arange(1, n_points + 1), (n_dims, 1))
+    for i in range(n_dims):
+        child.shuffle(perms[i, :])
+    return (perms.T - samples) / n_points
 
 
 @register
@@ -41,7 +43,7 @@ class GlobalStrategy(Algorithm):
     polished starts and restarts from the best few:
 
     1. Sample ``samples`` points (default 40 per free variable) by Latin
-       hypercube in the scaled box (:class:`scipy.stats.qmc.LatinHypercube`
+       hypercube in the scaled box (the algorithm of :class:`scipy.stats.qmc.LatinHypercube`,
        drawing from ``numpy.random.default_rng(seed)``), and evaluate them in
        one batch (phase ``sample``).
     2. Take the ``starts`` best (default 10; feasible first by the continuous

@@ -21,6 +21,7 @@ derivative grows without bound: this is the square-root branch point.
 from __future__ import annotations
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from ggopt.core.spacecraft.linear import design_batch, systems
 
@@ -102,8 +103,7 @@ def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
             continue
         S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
         for i in range(p):
-            s, V = np.linalg.eig(S[i, 0])
-            Y = np.linalg.inv(V)
+            s, V, Y = _eig_inv(S[i, 0])
             dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
             ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
             keep = np.imag(s) >= 0
@@ -112,6 +112,27 @@ def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
+
+
+def _eig_inv(A: np.ndarray):
+    """(s, V, V^-1) of one real square matrix: :func:`numpy.linalg.eig` then :func:`numpy.linalg.inv`,
+    their LAPACK gufuncs called directly (a one-design step pays their wrappers' checks otherwise).
+
+    The same calls on the same arrays, the same choice of real vectors where every root is real, so the
+    same bits; a non-finite matrix, an eigen solver that does not converge or a singular V goes through
+    numpy's functions, which raise their LinAlgError.
+    """
+    if np.isfinite(A).all():
+        with np.errstate(all="ignore"):
+            s, V = _umath_linalg.eig(A, signature="d->DD")
+            if np.isfinite(s).all():
+                if all(s.imag == 0.0):  # as numpy.linalg.eig: real roots, real vectors
+                    s, V = s.real, V.real
+                Y = _umath_linalg.inv(V, signature="d->d" if V.dtype.kind == "f" else "D->D")
+                if np.isfinite(Y).all():
+                    return s, V, Y
+    s, V = np.linalg.eig(A)
+    return s, V, np.linalg.inv(V)
 
 
 def central_differences(run, u: np.ndarray, values, h: float = 1e-6) -> np.ndarray:
@@ -132,28 +153,46 @@ def central_differences(run, u: np.ndarray, values, h: float = 1e-6) -> np.ndarr
     -------
     ndarray, shape (n, k)
     """
-    P, width = [], []
-    for j in range(run.problem.n):
-        up, dn = u.copy(), u.copy()
-        up[j] = min(1.0, u[j] + h)
-        dn[j] = max(0.0, u[j] - h)
-        P += [up, dn]
-        width.append(up[j] - dn[j])
-    v = np.asarray(values(run.evaluate(np.array(P), phase="gradient")), dtype=float)
+    P, width = _stencil(u, h)
+    v = np.asarray(values(run.evaluate(P, phase="gradient")), dtype=float)
     v = v.reshape(len(P), -1)
-    return (v[0::2] - v[1::2]) / np.array(width)[:, None]
+    return (v[0::2] - v[1::2]) / width[:, None]
 
 
-def constraint_gradients(run, u: np.ndarray) -> np.ndarray:
-    """d g / d u of every continuous constraint form, shape (m, n) (see :func:`central_differences`).
+def constraint_gradients(run, u: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """d g / d u of every continuous constraint form, shape (m, n), by central differences.
+
+    The 2n points of :func:`central_differences` in one batch, evaluated as the
+    eigenvalue sensitivities' stencil is (:func:`mode_gradients`): part of the
+    gradient (the caller counts it in ``njev``), not design evaluations of the
+    run (not in ``nfev``, its budget or its history). Counted, they cost 2n
+    evaluations a point, which starved the constrained polish of its budget
+    (docs/optimize-global.md).
 
     Parameters
     ----------
     run : ggopt.optimizers.base.Run
     u : ndarray, shape (n,)
         The point, in scaled coordinates.
+    h : float
+        The half step, scaled units (clipped to the box).
     """
-    return central_differences(run, u, lambda bb: bb.g).T
+    problem = run.problem
+    P, width = _stencil(u, h)
+    g = problem.evaluate(problem.from_unit(P)).g
+    return ((g[0::2] - g[1::2]) / width[:, None]).T
+
+
+def _stencil(u: np.ndarray, h: float):
+    """The 2n points u +- h e_j (clipped to [0, 1]) of a central difference, and each pair's width."""
+    P, width = [], []
+    for j in range(len(u)):
+        up, dn = u.copy(), u.copy()
+        up[j] = min(1.0, u[j] + h)
+        dn[j] = max(0.0, u[j] - h)
+        P += [up, dn]
+        width.append(up[j] - dn[j])
+    return np.array(P), np.array(width)
 
 
 def design_sensitivity(group: str, design: dict, keys=None, rel_step: float = 1e-6, *, spacecraft) -> dict:

@@ -124,3 +124,21 @@ def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
                 assert all(np.array_equal(getattr(a, m), getattr(b, m)[i:i + 1]) for m in ("M", "D", "K"))
             if group != "lateral":
                 assert one.forced_pitch() == batch.forced_pitch()[i]
+
+
+def test_eigenvector_sensitivities_call_numpys_lapack_as_numpy_does():
+    """optimizers.sensitivity._eig_inv against numpy.linalg.eig + inv, bit for bit: complex and real
+    roots (real vectors then, as numpy chooses), and a defective matrix (numpy's own error)."""
+    from ggopt.optimizers.sensitivity import _eig_inv
+
+    rng = np.random.default_rng(5)
+    cases = [rng.normal(size=(6, 6)) for _ in range(20)]
+    cases += [np.diag([-1.0, -2.0, -3.0, -4.0]) + np.triu(rng.normal(size=(4, 4)), 1)]  # every root real
+    for A in cases:
+        s, V, Y = _eig_inv(A)
+        s0, V0 = np.linalg.eig(A)
+        assert s.dtype == s0.dtype and V.dtype == V0.dtype
+        assert np.array_equal(s, s0) and np.array_equal(V, V0) and np.array_equal(Y, np.linalg.inv(V0))
+    assert _eig_inv(cases[-1])[0].dtype == np.float64
+    with pytest.raises(np.linalg.LinAlgError):
+        _eig_inv(np.array([[0.0, 1.0], [np.nan, 0.0]]))

@@ -1,4 +1,4 @@
-"""The global search's sample (docs/optimize-global.md step 1): scipy's Latin hypercube, seeded."""
+"""The global search's sample (docs/optimize-global.md step 1): scipy's Latin-hypercube algorithm, seeded."""
 
 from __future__ import annotations
 
@@ -17,10 +17,16 @@ def test_one_point_per_stratum_of_every_axis(n, d):
         assert np.array_equal(np.sort(np.floor(u[:, j] * n)), np.arange(n))
 
 
-def test_same_seed_same_sample_and_scipy_is_the_sampler():
+@pytest.mark.parametrize("seed, n, d", [(11, 40, 4), (0, 200, 5), (3, 1, 1), (5, 160, 4)])
+def test_same_seed_same_sample_as_scipy(seed, n, d):
+    """An independent implementation: scipy.stats.qmc.LatinHypercube from the same seed, bit for bit."""
+    a = latin_hypercube(np.random.default_rng(seed), n, d)
+    from scipy.stats import qmc
+
+    assert np.array_equal(a, qmc.LatinHypercube(d=d, rng=np.random.default_rng(seed)).random(n))
+
+
+def test_same_seed_same_sample():
     a = latin_hypercube(np.random.default_rng(11), 40, 4)
     assert np.array_equal(a, latin_hypercube(np.random.default_rng(11), 40, 4))
     assert not np.array_equal(a, latin_hypercube(np.random.default_rng(12), 40, 4))
-    from scipy.stats import qmc
-
-    assert np.array_equal(a, qmc.LatinHypercube(d=4, rng=np.random.default_rng(11)).random(40))

@@ -47,6 +47,9 @@ __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigva
 #: Batches up to this size run the program on Python floats, one design at a time.
 SMALL_BATCH = 8
 
+#: Sensitivity stencils (1 + 2n designs) up to this size compute their matrices on Python floats.
+SMALL_STENCIL = 16
+
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
 
@@ -449,13 +452,29 @@ class DesignSpace:
             P[a] = P[b]
         return dict(zip(self.keys, P))
 
-    def _evaluate_one(self, row: list, scalar: bool):
-        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
+    def _values(self, row) -> dict:
+        """Every design key of one design as Python floats, for its free values ``row`` (ties applied)."""
         values = dict(self.base)
         for k, v in zip(self.free, row):
             values[k] = v
         for a, b in self.ties.items():
             values[a] = values[b]
+        return values
+
+    def _outputs_small(self, X: np.ndarray) -> np.ndarray | None:
+        """The program's outputs (n_out, N) of a small batch, design by design on Python floats (the same
+        bits as the arrays'), or None where the floats' semantics differ (the caller takes the arrays)."""
+        rows = []
+        for row in X.tolist():
+            out = self.program.outputs_one(self._values(row))
+            if out is None:
+                return None
+            rows.append(out)
+        return np.array(rows, dtype=float).T
+
+    def _evaluate_one(self, row: list, scalar: bool):
+        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
+        values = self._values(row)
         out = self.program.outputs_one(values)
         if out is None:
             return None
@@ -485,8 +504,10 @@ class DesignSpace:
         prog = self.program
         if prog is None or not ENABLED or self._coupled or not self._in_range(X):
             return None
-        with np.errstate(all="ignore"):
-            buf = prog.outputs(self.params(X), X.shape[0])
+        buf = self._outputs_small(X) if X.shape[0] <= SMALL_STENCIL else None
+        if buf is None:
+            with np.errstate(all="ignore"):
+                buf = prog.outputs(self.params(X), X.shape[0])
         if not np.isfinite(buf).all():
             return None
         return prog.state_matrices(buf)
@@ -510,22 +531,7 @@ class DesignSpace:
             if ev is not None:
                 return ev
         params = self.params(X)
-        buf = None
-        if N <= SMALL_BATCH:
-            rows = []
-            for row in X.tolist():
-                values = dict(self.base)
-                for k, v in zip(self.free, row):
-                    values[k] = v
-                for a, b in self.ties.items():
-                    values[a] = values[b]
-                out = prog.outputs_one(values)
-                if out is None:
-                    rows = None
-                    break
-                rows.append(out)
-            if rows is not None:
-                buf = np.array(rows, dtype=float).T
+        buf = self._outputs_small(X) if N <= SMALL_BATCH else None
         try:
             with np.errstate(all="ignore"):
                 if buf is None:
