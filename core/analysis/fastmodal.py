@@ -561,7 +561,8 @@ class _OneEvaluation(Evaluation):
 
     @cached_property
     def params(self) -> dict:
-        return {k: np.array([self._values[k]]) for k in self._space.keys}
+        keys = self._space.keys
+        return dict(zip(keys, np.array([[self._values[k]] for k in keys])))  # one array, a row per key
 
     @cached_property
     def systems(self) -> tuple:
