@@ -10,10 +10,11 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     result.document()                                       # the JSON contract
 
 :class:`Problem` (``ggopt.optimizers.problem``)
-    ``Problem(group, *, start=None, preset=None, sets=(), objective="t_half",
-    constraints=(), free=None, bounds=None, ties=(), tolerance=None)``. The base design comes
-    from :func:`ggopt.configs.resolve_design`; every argument is typed: ``sets``
-    ``{"b_a": 3.1}``; free keys default to the description's (its parameters'
+    ``Problem(group, spacecraft=None, design=None, *, start=None, objective="t_half",
+    constraints=(), free=None, bounds=None, ties=())``. ``spacecraft`` is a
+    ``Spacecraft`` built in Python, a description as a mapping, a shipped name or a FILE.toml
+    (default: the group's paper preset); ``design`` ``{"b_a": 3.1}`` is laid over its defaults and
+    the start (:func:`ggopt.configs.resolve_design`). Every argument is typed; free keys default to the description's (its parameters'
     ``free``) and must enter the group's equations; ``bounds`` ``{"b_a": (1, 10)}``
     override its ``bounds``; ``constraints`` ``[("forced_pitch", "<=", 2.5)]`` or
     :class:`Constraint` objects on registry objectives; ``ties``
@@ -28,13 +29,16 @@ The library API (stable; ``ggopt batch`` and ``ggopt reproduce`` call it)::
     ``max_real``, ``constraint_values``, ``g`` (continuous constraint forms,
     <= 0 feasible), ``violation``, ``feasible``. Optimizers minimize the
     continuous forms each objective of :mod:`ggopt.core.objectives` carries,
-    never t_half itself (infinite past the stability boundary). ``tolerance``
-    (``0.01``, ``{"gamma2": 0.01}`` or ``(0.01, {"gamma2": 0.005})``) makes every objective and
+    never t_half itself (infinite past the stability boundary).
+
+:class:`RobustProblem` (``ggopt.optimizers.robust``)
+    ``RobustProblem(problem, tolerance)`` wraps a Problem: ``tolerance`` (``0.01``,
+    ``{"gamma2": 0.01}`` or ``(0.01, {"gamma2": 0.005})``) makes every objective and
     constraint value the worst case over the tolerance box of each design
     (centre + 2^n corners; :class:`Tolerance`, :func:`box_points`); then
     ``Evaluated.nominal_objective`` and ``worst_t_half`` hold the nominal
-    objective and the worst t_half, and ``problem.worst_case_check(x)``
-    re-evaluates one design on a denser grid.
+    objective and the worst t_half, and ``robust.worst_case_check(x)``
+    re-evaluates one design on a denser grid. :func:`minimize` takes either.
 
 :func:`minimize`
     ``minimize(problem, method="steepest-descent", *, max_evals=None,
@@ -92,9 +96,8 @@ from .problem import (
     OptimizeError,
     Problem,
     StabilityConstraint,
-    Tolerance,
-    box_points,
 )
+from .robust import RobustProblem, Tolerance, box_points
 from .text import parse_bounds, parse_constraint, parse_free, parse_tie, parse_tolerance
 from .result import STATUS, History, OptimizeResult
 
@@ -105,5 +108,5 @@ __all__ = [
     "minimize", "get_method", "method_names", "METHODS", "Method", "Capabilities", "Algorithm", "Run", "Stop",
     "register", "FEASIBILITY_TOL",
     "StabilityConstraint", "parse_bounds", "parse_constraint", "parse_free", "parse_tie", "parse_tolerance",
-    "Tolerance", "box_points",
+    "RobustProblem", "Tolerance", "box_points",
 ]
