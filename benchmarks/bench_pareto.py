@@ -211,10 +211,14 @@ def main(argv=None) -> None:
     if ref is None:
         sys.exit(f"no reference front in {path}: python benchmarks/pareto_reference.py --group {a.group}")
     if a.compute_missing:
+        cmd = "python benchmarks/bench_pareto.py " + " ".join(argv if argv is not None else sys.argv[1:])
         for p in front.points:
             if p.epsilon is not None and refmod.at_level(ref, p.epsilon) is None:
                 e = refmod.solve(a.group, names, p.epsilon, start=a.start, seed=a.seed)
+                e["command"] = cmd  # the entry's maker (the global search at this level, as every entry)
                 ref["entries"].append(e)
+                if cmd not in ref.setdefault("commands", []):
+                    ref["commands"].append(cmd)
                 refmod._write(path, ref)
     rows = compare(front, ref)
     F = np.array([p.values for p in front.points])

@@ -45,8 +45,9 @@ computes the front of any two minimized registry objectives (``F1`` against
    (an early level starts from the far anchors; a restart from a neighbour far
    outside the level can land on another branch of local optima). A level that
    adds no point is listed in ``dropped`` with its reason: no feasible
-   design, the same design as another point (the level is slack there: the
-   front jumps), or dominated after its re-solves. The hypervolume of the
+   design, or the same design as another point (the level is slack there: the
+   front jumps; a level still dominated after its re-solves takes the
+   dominating point, which meets it). The hypervolume of the
    front is computed exactly (2-D) against a stated reference point.
 
 Every anchor and level is a task, a top-level pure function
@@ -614,6 +615,11 @@ class _Front:
                         self.dropped[lv] = "no feasible design found at this level"
                 else:
                     new = (self.values(res["design"]), res["design"], res["converged"])
+                    if isinstance(again, int) and again > 0:  # from the dominating point: never worse than it
+                        v = self.values(starts[0])
+                        if v[:2] < new[0][:2]:
+                            conv = next((p[4] for p in self._points() if p[2] is starts[0]), res["converged"])
+                            new = (v, starts[0], conv)
                     if old is None or new[0][:2] < old[0][:2]:  # the same level: the better solve is kept
                         self.found[lv] = new
                     self.dropped.pop(lv, None)
@@ -631,7 +637,10 @@ class _Front:
 
     def _dominated(self, resolves: dict) -> list:
         """Re-solves of the levels whose solution another point dominates, from the dominating point
-        (at most RESOLVES per level); after those, the level is dropped with the reason."""
+        (at most RESOLVES per level). The dominating point meets the level, so a re-solve keeps it when it
+        finds nothing better, and after RESOLVES the level takes it: the level is slack there (reported
+        as the same design as that point), where two levels solved to nearly the same design would
+        otherwise dominate each other by turns."""
         pts = self._points()
         todo = []
         for a in pts:
@@ -646,11 +655,8 @@ class _Front:
             if n < RESOLVES:
                 resolves[a[3]] = n + 1
                 todo.append((a[3], [best[2]], n + 1))
-            else:
-                self.found.pop(a[3], None)
-                s1, s2 = self.spec["signs"] if self.spec else (1.0, 1.0)
-                self.dropped[a[3]] = (f"dominated by the point ({s1 * best[0]:.6g}, {s2 * best[1]:.6g}) after "
-                                      f"{RESOLVES} solves from it")
+            else:  # the dominating point meets the level: it is the level's best design known
+                self.found[a[3]] = (self.values(best[2]), best[2], best[4])
         return todo
 
     def _kinks(self) -> list:
@@ -724,17 +730,18 @@ class _Front:
         """The front (each point re-evaluated afresh), its drops with their reasons, the hypervolume."""
         spec = self.spec
         front = self._front()
-        on = {id(p[2]) for p in front}
+        on = {id(p[2]) for p in front if p[3] is None}  # the anchors on the front, and the levels
+        on_levels = {p[3] for p in front if p[3] is not None}
         dropped = dict(self.dropped)
         s1, s2 = spec["signs"]
         for p in self._points():
-            if p[3] is None and id(p[2]) not in on and not any(_same(p, b) for b in front):
+            if p[3] is None and id(p[2]) not in on and not any(_same(p, b) for b in front):  # an anchor
                 j = self.anchor_of[next(i for i, a in enumerate(self.anchors) if a[1] is p[2])]
                 best = min((b for b in front if b[0] <= p[0] and b[1] <= p[1]), key=lambda b: (b[0], b[1]))
                 self.unsolved[j] = (f"its search's design ({s1 * p[0]:.6g}, {s2 * p[1]:.6g}) is dominated by the "
                                     f"point ({s1 * best[0]:.6g}, {s2 * best[1]:.6g}): the search stopped short of "
                                     "the optimum")
-            if p[3] is None or id(p[2]) in on:
+            if p[3] is None or p[3] in on_levels:  # an anchor, or a level on the front
                 continue
             twin = next((b for b in front if _same(p, b)), None)
             dropped[p[3]] = ("the same design as the point " + (f"of level {spec['signs'][1] * twin[3]:.6g}"

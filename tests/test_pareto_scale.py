@@ -37,6 +37,8 @@ def _fake(anchors, found):
     f.anchors = [((a1, a2, a1), {"k": a1}, True) for a1, a2 in anchors]
     f.found = {lv: ((v1, v2, v1), {"k": v1}, True) for lv, (v1, v2) in found.items()}
     f.solves = [{"epsilon": lv} for lv in found]
+    for v, d, _ in f.anchors + list(f.found.values()):
+        f._cache[tuple(sorted(d.items()))] = v
     return f
 
 
@@ -62,15 +64,23 @@ def test_levels_go_to_the_longest_gaps_warm_started_from_both_ends():
     assert f._gaps(3, 1.0) == []  # every gap within the resolution: the front is done
 
 
-def test_a_dominated_level_is_solved_again_from_the_dominating_point_then_dropped_with_its_reason():
+def test_a_dominated_level_is_solved_again_from_the_dominating_point_then_takes_it(monkeypatch):
     # the level 3.0's solution (4, 2.9) is dominated by the level 2.5's (3, 2.4), which meets level 3.0 too
     f = _fake([(1.0, 5.0), (100.0, 1.0)], {2.5: (3.0, 2.4), 3.0: (4.0, 2.9)})
     resolves = {}
     for n in range(1, pareto.RESOLVES + 1):
         todo = f._dominated(resolves)
         assert [(lv, [d["k"] for d in starts], again) for lv, starts, again in todo] == [(3.0, [3.0], n)]
-    assert f._dominated(resolves) == [] and 3.0 not in f.found  # no better after its re-solves: dropped,
-    assert "dominated by the point (3, 2.4)" in f.dropped[3.0]  # with the reason
+    # no better after its re-solves: the level takes the dominating point (its best design known, since that
+    # point meets the level), so it is the same point, once on the front, and no level is dominated
+    assert f._dominated(resolves) == [] and f.found[3.0][1] is f.found[2.5][1]
+    assert [p[:2] for p in f._front()] == [(1.0, 5.0), (3.0, 2.4), (100.0, 1.0)] and f._dominated(resolves) == []
+    # and the level is listed (no silent drop): the same design as the point of level 2.5
+    monkeypatch.setattr(pareto, "_values", lambda spec, d: (d["k"], f.values(d)[1], d["k"]))
+    f.spec = {"group": "longitudinal", "names": ["t_half", "forced_pitch"], "signs": [1.0, 1.0], "free_keys": []}
+    front = f._assemble(None)
+    assert [p.epsilon for p in front.points] == [None, 2.5, None]
+    assert [(d["epsilon"], d["reason"][:37]) for d in front.dropped] == [(3.0, "the same design as the point of level")]
 
 
 def test_adaptive_rounds_fill_the_front(uninterrupted):
