@@ -44,11 +44,9 @@ from .modal import BlockModes, GroupModes, _quadratic_roots, _screen
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
 
-#: Batches up to this size run the program on Python floats, one design at a time.
-SMALL_BATCH = 8
-
-#: Sensitivity stencils (1 + 2n designs) up to this size compute their matrices on Python floats.
-SMALL_STENCIL = 16
+#: Batches up to this size (a sensitivity stencil of 1 + 2n designs among them) run the program on Python
+#: floats, one design at a time (measured: 99 us against 196 us on arrays for 8 three-axis designs, even at 16).
+SMALL_BATCH = 12
 
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
@@ -504,7 +502,7 @@ class DesignSpace:
         prog = self.program
         if prog is None or not ENABLED or self._coupled or not self._in_range(X):
             return None
-        buf = self._outputs_small(X) if X.shape[0] <= SMALL_STENCIL else None
+        buf = self._outputs_small(X) if X.shape[0] <= SMALL_BATCH else None
         if buf is None:
             with np.errstate(all="ignore"):
                 buf = prog.outputs(self.params(X), X.shape[0])
