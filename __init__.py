@@ -18,6 +18,7 @@ imports neither scipy.optimize nor the optimizers.
 from __future__ import annotations
 
 import importlib
+import os
 from typing import TYPE_CHECKING, Any, Mapping
 
 __version__ = "0.1.0"
@@ -140,11 +141,14 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     given = {**design, **overrides} if design else overrides
     if not vectors and given and (preset is None or type(preset) is str):
         # one design as Python numbers, the keys of an earlier call: its design space, no per-call checks
-        space = _SPACES.get((group, preset, tuple(given)))
-        if space is not None and all(type(v) is float or type(v) is int for v in given.values()):
-            from ggopt.configs import spacecraft_of
-
-            if spacecraft_of(preset, group) is space.spacecraft:  # the description file is unchanged
+        hit = _SPACES.get((group, preset, tuple(given)))
+        if hit is not None and all(type(v) is float or type(v) is int for v in given.values()):
+            space, path, mtime = hit
+            try:
+                fresh = os.stat(path).st_mtime == mtime  # the description file is unchanged
+            except OSError:
+                fresh = False
+            if fresh:
                 return space.evaluate_one([float(v) for v in given.values()])
     import numpy as np
 
@@ -163,9 +167,14 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
         if row is not None:  # a library call with the same keys: the design space validated once
             space = _design_space(group, sc, tuple(given))
             if preset is None or type(preset) is str:
-                if len(_SPACES) >= 64:
-                    _SPACES.clear()
-                _SPACES[(group, preset, tuple(given))] = space
+                from ggopt.configs import DEFAULT_PRESETS
+                from ggopt.configs.spacecraft import loaded_stamp
+
+                stamp = loaded_stamp(preset or DEFAULT_PRESETS[group])
+                if stamp is not None and stamp[2] is sc:
+                    if len(_SPACES) >= 64:
+                        _SPACES.clear()
+                    _SPACES[(group, preset, tuple(given))] = (space, stamp[0], stamp[1])
             return space.evaluate_one(row)
     full: dict[str, Any] = sc.defaults
     full.update(given)

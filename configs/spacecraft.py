@@ -602,6 +602,13 @@ _LOADED: dict[str, tuple[float, Spacecraft]] = {}
 _NAMED: dict[str, tuple[str, float, Spacecraft]] = {}
 
 
+def loaded_stamp(name: str) -> tuple[str, float, Spacecraft] | None:
+    """(file, mtime, description) of the shipped description ``name`` as :func:`load_spacecraft` last
+    loaded it, or None: what is derived from that description is fresh while ``os.stat(file).st_mtime``
+    is that mtime."""
+    return _NAMED.get(name)
+
+
 def load_spacecraft(name_or_path: str) -> Spacecraft:
     """Load (and cache) a spacecraft description: a shipped name or a FILE.toml.
 

@@ -65,9 +65,8 @@ class GlobalStrategy(Algorithm):
        polish where it leads lower, at most ``hops`` (6) times (a walk that
        finds nothing is repeated ``halvings`` (1) times with half the step); they share
        ``restart_share`` (0.9) of what is left after ``final_share`` of it is kept for step 5
-       (default 0.25 with user constraints, whose finite-difference gradients cost 2n
-       evaluations a point, else 0.1: the valley walks would otherwise take the budget the
-       convergence test needs).
+       (default 0.25 with user constraints, whose polish converges more slowly, else 0.1: the
+       valley walks would otherwise take the budget the convergence test needs).
     5. A ``final`` task polishes the best point with what is left: the
        epigraph form (without user constraints), then rounds of the coalescence polish
        (:mod:`~ggopt.optimizers.coalesce`) and four minimax restarts, until
@@ -126,7 +125,7 @@ class GlobalStrategy(Algorithm):
 
     def _final_share(self, problem) -> float:
         """The share of what the polish leaves that is kept for the final polish: ``final_share``, by
-        default 0.25 with user constraints (their gradients cost 2n evaluations a point), else 0.1."""
+        default 0.25 with user constraints (their polish converges more slowly), else 0.1."""
         share = self.options["final_share"]
         if share is None:
             share = 0.25 if problem.constraints else 0.1

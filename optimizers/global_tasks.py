@@ -237,8 +237,8 @@ def _restart(run: Run, task: LocalTask, u, b):
 def _final(run: Run, task: LocalTask, u, b):
     """Minimax restarts from the best point until a whole round no longer improves it."""
     if run.problem.eigen_objective and task.options.get("local") is None and not run.problem.constraints:
-        # (with user constraints the restarts' epigraph polish has been run; here its finite-difference
-        # constraint gradients, 2n evaluations a point, would take the budget of the convergence test)
+        # (with user constraints the restarts' epigraph polish has been run; the final keeps its budget
+        # for the convergence test)
         _chain(run, task, u, b, [Epigraph()], task.label)
     polish = MinimaxPolish(restarts=4)
     tol = float(polish.options["ftol_rel"])
