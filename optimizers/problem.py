@@ -29,6 +29,11 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+try:  # the ufunc behind np.clip on float arrays (numpy's own _methods._clip calls it), without its wrappers
+    from numpy._core.umath import clip as _clip
+except ImportError:  # numpy < 2
+    from numpy.core.umath import clip as _clip
+
 from ggopt.configs import ResolvedDesign, resolve_design
 from ggopt.core.errors import GGoptError
 from ggopt.core.analysis.evaluate import Evaluation, evaluate
@@ -207,7 +212,7 @@ class Evaluated:
 def _finite(a: np.ndarray, big: float = 1e6) -> np.ndarray:
     """Replace inf/nan by large finite numbers of the right sign (a singular resonance)."""
     a = np.asarray(a, dtype=float)
-    if np.isfinite(a).all():
+    if math.isfinite(np.add.reduce(a, axis=None)):  # every entry finite (a sum that overflows: nan_to_num, a no-op)
         return a
     return np.nan_to_num(a, nan=big, posinf=big, neginf=-big)
 
@@ -656,8 +661,8 @@ class Problem:
         the round trip's 3.9999999999999996): the start and every key a method leaves unmoved are
         evaluated and reported exactly.
         """
-        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        x = np.clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
+        u = _clip(np.asarray(u, dtype=float), 0.0, 1.0)
+        x = _clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
         return np.where(u == self.to_unit(self.x0), self.x0, x)
 
     def designs(self, x: np.ndarray) -> dict[str, np.ndarray]:
@@ -693,7 +698,7 @@ class Problem:
         -------
         Evaluated
         """
-        return self._evaluate(np.clip(np.atleast_2d(np.asarray(x, dtype=float)), self.lower, self.upper))
+        return self._evaluate(_clip(np.atleast_2d(np.asarray(x, dtype=float)), self.lower, self.upper))
 
     def perturb(self, x: np.ndarray) -> np.ndarray:
         """The designs evaluated for an (N, n) batch ``x`` of free values, shape (N, 1, n): each design itself (no box)."""

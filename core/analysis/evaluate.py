@@ -227,7 +227,10 @@ class Evaluation:
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
         if self.n == 1:  # one design (an optimizer's step, a library call): Python numbers end to end
-            value = self._cached("t_half one", group, symmetry, lambda: self._t_half_one(group, symmetry))
+            cache = self.__dict__.setdefault("_derived", {})
+            value = cache.get(("t_half one", group, symmetry))
+            if value is None:
+                value = cache[("t_half one", group, symmetry)] = self._t_half_one(group, symmetry)
             return value if self.scalar else np.array([value])
 
         def compute():

@@ -121,7 +121,8 @@ class ModalProgram:
             for symmetry, T in pieces:
                 nb = T.shape[1]
                 Mb, Db, Kb = (_project(X, T) for X in (M, DG, K))
-                info = {"symmetry": symmetry, "nb": nb, "at": len(outs)}
+                info = {"symmetry": symmetry, "nb": nb, "at": len(outs), "top": _top_list(nb),
+                        "shape": (1, 2 * nb, 2 * nb)}
                 if nb == 1:
                     outs += [Mb[0][0], Db[0][0], Kb[0][0]]
                 elif nb <= 3:
@@ -141,7 +142,7 @@ class ModalProgram:
         self.keys = tuple(spacecraft.keys)
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
-        namespace = {"sqrt": _float_sqrt, "full": np.full}
+        namespace = {"sqrt": math.sqrt, "full": np.full}
         # on Python floats the arrays' ``del`` lines only cost time: the same operations without them
         floats = "\n".join(line for line in batch.source.splitlines() if not line.lstrip().startswith("del "))
         exec(compile(floats, "<ggopt generated modal code>", "exec"), namespace)  # noqa: S102
@@ -210,7 +211,7 @@ class ModalProgram:
                         raise FloatingPointError("no roots in floats") from None
                     s = None
                 else:
-                    s = eigvals(np.array(_top_list(nb) + out[a:a + 2 * nb * nb]).reshape(1, 2 * nb, 2 * nb))
+                    s = eigvals(np.array(b["top"] + out[a:a + 2 * nb * nb]).reshape(b["shape"]))
                     r = s[0].tolist()
                     screened = screened or _screen(s).size > 0
                 if not cmath.isfinite(sum(r)):
@@ -327,10 +328,6 @@ def _quadratic_roots_one(m: float, d: float, k: float) -> tuple:
     if osc:
         return (re + 1j * im, re - 1j * im)
     return (complex(r1), complex(r2))
-
-
-def _float_sqrt(x):
-    return math.sqrt(x)
 
 
 def _project(X, T) -> list:
