@@ -32,6 +32,7 @@ validation of :func:`ggopt.core.analysis.evaluate.evaluate`.
 from __future__ import annotations
 
 import cmath
+import itertools
 import math
 from functools import cached_property
 from typing import Mapping, Sequence
@@ -465,7 +466,8 @@ class DesignSpace:
             if out is None:
                 return None
             rows.append(out)
-        return np.array(rows, dtype=float).T
+        n_out = self.program.n_out
+        return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
 
     def _evaluate_one(self, row: list, scalar: bool):
         """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
