@@ -12,6 +12,13 @@ from ggopt.configs import load_preset
 #: The checkout these tests belong to: the folder above ``tests/``.
 CHECKOUT = Path(__file__).resolve().parent.parent
 
+#: The tests that run the compiled kernels (core/analysis/compiled.py) form one xdist group, so they run on
+#: one worker: on a cold numba cache (a fresh clone, as CI's) only that worker compiles them (about 45 s of
+#: CPU), not every worker; the other workers then never touch the compiled path. A test that integrates the
+#: nonlinear equations, shoots an orbit (Floquet, pitch_amplitude, pointing_error, ceiling_km) or asks for
+#: their compiled Jacobian carries this mark (a test without it still passes; it only compiles twice).
+COMPILED = pytest.mark.xdist_group("compiled")
+
 
 def pytest_configure(config):
     """Refuse to test any copy of ggopt but this checkout's (an installed wheel can be stale)."""

@@ -23,7 +23,10 @@ from ggopt.core.spacecraft.multibody import nonlinear_equations
 from ggopt.core.analysis.simulate import (RestrictedEquations, design_params, group_equations, rhs_and_jacobian,
                                  simulate, state_jacobian, state_rhs)
 
-pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
+from .conftest import COMPILED
+
+#: The "compiled" xdist group (tests/conftest.py): the kernels compile on one worker only.
+pytestmark = [pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed"), COMPILED]
 
 
 @pytest.fixture

@@ -14,6 +14,7 @@ from click.testing import CliRunner
 from ggopt.cli.main import cli
 from ggopt.configs.spacecraft import load_spacecraft
 from ggopt.core.analysis.evaluate import evaluate
+from .conftest import COMPILED
 
 #: configs/descriptions/damped-boom.toml at its defaults, every value a number (no [parameters]).
 PLAIN_BOOM = '''
@@ -56,6 +57,7 @@ def test_a_description_without_parameters_is_its_twin_at_the_defaults(plain):
 
 
 @pytest.mark.parametrize("args", [["modes"], ["linearize"], ["simulate", "--orbits", "0.1", "--rtol", "1e-6"]], ids=lambda a: a[0])
+@COMPILED
 def test_modes_linearize_simulate_run_without_parameters(plain, args):
     r = CliRunner().invoke(cli, [*args, "three-axis", "--preset", str(plain)])
     assert r.exit_code == 0, r.output

@@ -14,8 +14,11 @@ from click.testing import CliRunner
 
 from ggopt.cli.main import cli
 
-#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
-pytestmark = pytest.mark.xdist_group("test_figures")
+from .conftest import COMPILED
+
+#: One xdist worker runs this module (the "compiled" group, tests/conftest.py: the kernels compile there only),
+#: so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = COMPILED
 
 
 def run(*args):

@@ -25,7 +25,7 @@ from ggopt.core.analysis.floquet import ELLIPTIC_E
 from ggopt.core.objectives import OBJECTIVES
 from ggopt.optimizers.text import parse_constraint
 
-from .conftest import design
+from .conftest import COMPILED, design
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +34,7 @@ def fig5():
     return evaluate("longitudinal", design("etkin-longitudinal", b_a=5.0, gamma1=0.4))
 
 
+@COMPILED
 def test_t_half_elliptic_at_e0_is_the_circular_t_half(fig5):
     """docs/simulate.md: at e = 0, rho = exp(2 pi s), so t_half from |rho|max is the modal t_half (1e-6 rel)."""
     got = get_objective("t_half_elliptic@0", "longitudinal")(fig5)
@@ -41,6 +42,7 @@ def test_t_half_elliptic_at_e0_is_the_circular_t_half(fig5):
     np.testing.assert_allclose(got, fig5.t_half(), rtol=1e-6)
 
 
+@COMPILED
 def test_pitch_amplitude_over_e_tends_to_forced_pitch(fig5):
     """docs/simulate.md: pitch_amplitude (deg) is the nonlinear counterpart of forced_pitch * e (rad/e);
     the relative difference is O(e^2) (tests/test_floquet.py), below 4 e^2 = 1e-4 at e = 0.005."""
@@ -144,6 +146,7 @@ def test_objectives_lists_the_parameter():
 
 
 @pytest.mark.parametrize("suffix, e", [("csv", "0.05"), ("parquet", "0")])
+@COMPILED
 def test_sweep_writes_the_parameter_column(tmp_path, suffix, e):
     """docs/guide/objectives.md: the column is named NAME@VALUE in CSV and Parquet. An undamped rigid body
     (--preset rigid-body) has |rho| = 1 (marginal), so t_half_elliptic is inf (docs/simulate.md)."""
@@ -164,6 +167,7 @@ def test_sweep_writes_the_parameter_column(tmp_path, suffix, e):
     assert col == [np.inf, np.inf]
 
 
+@COMPILED
 def test_batch_sweep_expects_on_the_parameter_column(tmp_path):
     """docs/guide/objectives.md: a batch study's objectives and expectations take NAME@VALUE; the undamped
     rigid body is marginal at e = 0 too (|rho| = 1: t_half_elliptic inf, docs/simulate.md)."""

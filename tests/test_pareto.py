@@ -9,6 +9,7 @@ from .paper import evaluate
 from ggopt.core.objectives import compute
 from ggopt.optimizers import OptimizeError
 from ggopt.optimizers.pareto import hypervolume_2d, nondominated, pareto_front
+from .conftest import COMPILED
 
 
 def _grid_hypervolume(F, ref, n=2001):
@@ -101,6 +102,7 @@ def test_a_level_stopped_by_its_budget_says_so():
     assert pareto._values(spec, r["design"])[1] <= 3.5 * (1 + 1e-9)  # the level holds all the same
 
 
+@COMPILED
 def test_a_maximized_objective_enters_as_its_negation():
     import ggopt.optimizers.pareto as pareto
 

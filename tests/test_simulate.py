@@ -20,7 +20,7 @@ from ggopt.core.analysis.simulate import (
     rigid_params, simulate, state_jacobian, steady_amplitude,
 )
 
-from .conftest import design
+from .conftest import COMPILED, design
 
 SIGMA = np.array([0.5, 0.8, 1.0])
 
@@ -204,6 +204,7 @@ def _batch(designs):
     ("lateral", [design("etkin-lateral", b_a=3.0, bp_a=2.5, gamma2=0.73, i_hat=0.185),
                  design("etkin-lateral", b_a=3.0, bp_a=2.5, gamma2=0.734, i_hat=0.0)]),
 ])
+@COMPILED
 def test_nonlinear_small_amplitude_decay_is_the_linear_one(group, designs):
     """The issue's check: a 1 deg free decay of the paper's spacecraft in a circular orbit, simulated with
     the multibody nonlinear equations, gives the linear t_half and period (the modal solver; docs/model.md

@@ -18,7 +18,7 @@ from ggopt.cli.main import cli
 from ggopt.core import inertias
 from .paper import evaluate, as_batch
 
-from .conftest import design
+from .conftest import COMPILED, design
 
 
 def _run(args):
@@ -138,6 +138,7 @@ def test_check_passes_and_fails_on_tolerance(linear_equations):
     assert bad.exit_code == 1 and "FAIL" in bad.output
 
 
+@COMPILED
 def test_simulate_a_description_from_named_angles():
     """--preset rigid-body (a spacecraft description, docs/spacecraft.md) with --initial theta=0.5deg: the
     pitch libration alone is excited, at the period 1/sqrt(3 (A - C)/B) orbits of docs/model.md section 8

@@ -17,6 +17,8 @@ from ggopt.core.environment.radiation import SOLAR_PRESSURE, in_cylindrical_shad
 from ggopt.core.environment.solar import (LAMBDA_KEY, R_EARTH, SolarEquations, SolarError, in_earth_shadow, orbit_rate,
                               pointing_error, solar_params, sun_direction, trim)
 
+from .conftest import COMPILED
+
 RNG = np.random.default_rng(13)
 
 
@@ -128,6 +130,7 @@ def test_sun_turns_once_per_orbit_against_the_frame():
 
 # -- trim ------------------------------------------------------------------------------
 
+@COMPILED
 def test_no_radiation_no_trim_and_no_pointing_error():
     """No radiation: q = 0 is the equilibrium (docs/model.md section 8) and the circular orbit's motion from it is zero."""
     sc = symmetric()
@@ -157,6 +160,7 @@ def test_body_torque_is_second_order_in_the_radiation():
     assert f1 > 0 and f1 / f2 == pytest.approx(4.0, rel=0.01)
 
 
+@COMPILED
 def test_pointing_error_is_second_order_in_the_radiation():
     """The paper's Section IV dynamically (docs/solar.md sections 6 and 8): the periodic motion of the symmetric
     spacecraft under the turning sun (beta = 0.3) in weak light; halving P quarters the peak roll, pitch and yaw (to 0.5%)."""

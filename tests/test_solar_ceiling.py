@@ -13,8 +13,11 @@ from ggopt.core.errors import GGoptError
 from ggopt.core.spacecraft.multibody import nonlinear_equations
 from ggopt.core.environment.solar import SolarEquations, SolarError, ceiling_search, pointing_error, solar_params
 
-#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
-pytestmark = pytest.mark.xdist_group("test_solar_ceiling")
+from .conftest import COMPILED
+
+#: One xdist worker runs this module (the "compiled" group, tests/conftest.py: the kernels compile there only),
+#: so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
+pytestmark = COMPILED
 
 BUDGET = math.radians(5.0)
 LO, HI = 500.0, 40_000.0

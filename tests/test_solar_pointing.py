@@ -29,6 +29,11 @@ from ggopt.core.spacecraft.multibody import nonlinear_equations
 from ggopt.core.environment.radiation import SOLAR_PRESSURE, cylinder_force_per_length
 from ggopt.core.environment.solar import SolarEquations, orbit_rate, pointing_error, solar_params, sun_direction
 
+from .conftest import COMPILED
+
+#: Every test here integrates the compiled equations: one worker, where they compile (tests/conftest.py).
+pytestmark = COMPILED
+
 HALF = 6.0  # rod length, a (the rods run from the hinges at z = -1 and +1 out to z = -7 and +7)
 MU = 0.0025  # rod mass per length, m_b / a
 ALTITUDE = 6437.0
