@@ -13,11 +13,20 @@ hits both alike:
       one design;
   (d) ``run_sweep`` of a lateral grid to CSV through each path (the
       ``ggopt sweep`` of bench_sweep.py, with the paper's equations swapped
-      in for the baseline).
+      in for the baseline);
+  (e) ``Problem.evaluate`` of one design (N = 1, the optimizers' hot call), lateral
+      and three-axis: the production path (the generated design space,
+      ``ggopt.core.analysis.fastmodal``) vs the same problem's designs through
+      ``evaluate`` with Eqs. (26)-(27).
 
-Ratios are general / paper time (1.0 = as fast; below 1 = faster).
+Ratios are general / paper time (1.0 = as fast; below 1 = faster). The claim of
+issue 17 ("the general path is no slower") is the ratio in the same run. Each
+timing is CPU time (``time.process_time``: another process's load on a shared
+machine does not count), the minimum over ``--repeat`` rounds, the two paths
+alternated within each round, so that the load of a round hits both; the wall
+clock ratio is printed beside it. The summary line at the end lists every ratio.
 
-    python benchmarks/bench_linearize.py [--n 100000] [--sweep-n 1000000] [--repeat 3]
+    python benchmarks/bench_linearize.py [--n 100000] [--sweep-n 1000000] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -38,9 +47,11 @@ from ggopt.core.spacecraft import model  # noqa: E402
 from ggopt.core.spacecraft.linear import LinearModel, systems as general_systems  # noqa: E402
 
 from ggopt.core.analysis import evaluate as ev_module  # noqa: E402  (the module; ggopt.core.evaluate is the function)
+from ggopt.core.analysis import fastmodal  # noqa: E402
 
 
 def best(f, repeat):
+    """The minimum wall time of ``repeat`` calls of ``f``."""
     t = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -49,23 +60,67 @@ def best(f, repeat):
     return min(t)
 
 
+def paired(general, paper, repeat, inner=1):
+    """Both paths timed alternately, ``repeat`` rounds of ``inner`` calls each.
+
+    Returns ((general CPU, paper CPU), (general wall, paper wall)): per call, the minimum over the rounds.
+    """
+    cpu = {"g": [], "p": []}
+    wall = {"g": [], "p": []}
+    for r in range(repeat):
+        for which, f in (("g", general), ("p", paper)) if r % 2 == 0 else (("p", paper), ("g", general)):
+            c0, w0 = time.process_time(), time.perf_counter()
+            for _ in range(inner):
+                f()
+            cpu[which].append((time.process_time() - c0) / inner)
+            wall[which].append((time.perf_counter() - w0) / inner)
+    return (min(cpu["g"]), min(cpu["p"])), (min(wall["g"]), min(wall["p"]))
+
+
+RATIOS: dict[str, float] = {}
+
+
+def report(label: str, cpu, wall, unit: str = "s", scale: float = 1.0) -> None:
+    """Print one paired timing (CPU and wall, general and paper) and keep its CPU ratio."""
+    RATIOS[label] = cpu[0] / cpu[1]
+    print(f"    {label}: CPU general {cpu[0] * scale:.4g} {unit}  paper {cpu[1] * scale:.4g} {unit}  "
+          f"ratio {cpu[0] / cpu[1]:.3f}   (wall {wall[0] * scale:.4g} / {wall[1] * scale:.4g} {unit}, "
+          f"ratio {wall[0] / wall[1]:.3f})")
+
+
 class paper_path:
-    """Context: evaluate() (and so sweeps) through Eqs. (26)-(27) instead of the general path."""
+    """Context: evaluate() (and so sweeps) through Eqs. (26)-(27) instead of the general path.
+
+    The generated modal code (fastmodal) is switched off too: otherwise evaluate() never builds the
+    systems, and both "paths" would be the same code.
+    """
+
+    def __init__(self, paper: bool = True):
+        self.paper = paper
 
     def __enter__(self):
-        self.saved = ev_module.systems
-        ev_module.systems = lambda spacecraft, group, p: model.paper_systems(group, p)
+        self.saved = ev_module.systems, fastmodal.ENABLED
+        if self.paper:
+            ev_module.systems = lambda spacecraft, group, p: model.paper_systems(group, p)
+        fastmodal.ENABLED = False
 
     def __exit__(self, *exc):
-        ev_module.systems = self.saved
+        ev_module.systems, fastmodal.ENABLED = self.saved
+
+
+def general_systems_path():
+    """Context: evaluate() through the general linearizer's systems and the modal solver (fastmodal off)."""
+    return paper_path(paper=False)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100_000)
     ap.add_argument("--sweep-n", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs; CPU time, min of {args.repeat} "
+          "alternated rounds")
 
     print("(a) derivation per description (generate + compile the linear equations, fresh):")
     for name in preset_names() + description_names():
@@ -93,16 +148,40 @@ def main() -> None:
     d1 = {k: float(v[0]) for k, v in p.items()}
     for group in ("lateral", "three-axis"):
         sc = spacecraft_of(None, group)
-        print(f"(c) evaluate t_half, {group} ({sc.name}), {args.n} designs:")
-        tg = best(lambda: ev_module.evaluate(group, d, spacecraft=sc).t_half(), args.repeat)
-        with paper_path():
-            tp = best(lambda: ev_module.evaluate(group, d, spacecraft=sc).t_half(), args.repeat)
-        print(f"    general {tg:.3f} s ({args.n / tg:.0f} designs/s)  paper {tp:.3f} s ({args.n / tp:.0f} designs/s)  "
-              f"ratio {tg / tp:.3f}")
-        tg = best(lambda: [ev_module.evaluate(group, d1, spacecraft=sc) for _ in range(200)], args.repeat) / 200
-        with paper_path():
-            tp = best(lambda: [ev_module.evaluate(group, d1, spacecraft=sc) for _ in range(200)], args.repeat) / 200
-        print(f"    one design: general {tg * 1e3:.3f} ms  paper {tp * 1e3:.3f} ms  ratio {tg / tp:.2f}")
+
+        def under(ctx, f):
+            def g():
+                with ctx():
+                    return f()
+            return g
+
+        print(f"(c) evaluate t_half, {group} ({sc.name}): production (generated modal code) and the general "
+              "systems + modal solver, each against the paper's equations:")
+        batch = lambda: ev_module.evaluate(group, d, spacecraft=sc).t_half()  # noqa: E731
+        cpu, wall = paired(batch, under(paper_path, batch), args.repeat)
+        report(f"{group} {args.n} designs, production", cpu, wall)
+        cpu, wall = paired(under(general_systems_path, batch), under(paper_path, batch), args.repeat)
+        report(f"{group} {args.n} designs, general systems", cpu, wall)
+        one = lambda: ev_module.evaluate(group, d1, spacecraft=sc)  # noqa: E731
+        cpu, wall = paired(one, under(paper_path, one), args.repeat, inner=200)
+        report(f"{group} one design, production", cpu, wall, "ms", 1e3)
+        cpu, wall = paired(under(general_systems_path, one), under(paper_path, one), args.repeat, inner=200)
+        report(f"{group} one design, general systems", cpu, wall, "ms", 1e3)
+
+    print("(e) Problem.evaluate of one design (N = 1), the production design space vs the paper's equations:")
+    from ggopt.optimizers import Problem
+
+    for group in ("lateral", "three-axis"):
+        prob = Problem(group, start="A")
+        x = prob.x0[None, :]
+        prob.evaluate(x)
+
+        def paper_eval(prob=prob, x=x, group=group):
+            with paper_path():
+                return ev_module.evaluate(group, prob.designs(x), spacecraft=prob.spacecraft).t_half()
+
+        cpu, wall = paired(lambda: prob.evaluate(x), paper_eval, args.repeat, inner=500)
+        report(f"Problem.evaluate {group} N=1", cpu, wall, "us", 1e6)
 
     if args.sweep_n:
         from bench_sweep import grid_for
@@ -112,22 +191,21 @@ def main() -> None:
         spec = SweepSpec("lateral", Grid.parse(grid_for(args.sweep_n)))
         with tempfile.TemporaryDirectory(prefix="bench_linearize_") as tmp:
             out = os.path.join(tmp, "s.csv")
-            times = {"general": [], "paper": []}
-            for _ in range(max(1, args.repeat - 1)):
-                for which in ("general", "paper"):
-                    if os.path.exists(out):
-                        os.unlink(out)
-                    t0 = time.perf_counter()
-                    if which == "paper":
-                        with paper_path():
-                            run_sweep(spec, out)
-                    else:
-                        run_sweep(spec, out)
-                    times[which].append(time.perf_counter() - t0)
-        tg, tp = min(times["general"]), min(times["paper"])
-        print(f"(d) sweep lateral grid to CSV, {args.sweep_n} designs: general {tg:.2f} s "
-              f"({args.sweep_n / tg:.0f} designs/s)  paper {tp:.2f} s ({args.sweep_n / tp:.0f} designs/s)  "
-              f"ratio {tg / tp:.3f}")
+
+            def sweep():
+                if os.path.exists(out):
+                    os.unlink(out)
+                run_sweep(spec, out)
+
+            def paper_sweep():
+                with paper_path():
+                    sweep()
+
+            print(f"(d) sweep lateral grid to CSV, {args.sweep_n} designs (in this process):")
+            cpu, wall = paired(sweep, paper_sweep, max(2, args.repeat - 3))
+            report(f"sweep {args.sweep_n}", cpu, wall)
+    print("summary (general / paper, CPU; below 1 = the general path is faster): "
+          + ", ".join(f"{k} {v:.3f}" for k, v in RATIOS.items()))
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from ggopt.core.errors import GGoptError
 from ggopt.configs.files import ensure_dir, write_json
 
 from ggopt.configs.files import versions
-from ggopt.execution import JOURNAL_FOLDER, discard_journal, has_journal
+from ggopt.execution import discard_journal, has_journal, journal_path
 from ggopt.core.errors import Interrupted
 
 from .completion import complete_key_value, complete_keys, complete_method, complete_objective, complete_preset, complete_start
@@ -103,7 +103,7 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
     problem = _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance)
     echo_conversions(problem.resolved)
     if resume and out is not None and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the run: a read-only folder fails now, not after it
     ticker = Ticker(f"optimize {method}")

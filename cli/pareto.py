@@ -11,7 +11,7 @@ from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, writ
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
-from ggopt.execution import JOURNAL_FOLDER, has_journal
+from ggopt.execution import has_journal, journal_path
 from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
@@ -79,7 +79,7 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
     if resume and out is not None and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)
     try:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ggopt.configs import resolve_design
 from ggopt.configs.files import ensure_dir, write_json
-from ggopt.execution import JOURNAL_FOLDER, has_journal
+from ggopt.execution import has_journal, journal_path
 from ggopt.core.errors import Interrupted
 from ggopt.configs.solar import physical_of
 from ggopt.core.spacecraft.multibody import nonlinear_equations
@@ -283,7 +283,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
     if resume and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the search
     cases = list(springs) if springs else [None]

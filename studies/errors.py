@@ -20,7 +20,6 @@ MAX_DESIGNS = 2**63 - 1
 STUDY_KEYS = ("description", "group", "preset", "start", "set", "grid", "list", "random", "seed",
               "bounds", "objectives")
 
-_STATE_FORMAT = 1
 _FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
-import json
 import math
 import os
 import time
@@ -17,12 +16,11 @@ import numpy as np
 from ggopt import __version__
 from ggopt.configs.files import versions
 from ggopt.core.errors import GGoptError
+from ggopt.execution import append_record, header_line
 
-
-
-from .errors import DEFAULT_CHUNK_SIZE, _STATE_FORMAT, SweepError, SweepStateError, SweepWriteError
+from .errors import DEFAULT_CHUNK_SIZE, SweepError, SweepStateError, SweepWriteError
 from .spec import SweepSpec, evaluate_designs
-from .store import (_append_line, _chunk_bytes, _difference, _fsync_dir, _libraries, _names, _read_state,
+from .store import (_chunk_bytes, _difference, _fsync_dir, _libraries, _names, _read_state,
                     _write_parquet, output_format, state_paths)
 
 
@@ -133,7 +131,7 @@ def _run_sweep(spec: SweepSpec, out: Path, fmt: str, resume: bool, chunk_size, p
     """:func:`run_sweep` once the output is checked and the executor is up."""
     part, state = state_paths(out)
     n = spec.n_designs
-    header = {"ggopt_sweep_state": _STATE_FORMAT, "version": __version__, "libraries": _libraries(),
+    header = {"version": __version__, "libraries": _libraries(),
               "spec_sha256": spec.digest(), "spec": spec.to_dict(), "format": fmt, "n_designs": n}
     fd = _open_locked(out, part)
     try:
@@ -286,7 +284,7 @@ def _start_state(out: Path, state: Path, fd: int, header: dict) -> None:
     os.fsync(fd)
     tmp = state.with_name(state.name + ".tmp")
     with open(tmp, "wb") as f:
-        f.write((json.dumps(header, sort_keys=True) + "\n").encode())
+        f.write(header_line("sweep", header))
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, state)
@@ -316,7 +314,7 @@ def _write_chunks(spec: SweepSpec, fmt: str, fd: int, part: Path, state: Path, c
                 hi = min(n, lo + chunk_size)
                 rec = {"chunk": len(chunks), "lo": lo, "rows": hi - lo, "start": pos, "end": pos + len(blob),
                        "sha256": hashlib.sha256(blob).hexdigest()}
-                _append_line(sfd, rec)
+                append_record(sfd, rec)
                 chunks.append(rec)
                 pos, lo = rec["end"], hi
                 if progress:

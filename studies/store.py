@@ -1,4 +1,8 @@
-"""The sweep's files: output formats, the part file and the fsynced journal that makes a sweep resumable."""
+"""The sweep's files: output formats, the part file and the fsynced journal that makes a sweep resumable.
+
+The journal ``OUT.sweep-state`` has the one journal format of every resumable run
+(:mod:`ggopt.execution.journal`): a header of kind ``"sweep"``, then one record per chunk.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +16,7 @@ import numpy as np
 
 
 
-from .errors import _FORMATS, _STATE_FORMAT, SweepError, SweepStateError
+from .errors import _FORMATS, SweepError, SweepStateError
 
 
 
@@ -117,44 +121,29 @@ def _write_parquet_body(part: Path, tmp: Path, schema, ncol: int, chunks: list[d
         os.fsync(dst.fileno())
 
 
-def _append_line(fd: int, record: dict) -> None:
-    os.write(fd, (json.dumps(record, sort_keys=True) + "\n").encode())
-    os.fsync(fd)
-
-
 def _read_state(state: Path) -> tuple[dict, list[dict], int]:
-    """Header, journaled chunks and the byte length of the valid journal."""
-    raw = state.read_bytes()
-    lines = raw.split(b"\n")
+    """Header, journaled chunks and the byte length of the valid journal (:func:`ggopt.execution.read_journal`)."""
+    from ggopt.execution import JournalError, read_journal
+
     try:
-        if len(lines) < 2:
-            raise ValueError
-        header = json.loads(lines[0])
-        if not isinstance(header, dict) or header.get("ggopt_sweep_state") != _STATE_FORMAT:
-            raise ValueError
-    except ValueError:
-        raise SweepStateError(f"corrupt sweep state {state}: unreadable header; delete it and its "
-                              f"{state.name.replace('.sweep-state', '.sweep-part')} to start over") from None
-    chunks, valid = [], len(lines[0]) + 1
-    body = lines[1:]
-    for j, line in enumerate(body):
-        last = j == len(body) - 1
-        if last:  # "" after the final newline, or a line torn by a kill (no newline yet)
-            break
-        try:
-            rec = json.loads(line)
-            prev = chunks[-1] if chunks else {"end": 0, "lo": 0, "rows": 0}
-            ok = (isinstance(rec, dict) and rec.get("chunk") == len(chunks)
-                  and all(isinstance(rec.get(k), int) for k in ("start", "end", "rows", "lo"))
-                  and isinstance(rec.get("sha256"), str) and rec["start"] == prev["end"]
-                  and rec["lo"] == prev["lo"] + prev["rows"] and rec["end"] >= rec["start"] and rec["rows"] > 0)
-        except ValueError:
-            ok = False
+        header, records, valid = read_journal(state, "sweep")
+    except JournalError as exc:
+        if exc.line == 1:
+            raise SweepStateError(f"corrupt sweep state {state}: unreadable header; delete it and its "
+                                  f"{state.name.replace('.sweep-state', '.sweep-part')} to start over") from None
+        raise SweepStateError(f"corrupt sweep state {state}: bad journal line {exc.line}; delete it and its "
+                              "part file to start over") from None
+    chunks: list[dict] = []
+    for j, rec in enumerate(records):
+        prev = chunks[-1] if chunks else {"end": 0, "lo": 0, "rows": 0}
+        ok = (rec.get("chunk") == len(chunks)
+              and all(isinstance(rec.get(k), int) for k in ("start", "end", "rows", "lo"))
+              and isinstance(rec.get("sha256"), str) and rec["start"] == prev["end"]
+              and rec["lo"] == prev["lo"] + prev["rows"] and rec["end"] >= rec["start"] and rec["rows"] > 0)
         if not ok:
             raise SweepStateError(f"corrupt sweep state {state}: bad journal line {j + 2}; delete it and its "
                                   "part file to start over")
         chunks.append(rec)
-        valid += len(line) + 1
     return header, chunks, valid
 
 

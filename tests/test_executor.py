@@ -24,8 +24,8 @@ import pytest
 
 from ggopt.core.errors import GGoptError
 from ggopt.execution import executor as exe
-from ggopt.execution import (DaskExecutor, InProcess, SchedulerError, TaskJournal, check_scheduler,
-                                       get_executor, ordered, task_key)
+from ggopt.execution import (DaskExecutor, InProcess, SchedulerError, TaskJournal, check_scheduler, get_executor,
+                             journal_path, ordered, read_journal, task_key)
 
 
 #: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
@@ -272,8 +272,9 @@ def test_journal_records_and_loads(tmp_path):
     assert not j.done("k")
     j.record("k", {"x": [1.5, float("inf")]})
     assert j.done("k") and j.load("k") == {"x": [1.5, float("inf")]}
-    head = json.loads((tmp_path / ".tasks" / "run.json").read_text())
+    head, records, _ = read_journal(journal_path(tmp_path), "tasks")  # the one journal format (docs/scale.md)
     assert head["digest"] == task_key({"method": "m", "seed": 1}) and head["identity"] == {"method": "m", "seed": 1}
+    assert [r["task"] for r in records] == ["k"] and records[0]["file"] == "k.pkl"
 
 
 def test_journal_run_resumes_without_recomputing(tmp_path):
@@ -340,7 +341,51 @@ def test_journal_files_honour_the_umask(tmp_path):
         j.record("k", 1)
     finally:
         os.umask(old)
-    for name in ("run.json", "k.pkl"):
-        assert (tmp_path / ".tasks" / name).stat().st_mode & 0o777 == 0o640
+    for p in (journal_path(tmp_path), journal_path(tmp_path).with_name("k.pkl")):
+        assert p.stat().st_mode & 0o777 == 0o640
     assert not [p for p in (tmp_path / ".tasks").iterdir() if p.name.endswith(".tmp")]
     assert pickle.loads((tmp_path / ".tasks" / "k.pkl").read_bytes()) == 1
+
+
+def test_sweeps_and_task_runs_share_one_journal_format_and_both_resume(tmp_path):
+    """docs/scale.md: an interrupted sweep's OUT.sweep-state and an interrupted task run's journal are the
+    same format (read_journal reads both: header of kind sweep / tasks, one record per finished chunk /
+    task); a torn last line (a kill mid-write) is dropped, and both resume to the uninterrupted result."""
+    from ggopt.studies import Grid, GridAxis, SweepSpec, run_sweep, state_paths
+
+    # a task run stopped after two of four tasks, a torn line appended: it resumes
+    items = [2, 5, 7, 11]
+    keys = [task_key("item", x) for x in items]
+
+    def stop_after_two(i, result):
+        if i == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        TaskJournal(tmp_path / "tasks", {"run": 1}).run(InProcess(), square, items, keys, on_result=stop_after_two)
+    with open(journal_path(tmp_path / "tasks"), "ab") as f:
+        f.write(b'{"task": "torn')
+    head, records, _ = read_journal(journal_path(tmp_path / "tasks"), "tasks")
+    assert head["ggopt_journal"] == 1 and len(records) == 2
+    out = TaskJournal(tmp_path / "tasks", {"run": 1}, resume=True).run(InProcess(), square, items, keys)
+    assert out == [square(x) for x in items]
+
+    # a sweep stopped after its first chunk, a torn line appended: it resumes to the same bytes
+    spec = SweepSpec(group="lateral", sampling=Grid([GridAxis("b_a", 2.0, 4.0, 4)]), start="A")
+    ref = tmp_path / "ref.csv"
+    run_sweep(spec, ref, chunk_size=2)
+    out_csv = tmp_path / "s.csv"
+
+    def stop(done, n):
+        if 0 < done < n:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out_csv, chunk_size=2, progress=stop)
+    state = state_paths(out_csv)[1]
+    with open(state, "ab") as f:
+        f.write(b'{"chunk": 1, "lo"')
+    head, records, _ = read_journal(state, "sweep")
+    assert head["ggopt_journal"] == 1 and [r["chunk"] for r in records] == [0]
+    run_sweep(spec, out_csv, resume=True)
+    assert out_csv.read_bytes() == ref.read_bytes()
