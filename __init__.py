@@ -41,6 +41,7 @@ _LAZY = {
     "preset_names": "ggopt.configs",
     "resolve_design": "ggopt.configs",
     "Problem": "ggopt.optimizers",
+    "RobustProblem": "ggopt.optimizers",
     "Constraint": "ggopt.optimizers",
     "OptimizeError": "ggopt.optimizers",
     "OptimizeResult": "ggopt.optimizers",
@@ -64,7 +65,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from ggopt.core.analysis.evaluate import Evaluation, Mode
     from ggopt.core.objectives import OBJECTIVES, Objective, get_objective, objectives_for
     from ggopt.core.spacecraft.params import GROUPS
-    from ggopt.optimizers import Constraint, OptimizeError, OptimizeResult, Problem, method_names, minimize
+    from ggopt.optimizers import (Constraint, OptimizeError, OptimizeResult, Problem, RobustProblem, method_names,
+                                  minimize)
     from ggopt.studies import (DesignList, Grid, GridAxis, LatinHypercube, SweepError, SweepResult, SweepSpec,
                                run_sweep)
 
@@ -135,6 +137,15 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     DesignError, ConfigError, GroupError
         An unknown key, a value out of range, an unknown preset or group.
     """
+    given = {**design, **overrides} if design else overrides
+    if not vectors and given and (preset is None or type(preset) is str):
+        # one design as Python numbers, the keys of an earlier call: its design space, no per-call checks
+        space = _SPACES.get((group, preset, tuple(given)))
+        if space is not None and all(type(v) is float or type(v) is int for v in given.values()):
+            from ggopt.configs import spacecraft_of
+
+            if spacecraft_of(preset, group) is space.spacecraft:  # the description file is unchanged
+                return space.evaluate_one([float(v) for v in given.values()])
     import numpy as np
 
     from ggopt.configs import spacecraft_of
@@ -143,18 +154,26 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
 
     check_group(group)
     sc = spacecraft_of(preset, group)
-    given = {**(design or {}), **overrides}
     scalar = all(np.ndim(v) == 0 for v in given.values())
     if not vectors and scalar and given and all(k in sc.parameters for k in given):
         try:
-            X = np.array([[float(v) for v in given.values()]])
+            row = [float(v) for v in given.values()]
         except (TypeError, ValueError):
-            X = None  # not numbers: the full validation names the key
-        if X is not None:  # a library call with the same keys: the design space validated once
-            return _design_space(group, sc, tuple(given)).evaluate(X, scalar=True)
+            row = None  # not numbers: the full validation names the key
+        if row is not None:  # a library call with the same keys: the design space validated once
+            space = _design_space(group, sc, tuple(given))
+            if preset is None or type(preset) is str:
+                if len(_SPACES) >= 64:
+                    _SPACES.clear()
+                _SPACES[(group, preset, tuple(given))] = space
+            return space.evaluate_one(row)
     full: dict[str, Any] = sc.defaults
     full.update(given)
     return core_evaluate(group, full, spacecraft=sc, vectors=vectors, scalar=scalar)
+
+
+#: (group, preset name or None, keys) -> the DesignSpace of ggopt.evaluate's last call with them.
+_SPACES: dict = {}
 
 
 def _design_space(group: str, spacecraft, keys: tuple):
@@ -168,7 +187,7 @@ def _design_space(group: str, spacecraft, keys: tuple):
 
 def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | None = None,
              max_iter: int | None = None, max_time: float | None = None, seed: int | None = None,
-             history=None, callback=None, options: dict | None = None, **problem):
+             history=None, callback=None, options: dict | None = None, tolerance=None, **problem):
     """Optimize a design of ``group``: :class:`Problem` then :func:`minimize`.
 
     Parameters
@@ -191,10 +210,14 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
     options : dict, optional
         Method options, e.g. ``{"step": 0.05}``.
     **problem
-        The typed problem (:class:`Problem`): ``start``, ``preset``, ``sets``
-        ({key: value}), ``objective``, ``constraints``
+        The typed problem (:class:`Problem`): ``spacecraft`` (a Spacecraft, a
+        description mapping, a shipped name or FILE.toml), ``design`` ({key: value},
+        over its defaults and the start), ``start``, ``objective``, ``constraints``
         ([("forced_pitch", "<=", 2.5)]), ``free``, ``bounds``
-        ({key: (lo, hi)}), ``ties`` ({follower: leader}), ``tolerance``.
+        ({key: (lo, hi)}), ``ties`` ({follower: leader}).
+    tolerance : float, mapping key -> float, or (float or None, mapping), optional
+        Design to a tolerance: the problem wrapped in a :class:`RobustProblem`
+        (each design's values the worst case over its tolerance box).
 
     Returns
     -------
@@ -202,9 +225,11 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
         ``design``, ``t_half`` (orbits), ``objective_value``, ``success``...;
         ``document()`` gives the JSON of ``ggopt optimize --format json``.
     """
-    from ggopt.optimizers import Problem, minimize
+    from ggopt.optimizers import Problem, RobustProblem, minimize
 
-    return minimize(Problem(group, **problem), method, max_evals=max_evals, max_iter=max_iter,
+    p = Problem(group, **problem)
+    return minimize(p if tolerance is None else RobustProblem(p, tolerance), method, max_evals=max_evals,
+                    max_iter=max_iter,
                     max_time=max_time, seed=seed, history=history, callback=callback, options=options)
 
 

@@ -36,6 +36,11 @@ from ggopt.core.analysis import fastmodal
 from ggopt.optimizers import Problem
 
 
+#: Issue 19's figures (seconds; the library before it, measured in one process on this 2-core machine,
+#: the global searches "14.1 s (9.0 s at low load)", "about 20 s" three-axis): the goals' reference.
+ISSUE = {"evaluate": 743e-6, "global lateral": 14.1, "global three-axis": 20.0}
+
+
 def _load() -> str:
     try:
         return "load %.2f %.2f %.2f" % os.getloadavg()
@@ -81,7 +86,8 @@ def case_evaluate() -> None:
     fast = per_call(one, True, 2000)
     slow = per_call(one, False, 200)
     print(f"ggopt.evaluate, one lateral design + t_half(): {fast * 1e6:.1f} us CPU; general path "
-          f"{slow * 1e6:.1f} us; ratio {slow / fast:.1f}x  [{_load()}]", flush=True)
+          f"{slow * 1e6:.1f} us; ratio {slow / fast:.1f}x; vs the issue's {ISSUE['evaluate'] * 1e6:.0f} us: "
+          f"{ISSUE['evaluate'] / fast:.1f}x  [{_load()}]", flush=True)
 
 
 def case_problem() -> None:
@@ -107,9 +113,12 @@ def case_global(group: str, seed: int, constraints=None) -> None:
     p = Problem(group, start="A", **kw)
     X = p.from_unit(np.random.default_rng(seed).random((rf.nfev, p.n)))
     cb, wb, _ = timed(lambda: p.evaluate(X), True)
+    issue = ISSUE.get(f"global {group}") if not constraints else None
+    versus = f"; vs the issue's {issue:g} s: {issue / cf:.1f}x (CPU), {issue / wf:.1f}x (wall)" if issue else ""
     report(label, (cf, wf), (cs, ws),
            f"; {rf.nfev} evaluations (general path {rs.nfev}), one batch of as many {cb:.3f} s CPU "
-           f"({cf / cb:.1f}x of it); t_half {rf.t_half:.7f} / {rs.t_half:.7f}, status {rf.status} / {rs.status}")
+           f"({cf / cb:.1f}x of it); t_half {rf.t_half!r} / {rs.t_half!r}, status {rf.status} / {rs.status}"
+           + versus)
 
 
 def case_pareto(seed: int) -> None:
@@ -121,7 +130,8 @@ def case_pareto(seed: int) -> None:
     cf, wf, ff = timed(run, True)
     cs, ws, fs = timed(run, False)
     report("default Pareto front, three-axis", (cf, wf), (cs, ws),
-           f"; evaluations {getattr(ff, 'nfev', '?')} / {getattr(fs, 'nfev', '?')}")
+           f"; evaluations {getattr(ff, 'nfev', '?')} / {getattr(fs, 'nfev', '?')}, "
+           f"points {len(getattr(ff, 'points', ()) or ())} / {len(getattr(fs, 'points', ()) or ())}")
 
 
 def main(argv=None) -> None:

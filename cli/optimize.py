@@ -15,7 +15,7 @@ from ggopt.core.errors import GGoptError
 from ggopt.configs.files import ensure_dir, write_json
 
 from ggopt.configs.files import versions
-from ggopt.execution import JOURNAL_FOLDER, discard_journal, has_journal
+from ggopt.execution import discard_journal, has_journal, journal_path
 from ggopt.core.errors import Interrupted
 
 from .completion import complete_key_value, complete_keys, complete_method, complete_objective, complete_preset, complete_start
@@ -103,7 +103,7 @@ def optimize(group, start, preset, sets, method, objective, constraints, free, b
     problem = _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance)
     echo_conversions(problem.resolved)
     if resume and out is not None and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)  # before the run: a read-only folder fails now, not after it
     ticker = Ticker(f"optimize {method}")
@@ -167,8 +167,8 @@ def _check_tasks(method: str, out, resume: bool, scheduler) -> bool:
 
 #: The library's parameter names (``bounds['b_a']``) as this command's flags (``--bounds b_a``).
 _FLAGS = {"bounds": "--bounds", "ties": "--tie", "tolerance": "--tolerance", "free": "--free",
-          "sets": "--set", "constraints": "--constraint"}
-_PARAM_RE = re.compile(r"\b(bounds|ties|tolerance|free|sets|constraints)\[('[^']*'|\d+)\]")
+          "sets": "--set", "design": "--set", "constraints": "--constraint"}
+_PARAM_RE = re.compile(r"\b(bounds|ties|tolerance|free|sets|design|constraints)\[('[^']*'|\d+)\]")
 
 
 def _flagged(message: str) -> str:
@@ -181,7 +181,7 @@ def _flagged(message: str) -> str:
 
 def _problem(group, start, preset, sets, objective, constraints, free, bounds, ties, tolerance) -> "Problem":
     """The typed Problem from this command's text options (errors name the flags)."""
-    from ggopt.optimizers import Problem
+    from ggopt.optimizers import Problem, RobustProblem
     from ggopt.optimizers.text import parse_bounds, parse_constraint, parse_free, parse_tie, parse_tolerance
 
     try:
@@ -193,11 +193,11 @@ def _problem(group, start, preset, sets, objective, constraints, free, bounds, t
 
         table = description_table(preset, group)
         pairs = [parse_set(x, table) for x in sets]
-        return Problem(group, start=start, preset=preset, sets=pairs, objective=objective,
-                       constraints=[parse_constraint(c, "--constraint") for c in constraints],
-                       free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
-                       ties=[parse_tie(t, "--tie") for t in ties],
-                       tolerance=parse_tolerance(tolerance, "--tolerance") if tolerance else None)
+        problem = Problem(group, preset, pairs, start=start, objective=objective,
+                          constraints=[parse_constraint(c, "--constraint") for c in constraints],
+                          free=parse_free(free, "--free") if free is not None else None, bounds=bnds or None,
+                          ties=[parse_tie(t, "--tie") for t in ties])
+        return RobustProblem(problem, parse_tolerance(tolerance, "--tolerance")) if tolerance else problem
     except GGoptError as exc:
         raise type(exc)(_flagged(str(exc))) from None
 

@@ -18,7 +18,7 @@ from ggopt.optimizers import Constraint, OptimizeError, Problem
 PUBLIC = [
     "ConfigError", "Constraint", "DesignError", "DesignList", "Evaluation", "GGoptError", "GROUPS", "Grid",
     "GridAxis", "GroupError", "LatinHypercube", "Mode", "OBJECTIVES", "Objective", "ObjectiveError",
-    "OptimizeError", "OptimizeResult", "Problem", "SweepError", "SweepResult", "SweepSpec", "__version__",
+    "OptimizeError", "OptimizeResult", "Problem", "RobustProblem", "SweepError", "SweepResult", "SweepSpec", "__version__",
     "evaluate", "get_objective", "load_preset", "load_start", "method_names", "minimize", "objectives",
     "objectives_for", "optimize", "preset_names", "resolve_design", "run_sweep", "sweep",
 ]
@@ -134,7 +134,7 @@ def test_sweep_to_a_file_writes_the_same_rows(tmp_path):
 # -- typed Problem -------------------------------------------------------------
 
 def test_problem_takes_typed_values():
-    p = Problem("lateral", start="A", sets={"b_a": 3.1}, bounds={"b_a": (2, 4)}, ties={},
+    p = Problem("lateral", start="A", design={"b_a": 3.1}, bounds={"b_a": (2, 4)}, ties={},
                 constraints=[("t_half", "<=", 2.5), Constraint("PERIOD", ">=", 0.5)])
     assert p.base_design["b_a"] == 3.1
     assert (p.lower[0], p.upper[0]) == (2.0, 4.0)
@@ -151,11 +151,16 @@ def test_problem_takes_typed_values():
     ({"free": ["gamma1"]}, "free[0]: gamma1 does not enter the lateral equations"),
     ({"tolerance": {"mu": 0.1}}, "tolerance['mu'] = 0.1: mu is not free"),
     ({"tolerance": 1.5}, "the relative tolerance must be >= 0 and < 1"),
-    ({"sets": "b_a=3"}, "sets = 'b_a=3' is text"),
+    ({"design": "b_a=3"}, "design = 'b_a=3' is text"),
 ])
 def test_problem_errors_name_the_parameter_not_a_flag(kw, needle):
+    from ggopt.optimizers import RobustProblem
+
+    tolerance = kw.pop("tolerance", None)
     with pytest.raises(OptimizeError) as e:
-        Problem("lateral", start="A", **kw)
+        p = Problem("lateral", start="A", **kw)
+        if tolerance is not None:
+            RobustProblem(p, tolerance)
     assert needle in str(e.value)
     assert "--" not in str(e.value)
 
