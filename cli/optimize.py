@@ -267,6 +267,9 @@ def _table(problem: "Problem", r) -> str:
     lines.append(f"result   {_result_line(r)}")
     lines.append(f"         {r.evaluations} evaluations, {r.iterations} iterations, {r.elapsed:.2f} s"
                  + (f", seed {r.seed}" if r.seed is not None else ""))
+    if r.get("untrusted"):
+        lines.append(f"         {r.untrusted} evaluations untrusted (no value within the numerics' budget, "
+                     "docs/simulate.md \"Budget\"): counted infeasible, not a verdict")
     if r.history:
         lines.append(f"history  {r.history}")
     wc = r.get("worst_case")

@@ -103,6 +103,9 @@ class Run:
         self.phase = method
         self.t0 = time.perf_counter()
         self.interrupted = False
+        #: True while the problem evaluates a batch: a signal then ends the evaluation at once
+        #: (an expensive objective, such as Floquet's, may take long), the batch discarded.
+        self.evaluating = False
         self._limits: list[int] = []
         self.best: Evaluated | None = None
         self._best_key = None
@@ -154,7 +157,11 @@ class Run:
         truncated = len(u) > left
         if truncated:
             u = u[: int(left)]
-        b = self.problem.evaluate(self.problem.from_unit(u))
+        self.evaluating = True
+        try:
+            b = self.problem.evaluate(self.problem.from_unit(u))
+        finally:
+            self.evaluating = False
         self.history.add(phase or self.phase, self.nit, b)
         self.nfev += len(b)
         self._track(b)
@@ -290,7 +297,10 @@ class Algorithm:
             except LocalStop:  # pragma: no cover - a method forgot to catch its own sub-budget
                 status, message = 1, "evaluation budget used up"
             except KeyboardInterrupt:
-                status, message = 4, "interrupted (Ctrl-C): best point so far"
+                name = "SIGTERM" if run.interrupted == signal.SIGTERM else "Ctrl-C"
+                status, message = 4, f"interrupted ({name}): best point so far"
+                if run.best is None:  # during the start's evaluation: no point to return
+                    raise
         finally:
             restore()
         return _result(run, problem, self.name, status, message, history)
@@ -306,7 +316,12 @@ def _check_budget(name, value, kind):
 
 
 def _install_signals(run: Run) -> Callable[[], None]:
-    """SIGINT/SIGTERM set ``run.interrupted`` (a second SIGINT raises KeyboardInterrupt)."""
+    """SIGINT/SIGTERM set ``run.interrupted`` (a second SIGINT raises KeyboardInterrupt).
+
+    During an evaluation the signal also raises KeyboardInterrupt there, so a long
+    evaluation (an expensive objective) does not delay the stop: the batch being
+    evaluated is dropped and the run ends with the best point of the batches before it.
+    """
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
 
@@ -314,6 +329,8 @@ def _install_signals(run: Run) -> Callable[[], None]:
         if run.interrupted and signum == signal.SIGINT:
             raise KeyboardInterrupt
         run.interrupted = signum  # truthy; which signal decides the exit code (130 or 143)
+        if run.evaluating:
+            raise KeyboardInterrupt
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
@@ -353,6 +370,18 @@ def _active(g: float, limit: float) -> bool:
     return bool(abs(g) <= ACTIVE_TOL * max(1.0, abs(limit)))
 
 
+def _untrusted(run: Run) -> int:
+    """Evaluations whose objective or a constraint has no value (NaN: the numerics ran out of their budget,
+    e.g. a Floquet search; their continuous forms count them infeasible)."""
+    n = 0
+    for _, _, b in run.history._chunks:
+        bad = ~np.isfinite(b.objective) & ~np.isinf(b.objective)
+        if b.constraint_values.size:
+            bad |= np.isnan(b.constraint_values).any(axis=1)
+        n += int(bad.sum())
+    return n
+
+
 def _result(run: Run, problem: Problem, method: str, status: int, message: str, history) -> OptimizeResult:
     b = run.best
     start = run.history.first
@@ -387,7 +416,7 @@ def _result(run: Run, problem: Problem, method: str, status: int, message: str, 
                "objective": float(start.nominal_objective[0]), "t_half_orbits": float(start.t_half[0]),
                "constraints": _constraints_doc(problem, start),
                **({"worst_case": start_worst} if start_worst else {})} if start is not None else None,
-        worst_case=worst_case,
+        worst_case=worst_case, untrusted=_untrusted(run),
     )
     object.__setattr__(res, "log", run.history)  # an attribute, not a key of the result dict
     return res

@@ -71,6 +71,9 @@ class OptimizeResult(_ScipyResult):
         ``points`` (per design), ``sampling``, and ``worst_case_check`` (the denser
         re-evaluation of :meth:`RobustProblem.worst_case_check`). None without a tolerance.
     feasible : bool
+    untrusted : int
+        Evaluations without a value (NaN objective or constraint: an expensive figure such as
+        Floquet's ran out of its budget, docs/simulate.md "Budget"); counted infeasible, never a verdict.
     max_violation : float
         Largest continuous constraint form (0 when feasible).
     start : dict

@@ -590,11 +590,12 @@ def _event(y, lim, nf):
 
 @njit(cache=True)
 def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull, tabs,
-            Y, ev):
+            Y, ev, max_nfev):
     """Integrate one design from t0 to t_end; Y[k] = the state at t_eval[k] (t0 <= t_eval <= t_end).
 
     Returns (status, number of samples written, nfev): status 0 at t_end, 1 at the event
-    (ev[0] its anomaly, ev[1:] its state), -1 when the step fell below 10 ulp of t.
+    (ev[0] its anomaly, ev[1:] its state), -1 when the step fell below 10 ulp of t, -2 when
+    ``max_nfev`` right-hand sides were spent before t_end (a budget, not a verdict).
     """
     A, Bc, C, E3, E5, D, ns, nse, P = tabs
     nf = free.shape[0]
@@ -641,6 +642,8 @@ def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
     g_old = _event(y, lim, nf) if use_event else 1.0
     fcur = K[0].copy()
     while t < t_end:
+        if nfev >= max_nfev:
+            return -2, ke, nfev
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
             h_abs = min_step
@@ -762,10 +765,10 @@ def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
 
 @njit(cache=True)
 def _integrate_batch(mode, Y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull,
-                     tabs, Y, EV, status, nwritten, nfev):
+                     tabs, Y, EV, status, nwritten, nfev, max_nfev):
     for i in range(Y0.shape[0]):
         st, k, nf_ = _dop853(mode, Y0[i], t0, t_end, t_eval, rtol, atol, lim, use_event, e[i], tree,
-                             _design_i(design, i), free, nfull, tabs, Y[i], EV[i])
+                             _design_i(design, i), free, nfull, tabs, Y[i], EV[i], max_nfev)
         status[i] = st
         nwritten[i] = k
         nfev[i] = nf_
@@ -948,7 +951,11 @@ def jacobian(eqs, params, e):
     return fj
 
 
-def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None):
+#: No cap on the right-hand sides of one integration (the default of :func:`integrate` and :func:`shoot`).
+UNLIMITED = np.iinfo(np.int64).max
+
+
+def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED):
     """DOP853 per design from t_eval[0] to t_eval[-1], sampled at t_eval, stopped at a tumble.
 
     Parameters
@@ -963,11 +970,14 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None):
         Per design, as solve_ivp's.
     lim : ndarray, shape (n_free,), optional
         Tumbling limits of the angles, rad; None: no event.
+    max_nfev : int
+        Right-hand sides per design at most; a design that needs more stops with status -2.
 
     Returns
     -------
     (Y, status, nwritten, event, nfev) or None when these equations have no kernel:
-    Y (N, T, 2n) with NaN after a tumble, status (N,) 0 done, 1 tumbled, -1 failed; event (N, 1 + 2n)
+    Y (N, T, 2n) with NaN after a tumble, status (N,) 0 done, 1 tumbled, -1 failed, -2 out of
+    ``max_nfev``; event (N, 1 + 2n)
     the tumble's anomaly and state.
     """
     prep = _prepared(eqs, params, e)
@@ -985,11 +995,11 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None):
     nfev = np.zeros(N, np.int64)
     _integrate_batch(0, np.ascontiguousarray(x0, float), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
                      float(atol), limv, use_event, ee, tree.arrays, design, free, tree.n, _tables(), Y, EV, status,
-                     nw, nfev)
+                     nw, nfev, int(max_nfev))
     return Y, status, nw, EV, nfev
 
 
-def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
+def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED):
     """One orbit of the state and its variational equations per design (the monodromy matrix).
 
     Parameters
@@ -1004,6 +1014,8 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
         Anomaly at the start, rad.
     samples : int
         Also the states at this many equally spaced anomalies over the orbit.
+    max_nfev : int
+        Right-hand sides per design at most (status -2 beyond, as :func:`integrate`).
 
     Returns
     -------
@@ -1029,7 +1041,7 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0):
     nfev = np.zeros(N, np.int64)
     limv = np.full(free.size, np.inf)
     _integrate_batch(1, Y0, float(gamma0), float(g1), t_eval, float(rtol), float(rtol) * 1e-3, limv, False, ee,
-                     tree.arrays, design, free, tree.n, _tables(), Y, EV, status, nw, nfev)
+                     tree.arrays, design, free, tree.n, _tables(), Y, EV, status, nw, nfev, int(max_nfev))
     end = Y[:, -1]
     S = Y[:, :, :m] if samples else None
     return end[:, :m], end[:, m:m + m * m].reshape(N, m, m), end[:, -1], S, status, int(nfev.sum())

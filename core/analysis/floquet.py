@@ -40,6 +40,8 @@ __all__ = [
     "stability_chart",
     "trace_crossings",
     "STABILITY_TOL",
+    "MAX_ORBITS",
+    "MAX_NFEV",
     "ELLIPTIC_E",
     "t_half_elliptic",
     "pitch_amplitude",
@@ -50,8 +52,42 @@ __all__ = [
 STABILITY_TOL = 1e-6
 
 
+#: The budget of one design's periodic solution (docs/simulate.md, "Budget"): orbits integrated in all
+#: (variational shots and state-only shots alike; a design found directly takes about 12, a
+#: continuation in e a few dozen) and right-hand sides per orbit (the three-axis optimum at e = 0.1
+#: takes 500-900 at rtol 1e-10; 20 times more means stiff or tumbling motion: a stiff design seen
+#: in an optimization needed 200,000 and more for one orbit, 16 s). A design past either is
+#: "untrusted": not a verdict, the numerics gave no answer within the budget.
+MAX_ORBITS = 120
+MAX_NFEV = 20_000
+
+
 class FloquetError(GGoptError, RuntimeError):
     """Newton's method found no periodic solution (names the e where the continuation stopped)."""
+
+
+class _Ledger:
+    """The orbits each of N designs has integrated, against the budget (MAX_ORBITS, MAX_NFEV).
+
+    ``out`` marks the designs past it (untrusted); rows are indices into the N designs.
+    """
+
+    def __init__(self, N: int, max_orbits: int | None = MAX_ORBITS, max_nfev: int | None = MAX_NFEV):
+        self.used = np.zeros(N, np.int64)
+        self.out = np.zeros(N, dtype=bool)
+        self.max_orbits = np.inf if max_orbits is None else int(max_orbits)
+        self.max_nfev = None if max_nfev is None else int(max_nfev)
+
+    def take(self, rows: np.ndarray) -> np.ndarray:
+        """Which of ``rows`` may integrate one more orbit (the others are marked out); bool (rows.size,)."""
+        full = self.used[rows] >= self.max_orbits
+        self.out[rows[full]] = True
+        return ~self.out[rows]
+
+    def charge(self, rows: np.ndarray, finished: np.ndarray) -> None:
+        """One orbit for each of ``rows``; the ones not ``finished`` (out of max_nfev, or failed) are out."""
+        self.used[rows] += 1
+        self.out[rows[~finished]] = True
 
 
 @dataclass(frozen=True)
@@ -79,7 +115,7 @@ class Shot:
 
 
 def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", jacobian: str = "auto",
-          samples: int = 0, gamma0: float = 0.0) -> Shot:
+          samples: int = 0, gamma0: float = 0.0, max_nfev: int | None = None, finished: np.ndarray | None = None) -> Shot:
     """Integrate x and Phi over one orbit from ``x0`` (the variational equations, batched).
 
     Parameters
@@ -96,6 +132,12 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
         See :func:`ggopt.core.analysis.simulate.state_jacobian`.
     samples : int
         Also return the state at this many anomalies over the orbit.
+    max_nfev : int, optional
+        Right-hand sides per design at most, on the compiled path (the numpy path has no cap).
+    finished : ndarray of bool (N,), optional
+        Filled with the designs whose orbit finished. Given, a design that did not
+        (past ``max_nfev``, or its step below the spacing of floating-point numbers)
+        is a NaN row instead of an error.
     """
     N = _n_of(params)
     m = 2 * eqs.n
@@ -103,10 +145,18 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     if method == "DOP853" and jacobian in ("auto", "complex"):
         from . import compiled
 
-        r = compiled.shoot(eqs, params, x0, e, rtol=rtol, gamma0=gamma0, samples=samples) if compiled.enabled() else None
+        cap = compiled.UNLIMITED if max_nfev is None else int(max_nfev)
+        r = (compiled.shoot(eqs, params, x0, e, rtol=rtol, gamma0=gamma0, samples=samples, max_nfev=cap)
+             if compiled.enabled() else None)
         if r is not None:  # per design, its own step control (as alone), the complex-step Jacobian compiled
             x_end, mono, tr, S, status, nfev = r
-            if (status != 0).any():
+            if finished is not None:
+                finished[:] = status == 0
+                bad = status != 0
+                x_end[bad], mono[bad], tr[bad] = np.nan, np.nan, np.nan
+                if S is not None:
+                    S[bad] = np.nan
+            elif (status != 0).any():
                 raise FloquetError("the variational equations failed over one orbit: the step size fell below the "
                                    "spacing of floating-point numbers; valid: a smaller rtol or a smaller eccentricity")
             return Shot(x_end, mono, tr, S, nfev)
@@ -132,6 +182,8 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     if sol.status != 0:
         raise FloquetError(f"the variational equations failed over one orbit: {sol.message}; "
                            "valid: a smaller rtol or a smaller eccentricity")
+    if finished is not None:
+        finished[:] = True
     Y = sol.y[:, -1].reshape(N, size)  # at gamma0 + 2 pi (t_eval, when given, ends there)
     S = sol.y.reshape(N, size, -1)[:, :m, :].transpose(0, 2, 1) if samples else None
     return Shot(Y[:, :m], Y[:, m:m + m * m].reshape(N, m, m), Y[:, -1], S, sol.nfev)
@@ -154,6 +206,12 @@ class PeriodicSolution:
         The final orbit from ``x0`` (its monodromy matrix), NaN rows where not converged.
     iterations : int
         Newton iterations in all.
+    untrusted : ndarray of bool, shape (N,)
+        The designs whose search ran out of the budget (``max_orbits`` orbits, or
+        ``max_nfev`` right-hand sides in one orbit): no answer, not a verdict.
+        They are not converged; ``failed_at_e`` is the e being solved when it ran out.
+    orbits : ndarray of int, shape (N,)
+        Orbits integrated per design.
     """
 
     x0: np.ndarray
@@ -162,16 +220,61 @@ class PeriodicSolution:
     reached_e: np.ndarray
     shot: Shot
     iterations: int
+    untrusted: np.ndarray | None = None
+    orbits: np.ndarray | None = None
 
 
-def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples):
+def _ledger_rows(ledger, rows, N):
+    """The ledger and the rows of a batch of N designs in it (a fresh unlimited ledger when none is given)."""
+    if ledger is None:
+        return _Ledger(N, None, None), np.arange(N)
+    return ledger, np.asarray(rows if rows is not None else np.arange(N), dtype=np.int64)
+
+
+def _charged_shot(eqs, params, x, e, sel, ledger, rows, *, rtol, method="DOP853", jacobian="auto", samples=0) -> Shot:
+    """A variational shot of the designs ``sel`` allows (the others NaN rows), charged to the ledger.
+
+    Parameters
+    ----------
+    sel : ndarray of bool, shape (N,)
+        The designs that need the orbit; those past the budget are left NaN (and marked out).
+    ledger : _Ledger
+    rows : ndarray of int, shape (N,)
+        The designs' rows in the ledger.
+
+    Returns
+    -------
+    Shot
+        Of all N designs; NaN where not shot or not finished.
+    """
+    N, m = x.shape
+    sel = sel.copy()
+    idx = np.flatnonzero(sel)
+    sel[idx] = ledger.take(rows[idx])
+    idx = np.flatnonzero(sel)
+    S = np.full((N, samples, m), np.nan) if samples else None
+    x_end, P, T = np.full((N, m), np.nan), np.full((N, m, m), np.nan), np.full(N, np.nan)
+    nfev = 0
+    if idx.size:
+        done = np.zeros(idx.size, dtype=bool)
+        sh = shoot(eqs, _sub(params, idx) if idx.size < N else params, x[idx], e[idx], rtol=rtol, method=method,
+                   jacobian=jacobian, samples=samples, max_nfev=ledger.max_nfev, finished=done)
+        ledger.charge(rows[idx], done)
+        x_end[idx], P[idx], T[idx], nfev = sh.x_end, sh.monodromy, sh.trace_integral, sh.nfev
+        if samples:
+            S[idx] = sh.samples
+    return Shot(x_end, P, T, S, nfev)
+
+
+def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows=None):
     """The chord method on r(x) = x(2 pi; x) - x with the compiled kernels; None without them.
 
     One shot with the variational equations gives Phi(2 pi) at the start; the
     iterations then reuse (Phi - I)^-1 and integrate the state alone (about a
-    twentieth of a variational shot); the last shot, from the converged
-    states, is a variational one again (the monodromy of the solution).
-    Designs the chord leaves unconverged go to Newton's method.
+    twentieth of a variational shot) for the designs not yet converged; the last
+    shot, from the converged states, is a variational one again (the monodromy
+    of the solution). Designs the chord leaves unconverged go to Newton's method.
+    Every orbit is charged to ``ledger`` (rows ``rows``); a design past the budget stops.
 
     Returns
     -------
@@ -182,61 +285,86 @@ def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples):
     if not compiled.enabled() or compiled.tree_of(eqs) is None or compiled.pack_design(eqs, params) is None:
         return None
     N, m = x.shape
-    first = shoot(eqs, params, x, e, rtol=rtol)
+    ledger, rows = _ledger_rows(ledger, rows, N)
+    x = x.copy()
+    first = _charged_shot(eqs, params, x, e, np.ones(N, dtype=bool), ledger, rows, rtol=rtol)
     r = first.x_end - x
     conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
     with np.errstate(all="ignore"):
+        A = first.monodromy - np.eye(m)
+        A[~np.isfinite(A).all(axis=(1, 2))] = np.eye(m)
         try:
-            Ainv = np.linalg.inv(first.monodromy - np.eye(m))
+            Ainv = np.linalg.inv(A)
         except np.linalg.LinAlgError:
             return None
     it = 1
     grid = np.array([0.0, TWO_PI])
-    while not conv.all() and it < max_iter:
-        dx = -np.einsum("nij,nj->ni", Ainv, r)
+    while it < max_iter:
+        act = np.flatnonzero(~conv & ~ledger.out[rows])
+        if act.size:
+            act = act[ledger.take(rows[act])]
+        if not act.size:
+            break
+        dx = -np.einsum("nij,nj->ni", Ainv[act], r[act])
         dx[~np.isfinite(dx).all(axis=1)] = 0.0
         big = np.max(np.abs(dx), axis=1)
         dx *= np.minimum(1.0, 0.5 / np.maximum(big, 1e-300))[:, None]
-        x = np.where(conv[:, None], x, x + dx)
-        Y, status = compiled.integrate(eqs, params, x, e, grid, rtol=rtol, atol=rtol * 1e-3)[:2]
+        x[act] += dx
+        cap = compiled.UNLIMITED if ledger.max_nfev is None else ledger.max_nfev
+        Y, status = compiled.integrate(eqs, _sub(params, act) if act.size < N else params, x[act], e[act], grid,
+                                       rtol=rtol, atol=rtol * 1e-3, max_nfev=cap)[:2]
+        ledger.charge(rows[act], status == 0)
         it += 1
-        r = np.where((status == 0)[:, None], Y[:, -1] - x, np.nan)
-        conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
-    if not conv.all():
-        rest = np.flatnonzero(~conv)
+        r[act] = np.where((status == 0)[:, None], Y[:, -1] - x[act], np.nan)
+        conv[act] = np.max(np.abs(r[act]), axis=1) <= tol * (1.0 + np.max(np.abs(x[act]), axis=1))
+    rest = np.flatnonzero(~conv & ~ledger.out[rows])
+    if rest.size:
         xr, cr, _, itr = _newton(eqs, _sub(params, rest), x[rest], e[rest], rtol=rtol, method="DOP853",
-                                 jacobian="auto", tol=tol, max_iter=max_iter, samples=0, chord=False)
-        x = x.copy()
+                                 jacobian="auto", tol=tol, max_iter=max_iter, samples=0, chord=False,
+                                 ledger=ledger, rows=rows[rest])
         x[rest], conv[rest] = xr, cr
         it += itr
-    shot = shoot(eqs, params, x, e, rtol=rtol, samples=samples)
+    shot = _charged_shot(eqs, params, x, e, ~ledger.out[rows], ledger, rows, rtol=rtol, samples=samples)
+    conv &= ~ledger.out[rows]
     return x, conv, shot, it + 1
 
 
-def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0, chord=True):
+def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples=0, chord=True, ledger=None,
+            rows=None):
     """Newton on r(x) = x(2 pi; x) - x for a batch; returns x, converged, shot, iterations.
 
     With the compiled kernels (DOP853, complex-step Jacobian) the chord method
     (:func:`_chord`) runs instead, Newton only where it does not converge.
+    Every orbit is charged to ``ledger`` (rows ``rows`` in it); a design past
+    the budget stops there, not converged (``ledger.out``).
     """
+    e = np.asarray(e, float)
+    N = x.shape[0]
+    ledger, rows = _ledger_rows(ledger, rows, N)
     if chord and method == "DOP853" and jacobian in ("auto", "complex"):
-        out = _chord(eqs, params, x, np.asarray(e, float), rtol=rtol, tol=tol, max_iter=max_iter, samples=samples)
+        out = _chord(eqs, params, x, e, rtol=rtol, tol=tol, max_iter=max_iter, samples=samples, ledger=ledger,
+                     rows=rows)
         if out is not None:
             return out
-    N = x.shape[0]
+    e = np.broadcast_to(e, (N,))
     m = x.shape[1]
     conv = np.zeros(N, dtype=bool)
     it = 0
-    shot = None
+    keep = _charged_shot(eqs, params, x, e, np.zeros(N, dtype=bool), ledger, rows, samples=samples, rtol=rtol)
     for it in range(1, max_iter + 1):
-        shot = shoot(eqs, params, x, e, rtol=rtol, method=method, jacobian=jacobian, samples=samples)
-        r = shot.x_end - x
+        # the converged designs keep their last shot (from their converged state): only the others fly
+        todo = ~conv & ~ledger.out[rows]
+        sh = _charged_shot(eqs, params, x, e, todo, ledger, rows, rtol=rtol, method=method, jacobian=jacobian,
+                           samples=samples)
+        keep = _merge_shots(keep, sh, todo)
+        r = keep.x_end - x
         err = np.max(np.abs(r), axis=1)
         conv = err <= tol * (1.0 + np.max(np.abs(x), axis=1))
         if conv.all():
             break
-        A = shot.monodromy - np.eye(m)
+        A = keep.monodromy - np.eye(m)
         with np.errstate(all="ignore"):
+            A[~np.isfinite(A).all(axis=(1, 2))] = np.eye(m)
             try:
                 dx = np.linalg.solve(A, -r[..., None])[..., 0]
             except np.linalg.LinAlgError:
@@ -249,7 +377,14 @@ def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples
         x = np.where(conv[:, None], x, x + dx)
         if bad.any() and (bad & ~conv).all():
             break
-    return x, conv, shot, it
+    return x, conv & ~ledger.out[rows], keep, it
+
+
+def _merge_shots(old: Shot, new: Shot, rows: np.ndarray) -> Shot:
+    """``old`` with the designs ``rows`` (bool) replaced by ``new``'s."""
+    S = None if old.samples is None else np.where(rows[:, None, None], new.samples, old.samples)
+    return Shot(np.where(rows[:, None], new.x_end, old.x_end), np.where(rows[:, None, None], new.monodromy, old.monodromy),
+                np.where(rows, new.trace_integral, old.trace_integral), S, old.nfev + new.nfev)
 
 
 def _sub(params, idx):
@@ -280,7 +415,7 @@ def _empty_record(N: int, m: int) -> dict:
             "S": np.full((N, _SAMPLES, m), np.nan), "have": np.zeros(N, dtype=bool), "nfev": 0}
 
 
-def _circular_start(eqs, params, x, at_rest: bool, *, rtol, method, jacobian, tol, max_iter):
+def _circular_start(eqs, params, x, at_rest: bool, *, rtol, method, jacobian, tol, max_iter, ledger=None):
     """The periodic solution at e = 0 (the circular orbit's equilibrium, or trim), from ``x``.
 
     Rest needs no Newton where the forces vanish there (an equilibrium is a
@@ -296,6 +431,8 @@ def _circular_start(eqs, params, x, at_rest: bool, *, rtol, method, jacobian, to
         ``x`` is rest (no guess was given): test the forces there first.
     rtol, method, jacobian, tol, max_iter
         As :func:`periodic_solution`.
+    ledger : _Ledger, optional
+        The budget of the N designs.
 
     Returns
     -------
@@ -313,7 +450,8 @@ def _circular_start(eqs, params, x, at_rest: bool, *, rtol, method, jacobian, to
     if not conv.all():
         todo = np.flatnonzero(~conv)
         xs, c0, _, iters = _newton(eqs, _sub(params, todo), x[todo], np.zeros(todo.size), rtol=rtol, method=method,
-                                   jacobian=jacobian, tol=tol, max_iter=max_iter)
+                                   jacobian=jacobian, tol=tol, max_iter=max_iter, ledger=ledger,
+                                   rows=None if ledger is None else todo)
         x[todo[c0]] = xs[c0]
         conv[todo[c0]] = True
     return x, conv, iters
@@ -344,7 +482,7 @@ def _secant_guess(x, x_prev, frac, f_prev, active, nxt):
 
 
 def _continuation_newton(eqs, params, guess, e_next, final, fin, rows, *, rtol, tol, loose_rtol, loose_tol,
-                         method, jacobian, max_iter):
+                         method, jacobian, max_iter, ledger=None):
     """Newton at one continuation step: exact (and sampled) at the target, looser before it.
 
     Parameters
@@ -368,6 +506,8 @@ def _continuation_newton(eqs, params, guess, e_next, final, fin, rows, *, rtol, 
         The tolerances of the intermediate steps.
     method, jacobian, max_iter
         As :func:`periodic_solution`.
+    ledger : _Ledger, optional
+        The budget of the designs (``rows`` index it).
 
     Returns
     -------
@@ -381,7 +521,8 @@ def _continuation_newton(eqs, params, guess, e_next, final, fin, rows, *, rtol, 
     for sel, rt, tl, ns in ((final, rtol, tol, _SAMPLES), (~final, loose_rtol, loose_tol, 0)):
         if sel.any():
             xi, ci, sh, it = _newton(eqs, _sub(params, rows[sel]), guess[sel], e_next[sel], rtol=rt, method=method,
-                                     jacobian=jacobian, tol=tl, max_iter=max_iter, samples=ns)
+                                     jacobian=jacobian, tol=tl, max_iter=max_iter, samples=ns, ledger=ledger,
+                                     rows=None if ledger is None else rows[sel])
             xs[sel], c[sel] = xi, ci
             iters += it
             if ns and ci.any():  # the last shot started from the converged states: keep it
@@ -393,7 +534,8 @@ def _continuation_newton(eqs, params, guess, e_next, final, fin, rows, *, rtol, 
     return xs, c, iters
 
 
-def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, method, jacobian, tol, max_iter):
+def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, method, jacobian, tol, max_iter,
+                   ledger=None):
     """Continue the converged e = 0 solutions to each design's target eccentricity.
 
     The step in e grows by 1.5 after a converged step (up to ``step``) and is
@@ -413,6 +555,8 @@ def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, m
         The final-orbit record (:func:`_empty_record`), filled in place.
     step, min_step, rtol, method, jacobian, tol, max_iter
         As :func:`periodic_solution`.
+    ledger : _Ledger, optional
+        The budget of the N designs: a design past it stops (failed at the e it was solving).
 
     Returns
     -------
@@ -442,7 +586,7 @@ def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, m
         guess = _secant_guess(x, x_prev, frac, f_prev, active, nxt)
         xs, c, it = _continuation_newton(eqs, params, guess, nxt * target[active], nxt >= 1.0, fin, active,
                                          rtol=rtol, tol=tol, loose_rtol=loose_rtol, loose_tol=loose_tol,
-                                         method=method, jacobian=jacobian, max_iter=max_iter)
+                                         method=method, jacobian=jacobian, max_iter=max_iter, ledger=ledger)
         iters += it
         ok, no = active[c], active[~c]
         x_prev[ok], f_prev[ok] = x[ok], frac[ok]
@@ -451,12 +595,15 @@ def _continue_in_e(eqs, params, x, conv, target, fin, *, step, min_step, rtol, m
         h[no] *= 0.5
         dead = no[h[no] * target[no] < min_step]
         failed[dead] = np.minimum(1.0, frac[dead] + 2.0 * h[dead]) * target[dead]
+        if ledger is not None:  # out of the budget: stopped at the e it was solving
+            spent = np.flatnonzero(ledger.out[active] & ~c)
+            failed[active[spent]] = nxt[spent] * target[active[spent]]
         done |= frac >= 1.0
         active = np.flatnonzero(~done & ~np.isfinite(failed))
     return x, frac, failed, done, iters
 
 
-def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacobian, max_iter):
+def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacobian, max_iter, ledger=None):
     """Newton at the target e from the equilibrium plus the linear forced motion (docs/model.md section 3).
 
     Parameters
@@ -473,6 +620,8 @@ def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacob
         The final-orbit record (:func:`_empty_record`), filled in place where Newton converged.
     rtol, tol, method, jacobian, max_iter
         As :func:`periodic_solution`.
+    ledger : _Ledger, optional
+        The budget of the N designs.
 
     Returns
     -------
@@ -497,14 +646,14 @@ def _linear_start(eqs, params, x, conv, target, fin, *, rtol, tol, method, jacob
     guess = x[rows] + target[rows, None] * np.concatenate([Q.imag, Q.real], axis=1)
     xs, c, it = _continuation_newton(eqs, params, guess, target[rows], np.ones(rows.size, dtype=bool), fin, rows,
                                      rtol=rtol, tol=tol, loose_rtol=rtol, loose_tol=tol, method=method,
-                                     jacobian=jacobian, max_iter=max_iter)
+                                     jacobian=jacobian, max_iter=max_iter, ledger=ledger)
     x = x.copy()
     x[rows[c]] = xs[c]
     direct[rows[c]] = True
     return x, direct, it
 
 
-def _no_solution_error(conv, failed, reached) -> FloquetError:
+def _no_solution_error(conv, failed, reached, ledger=None) -> FloquetError:
     """The error naming the first design without a periodic solution and where its continuation stopped.
 
     Parameters
@@ -513,6 +662,8 @@ def _no_solution_error(conv, failed, reached) -> FloquetError:
         Where a periodic solution was found (not all).
     failed, reached : ndarray, shape (N,)
         The eccentricity where Newton failed and the last one it converged at.
+    ledger : _Ledger, optional
+        The budget: a design past it is named as untrusted, not as without a solution.
 
     Returns
     -------
@@ -520,13 +671,19 @@ def _no_solution_error(conv, failed, reached) -> FloquetError:
     """
     i = int(np.argmax(~conv))
     row = f" (design {i})" if conv.size > 1 else ""
+    if ledger is not None and ledger.out[i]:
+        return FloquetError(
+            f"periodic solution not found within the budget{row} ({ledger.used[i]} orbits integrated, at most "
+            f"{ledger.max_orbits} in all and {ledger.max_nfev} right-hand sides per orbit; stiff or tumbling motion "
+            f"near e = {failed[i]:.6g}): untrusted, not a verdict; valid: a larger max_orbits/max_nfev, or a design "
+            "away from the resonance")
     return FloquetError(
         f"no periodic solution found{row}: Newton failed at e = {failed[i]:.6g}, continued from e = 0 "
         f"to e = {reached[i]:.6g}; valid: an eccentricity below {reached[i]:.6g} for this design"
         " (or a design away from the resonance)")
 
 
-def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian) -> Shot:
+def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian, ledger) -> Shot:
     """The final orbit of every design from its periodic state: the record, completed.
 
     Parameters
@@ -542,6 +699,8 @@ def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian) -
         The final-orbit record (:func:`_empty_record`); completed in place.
     rtol, method, jacobian
         As :func:`periodic_solution`.
+    ledger : _Ledger
+        The budget of the N designs; ``conv`` is cleared in place where this orbit ran out of it.
 
     Returns
     -------
@@ -550,11 +709,13 @@ def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian) -
     """
     need = conv & ~fin["have"]  # e = 0 targets (rest), or a final step converged before sampling
     if need.any():
-        sh = shoot(eqs, _sub(params, need), xs[need], target[need], rtol=rtol, method=method,
-                   jacobian=jacobian, samples=_SAMPLES)
+        idx = np.flatnonzero(need)
+        sh = _charged_shot(eqs, _sub(params, idx), xs[idx], target[idx], np.ones(idx.size, dtype=bool), ledger, idx,
+                           rtol=rtol, method=method, jacobian=jacobian, samples=_SAMPLES)
         fin["x_end"][need], fin["P"][need], fin["T"][need], fin["S"][need] = (
             sh.x_end, sh.monodromy, sh.trace_integral, sh.samples)
         fin["nfev"] += sh.nfev
+        conv &= ~ledger.out
     bad = ~conv
     fin["x_end"][bad], fin["P"][bad], fin["T"][bad], fin["S"][bad] = np.nan, np.nan, np.nan, np.nan
     return Shot(fin["x_end"], fin["P"], fin["T"], fin["S"], fin["nfev"])
@@ -563,7 +724,8 @@ def _final_shot(eqs, params, xs, conv, target, fin, *, rtol, method, jacobian) -
 def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_step: float = 1e-3,
                       rtol: float = 1e-10, method: str = "DOP853", jacobian: str = "auto",
                       tol: float = 1e-9, max_iter: int = 12, strict: bool = False,
-                      start: str = "linear") -> PeriodicSolution:
+                      start: str = "linear", max_orbits: int | None = MAX_ORBITS,
+                      max_nfev: int | None = MAX_NFEV) -> PeriodicSolution:
     """The 2 pi-periodic solution by shooting with Newton (from the linear forced motion, else continued in e).
 
     Parameters
@@ -597,6 +759,10 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
         of the linearization (docs/model.md section 3); the continuation in e
         from 0 only for the designs where that Newton fails.
         ``"continuation"``: the continuation for every design.
+    max_orbits, max_nfev : int or None
+        The budget per design (:data:`MAX_ORBITS`, :data:`MAX_NFEV`; None: none): orbits
+        integrated in all, and right-hand sides in one orbit (the compiled path). A design
+        past it is ``untrusted`` and not converged (with ``strict``, an error).
 
     Returns
     -------
@@ -610,27 +776,32 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     m = 2 * eqs.n
     target = _e_batch(e, N)
     x = np.zeros((N, m)) if x_guess is None else np.array(x_guess, float).reshape(N, m)
-    newton = {"rtol": rtol, "method": method, "jacobian": jacobian, "tol": tol, "max_iter": max_iter}
+    ledger = _Ledger(N, max_orbits, max_nfev)
+    newton = {"rtol": rtol, "method": method, "jacobian": jacobian, "tol": tol, "max_iter": max_iter, "ledger": ledger}
     x, conv, iters0 = _circular_start(eqs, params, x, x_guess is None, **newton)
     fin = _empty_record(N, m)
     direct = np.zeros(N, dtype=bool)
     iters1 = 0
     if start == "linear" and x_guess is None:
-        x, direct, iters1 = _linear_start(eqs, params, x, conv, target, fin, rtol=rtol, tol=tol, method=method,
-                                          jacobian=jacobian, max_iter=max_iter)
-    x, frac, failed, done, iters = _continue_in_e(eqs, params, x, conv & ~direct, target, fin, step=step,
-                                                  min_step=min_step, **newton)
+        x, direct, iters1 = _linear_start(eqs, params, x, conv, target, fin, **newton)
+    spent_linear = conv & ledger.out  # the circular start converged, the linear start ran out of the budget
+    x, frac, failed, done, iters = _continue_in_e(eqs, params, x, conv & ~direct & ~ledger.out, target, fin,
+                                                  step=step, min_step=min_step, **newton)
     frac = np.where(direct, 1.0, frac)
     failed = np.where(direct, np.nan, failed)
     done = done | direct
     iters += iters1
-    conv = done & ~np.isfinite(failed)
+    failed = np.where(spent_linear, target, failed)  # out of the budget at the linear start: at the target
+    conv = done & ~np.isfinite(failed) & ~ledger.out
     reached = frac * target
     if strict and not conv.all():
-        raise _no_solution_error(conv, failed, reached)
+        raise _no_solution_error(conv, failed, reached, ledger)
     xs = np.where(conv[:, None], x, np.nan)
-    shot = _final_shot(eqs, params, xs, conv, target, fin, rtol=rtol, method=method, jacobian=jacobian)
-    return PeriodicSolution(xs, conv, failed, reached, shot, iters0 + iters)
+    shot = _final_shot(eqs, params, xs, conv, target, fin, rtol=rtol, method=method, jacobian=jacobian, ledger=ledger)
+    if strict and not conv.all():
+        raise _no_solution_error(conv, failed, reached, ledger)
+    xs = np.where(conv[:, None], xs, np.nan)
+    return PeriodicSolution(xs, conv, failed, reached, shot, iters0 + iters, ledger.out.copy(), ledger.used.copy())
 
 
 @dataclass(frozen=True)
@@ -650,7 +821,9 @@ class Floquet:
         ln 2 / (-ln |rho|max) orbits; inf unless |rho|max < 1 - STABILITY_TOL.
     stability : ndarray of str (N,)
         ``"stable"`` (every |rho| < 1), ``"marginal"`` (the largest on the
-        unit circle, within STABILITY_TOL), ``"unstable"``, or ``"none"`` (no periodic solution).
+        unit circle, within STABILITY_TOL), ``"unstable"``, ``"none"`` (no periodic solution
+        found), or ``"untrusted"`` (the search ran out of its budget: no verdict,
+        :attr:`PeriodicSolution.untrusted`).
     det, liouville : ndarray (N,)
         det Phi and exp(integral of tr J): equal up to the integration error.
     pitch_amplitude : ndarray (N,)
@@ -708,6 +881,8 @@ def floquet(eqs, params, e, **kw) -> Floquet:
     stab[ok & (top < 1 - STABILITY_TOL)] = "stable"
     stab[ok & (np.abs(top - 1) <= STABILITY_TOL)] = "marginal"
     stab[ok & (top > 1 + STABILITY_TOL)] = "unstable"
+    if ps.untrusted is not None:
+        stab[ps.untrusted] = "untrusted"
     th = np.where(ok, th, np.nan)
     det = np.full(N, np.nan)
     if ok.any():
@@ -802,7 +977,7 @@ def _floquet_of(ev, e):
     cache = ev.__dict__.setdefault("_floquet_cache", {})
     if e not in cache:
         eqs, p = group_equations(ev.group, ev.params, spacecraft=ev.spacecraft)
-        cache[e] = floquet(eqs, p, e)
+        cache[e] = floquet(eqs, p, e, max_orbits=MAX_ORBITS, max_nfev=MAX_NFEV)  # the budget as set at call time
     return cache[e]
 
 
@@ -820,17 +995,19 @@ def t_half_elliptic(ev, e: float = ELLIPTIC_E) -> np.ndarray:
     -------
     ndarray (N,)
         ln 2 / (-ln |rho|max); inf where the periodic motion is not
-        asymptotically stable or the continuation found none.
+        asymptotically stable or the continuation found none; NaN where the
+        search ran out of its budget (untrusted: no value, not a verdict).
     """
     fl = _floquet_of(ev, e)
-    return np.where(np.isfinite(fl.t_half), fl.t_half, np.inf)
+    return np.where(fl.stability == "untrusted", np.nan, np.where(np.isfinite(fl.t_half), fl.t_half, np.inf))
 
 
 def pitch_amplitude(ev, e: float = ELLIPTIC_E) -> np.ndarray:
     """Half the peak-to-peak body pitch of the periodic motion at eccentricity e, degrees, (N,).
 
     The nonlinear counterpart of ``forced_pitch`` times e (which is rad per
-    unit e, first order). inf where no stable periodic motion was found.
+    unit e, first order). inf where no stable periodic motion was found; NaN
+    where the search ran out of its budget (untrusted).
 
     Parameters
     ----------
@@ -841,14 +1018,15 @@ def pitch_amplitude(ev, e: float = ELLIPTIC_E) -> np.ndarray:
     """
     fl = _floquet_of(ev, e)
     ok = (fl.stability == "stable") & np.isfinite(fl.pitch_amplitude)
-    return np.where(ok, np.degrees(fl.pitch_amplitude), np.inf)
+    return np.where(ok, np.degrees(fl.pitch_amplitude), np.where(fl.stability == "untrusted", np.nan, np.inf))
 
 
 def floquet_rate(ev, e: float = ELLIPTIC_E) -> np.ndarray:
     """max ln|rho| / (2 pi), the exact-orbit counterpart of max Re s (per radian of orbit angle), (N,).
 
     Continuous across the stability boundary (t_half_elliptic = ln 2 / (-2 pi rate)),
-    so the optimizers can work on it; 1.0 where no periodic motion was found.
+    so the optimizers can work on it; 1.0 where no periodic motion was found or the
+    search ran out of its budget (an optimizer treats both as far infeasible).
 
     Parameters
     ----------
