@@ -35,7 +35,7 @@ def units_options(f):
     return f
 
 
-def orbit_of(orbit_min: float | None, altitude_km: float | None, spacecraft=None) -> Orbit | None:
+def orbit_of(orbit_min: float | None, altitude_km: float | None, spacecraft) -> Orbit | None:
     """The orbit the user gave, else the description's ``[physical]`` orbit, or None (nondimensional only)."""
     if orbit_min is not None and altitude_km is not None:
         raise UsageError("--orbit-period and --altitude are both given; valid: at most one of them")

@@ -85,7 +85,7 @@ class ResolvedDesign:
     #: One line per SI value converted from the start's [units] table (printed by the CLI).
     conversions: list[str] = field(default_factory=list)
     #: The spacecraft description (docs/spacecraft.md) the design is of: the paper's presets are descriptions too.
-    spacecraft: object = None
+    spacecraft: object = field(kw_only=True)
 
     @property
     def keys(self) -> tuple[str, ...]:

@@ -119,7 +119,7 @@ class SpreadSpec:
     relative: dict
     absolute: dict
     distribution: str
-    spacecraft: object = None
+    spacecraft: object
 
     def at(self, design: Mapping[str, float]) -> dict:
         """key -> absolute spread at ``design`` (every toleranced key, zeros included)."""

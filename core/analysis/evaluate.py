@@ -85,7 +85,8 @@ class Evaluation:
         systems: tuple[SecondOrderSystem, ...],
         modes: tuple[GroupModes, ...],
         scalar: bool = False,
-        spacecraft=None,
+        *,
+        spacecraft,
     ):
         self.group = group
         #: The spacecraft description the designs are of (docs/spacecraft.md).
@@ -396,7 +397,7 @@ def _fast_modes(group, params, n, spacecraft, vectors, split):
         return None
 
 
-def raise_if_inaccurate(group, params, syss, modes, n, index_offset=0, spacecraft=None) -> None:
+def raise_if_inaccurate(group, params, syss, modes, n, index_offset, spacecraft) -> None:
     """Raise DesignError ("cannot be evaluated accurately") for the designs whose verdict float64 cannot
     resolve (:func:`ggopt.core.analysis.modal.inaccurate_designs`); nothing for every ordinary design."""
     bad, errors = inaccurate_designs(syss, modes)
