@@ -51,12 +51,12 @@ from ggopt.core.analysis import fastmodal  # noqa: E402
 
 
 def best(f, repeat):
-    """The minimum wall time of ``repeat`` calls of ``f``."""
+    """The minimum CPU time of ``repeat`` calls of ``f``."""
     t = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         f()
-        t.append(time.perf_counter() - t0)
+        t.append(time.process_time() - t0)
     return min(t)
 
 
@@ -122,7 +122,7 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs; CPU time, min of {args.repeat} "
           "alternated rounds")
 
-    print("(a) derivation per description (generate + compile the linear equations, fresh):")
+    print("(a) derivation per description (generate + compile the linear equations, fresh; CPU):")
     for name in preset_names() + description_names():
         sc = load_spacecraft(name)
         t = best(lambda: LinearModel(sc), args.repeat)
@@ -131,18 +131,17 @@ def main() -> None:
     from bench_core import random_lateral
 
     p = random_lateral(args.n)
-    print(f"(b) systems of {args.n} designs (min of {args.repeat}):")
+    print(f"(b) systems of {args.n} designs:")
     for group in ("longitudinal", "lateral", "three-axis"):
         sc = spacecraft_of(None, group)
         general_systems(sc, group, p)
-        tg = best(lambda: general_systems(sc, group, p), args.repeat)
-        tp = best(lambda: model.paper_systems(group, p), args.repeat)
-        print(f"    {group:12s} general {tg:7.4f} s  paper {tp:7.4f} s  ratio {tg / tp:5.2f}")
+        cpu, wall = paired(lambda: general_systems(sc, group, p), lambda: model.paper_systems(group, p), args.repeat)
+        report(f"systems {group} {args.n} designs", cpu, wall)
     p1 = {k: v[:1] for k, v in p.items()}
     lat = spacecraft_of(None, "lateral")
-    tg = best(lambda: [general_systems(lat, "lateral", p1) for _ in range(200)], args.repeat) / 200
-    tp = best(lambda: [model.paper_systems("lateral", p1) for _ in range(200)], args.repeat) / 200
-    print(f"    one design, lateral: general {tg * 1e3:.3f} ms  paper {tp * 1e3:.3f} ms")
+    cpu, wall = paired(lambda: general_systems(lat, "lateral", p1), lambda: model.paper_systems("lateral", p1),
+                       args.repeat, inner=200)
+    report("systems lateral one design", cpu, wall, "ms", 1e3)
 
     d = {k: v for k, v in p.items()}
     d1 = {k: float(v[0]) for k, v in p.items()}

@@ -185,6 +185,8 @@ class RobustProblem:
     tolerance : float, mapping key -> float, or (float or None, mapping)
         See :func:`tolerance_box`.
 
+    Notes
+    -----
     Every attribute the wrapper does not define (``free``, ``lower``, ``x0``,
     ``objective``, ``from_unit``, ...) is the wrapped problem's; :meth:`evaluate`
     gives the worst case (module docstring).
