@@ -11,7 +11,7 @@ from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, writ
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
-from ggopt.execution import JOURNAL_FOLDER, has_journal
+from ggopt.execution import has_journal, journal_path
 from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
@@ -79,7 +79,7 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     if resume and out is None:
         raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
     if resume and out is not None and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {Path(out) / JOURNAL_FOLDER}); run without --resume")
+        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
     if out is not None:
         ensure_dir(out, UsageError)
     try:
@@ -219,7 +219,7 @@ def _plot(front, group, preset, path: Path, compare=None) -> Path:
     against the same reference to the caption."""
     import numpy as np
 
-    from ggopt.reproduce.style import COLORS, label, new_figure, save_figure
+    from ggopt.reproduce.style import COLORS, LABELS, new_figure, save_figure
 
     fig = new_figure(FRONT_SIZE)
     ax = fig.add_subplot()
@@ -253,8 +253,8 @@ def _plot(front, group, preset, path: Path, compare=None) -> Path:
             ax.plot(a, b, marks[k], color=COLORS[2 + k], ms=5, zorder=5, label=f"{name} (paper)")
     if len(x) and min(x) > 0 and max(x) / min(x) > 20:
         ax.set_xscale("log")  # one end of the front can be nearly undamped: thousands of orbits
-    ax.set_xlabel(label(f1) if f1 in _LABELLED else _header(f1), fontsize=9)
-    ax.set_ylabel(label(f2) if f2 in _LABELLED else _header(f2), fontsize=9)
+    ax.set_xlabel(LABELS[f1] if f1 in _LABELLED else _header(f1), fontsize=9)
+    ax.set_ylabel(LABELS[f2] if f2 in _LABELLED else _header(f2), fontsize=9)
     ax.tick_params(labelsize=8)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="best", framealpha=0.9)
