@@ -32,6 +32,7 @@ validation of :func:`ggopt.core.analysis.evaluate.evaluate`.
 from __future__ import annotations
 
 import cmath
+import itertools
 import math
 from functools import cached_property
 from typing import Mapping, Sequence
@@ -44,11 +45,9 @@ from .modal import BlockModes, GroupModes, _quadratic_roots, _screen
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
 
-#: Batches up to this size run the program on Python floats, one design at a time.
-SMALL_BATCH = 8
-
-#: Sensitivity stencils (1 + 2n designs) up to this size compute their matrices on Python floats.
-SMALL_STENCIL = 16
+#: Batches up to this size (a sensitivity stencil of 1 + 2n designs among them) run the program on Python
+#: floats, one design at a time (measured: 99 us against 196 us on arrays for 8 three-axis designs, even at 16).
+SMALL_BATCH = 12
 
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
@@ -123,7 +122,8 @@ class ModalProgram:
             for symmetry, T in pieces:
                 nb = T.shape[1]
                 Mb, Db, Kb = (_project(X, T) for X in (M, DG, K))
-                info = {"symmetry": symmetry, "nb": nb, "at": len(outs)}
+                info = {"symmetry": symmetry, "nb": nb, "at": len(outs), "top": _top_list(nb),
+                        "shape": (1, 2 * nb, 2 * nb)}
                 if nb == 1:
                     outs += [Mb[0][0], Db[0][0], Kb[0][0]]
                 elif nb <= 3:
@@ -143,7 +143,7 @@ class ModalProgram:
         self.keys = tuple(spacecraft.keys)
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
-        namespace = {"sqrt": _float_sqrt, "full": np.full}
+        namespace = {"sqrt": math.sqrt, "full": np.full}
         # on Python floats the arrays' ``del`` lines only cost time: the same operations without them
         floats = "\n".join(line for line in batch.source.splitlines() if not line.lstrip().startswith("del "))
         exec(compile(floats, "<ggopt generated modal code>", "exec"), namespace)  # noqa: S102
@@ -212,7 +212,7 @@ class ModalProgram:
                         raise FloatingPointError("no roots in floats") from None
                     s = None
                 else:
-                    s = eigvals(np.array(_top_list(nb) + out[a:a + 2 * nb * nb]).reshape(1, 2 * nb, 2 * nb))
+                    s = eigvals(np.array(b["top"] + out[a:a + 2 * nb * nb]).reshape(b["shape"]))
                     r = s[0].tolist()
                     screened = screened or _screen(s).size > 0
                 if not cmath.isfinite(sum(r)):
@@ -329,10 +329,6 @@ def _quadratic_roots_one(m: float, d: float, k: float) -> tuple:
     if osc:
         return (re + 1j * im, re - 1j * im)
     return (complex(r1), complex(r2))
-
-
-def _float_sqrt(x):
-    return math.sqrt(x)
 
 
 def _project(X, T) -> list:
@@ -470,7 +466,8 @@ class DesignSpace:
             if out is None:
                 return None
             rows.append(out)
-        return np.array(rows, dtype=float).T
+        n_out = self.program.n_out
+        return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
 
     def _evaluate_one(self, row: list, scalar: bool):
         """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
@@ -504,7 +501,7 @@ class DesignSpace:
         prog = self.program
         if prog is None or not ENABLED or self._coupled or not self._in_range(X):
             return None
-        buf = self._outputs_small(X) if X.shape[0] <= SMALL_STENCIL else None
+        buf = self._outputs_small(X) if X.shape[0] <= SMALL_BATCH else None
         if buf is None:
             with np.errstate(all="ignore"):
                 buf = prog.outputs(self.params(X), X.shape[0])
