@@ -175,3 +175,30 @@ def test_a_continuation_path_is_solved_step_by_step_and_counted():
     path = pareto.solve_level((spec, 3.5, [fig5], 0, 60, [3.9]))  # through forced pitch 3.9 first
     assert path["feasible"] and pareto._values(spec, path["design"])[1] <= 3.5 * (1 + 1e-9)  # the level holds
     assert path["nfev"] > plain["nfev"]  # the step's evaluations are counted with the level's
+
+
+def _accounted(f) -> None:
+    """The front's invariants (docs/pareto.md steps 4-5): no point dominated, each re-evaluated afresh by the
+    core, each level held, and every anchor and solved level either a point or listed in ``dropped``."""
+    from ggopt.core.objectives import compute as values_of
+
+    F = np.array([p.values for p in f.points]).reshape(-1, 2)
+    assert nondominated(F).all()
+    for p in f.points:
+        v = values_of(evaluate(f.group, p.design), list(f.objectives))
+        assert (v[f.objectives[0]][0], v[f.objectives[1]][0]) == pytest.approx(p.values, rel=1e-12)
+        if p.epsilon is not None:
+            assert p.values[1] <= p.epsilon * (1 + 1e-9)
+    levels = {lv["epsilon"] for lv in f.levels}
+    on = {p.epsilon for p in f.points if p.epsilon is not None}
+    dropped = {d["epsilon"] for d in f.dropped if d["anchor"] is None}
+    assert levels == on | dropped and not on & dropped
+    assert sum(p.kind == "anchor" for p in f.points) + sum(d["anchor"] is not None for d in f.dropped) >= 1
+
+
+def test_a_lateral_front_on_a_tiny_budget_accounts_for_every_level():
+    # lateral (roll-yaw, docs/model.md section 2) has no forced pitch: damping against the least-damped
+    # mode's period; budgets far below convergence, where levels go slack and anchors stop short
+    f = pareto_front("lateral", objectives=("t_half", "period"), points=4, anchor_evals=100, evals_per_point=60)
+    assert len(f.points) >= 2
+    _accounted(f)
