@@ -40,7 +40,8 @@ computes the front of any two minimized registry objectives (``F1`` against
    point meets the level, so the level's optimum is at least as good) is
    solved again from the dominating point, at most twice; a level whose point
    lies on the worse side of the chord between its final neighbours (normalized
-   space) is solved once more from both, the better solve kept, the looser
+   space), or whose solve stopped on its budget, is solved once more from both,
+   the better solve kept, the looser
    neighbour followed to the level by continuation through the middle level
    (an early level starts from the far anchors; a restart from a neighbour far
    outside the level can land on another branch of local optima). A level that
@@ -661,7 +662,8 @@ class _Front:
 
     def _kinks(self) -> list:
         """Levels whose point lies on the worse side of the chord between its final neighbours on the
-        front (normalized space): solved again, once, from both, the looser neighbour followed to the level
+        front (normalized space), or whose solve stopped on its budget: solved again, once, from both
+        final neighbours, the looser neighbour followed to the level
         by continuation through the middle level (an early level is started from the anchors, far away
         where the front bends; a restart from a neighbour far outside the level can fall onto another
         branch of local optima, where the continuation stays on the neighbour's)."""
@@ -677,7 +679,7 @@ class _Front:
                 continue
             w = (N[i - 1][1] - N[i][1]) / (N[i - 1][1] - N[i + 1][1])
             chord = N[i - 1][0] + w * (N[i + 1][0] - N[i - 1][0])
-            if N[i][0] > chord + 1e-3:
+            if N[i][0] > chord + 1e-3 or not p[4]:  # above the chord, or stopped on its budget
                 self.kinked.add(lv)
                 out.append((lv, [b[2], a[2]], "neighbours", [0.5 * (a[1] + lv)]))
         return out

@@ -184,3 +184,7 @@ def test_a_level_above_the_chord_is_solved_again_by_continuation_from_its_looser
     assert [(lv, [d["k"] for d in starts], again, path) for lv, starts, again, path in todo] == \
         [(3.0, [100.0, 1.0], "neighbours", [4.0])]
     assert f._kinks() == []  # once per level
+    # on the chord but stopped on its budget (converged False): solved again the same way, once
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {3.0: (10.0, 3.0)})
+    f.found[3.0] = f.found[3.0][:2] + (False,)
+    assert [(lv, path) for lv, _, _, path in f._kinks()] == [(3.0, [4.0])] and f._kinks() == []
