@@ -599,7 +599,7 @@ class _Front:
             if not todo and left > 0:
                 todo = self._gaps(min(batch, left), resolution)
             if not todo:
-                todo = self._kinks()[:batch]
+                todo = self._kinks(batch)
             if not todo:
                 break
             items = [(spec, t[0], t[1], self.seed, self.budgets[2]) + tuple(t[3:]) for t in todo]
@@ -660,7 +660,7 @@ class _Front:
                 self.found[a[3]] = (self.values(best[2]), best[2], best[4])
         return todo
 
-    def _kinks(self) -> list:
+    def _kinks(self, k: int = 4) -> list:
         """Levels whose point lies on the worse side of the chord between its final neighbours on the
         front (normalized space), or whose solve stopped on its budget: solved again, once, from both
         final neighbours, the looser neighbour followed to the level
@@ -679,8 +679,8 @@ class _Front:
                 continue
             w = (N[i - 1][1] - N[i][1]) / (N[i - 1][1] - N[i + 1][1])
             chord = N[i - 1][0] + w * (N[i + 1][0] - N[i - 1][0])
-            if N[i][0] > chord + 1e-3 or not p[4]:  # above the chord, or stopped on its budget
-                self.kinked.add(lv)
+            if len(out) < k and (N[i][0] > chord + 1e-3 or not p[4]):  # above the chord, or on its budget
+                self.kinked.add(lv)  # (at most k a round: the others wait for the next round)
                 out.append((lv, [b[2], a[2]], "neighbours", [0.5 * (a[1] + lv)]))
         return out
 

@@ -188,3 +188,7 @@ def test_a_level_above_the_chord_is_solved_again_by_continuation_from_its_looser
     f = _fake([(1.0, 5.0), (100.0, 1.0)], {3.0: (10.0, 3.0)})
     f.found[3.0] = f.found[3.0][:2] + (False,)
     assert [(lv, path) for lv, _, _, path in f._kinks()] == [(3.0, [4.0])] and f._kinks() == []
+    # at most k a round, the others kept for the next round (not marked done unsolved)
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {4.0: (2.0, 4.0), 2.0: (50.0, 2.0)})
+    f.found = {lv: v[:2] + (False,) for lv, v in f.found.items()}
+    assert [lv for lv, *_ in f._kinks(1)] == [4.0] and [lv for lv, *_ in f._kinks(1)] == [2.0] and f._kinks(1) == []
