@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,47 @@ CHECKOUT = Path(__file__).resolve().parent.parent
 #: nonlinear equations, shoots an orbit (Floquet, pitch_amplitude, pointing_error, ceiling_km) or asks for
 #: their compiled Jacobian carries this mark (a test without it still passes; it only compiles twice).
 COMPILED = pytest.mark.xdist_group("compiled")
+
+#: The tests that run tasks on a Dask LocalCluster they need not own form one xdist group, so one worker
+#: runs them, contiguously, on one cluster (:func:`dask_cluster`): each LocalCluster costs about 3-5 s of
+#: CPU (two worker processes that import ggopt). Tests that kill a worker, or that check ``--scheduler
+#: local`` itself, start their own.
+DASK = pytest.mark.xdist_group("dask")
+
+# Dask's own monitoring, off or slower for the test run (set before dask is imported; worker processes and
+# child processes inherit it): the workers' statistical profiler samples every 10 ms and the event loops tick
+# every 20 ms, which cost an idle LocalCluster about 0.13 s of CPU per second (0.04 without). Neither touches
+# a task's result; the tests' claims are about results, files and errors.
+for _key, _value in (("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False"),
+                     ("DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL", "1s"),
+                     ("DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL", "5s")):
+    os.environ.setdefault(_key, _value)
+
+_CLUSTER: dict = {}
+
+
+@pytest.fixture
+def dask_cluster():
+    """A real LocalCluster of 2 single-threaded worker processes (``get_executor("local", workers=2)``),
+    shared by the consecutive tests marked :data:`DASK` (closed after the last of them, so it does not idle
+    through the rest of the run); none of them kills its workers."""
+    pytest.importorskip("distributed")
+    if "ex" not in _CLUSTER:
+        from ggopt.execution import get_executor
+
+        _CLUSTER["ex"] = get_executor("local", workers=2).__enter__()
+    return _CLUSTER["ex"]
+
+
+def _is_dask(item) -> bool:
+    m = item.get_closest_marker("xdist_group")
+    return m is not None and m.args[:1] == ("dask",)
+
+
+def pytest_runtest_teardown(item, nextitem):
+    """Close the shared cluster when the next test is not one of the :data:`DASK` group (or there is none)."""
+    if "ex" in _CLUSTER and (nextitem is None or not _is_dask(nextitem)):
+        _CLUSTER.pop("ex").__exit__(None, None, None)
 
 
 def pytest_configure(config):

@@ -27,9 +27,12 @@ from ggopt.execution import executor as exe
 from ggopt.execution import (DaskExecutor, InProcess, SchedulerError, TaskJournal, check_scheduler, get_executor,
                              journal_path, ordered, read_journal, task_key)
 
+from .conftest import DASK
 
-#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
-pytestmark = pytest.mark.xdist_group("test_executor")
+
+#: The "dask" xdist group (tests/conftest.py): one worker runs this module, so its module-scoped fixtures are
+#: computed once (pyproject: --dist loadgroup) and its cluster is the run's shared one.
+pytestmark = DASK
 distributed = pytest.importorskip("distributed")
 
 
@@ -85,11 +88,10 @@ class Counting:
         return square(x)
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    """One real LocalCluster of 2 single-threaded worker processes for the module."""
-    with get_executor("local", workers=2) as ex:
-        yield ex
+@pytest.fixture
+def cluster(dask_cluster):
+    """One real LocalCluster of 2 single-threaded worker processes: the run's shared one (tests/conftest.py)."""
+    return dask_cluster
 
 
 @pytest.fixture(params=["in-process", "dask"])

@@ -18,6 +18,8 @@ from ggopt.cli.main import cli
 from ggopt.optimizers import Problem, minimize
 from ggopt.optimizers.global_tasks import LocalTask, run_task
 
+from .conftest import DASK
+
 #: A small budget: every stage runs (samples, polish and restart tasks, the final polish) in a few seconds.
 BUDGET = 900
 
@@ -92,22 +94,24 @@ def test_resume_without_a_journal_is_one_line(tmp_path):
     assert len(res.output.strip().splitlines()) == 1
 
 
-#: In the child: the same run in this process and on a LocalCluster of 2 workers; their histories' digests.
+#: In the child: the same run in this process and on a LocalCluster of 2 workers (the run's shared one, by
+#: its address: argv[1]); their histories' digests.
 _CLUSTER_CHILD = """
-import hashlib, json
+import hashlib, json, sys
 from ggopt.optimizers import Problem, minimize
 from ggopt.execution import get_executor
 def digest(r):
     return {"x": r.x.tolist(), "fun": r.fun, "nfev": r.nfev,
             "history": hashlib.sha256(r.log.csv_text().encode()).hexdigest()}
 here = minimize(Problem("lateral", start="A"), "global", seed=5, max_evals=%d)
-with get_executor("local", workers=2) as ex:
+with get_executor(sys.argv[1]) as ex:
     there = minimize(Problem("lateral", start="A"), "global", seed=5, max_evals=%d, executor=ex)
 print(json.dumps([digest(here), digest(there)]))
 """
 
 
-def test_a_local_cluster_gives_the_identical_result():
+@DASK
+def test_a_local_cluster_gives_the_identical_result(dask_cluster):
     """Every evaluation the same, bit for bit. Dask's workers run single-threaded BLAS
     (OPENBLAS_NUM_THREADS=1), so the in-process run does too: a threaded BLAS rounds differently
     (docs/scale.md)."""
@@ -115,9 +119,8 @@ def test_a_local_cluster_gives_the_identical_result():
     import subprocess
     import sys
 
-    pytest.importorskip("distributed")
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    p = subprocess.run([sys.executable, "-c", _CLUSTER_CHILD % (BUDGET, BUDGET)], env=env, capture_output=True,
+    p = subprocess.run([sys.executable, "-c", _CLUSTER_CHILD % (BUDGET, BUDGET), dask_cluster.address], env=env, capture_output=True,
                        text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     here, there = json.loads(p.stdout.strip().splitlines()[-1])

@@ -9,8 +9,11 @@ import pytest
 import ggopt.optimizers.pareto as pareto
 from ggopt.optimizers.pareto import pareto_front
 
-#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
-pytestmark = pytest.mark.xdist_group("test_pareto_scale")
+from .conftest import DASK
+
+#: The "dask" xdist group (tests/conftest.py): one worker runs this module, so its module-scoped fixtures are
+#: computed once (pyproject: --dist loadgroup), and the run's shared LocalCluster is there.
+pytestmark = DASK
 
 #: A small longitudinal front (fig5's spacecraft: docs/model.md section 7), cheap enough to run three times.
 SMALL = dict(start="fig5", points=5, anchor_evals=600, evals_per_point=150, batch=1, seed=3)
@@ -137,9 +140,10 @@ def test_a_resume_with_other_arguments_is_refused(tmp_path, monkeypatch):
         pareto_front("longitudinal", **other, checkpoint=tmp_path, resume=True)
 
 
-def test_a_local_cluster_gives_the_same_front(uninterrupted):
-    pytest.importorskip("distributed")
-    on_dask = pareto_front("longitudinal", **SMALL, scheduler="local", workers=2)
+def test_a_local_cluster_gives_the_same_front(uninterrupted, dask_cluster):
+    """On a LocalCluster of 2 workers (the run's shared one, by its address; ``scheduler="local"`` starting its
+    own is tests/test_sweep_dask.py's and tests/test_executor.py's)."""
+    on_dask = pareto_front("longitudinal", **SMALL, scheduler=dask_cluster.address)
     _same(on_dask, uninterrupted)  # tasks are pure: where they ran does not matter (docs/scale.md)
 
 

@@ -23,8 +23,11 @@ from ggopt.execution import executor as exe
 from ggopt.execution import SchedulerError, get_executor
 from ggopt.studies import DesignList, Grid, SweepSpec, run_sweep, state_paths
 
-#: One xdist worker runs this module, so its module-scoped fixtures are computed once (pyproject: --dist loadgroup).
-pytestmark = pytest.mark.xdist_group("test_sweep_dask")
+from .conftest import DASK
+
+#: The "dask" xdist group (tests/conftest.py): one worker runs this module, so its module-scoped fixtures are
+#: computed once (pyproject: --dist loadgroup) and its cluster is the run's shared one.
+pytestmark = DASK
 
 pytest.importorskip("distributed")
 
@@ -44,11 +47,10 @@ def sha(path) -> str:
     return hashlib.sha256(open(path, "rb").read()).hexdigest()
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    """One LocalCluster (2 single-threaded worker processes) for the module, used by its address."""
-    with get_executor("local", workers=2) as ex:
-        yield ex
+@pytest.fixture
+def cluster(dask_cluster):
+    """One LocalCluster (2 single-threaded worker processes), used by its address: the run's shared one."""
+    return dask_cluster
 
 
 @pytest.fixture(scope="module")

@@ -25,6 +25,8 @@ from ggopt.optimizers.text import parse_constraint
 from ggopt.optimizers.yield_ import design_yield
 from ggopt.optimizers.yield_opt import optimize_yield, order_statistic
 
+from .conftest import DASK
+
 N = 1024
 _BASE = resolve_design("lateral", None, "paper-optimum", []).design
 
@@ -116,18 +118,16 @@ def test_optimized_yield_is_at_least_the_nominal_on_the_same_samples_and_reprodu
     assert r.evaluations <= 60 + 3                   # Nelder-Mead may finish its step (n + 1 points)
 
 
-def test_yield_on_a_local_cluster_equals_in_process():
-    """The same batches run as tasks on a real LocalCluster of two workers give the same numbers."""
-    distributed = pytest.importorskip("distributed")
+@DASK
+def test_yield_on_a_local_cluster_equals_in_process(dask_cluster):
+    """The same batches run as tasks on a real LocalCluster of two workers (the run's shared one) give the
+    same numbers."""
     reqs = [parse_constraint("t_half<=0.5")]
     kw = dict(start="A", relative={"b_a": 0.01, "gamma2": 0.01}, samples=256, seed=1, batch=64)
     here = design_yield("lateral", reqs, **kw)
     opt_here = optimize_yield("lateral", reqs, free=["gamma2"], max_evals=6, **kw)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  silence_logs=40) as cluster:
-        there = design_yield("lateral", reqs, scheduler=cluster.scheduler_address, **kw)
-        opt_there = optimize_yield("lateral", reqs, free=["gamma2"], max_evals=6,
-                                   scheduler=cluster.scheduler_address, **kw)
+    there = design_yield("lateral", reqs, scheduler=dask_cluster.address, **kw)
+    opt_there = optimize_yield("lateral", reqs, free=["gamma2"], max_evals=6, scheduler=dask_cluster.address, **kw)
     assert there.document() == here.document()
     assert opt_there.document() == opt_here.document()
 
