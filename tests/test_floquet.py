@@ -10,6 +10,8 @@ docs/model.md section 8); the rigid body's 2e/(3 sigma_p - 1).
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -110,8 +112,12 @@ def test_newton_failure_names_the_eccentricity():
     eq, p = RigidBodyEquations("pitch"), rigid_params(1 + 0.34, 1.0, 1.0)
     ps = periodic_solution(eq, p, 0.2, step=0.05, max_iter=5, min_step=0.01)
     assert not ps.converged[0] and 0 < ps.failed_at_e[0] <= 0.2 and ps.reached_e[0] < ps.failed_at_e[0]
-    with pytest.raises(FloquetError, match=r"Newton failed at e = .*continued from e = 0"):
-        periodic_solution(eq, p, 0.2, step=0.05, max_iter=5, min_step=0.01, strict=True)
+    # Strict, from the continuation directly: the default start first tries Newton at e = 0.2 from the linear
+    # forced motion (most of this test's cost, near the resonance), fails as above, then runs the same
+    # continuation from e = 0 that start="continuation" runs; the error names the same eccentricities.
+    failed, reached = (re.escape(f"{v:.6g}") for v in (ps.failed_at_e[0], ps.reached_e[0]))
+    with pytest.raises(FloquetError, match=rf"Newton failed at e = {failed}, continued from e = 0 to e = {reached};"):
+        periodic_solution(eq, p, 0.2, step=0.05, max_iter=5, min_step=0.01, strict=True, start="continuation")
 
 
 def test_elliptic_objectives_are_registered_and_not_in_every_objective(monkeypatch):
