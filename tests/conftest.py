@@ -69,6 +69,25 @@ def pytest_configure(config):
         raise pytest.UsageError(
             f"the tests would import ggopt from {found}, not from this checkout {CHECKOUT}; "
             f"install the checkout in editable mode: pip install -e \".[test]\"")
+    if not hasattr(config, "workerinput"):  # once per run: in the xdist controller, or the only process
+        _byte_compile()
+
+
+def _byte_compile() -> None:
+    """Write the checkout's bytecode (__pycache__) once, before the run, if Python would not.
+
+    With PYTHONDONTWRITEBYTECODE set, every process the suite starts (xdist workers, Dask workers, the CLI
+    and example subprocesses) compiled ggopt's sources again, about 0.8 s of CPU each (import 2.0 -> 1.15 s
+    measured); Python still reads bytecode that exists. Without the variable Python writes it itself.
+    """
+    import sys
+
+    if not sys.dont_write_bytecode:
+        return
+    import compileall
+    import re
+
+    compileall.compile_dir(str(CHECKOUT), quiet=1, rx=re.compile(r"[\\/](\.venv|\.git|docs|benchmarks|build)([\\/]|$)"))
 
 
 def design(preset: str, **overrides) -> dict[str, float]:
