@@ -85,7 +85,8 @@ class Evaluation:
         systems: tuple[SecondOrderSystem, ...],
         modes: tuple[GroupModes, ...],
         scalar: bool = False,
-        spacecraft=None,
+        *,
+        spacecraft,
     ):
         self.group = group
         #: The spacecraft description the designs are of (docs/spacecraft.md).
@@ -227,7 +228,10 @@ class Evaluation:
         ``group`` and ``symmetry`` select the modes (class docstring).
         """
         if self.n == 1:  # one design (an optimizer's step, a library call): Python numbers end to end
-            value = self._cached("t_half one", group, symmetry, lambda: self._t_half_one(group, symmetry))
+            cache = self.__dict__.setdefault("_derived", {})
+            value = cache.get(("t_half one", group, symmetry))
+            if value is None:
+                value = cache[("t_half one", group, symmetry)] = self._t_half_one(group, symmetry)
             return value if self.scalar else np.array([value])
 
         def compute():
@@ -396,7 +400,7 @@ def _fast_modes(group, params, n, spacecraft, vectors, split):
         return None
 
 
-def raise_if_inaccurate(group, params, syss, modes, n, index_offset=0, spacecraft=None) -> None:
+def raise_if_inaccurate(group, params, syss, modes, n, index_offset, spacecraft) -> None:
     """Raise DesignError ("cannot be evaluated accurately") for the designs whose verdict float64 cannot
     resolve (:func:`ggopt.core.analysis.modal.inaccurate_designs`); nothing for every ordinary design."""
     bad, errors = inaccurate_designs(syss, modes)
