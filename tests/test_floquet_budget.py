@@ -19,6 +19,8 @@ from ggopt.core.analysis import floquet as fq
 from ggopt.core.analysis.floquet import FloquetError, floquet
 from ggopt.core.analysis.simulate import RigidBodyEquations, rigid_params
 
+from .conftest import COMPILED
+
 
 def _pitch(sigma=(0.9, 1.0)):
     return RigidBodyEquations("pitch"), rigid_params(1 + np.asarray(sigma), 1.0, 1.0)
@@ -47,6 +49,7 @@ def test_a_design_past_the_budget_is_untrusted_not_a_verdict():
         floquet(eq, p, 0.1, max_orbits=1, strict=True)
 
 
+@COMPILED
 def test_the_budget_is_per_design():
     """Invariant: a batch's budget is each design's own (the compiled path integrates design by design):
     with 1 orbit, the design at e = 0.05 is untrusted (its first shot is the budget), while the design beside
@@ -65,6 +68,7 @@ def test_the_budget_is_per_design():
     np.testing.assert_array_equal(both.multipliers[1], alone.multipliers[0])
 
 
+@COMPILED
 def test_untrusted_objectives_are_nan_and_their_forms_infeasible(monkeypatch):
     """t_half_elliptic and pitch_amplitude give NaN where the search ran out of its budget (MAX_ORBITS
     patched to 1: every design), and their continuous forms the penalties of "no periodic motion"

@@ -238,6 +238,7 @@ def test_start_outside_the_well_is_a_tumble_at_once():
     ("etkin-longitudinal", "longitudinal", "rigid"), ("three-axis", "lateral", "rigid"),
     ("damped-boom", "three-axis", "linear"), ("skewed-hinges", "three-axis", "nonlinear"),
 ])
+@COMPILED
 def test_the_exact_linearization_of_the_simulated_equations_matches_the_difference_oracle(name, group, model):
     """eqs.linearize (the exact linearization of the simulated equations, restricted to their coordinates) equals
     the finite-difference linearization of the very equations simulated (tests/oracles.py: complex step for
