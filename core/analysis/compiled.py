@@ -71,6 +71,17 @@ def use(on: bool) -> bool:
     return prev
 
 
+def _arg(a, dtype=float):
+    """``a`` as a C-contiguous, aligned, writable array of ``dtype``: a copy only when it is not one already.
+
+    numba types a read-only array (a broadcast view, an (N,) ``e`` passed through ``np.broadcast_to``) apart
+    from a writable one, and compiles a kernel again for each combination a caller happens to pass (each
+    about 15-40 s of CPU on a cold cache); at the kernels' boundary every array argument has one type.
+    The values are the same.
+    """
+    return np.require(a, dtype, ("C", "A", "W"))
+
+
 # -- the equations, one design --------------------------------------------------------
 
 @njit(cache=True)
@@ -516,8 +527,7 @@ def _dop853_tables():
     from scipy.integrate._ivp import dop853_coefficients as c
 
     ns = c.N_STAGES
-    return (np.ascontiguousarray(c.A, float), np.ascontiguousarray(c.B, float), np.ascontiguousarray(c.C, float),
-            np.ascontiguousarray(c.E3, float), np.ascontiguousarray(c.E5, float), np.ascontiguousarray(c.D, float),
+    return (_arg(c.A), _arg(c.B), _arg(c.C), _arg(c.E3), _arg(c.E5), _arg(c.D),
             ns, c.N_STAGES_EXTENDED, c.INTERPOLATOR_POWER)
 
 
@@ -812,8 +822,9 @@ class Tree:
             ph = solar.physical
             hub[:] = (np.pi * ph.hub_radius ** 2 * (1.0 + 4.0 * ph.hub_optics.diffuse / 9.0),
                       ph.hub_radius / ph.length, solar._root)
-        self.arrays = (parent, np.ascontiguousarray(cc.rot_axis, float), np.asarray(cc.rot_coord, np.int64),
-                       np.asarray(cc.rot_body, np.int64), r0, r1, path, plen, rod_body, rod_c, hub)
+        self.arrays = (_arg(parent, np.int64), _arg(cc.rot_axis), _arg(cc.rot_coord, np.int64),
+                       _arg(cc.rot_body, np.int64), _arg(r0, np.int64), _arg(r1, np.int64), _arg(path, np.int64),
+                       _arg(plen, np.int64), _arg(rod_body, np.int64), _arg(rod_c), _arg(hub))
 
     def design(self, params):
         """(m, cen, Ib, hinge, damping, stiffness) stacked over N designs, float64, C-contiguous.
@@ -837,7 +848,7 @@ class Tree:
                 rodA[:, i], rodB[:, i] = sol._vec(rod.a, p, N), sol._vec(rod.b, p, N)
             for j, key in enumerate(SOLAR_KEYS + (BODY_SHADOW_KEY,)):
                 srp[:, j] = np.broadcast_to(np.asarray(params.get(key, 0.0), float), (N,))
-        return tuple(np.ascontiguousarray(a, float) for a in (m, cen, Ib, hinge, c, k, rodA, rodB, srp))
+        return tuple(_arg(a) for a in (m, cen, Ib, hinge, c, k, rodA, rodB, srp))
 
 
 def tree_of(eqs):
@@ -864,7 +875,7 @@ def tree_of(eqs):
         owner._compiled_tree = tree
     if free is None:
         free = np.arange(base.n, dtype=np.int64)
-    return tree, np.ascontiguousarray(free)
+    return tree, _arg(free, np.int64)
 
 
 def pack_design(eqs, params):
@@ -891,7 +902,7 @@ def _prepared(eqs, params, e):
         return None
     tree, free = t
     N = design[0].shape[0]
-    return tree, free, design, N, np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    return tree, free, design, N, _arg(np.broadcast_to(np.asarray(e, float), (N,)))
 
 
 def rhs(eqs, params, e):
@@ -912,13 +923,13 @@ def rhs(eqs, params, e):
     def f(gamma, X):
         X = np.asarray(X)
         cplx = np.iscomplexobj(X)
-        Xc = np.ascontiguousarray(X, np.complex128 if cplx else float)
+        Xc = _arg(X, np.complex128 if cplx else float)
         rows = Xc.shape[0]
         if rows == N:
             des, e_ = design, ee
         else:  # a tiled batch: design i repeated rows // N times
             idx = np.arange(rows) // (rows // N)
-            des, e_ = tuple(np.ascontiguousarray(a[idx]) for a in design), np.ascontiguousarray(ee[idx])
+            des, e_ = tuple(_arg(a[idx]) for a in design), _arg(ee[idx])
         out = np.empty_like(Xc)
         _rhs_batch(float(np.real(gamma)), Xc, e_, tree.arrays, des, free, nfull, out)
         return out
@@ -942,7 +953,7 @@ def jacobian(eqs, params, e):
     m = 2 * free.size
 
     def fj(gamma, X):
-        Xc = np.ascontiguousarray(X, float)
+        Xc = _arg(X)
         f = np.empty((N, m))
         J = np.empty((N, m, m))
         _jac_batch(float(gamma), Xc, ee, tree.arrays, design, free, tree.n, f, J)
@@ -985,15 +996,15 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
         return None
     tree, free, design, N, ee = prep
     m = 2 * free.size
-    t_eval = np.ascontiguousarray(t_eval, float)
+    t_eval = _arg(t_eval)
     use_event = lim is not None
-    limv = np.ascontiguousarray(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
+    limv = _arg(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
     Y = np.full((N, t_eval.size, m), np.nan)
     EV = np.full((N, 1 + m), np.nan)
     status = np.zeros(N, np.int64)
     nw = np.zeros(N, np.int64)
     nfev = np.zeros(N, np.int64)
-    _integrate_batch(0, np.ascontiguousarray(x0, float), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
+    _integrate_batch(0, _arg(x0), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
                      float(atol), limv, use_event, ee, tree.arrays, design, free, tree.n, _tables(), Y, EV, status,
                      nw, nfev, int(max_nfev))
     return Y, status, nw, EV, nfev
@@ -1033,7 +1044,7 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED
     Y0[:, m:m + m * m] = np.eye(m).ravel()
     g1 = gamma0 + 2.0 * np.pi
     t_eval = gamma0 + np.linspace(0.0, 2.0 * np.pi, samples) if samples else np.array([g1])
-    t_eval = np.ascontiguousarray(t_eval, float)
+    t_eval = _arg(t_eval)
     Y = np.full((N, t_eval.size, size), np.nan)
     EV = np.full((N, 1 + size), np.nan)
     status = np.zeros(N, np.int64)
