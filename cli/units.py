@@ -89,5 +89,5 @@ def orbit_line(orbit: Orbit) -> str:
 
 def echo_conversions(resolved) -> None:
     """Print a start file's SI conversions ([units] table) on stderr, one line each."""
-    for line in getattr(resolved, "conversions", ()) or ():
+    for line in resolved.conversions:
         click.echo(line, err=True)

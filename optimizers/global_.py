@@ -143,16 +143,18 @@ class GlobalStrategy(Algorithm):
 
     def _journal(self, run: Run):
         """The run's journal of finished tasks (a checkpoint folder was given), or None."""
-        if getattr(run, "checkpoint", None) is None:
+        if run.checkpoint is None:
             return None
         p = run.problem
         identity = {"method": self.name, "options": {k: repr(v) for k, v in self.options.items()},
                     "seed": run.seed, "max_evals": run.max_evals, "group": p.group,
+                    "spacecraft": [p.spacecraft.name,  # and its tree: two descriptions may share a name
+                                   task_key(repr(p.spacecraft.parameters), repr(p.spacecraft.bodies))],
                     "objective": p.objective.name, "free": list(p.free), "lower": p.lower.tolist(),
                     "upper": p.upper.tolist(), "start": p.design(p.x0), "ties": dict(p.ties),
                     "constraints": [c.expr for c in p.constraints],
                     "tolerance": None if p.tolerance is None else repr(p.tolerance.document(p.x0[None, :]))}
-        return TaskJournal(run.checkpoint, identity, resume=bool(getattr(run, "resume", False)))
+        return TaskJournal(run.checkpoint, identity, resume=bool(run.resume))
 
     def _stage(self, run: Run, journal, kind: str, points: list, budget) -> list:
         """Run one stage's tasks (one per point) on the run's executor; absorbed in index order."""
@@ -162,7 +164,7 @@ class GlobalStrategy(Algorithm):
         tasks = [LocalTask(run.problem, np.asarray(u, dtype=float), budget, int(run.seed or 0), kind, k,
                            self.options, left_time) for k, u in enumerate(points)]
         keys = [task_key(kind, k, t.u0.tolist(), budget) for k, t in enumerate(tasks)]
-        executor = getattr(run, "executor", None) or InProcess()
+        executor = run.executor or InProcess()
         done: dict = {}
         order = _Absorber(run, done)
         try:

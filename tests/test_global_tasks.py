@@ -63,6 +63,19 @@ def test_resume_refuses_a_different_run(tmp_path):
     minimize(_problem(), "global", seed=2, max_evals=300, checkpoint=tmp_path, callback=lambda s: True)
     with pytest.raises(SchedulerError, match="different run"):
         minimize(_problem(), "global", seed=3, max_evals=300, checkpoint=tmp_path, resume=True)
+    # the same name, keys, values and bounds, another tree (the boom hinges moved): another run
+    from dataclasses import replace
+
+    from ggopt.configs.spacecraft import load_spacecraft
+
+    sc = load_spacecraft("etkin-lateral")
+    moved = replace(sc, bodies=(sc.bodies[0],) + tuple(replace(b, hinge=tuple(1.01 * h if isinstance(h, float) else h
+                                                                               for h in b.hinge))
+                                                       for b in sc.bodies[1:]))
+    assert moved.name == sc.name and moved.defaults == sc.defaults and moved.bodies != sc.bodies
+    with pytest.raises(SchedulerError, match="different run"):
+        minimize(Problem("lateral", moved, start="A"), "global", seed=2, max_evals=300, checkpoint=tmp_path,
+                 resume=True)
 
 
 def test_cli_resume_continues_to_the_uninterrupted_result(tmp_path):

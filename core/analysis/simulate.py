@@ -266,8 +266,7 @@ class RigidBodyEquations:
     def state_jacobian(self, gamma, x, params, e=0.0):
         """Analytic Jacobian of the first-order equations, pitch only, shape (N, 2, 2).
 
-        An optional extension of the contract: :func:`state_jacobian` uses it
-        when present. x' = (theta', -(w'/w)(theta' - 1) - (3/2) sigma_p sin(2 theta) / k).
+        :func:`state_jacobian` uses it for the rigid body's pitch equations. x' = (theta', -(w'/w)(theta' - 1) - (3/2) sigma_p sin(2 theta) / k).
         """
         if self.axes != "pitch":
             raise AttributeError("state_jacobian: pitch only")
@@ -506,7 +505,7 @@ def state_jacobian(eqs, params, e, method: str = "auto"):
         return central, "central"
     if method not in ("auto", "complex", "analytic"):
         raise SimulationError(f"jacobian method = {method!r} is not known; valid: auto, analytic, complex, central")
-    if method in ("auto", "analytic") and getattr(eqs, "axes", None) == "pitch" and hasattr(eqs, "state_jacobian"):
+    if method in ("auto", "analytic") and isinstance(eqs, RigidBodyEquations) and eqs.axes == "pitch":
         return (lambda gamma, X: eqs.state_jacobian(gamma, X, params, e)), "analytic"
     if method in ("auto", "complex"):
         from . import compiled
