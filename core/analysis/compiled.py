@@ -92,6 +92,17 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     With radiation (rods in the tree's radiation arrays, a nonzero strength in the design's
     ``srp``) the generalized radiation forces of SolarEquations are added (docs/solar.md section 6).
     """
+    kin = _kinematics(q, tree, design, M)
+    _forces(gamma, q, qd, e, tree, design, kin, M, F)
+
+
+@njit(cache=True)
+def _kinematics(q, tree, design, M):
+    """The positions, orientations, Jacobians and the mass matrix M(q) (in place) of one design.
+
+    They depend on q alone (not on q' or the anomaly), so the complex step in a rate q'_j reuses
+    the real ones (:func:`_jac1`). Returns (R, o, u, x, Iw, Jx, Jw, Jr, (cc0, cc1, cc2)).
+    """
     parent, axis, rcoord, rbody, r0, r1, path, plen, rod_body, rod_c, hub = tree
     m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
     B = parent.shape[0]
@@ -203,6 +214,23 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     for l in range(n):
         for mm in range(l):
             M[l, mm] = M[mm, l]
+    return R, o, u, x, Iw, Jx, Jw, Jr, (cc0, cc1, cc2)
+
+
+@njit(cache=True)
+def _forces(gamma, q, qd, e, tree, design, kin, M, F):
+    """The forces of M q'' = forces (in gamma) of one design, from its :func:`_kinematics` ``kin``.
+
+    The work arrays take q''s dtype (complex in a complex step in a rate, with real kinematics).
+    """
+    parent, axis, rcoord, rbody, r0, r1, path, plen, rod_body, rod_c, hub = tree
+    m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
+    R, o, u, x, Iw, Jx, Jw, Jr, cc = kin
+    cc0, cc1, cc2 = cc
+    B = parent.shape[0]
+    nr = axis.shape[0]
+    n = q.shape[0]
+    dt = qd.dtype
     # the forces in tau = omega_0 t (Kane's equations), then in gamma
     ec = 1.0 + e * np.cos(gamma)
     nu = ec * ec
@@ -213,8 +241,8 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     v = np.zeros((B, 3), dt)
     for k in range(B):
         for i in range(3):
-            sw = 0.0 * q[0]
-            sv = 0.0 * q[0]
+            sw = 0.0 * qd[0]
+            sv = 0.0 * qd[0]
             for j in range(n):
                 sw += Jw[k, i, j] * qdt[j]
                 sv += Jx[k, i, j] * qdt[j]
@@ -229,7 +257,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     du = np.zeros((nr, 3), dt)
     for r in range(nr):
         b = rbody[r]
-        p0 = 0.0 * q[0]
+        p0 = 0.0 * qd[0]
         p1 = p0
         p2 = p0
         for p in range(plen[b]):
@@ -258,7 +286,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     for l in range(n):
         F[l] = 0.0
     for b in range(B):
-        bw0 = 0.0 * q[0]
+        bw0 = 0.0 * qd[0]
         bw1 = bw0
         bw2 = bw0
         bx0 = bw0
@@ -314,7 +342,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     inv = 1.0 / (nu * nu)
     rat = nup / nu
     for l in range(n):
-        s = 0.0 * q[0]
+        s = 0.0 * qd[0]
         for j in range(n):
             s += M[l, j] * qd[j]
         F[l] = F[l] * inv - rat * s
@@ -488,11 +516,17 @@ _H = 1e-30
 
 @njit(cache=True)
 def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
-    """f(x) and J = df/dx by the complex step, one design."""
+    """f(x) and J = df/dx by the complex step, one design.
+
+    In an angle q_j the whole right-hand side is stepped; in a rate q'_j only the forces are
+    (:func:`_forces`): the kinematics and M(q) do not depend on the rates, so they are computed
+    once in real arithmetic and M_ff is factored once. The same derivative, about half the work.
+    """
     m = x.shape[0]
+    nf = m // 2
     xc = np.zeros(m, np.complex128)
     oc = np.zeros(m, np.complex128)
-    for j in range(m):
+    for j in range(nf):
         for i in range(m):
             xc[i] = x[i]
         xc[j] = x[j] + 1j * _H
@@ -502,6 +536,47 @@ def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
         if j == 0:
             for i in range(m):
                 f[i] = oc[i].real
+    # the rates: real kinematics and a real factorization of M_ff (as _rhs1's, no pivoting), once
+    q = np.zeros(nfull)
+    qd = np.zeros(nfull, np.complex128)
+    for i in range(nf):
+        q[free[i]] = x[i]
+    M = np.zeros((nfull, nfull))
+    kin = _kinematics(q, tree, design, M)
+    A = np.zeros((nf, nf))
+    L = np.zeros((nf, nf))
+    for i in range(nf):
+        for j in range(nf):
+            A[i, j] = M[free[i], free[j]]
+    for kk in range(nf):
+        piv = A[kk, kk]
+        for i in range(kk + 1, nf):
+            fk = A[i, kk] / piv
+            L[i, kk] = fk
+            if fk != 0:
+                for j in range(kk + 1, nf):
+                    A[i, j] -= fk * A[kk, j]
+    F = np.zeros(nfull, np.complex128)
+    y = np.zeros(nf, np.complex128)
+    for j in range(nf):
+        for i in range(nf):
+            qd[free[i]] = x[nf + i]
+        qd[free[j]] = x[nf + j] + 1j * _H
+        _forces(gamma, q, qd, e, tree, design, kin, M, F)
+        for i in range(nf):
+            y[i] = F[free[i]]
+        for kk in range(nf):
+            for i in range(kk + 1, nf):
+                if L[i, kk] != 0:
+                    y[i] -= L[i, kk] * y[kk]
+        for i in range(nf - 1, -1, -1):
+            s = y[i]
+            for k in range(i + 1, nf):
+                s -= A[i, k] * y[k]
+            y[i] = s / A[i, i]
+        for i in range(nf):
+            J[i, nf + j] = 1.0 if i == j else 0.0
+            J[nf + i, nf + j] = y[i].imag / _H
 
 
 @njit(cache=True)
@@ -592,6 +667,9 @@ def _event(y, lim, nf):
 def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull, tabs,
             Y, ev, max_nfev):
     """Integrate one design from t0 to t_end; Y[k] = the state at t_eval[k] (t0 <= t_eval <= t_end).
+
+    The step control covers every component, the variational equations too (as solve_ivp's on the
+    augmented system): at an equilibrium the state alone has no error to control the steps by.
 
     Returns (status, number of samples written, nfev): status 0 at t_end, 1 at the event
     (ev[0] its anomaly, ev[1:] its state), -1 when the step fell below 10 ulp of t, -2 when
@@ -883,10 +961,14 @@ def pack_design(eqs, params):
     return t[0].design(params)
 
 
-def _prepared(eqs, params, e):
-    """(tree, free, design, N, e as a contiguous (N,) array), or None if these equations have no kernel."""
+def _prepared(eqs, params, e, design=None):
+    """(tree, free, design, N, e as a contiguous (N,) array), or None if these equations have no kernel.
+
+    ``design``, given, is :func:`pack_design`'s result for ``params`` (packed once by a caller that
+    integrates the same designs many times)."""
     t = tree_of(eqs)
-    design = pack_design(eqs, params)
+    if design is None:
+        design = pack_design(eqs, params)
     if t is None or design is None:
         return None
     tree, free = t
@@ -955,7 +1037,7 @@ def jacobian(eqs, params, e):
 UNLIMITED = np.iinfo(np.int64).max
 
 
-def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED):
+def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED, design=None):
     """DOP853 per design from t_eval[0] to t_eval[-1], sampled at t_eval, stopped at a tumble.
 
     Parameters
@@ -972,6 +1054,8 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
         Tumbling limits of the angles, rad; None: no event.
     max_nfev : int
         Right-hand sides per design at most; a design that needs more stops with status -2.
+    design : tuple of ndarray, optional
+        :func:`pack_design` of ``params``, when the caller has it.
 
     Returns
     -------
@@ -980,7 +1064,7 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
     ``max_nfev``; event (N, 1 + 2n)
     the tumble's anomaly and state.
     """
-    prep = _prepared(eqs, params, e)
+    prep = _prepared(eqs, params, e, design)
     if prep is None:
         return None
     tree, free, design, N, ee = prep
@@ -999,7 +1083,7 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
     return Y, status, nw, EV, nfev
 
 
-def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED):
+def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED, design=None):
     """One orbit of the state and its variational equations per design (the monodromy matrix).
 
     Parameters
@@ -1016,13 +1100,15 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED
         Also the states at this many equally spaced anomalies over the orbit.
     max_nfev : int
         Right-hand sides per design at most (status -2 beyond, as :func:`integrate`).
+    design : tuple of ndarray, optional
+        :func:`pack_design` of ``params``, when the caller has it.
 
     Returns
     -------
     (x_end (N, m), monodromy (N, m, m), trace integral (N,), samples (N, S, m) or None, status (N,), nfev)
     or None when these equations have no kernel.
     """
-    prep = _prepared(eqs, params, e)
+    prep = _prepared(eqs, params, e, design)
     if prep is None:
         return None
     tree, free, design, N, ee = prep

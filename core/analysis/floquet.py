@@ -72,11 +72,25 @@ class _Ledger:
     ``out`` marks the designs past it (untrusted); rows are indices into the N designs.
     """
 
-    def __init__(self, N: int, max_orbits: int | None = MAX_ORBITS, max_nfev: int | None = MAX_NFEV):
+    def __init__(self, N: int, max_orbits: int | None = MAX_ORBITS, max_nfev: int | None = MAX_NFEV,
+                 eqs=None, params=None):
+        #: The compiled kernels' packed design of the N designs (packed once: about 3 ms a packing), or None.
+        self.design = None
+        if eqs is not None:
+            from . import compiled
+
+            if compiled.enabled():
+                self.design = compiled.pack_design(eqs, params)
         self.used = np.zeros(N, np.int64)
         self.out = np.zeros(N, dtype=bool)
         self.max_orbits = np.inf if max_orbits is None else int(max_orbits)
         self.max_nfev = None if max_nfev is None else int(max_nfev)
+
+    def designs(self, rows: np.ndarray):
+        """The packed design of ``rows`` (None without one)."""
+        if self.design is None:
+            return None
+        return tuple(np.ascontiguousarray(a[rows]) for a in self.design)
 
     def take(self, rows: np.ndarray) -> np.ndarray:
         """Which of ``rows`` may integrate one more orbit (the others are marked out); bool (rows.size,)."""
@@ -115,7 +129,8 @@ class Shot:
 
 
 def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", jacobian: str = "auto",
-          samples: int = 0, gamma0: float = 0.0, max_nfev: int | None = None, finished: np.ndarray | None = None) -> Shot:
+          samples: int = 0, gamma0: float = 0.0, max_nfev: int | None = None, finished: np.ndarray | None = None,
+          design=None) -> Shot:
     """Integrate x and Phi over one orbit from ``x0`` (the variational equations, batched).
 
     Parameters
@@ -138,6 +153,8 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
         Filled with the designs whose orbit finished. Given, a design that did not
         (past ``max_nfev``, or its step below the spacing of floating-point numbers)
         is a NaN row instead of an error.
+    design : tuple of ndarray, optional
+        The compiled kernels' packed ``params`` (:func:`ggopt.core.analysis.compiled.pack_design`), if at hand.
     """
     N = _n_of(params)
     m = 2 * eqs.n
@@ -146,8 +163,8 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
         from . import compiled
 
         cap = compiled.UNLIMITED if max_nfev is None else int(max_nfev)
-        r = (compiled.shoot(eqs, params, x0, e, rtol=rtol, gamma0=gamma0, samples=samples, max_nfev=cap)
-             if compiled.enabled() else None)
+        r = (compiled.shoot(eqs, params, x0, e, rtol=rtol, gamma0=gamma0, samples=samples, max_nfev=cap,
+                            design=design) if compiled.enabled() else None)
         if r is not None:  # per design, its own step control (as alone), the complex-step Jacobian compiled
             x_end, mono, tr, S, status, nfev = r
             if finished is not None:
@@ -224,10 +241,10 @@ class PeriodicSolution:
     orbits: np.ndarray | None = None
 
 
-def _ledger_rows(ledger, rows, N):
+def _ledger_rows(ledger, rows, N, eqs=None, params=None):
     """The ledger and the rows of a batch of N designs in it (a fresh unlimited ledger when none is given)."""
     if ledger is None:
-        return _Ledger(N, None, None), np.arange(N)
+        return _Ledger(N, None, None, eqs, params), np.arange(N)
     return ledger, np.asarray(rows if rows is not None else np.arange(N), dtype=np.int64)
 
 
@@ -258,12 +275,25 @@ def _charged_shot(eqs, params, x, e, sel, ledger, rows, *, rtol, method="DOP853"
     if idx.size:
         done = np.zeros(idx.size, dtype=bool)
         sh = shoot(eqs, _sub(params, idx) if idx.size < N else params, x[idx], e[idx], rtol=rtol, method=method,
-                   jacobian=jacobian, samples=samples, max_nfev=ledger.max_nfev, finished=done)
+                   jacobian=jacobian, samples=samples, max_nfev=ledger.max_nfev, finished=done,
+                   design=ledger.designs(rows[idx]))
         ledger.charge(rows[idx], done)
         x_end[idx], P[idx], T[idx], nfev = sh.x_end, sh.monodromy, sh.trace_integral, sh.nfev
         if samples:
             S[idx] = sh.samples
     return Shot(x_end, P, T, S, nfev)
+
+
+def _state_residual(eqs, params, x, e, act, ledger, rows, *, rtol):
+    """r = x(2 pi; x) - x of the designs ``act`` (int) by state-only orbits, charged; NaN where not finished."""
+    from . import compiled
+
+    cap = compiled.UNLIMITED if ledger.max_nfev is None else ledger.max_nfev
+    Y, status = compiled.integrate(eqs, _sub(params, act) if act.size < x.shape[0] else params, x[act], e[act],
+                                   np.array([0.0, TWO_PI]), rtol=rtol, atol=rtol * 1e-3, max_nfev=cap,
+                                   design=ledger.designs(rows[act]))[:2]
+    ledger.charge(rows[act], status == 0)
+    return np.where((status == 0)[:, None], Y[:, -1] - x[act], np.nan)
 
 
 def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows=None):
@@ -275,6 +305,8 @@ def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows
     shot, from the converged states, is a variational one again (the monodromy
     of the solution). Designs the chord leaves unconverged go to Newton's method.
     Every orbit is charged to ``ledger`` (rows ``rows``); a design past the budget stops.
+    After each state-only orbit Broyden's update improves (Phi - I)^-1 (the secant of the last
+    step), so the iterations converge faster than the plain chord's linear rate.
 
     Returns
     -------
@@ -282,23 +314,22 @@ def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows
     """
     from . import compiled
 
-    if not compiled.enabled() or compiled.tree_of(eqs) is None or compiled.pack_design(eqs, params) is None:
-        return None
     N, m = x.shape
-    ledger, rows = _ledger_rows(ledger, rows, N)
+    ledger, rows = _ledger_rows(ledger, rows, N, eqs, params)
+    if not compiled.enabled() or compiled.tree_of(eqs) is None or ledger.design is None:
+        return None
     x = x.copy()
     first = _charged_shot(eqs, params, x, e, np.ones(N, dtype=bool), ledger, rows, rtol=rtol)
-    r = first.x_end - x
+    r, phi = first.x_end - x, first.monodromy
     conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
     with np.errstate(all="ignore"):
-        A = first.monodromy - np.eye(m)
+        A = phi - np.eye(m)
         A[~np.isfinite(A).all(axis=(1, 2))] = np.eye(m)
         try:
             Ainv = np.linalg.inv(A)
         except np.linalg.LinAlgError:
             return None
     it = 1
-    grid = np.array([0.0, TWO_PI])
     while it < max_iter:
         act = np.flatnonzero(~conv & ~ledger.out[rows])
         if act.size:
@@ -310,12 +341,18 @@ def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows
         big = np.max(np.abs(dx), axis=1)
         dx *= np.minimum(1.0, 0.5 / np.maximum(big, 1e-300))[:, None]
         x[act] += dx
-        cap = compiled.UNLIMITED if ledger.max_nfev is None else ledger.max_nfev
-        Y, status = compiled.integrate(eqs, _sub(params, act) if act.size < N else params, x[act], e[act], grid,
-                                       rtol=rtol, atol=rtol * 1e-3, max_nfev=cap)[:2]
-        ledger.charge(rows[act], status == 0)
         it += 1
-        r[act] = np.where((status == 0)[:, None], Y[:, -1] - x[act], np.nan)
+        r_old = r[act].copy()
+        r[act] = _state_residual(eqs, params, x, e, act, ledger, rows, rtol=rtol)
+        # Broyden's good update of the inverse (Sherman-Morrison): H += (s - H y) s^T H / (s^T H y)
+        y = r[act] - r_old
+        H = Ainv[act]
+        Hy = np.einsum("nij,nj->ni", H, y)
+        sH = np.einsum("ni,nij->nj", dx, H)
+        den = np.einsum("ni,ni->n", dx, Hy)
+        good = np.isfinite(den) & (np.abs(den) > 1e-300) & np.isfinite(y).all(axis=1)
+        upd = (dx - Hy)[:, :, None] * sH[:, None, :] / np.where(good, den, 1.0)[:, None, None]
+        Ainv[act[good]] = H[good] + upd[good]
         conv[act] = np.max(np.abs(r[act]), axis=1) <= tol * (1.0 + np.max(np.abs(x[act]), axis=1))
     rest = np.flatnonzero(~conv & ~ledger.out[rows])
     if rest.size:
@@ -340,7 +377,7 @@ def _newton(eqs, params, x, e, *, rtol, method, jacobian, tol, max_iter, samples
     """
     e = np.asarray(e, float)
     N = x.shape[0]
-    ledger, rows = _ledger_rows(ledger, rows, N)
+    ledger, rows = _ledger_rows(ledger, rows, N, eqs, params)
     if chord and method == "DOP853" and jacobian in ("auto", "complex"):
         out = _chord(eqs, params, x, e, rtol=rtol, tol=tol, max_iter=max_iter, samples=samples, ledger=ledger,
                      rows=rows)
@@ -776,7 +813,7 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     m = 2 * eqs.n
     target = _e_batch(e, N)
     x = np.zeros((N, m)) if x_guess is None else np.array(x_guess, float).reshape(N, m)
-    ledger = _Ledger(N, max_orbits, max_nfev)
+    ledger = _Ledger(N, max_orbits, max_nfev, eqs, params)
     newton = {"rtol": rtol, "method": method, "jacobian": jacobian, "tol": tol, "max_iter": max_iter, "ledger": ledger}
     x, conv, iters0 = _circular_start(eqs, params, x, x_guess is None, **newton)
     fin = _empty_record(N, m)
