@@ -85,8 +85,10 @@ def test_every_public_method_of_the_api_classes_documents_its_parameters():
 
 #: Functions allowed over MAX_FUNCTION_LINES, with the reason a reader sees at once.
 LONG_FUNCTIONS: dict[str, str] = {
-    "core/analysis/compiled.py:_mass_forces": "one numba kernel: the tree's kinematics, M(q) and the forces in one "
-                                              "loop over the bodies, so the per-body intermediates never leave the frame",
+    "core/analysis/compiled.py:_kinematics": "one numba kernel: the tree's rotations, positions, Jacobians and M(q) "
+                                             "in one pass over the bodies (q only: the Jacobian's rate steps reuse it)",
+    "core/analysis/compiled.py:_forces": "one numba kernel: Kane's generalized forces in one pass over the bodies "
+                                         "from the kinematics, so the per-body intermediates never leave the frame",
     "core/analysis/compiled.py:_dop853": "scipy's DOP853 step loop (stages, error norm, step control, dense output, "
                                          "the tumble's bisection) as one compiled function, line for line with scipy's",
     "core/analysis/fastmodal.py:__init__": "traces the whole modal program once (blocks, inverses, state matrices) "
