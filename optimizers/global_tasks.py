@@ -23,7 +23,7 @@ Kinds of task:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -174,7 +174,8 @@ def task_seed(task: LocalTask) -> int:
 
 
 def _result(run: Run, status: int, message: str) -> TaskResult:
-    chunks = [(phase, it, b.take(slice(None))) for phase, it, b in run.history._chunks]
+    # the batches without their Evaluation (memory, pickling to a worker); the arrays shared, not copied
+    chunks = [(phase, it, replace(b, evaluation=None)) for phase, it, b in run.history._chunks]
     return TaskResult(best=run.best, chunks=chunks, nfev=run.nfev, nit=run.nit, njev=run.njev, path=run.path,
                       status=status, message=message)
 
@@ -237,8 +238,8 @@ def _restart(run: Run, task: LocalTask, u, b):
 def _final(run: Run, task: LocalTask, u, b):
     """Minimax restarts from the best point until a whole round no longer improves it."""
     if run.problem.eigen_objective and task.options.get("local") is None and not run.problem.constraints:
-        # (with user constraints the restarts' epigraph polish has been run; here its finite-difference
-        # constraint gradients, 2n evaluations a point, would take the budget of the convergence test)
+        # (with user constraints the restarts' epigraph polish has been run; the final keeps its budget
+        # for the convergence test)
         _chain(run, task, u, b, [Epigraph()], task.label)
     polish = MinimaxPolish(restarts=4)
     tol = float(polish.options["ftol_rel"])
