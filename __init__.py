@@ -234,8 +234,13 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
         ``design``, ``t_half`` (orbits), ``objective_value``, ``success``...;
         ``document()`` gives the JSON of ``ggopt optimize --format json``.
     """
-    from ggopt.optimizers import Problem, RobustProblem, minimize
+    from ggopt.optimizers import OptimizeError, Problem, RobustProblem, minimize
 
+    for old, new in (("preset", "spacecraft"), ("sets", "design")):  # the spellings docs/ used before Problem's
+        if old in problem:
+            if new in problem:
+                raise OptimizeError(f"{old} and {new} are both given; valid: {new} alone ({old} is its older name)")
+            problem[new] = problem.pop(old)
     p = Problem(group, **problem)
     return minimize(p if tolerance is None else RobustProblem(p, tolerance), method, max_evals=max_evals,
                     max_iter=max_iter,

@@ -220,3 +220,16 @@ def ggopt_optimize(group, spacecraft, design, method, budget):
     import ggopt
 
     return ggopt.optimize(group, spacecraft=spacecraft, design=design, method=method, **budget)
+
+
+def test_optimize_keeps_the_older_spellings_preset_and_sets():
+    """ggopt.optimize took preset= and sets= (docs/guide/library.md, docs/spacecraft.md before Problem(spacecraft,
+    design)): they still mean spacecraft= and design=, bit for bit; both spellings at once is one-line error."""
+    import ggopt
+
+    a = ggopt.optimize("three-axis", preset=BOOM, sets={"L": 5.0}, max_iter=2)
+    b = ggopt.optimize("three-axis", spacecraft=BOOM, design={"L": 5.0}, max_iter=2)
+    assert a.design == b.design and a.t_half == b.t_half and a.start["design"]["L"] == 5.0
+    with pytest.raises(OptimizeError, match="sets and design are both given") as e:
+        ggopt.optimize("three-axis", sets={"L": 5.0}, design={"L": 5.0})
+    assert "\n" not in str(e.value)
