@@ -130,8 +130,8 @@ def case_pareto(seed: int) -> None:
     cf, wf, ff = timed(run, True)
     cs, ws, fs = timed(run, False)
     report("default Pareto front, three-axis", (cf, wf), (cs, ws),
-           f"; evaluations {getattr(ff, 'nfev', '?')} / {getattr(fs, 'nfev', '?')}, "
-           f"points {len(getattr(ff, 'points', ()) or ())} / {len(getattr(fs, 'points', ()) or ())}")
+           f"; evaluations {ff.evaluations} / {fs.evaluations}, points {len(ff.points)} / {len(fs.points)}, "
+           f"hypervolume {ff.hypervolume!r} / {fs.hypervolume!r}, converged {ff.converged} / {fs.converged}")
 
 
 def main(argv=None) -> None:
