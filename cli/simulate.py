@@ -300,7 +300,9 @@ def _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick)
         rows.append(("free decay", float("nan"), -s.real, float("inf")))
     if group != "lateral" and _forced_pitch_stable(ev):
         eqs, p = group_equations(group, params, spacecraft=r.spacecraft)
-        fl = floquet(eqs, p, ecc, strict=True)
+        stage = f"2 of 2: the periodic motion at e = {ecc:g} (Floquet shooting)"
+        fl = floquet(eqs, p, ecc, strict=True,
+                     progress=(lambda k: tick.update(f"{stage}, {k} orbits integrated")) if tick.active else None)
         lin = float(ev.forced_pitch()[0])
         a = float(fl.pitch_amplitude[0]) / ecc
         rows.append((f"pitch amplitude / e at e = {ecc:g} [rad]", a, lin, abs(a - lin) / lin))
@@ -323,15 +325,16 @@ def _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick)
 
 # -- ggopt modes --eccentricity ------------------------------------------------------
 
-def floquet_document(group: str, r, ecc: float) -> dict:
-    """The Floquet analysis of one design's periodic motion at eccentricity ``ecc`` (``ggopt modes -e``)."""
+def floquet_document(group: str, r, ecc: float, progress=None) -> dict:
+    """The Floquet analysis of one design's periodic motion at eccentricity ``ecc`` (``ggopt modes -e``);
+    ``progress`` is called with the orbits integrated so far (floquet's)."""
     from ggopt.core import evaluate
     from ggopt.core.analysis.floquet import floquet
     from ggopt.core.analysis.simulate import group_equations
 
     params = design_params(r.design, r.spacecraft)
     eqs, p = group_equations(group, params, spacecraft=r.spacecraft)
-    fl = floquet(eqs, p, ecc, strict=True)
+    fl = floquet(eqs, p, ecc, strict=True, progress=progress)
     ev = evaluate(group, r.design, spacecraft=r.spacecraft)
     rho = fl.multipliers[0]
     return {

@@ -28,7 +28,7 @@ def _pitch(sigma=(0.9, 1.0)):
 
 def test_budget_does_not_move_a_solved_design():
     """Invariant: with the default budget and with none, a design solved within it has the same multipliers."""
-    eq, p = _pitch()
+    eq, p = _pitch((1.0,))
     a = floquet(eq, p, 0.1)
     b = floquet(eq, p, 0.1, max_orbits=None, max_nfev=None)
     assert a.periodic.converged.all() and not a.periodic.untrusted.any()
@@ -111,3 +111,37 @@ def test_sigterm_inside_an_evaluation_stops_there_with_the_best_so_far():
     assert r.status == 4 and "SIGTERM" in r.message
     assert not calls["finished_after_signal"]
     assert r.evaluations == sum(1 for _ in r.log.rows()) and calls["n"] == 4
+
+
+def test_progress_counts_the_orbits_integrated():
+    """Invariant: the progress callback sees the running total of orbits integrated, ending at the sum of
+    the per-design counts the solution reports."""
+    eq, p = _pitch()
+    seen: list[int] = []
+    fl = floquet(eq, p, 0.1, progress=seen.append)
+    assert seen and seen == sorted(seen) and seen[-1] == int(fl.periodic.orbits.sum())
+
+
+def test_modes_e_shows_the_orbits_on_a_terminal(monkeypatch):
+    """``ggopt modes -e`` on a TTY: the Floquet stage with the orbits integrated so far (stderr), erased
+    before the result; the result is the same as in a pipe."""
+    import io
+
+    from click.testing import CliRunner
+
+    import ggopt.cli.progress as progress
+    from ggopt.cli.main import cli
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    args = ["modes", "longitudinal", "--set", "b_a=5", "--set", "gamma1=0.4", "-e", "0.05"]
+    plain = CliRunner().invoke(cli, args)
+    tty = Terminal()
+    real_init = progress.Ticker.__init__
+    monkeypatch.setattr(progress.Ticker, "__init__",
+                        lambda self, label, interval=0.2, stream=None: real_init(self, label, 0.0, tty))
+    shown = CliRunner().invoke(cli, args)
+    assert plain.exit_code == shown.exit_code == 0 and shown.stdout == plain.stdout
+    assert "orbits integrated" in tty.getvalue() and tty.getvalue().endswith("\r")

@@ -73,7 +73,9 @@ class _Ledger:
     """
 
     def __init__(self, N: int, max_orbits: int | None = MAX_ORBITS, max_nfev: int | None = MAX_NFEV,
-                 eqs=None, params=None):
+                 eqs=None, params=None, progress=None):
+        #: Called with the orbits integrated so far (all designs) after each batch of orbits, or None.
+        self.progress = progress
         #: The compiled kernels' packed design of the N designs (packed once: about 3 ms a packing), or None.
         self.design = None
         if eqs is not None:
@@ -102,6 +104,8 @@ class _Ledger:
         """One orbit for each of ``rows``; the ones not ``finished`` (out of max_nfev, or failed) are out."""
         self.used[rows] += 1
         self.out[rows[~finished]] = True
+        if self.progress is not None:
+            self.progress(int(self.used.sum()))
 
 
 @dataclass(frozen=True)
@@ -762,7 +766,7 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
                       rtol: float = 1e-10, method: str = "DOP853", jacobian: str = "auto",
                       tol: float = 1e-9, max_iter: int = 12, strict: bool = False,
                       start: str = "linear", max_orbits: int | None = MAX_ORBITS,
-                      max_nfev: int | None = MAX_NFEV) -> PeriodicSolution:
+                      max_nfev: int | None = MAX_NFEV, progress=None) -> PeriodicSolution:
     """The 2 pi-periodic solution by shooting with Newton (from the linear forced motion, else continued in e).
 
     Parameters
@@ -800,6 +804,9 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
         The budget per design (:data:`MAX_ORBITS`, :data:`MAX_NFEV`; None: none): orbits
         integrated in all, and right-hand sides in one orbit (the compiled path). A design
         past it is ``untrusted`` and not converged (with ``strict``, an error).
+    progress : callable, optional
+        Called with the number of orbits integrated so far (every design) after each batch of
+        orbits (the CLI's progress line).
 
     Returns
     -------
@@ -813,7 +820,7 @@ def periodic_solution(eqs, params, e, *, x_guess=None, step: float = 0.05, min_s
     m = 2 * eqs.n
     target = _e_batch(e, N)
     x = np.zeros((N, m)) if x_guess is None else np.array(x_guess, float).reshape(N, m)
-    ledger = _Ledger(N, max_orbits, max_nfev, eqs, params)
+    ledger = _Ledger(N, max_orbits, max_nfev, eqs, params, progress)
     newton = {"rtol": rtol, "method": method, "jacobian": jacobian, "tol": tol, "max_iter": max_iter, "ledger": ledger}
     x, conv, iters0 = _circular_start(eqs, params, x, x_guess is None, **newton)
     fin = _empty_record(N, m)
