@@ -121,6 +121,7 @@ class OptimizeResult(_ScipyResult):
             "status": self.status,
             "message": self.message,
             "evaluations": self.evaluations,
+            **({"untrusted_evaluations": self.untrusted} if self.get("untrusted") else {}),
             "iterations": self.iterations,
             "elapsed_s": self.elapsed,
             "seed": self.seed,
