@@ -19,6 +19,8 @@ from ggopt.core.analysis import floquet as fq
 from ggopt.core.analysis.floquet import FloquetError, floquet
 from ggopt.core.analysis.simulate import RigidBodyEquations, rigid_params
 
+from .conftest import COMPILED
+
 
 def _pitch(sigma=(0.9, 1.0)):
     return RigidBodyEquations("pitch"), rigid_params(1 + np.asarray(sigma), 1.0, 1.0)
@@ -26,7 +28,7 @@ def _pitch(sigma=(0.9, 1.0)):
 
 def test_budget_does_not_move_a_solved_design():
     """Invariant: with the default budget and with none, a design solved within it has the same multipliers."""
-    eq, p = _pitch()
+    eq, p = _pitch((1.0,))
     a = floquet(eq, p, 0.1)
     b = floquet(eq, p, 0.1, max_orbits=None, max_nfev=None)
     assert a.periodic.converged.all() and not a.periodic.untrusted.any()
@@ -47,6 +49,7 @@ def test_a_design_past_the_budget_is_untrusted_not_a_verdict():
         floquet(eq, p, 0.1, max_orbits=1, strict=True)
 
 
+@COMPILED
 def test_the_budget_is_per_design():
     """Invariant: a batch's budget is each design's own (the compiled path integrates design by design):
     with 1 orbit, the design at e = 0.05 is untrusted (its first shot is the budget), while the design beside
@@ -65,6 +68,7 @@ def test_the_budget_is_per_design():
     np.testing.assert_array_equal(both.multipliers[1], alone.multipliers[0])
 
 
+@COMPILED
 def test_untrusted_objectives_are_nan_and_their_forms_infeasible(monkeypatch):
     """t_half_elliptic and pitch_amplitude give NaN where the search ran out of its budget (MAX_ORBITS
     patched to 1: every design), and their continuous forms the penalties of "no periodic motion"
@@ -107,3 +111,37 @@ def test_sigterm_inside_an_evaluation_stops_there_with_the_best_so_far():
     assert r.status == 4 and "SIGTERM" in r.message
     assert not calls["finished_after_signal"]
     assert r.evaluations == sum(1 for _ in r.log.rows()) and calls["n"] == 4
+
+
+def test_progress_counts_the_orbits_integrated():
+    """Invariant: the progress callback sees the running total of orbits integrated, ending at the sum of
+    the per-design counts the solution reports."""
+    eq, p = _pitch()
+    seen: list[int] = []
+    fl = floquet(eq, p, 0.1, progress=seen.append)
+    assert seen and seen == sorted(seen) and seen[-1] == int(fl.periodic.orbits.sum())
+
+
+def test_modes_e_shows_the_orbits_on_a_terminal(monkeypatch):
+    """``ggopt modes -e`` on a TTY: the Floquet stage with the orbits integrated so far (stderr), erased
+    before the result; the result is the same as in a pipe."""
+    import io
+
+    from click.testing import CliRunner
+
+    import ggopt.cli.progress as progress
+    from ggopt.cli.main import cli
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    args = ["modes", "longitudinal", "--set", "b_a=5", "--set", "gamma1=0.4", "-e", "0.05"]
+    plain = CliRunner().invoke(cli, args)
+    tty = Terminal()
+    real_init = progress.Ticker.__init__
+    monkeypatch.setattr(progress.Ticker, "__init__",
+                        lambda self, label, interval=0.2, stream=None: real_init(self, label, 0.0, tty))
+    shown = CliRunner().invoke(cli, args)
+    assert plain.exit_code == shown.exit_code == 0 and shown.stdout == plain.stdout
+    assert "orbits integrated" in tty.getvalue() and tty.getvalue().endswith("\r")

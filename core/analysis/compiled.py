@@ -71,6 +71,17 @@ def use(on: bool) -> bool:
     return prev
 
 
+def _arg(a, dtype=float):
+    """``a`` as a C-contiguous, aligned, writable array of ``dtype``: a copy only when it is not one already.
+
+    numba types a read-only array (a broadcast view, an (N,) ``e`` passed through ``np.broadcast_to``) apart
+    from a writable one, and compiles a kernel again for each combination a caller happens to pass (each
+    about 15-40 s of CPU on a cold cache); at the kernels' boundary every array argument has one type.
+    The values are the same.
+    """
+    return np.require(a, dtype, ("C", "A", "W"))
+
+
 # -- the equations, one design --------------------------------------------------------
 
 @njit(cache=True)
@@ -91,6 +102,17 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
 
     With radiation (rods in the tree's radiation arrays, a nonzero strength in the design's
     ``srp``) the generalized radiation forces of SolarEquations are added (docs/solar.md section 6).
+    """
+    kin = _kinematics(q, tree, design, M)
+    _forces(gamma, q, qd, e, tree, design, kin, M, F)
+
+
+@njit(cache=True)
+def _kinematics(q, tree, design, M):
+    """The positions, orientations, Jacobians and the mass matrix M(q) (in place) of one design.
+
+    They depend on q alone (not on q' or the anomaly), so the complex step in a rate q'_j reuses
+    the real ones (:func:`_jac1`). Returns (R, o, u, x, Iw, Jx, Jw, Jr, (cc0, cc1, cc2)).
     """
     parent, axis, rcoord, rbody, r0, r1, path, plen, rod_body, rod_c, hub = tree
     m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
@@ -203,6 +225,23 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     for l in range(n):
         for mm in range(l):
             M[l, mm] = M[mm, l]
+    return R, o, u, x, Iw, Jx, Jw, Jr, (cc0, cc1, cc2)
+
+
+@njit(cache=True)
+def _forces(gamma, q, qd, e, tree, design, kin, M, F):
+    """The forces of M q'' = forces (in gamma) of one design, from its :func:`_kinematics` ``kin``.
+
+    The work arrays take q''s dtype (complex in a complex step in a rate, with real kinematics).
+    """
+    parent, axis, rcoord, rbody, r0, r1, path, plen, rod_body, rod_c, hub = tree
+    m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
+    R, o, u, x, Iw, Jx, Jw, Jr, cc = kin
+    cc0, cc1, cc2 = cc
+    B = parent.shape[0]
+    nr = axis.shape[0]
+    n = q.shape[0]
+    dt = qd.dtype
     # the forces in tau = omega_0 t (Kane's equations), then in gamma
     ec = 1.0 + e * np.cos(gamma)
     nu = ec * ec
@@ -213,8 +252,8 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     v = np.zeros((B, 3), dt)
     for k in range(B):
         for i in range(3):
-            sw = 0.0 * q[0]
-            sv = 0.0 * q[0]
+            sw = 0.0 * qd[0]
+            sv = 0.0 * qd[0]
             for j in range(n):
                 sw += Jw[k, i, j] * qdt[j]
                 sv += Jx[k, i, j] * qdt[j]
@@ -229,7 +268,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     du = np.zeros((nr, 3), dt)
     for r in range(nr):
         b = rbody[r]
-        p0 = 0.0 * q[0]
+        p0 = 0.0 * qd[0]
         p1 = p0
         p2 = p0
         for p in range(plen[b]):
@@ -258,7 +297,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     for l in range(n):
         F[l] = 0.0
     for b in range(B):
-        bw0 = 0.0 * q[0]
+        bw0 = 0.0 * qd[0]
         bw1 = bw0
         bw2 = bw0
         bx0 = bw0
@@ -314,7 +353,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     inv = 1.0 / (nu * nu)
     rat = nup / nu
     for l in range(n):
-        s = 0.0 * q[0]
+        s = 0.0 * qd[0]
         for j in range(n):
             s += M[l, j] * qd[j]
         F[l] = F[l] * inv - rat * s
@@ -488,11 +527,17 @@ _H = 1e-30
 
 @njit(cache=True)
 def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
-    """f(x) and J = df/dx by the complex step, one design."""
+    """f(x) and J = df/dx by the complex step, one design.
+
+    In an angle q_j the whole right-hand side is stepped; in a rate q'_j only the forces are
+    (:func:`_forces`): the kinematics and M(q) do not depend on the rates, so they are computed
+    once in real arithmetic and M_ff is factored once. The same derivative, about half the work.
+    """
     m = x.shape[0]
+    nf = m // 2
     xc = np.zeros(m, np.complex128)
     oc = np.zeros(m, np.complex128)
-    for j in range(m):
+    for j in range(nf):
         for i in range(m):
             xc[i] = x[i]
         xc[j] = x[j] + 1j * _H
@@ -502,6 +547,47 @@ def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
         if j == 0:
             for i in range(m):
                 f[i] = oc[i].real
+    # the rates: real kinematics and a real factorization of M_ff (as _rhs1's, no pivoting), once
+    q = np.zeros(nfull)
+    qd = np.zeros(nfull, np.complex128)
+    for i in range(nf):
+        q[free[i]] = x[i]
+    M = np.zeros((nfull, nfull))
+    kin = _kinematics(q, tree, design, M)
+    A = np.zeros((nf, nf))
+    L = np.zeros((nf, nf))
+    for i in range(nf):
+        for j in range(nf):
+            A[i, j] = M[free[i], free[j]]
+    for kk in range(nf):
+        piv = A[kk, kk]
+        for i in range(kk + 1, nf):
+            fk = A[i, kk] / piv
+            L[i, kk] = fk
+            if fk != 0:
+                for j in range(kk + 1, nf):
+                    A[i, j] -= fk * A[kk, j]
+    F = np.zeros(nfull, np.complex128)
+    y = np.zeros(nf, np.complex128)
+    for j in range(nf):
+        for i in range(nf):
+            qd[free[i]] = x[nf + i]
+        qd[free[j]] = x[nf + j] + 1j * _H
+        _forces(gamma, q, qd, e, tree, design, kin, M, F)
+        for i in range(nf):
+            y[i] = F[free[i]]
+        for kk in range(nf):
+            for i in range(kk + 1, nf):
+                if L[i, kk] != 0:
+                    y[i] -= L[i, kk] * y[kk]
+        for i in range(nf - 1, -1, -1):
+            s = y[i]
+            for k in range(i + 1, nf):
+                s -= A[i, k] * y[k]
+            y[i] = s / A[i, i]
+        for i in range(nf):
+            J[i, nf + j] = 1.0 if i == j else 0.0
+            J[nf + i, nf + j] = y[i].imag / _H
 
 
 @njit(cache=True)
@@ -516,8 +602,7 @@ def _dop853_tables():
     from scipy.integrate._ivp import dop853_coefficients as c
 
     ns = c.N_STAGES
-    return (np.ascontiguousarray(c.A, float), np.ascontiguousarray(c.B, float), np.ascontiguousarray(c.C, float),
-            np.ascontiguousarray(c.E3, float), np.ascontiguousarray(c.E5, float), np.ascontiguousarray(c.D, float),
+    return (_arg(c.A), _arg(c.B), _arg(c.C), _arg(c.E3), _arg(c.E5), _arg(c.D),
             ns, c.N_STAGES_EXTENDED, c.INTERPOLATOR_POWER)
 
 
@@ -592,6 +677,9 @@ def _event(y, lim, nf):
 def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull, tabs,
             Y, ev, max_nfev):
     """Integrate one design from t0 to t_end; Y[k] = the state at t_eval[k] (t0 <= t_eval <= t_end).
+
+    The step control covers every component, the variational equations too (as solve_ivp's on the
+    augmented system): at an equilibrium the state alone has no error to control the steps by.
 
     Returns (status, number of samples written, nfev): status 0 at t_end, 1 at the event
     (ev[0] its anomaly, ev[1:] its state), -1 when the step fell below 10 ulp of t, -2 when
@@ -812,8 +900,9 @@ class Tree:
             ph = solar.physical
             hub[:] = (np.pi * ph.hub_radius ** 2 * (1.0 + 4.0 * ph.hub_optics.diffuse / 9.0),
                       ph.hub_radius / ph.length, solar._root)
-        self.arrays = (parent, np.ascontiguousarray(cc.rot_axis, float), np.asarray(cc.rot_coord, np.int64),
-                       np.asarray(cc.rot_body, np.int64), r0, r1, path, plen, rod_body, rod_c, hub)
+        self.arrays = (_arg(parent, np.int64), _arg(cc.rot_axis), _arg(cc.rot_coord, np.int64),
+                       _arg(cc.rot_body, np.int64), _arg(r0, np.int64), _arg(r1, np.int64), _arg(path, np.int64),
+                       _arg(plen, np.int64), _arg(rod_body, np.int64), _arg(rod_c), _arg(hub))
 
     def design(self, params):
         """(m, cen, Ib, hinge, damping, stiffness) stacked over N designs, float64, C-contiguous.
@@ -837,7 +926,7 @@ class Tree:
                 rodA[:, i], rodB[:, i] = sol._vec(rod.a, p, N), sol._vec(rod.b, p, N)
             for j, key in enumerate(SOLAR_KEYS + (BODY_SHADOW_KEY,)):
                 srp[:, j] = np.broadcast_to(np.asarray(params.get(key, 0.0), float), (N,))
-        return tuple(np.ascontiguousarray(a, float) for a in (m, cen, Ib, hinge, c, k, rodA, rodB, srp))
+        return tuple(_arg(a) for a in (m, cen, Ib, hinge, c, k, rodA, rodB, srp))
 
 
 def tree_of(eqs):
@@ -864,7 +953,7 @@ def tree_of(eqs):
         owner._compiled_tree = tree
     if free is None:
         free = np.arange(base.n, dtype=np.int64)
-    return tree, np.ascontiguousarray(free)
+    return tree, _arg(free, np.int64)
 
 
 def pack_design(eqs, params):
@@ -883,15 +972,19 @@ def pack_design(eqs, params):
     return t[0].design(params)
 
 
-def _prepared(eqs, params, e):
-    """(tree, free, design, N, e as a contiguous (N,) array), or None if these equations have no kernel."""
+def _prepared(eqs, params, e, design=None):
+    """(tree, free, design, N, e as a contiguous (N,) array), or None if these equations have no kernel.
+
+    ``design``, given, is :func:`pack_design`'s result for ``params`` (packed once by a caller that
+    integrates the same designs many times)."""
     t = tree_of(eqs)
-    design = pack_design(eqs, params)
+    if design is None:
+        design = pack_design(eqs, params)
     if t is None or design is None:
         return None
     tree, free = t
     N = design[0].shape[0]
-    return tree, free, design, N, np.ascontiguousarray(np.broadcast_to(np.asarray(e, float), (N,)))
+    return tree, free, design, N, _arg(np.broadcast_to(np.asarray(e, float), (N,)))
 
 
 def rhs(eqs, params, e):
@@ -912,13 +1005,13 @@ def rhs(eqs, params, e):
     def f(gamma, X):
         X = np.asarray(X)
         cplx = np.iscomplexobj(X)
-        Xc = np.ascontiguousarray(X, np.complex128 if cplx else float)
+        Xc = _arg(X, np.complex128 if cplx else float)
         rows = Xc.shape[0]
         if rows == N:
             des, e_ = design, ee
         else:  # a tiled batch: design i repeated rows // N times
             idx = np.arange(rows) // (rows // N)
-            des, e_ = tuple(np.ascontiguousarray(a[idx]) for a in design), np.ascontiguousarray(ee[idx])
+            des, e_ = tuple(_arg(a[idx]) for a in design), _arg(ee[idx])
         out = np.empty_like(Xc)
         _rhs_batch(float(np.real(gamma)), Xc, e_, tree.arrays, des, free, nfull, out)
         return out
@@ -942,7 +1035,7 @@ def jacobian(eqs, params, e):
     m = 2 * free.size
 
     def fj(gamma, X):
-        Xc = np.ascontiguousarray(X, float)
+        Xc = _arg(X)
         f = np.empty((N, m))
         J = np.empty((N, m, m))
         _jac_batch(float(gamma), Xc, ee, tree.arrays, design, free, tree.n, f, J)
@@ -955,7 +1048,7 @@ def jacobian(eqs, params, e):
 UNLIMITED = np.iinfo(np.int64).max
 
 
-def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED):
+def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED, design=None):
     """DOP853 per design from t_eval[0] to t_eval[-1], sampled at t_eval, stopped at a tumble.
 
     Parameters
@@ -972,6 +1065,8 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
         Tumbling limits of the angles, rad; None: no event.
     max_nfev : int
         Right-hand sides per design at most; a design that needs more stops with status -2.
+    design : tuple of ndarray, optional
+        :func:`pack_design` of ``params``, when the caller has it.
 
     Returns
     -------
@@ -980,26 +1075,26 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
     ``max_nfev``; event (N, 1 + 2n)
     the tumble's anomaly and state.
     """
-    prep = _prepared(eqs, params, e)
+    prep = _prepared(eqs, params, e, design)
     if prep is None:
         return None
     tree, free, design, N, ee = prep
     m = 2 * free.size
-    t_eval = np.ascontiguousarray(t_eval, float)
+    t_eval = _arg(t_eval)
     use_event = lim is not None
-    limv = np.ascontiguousarray(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
+    limv = _arg(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
     Y = np.full((N, t_eval.size, m), np.nan)
     EV = np.full((N, 1 + m), np.nan)
     status = np.zeros(N, np.int64)
     nw = np.zeros(N, np.int64)
     nfev = np.zeros(N, np.int64)
-    _integrate_batch(0, np.ascontiguousarray(x0, float), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
+    _integrate_batch(0, _arg(x0), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
                      float(atol), limv, use_event, ee, tree.arrays, design, free, tree.n, _tables(), Y, EV, status,
                      nw, nfev, int(max_nfev))
     return Y, status, nw, EV, nfev
 
 
-def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED):
+def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED, design=None):
     """One orbit of the state and its variational equations per design (the monodromy matrix).
 
     Parameters
@@ -1016,13 +1111,15 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED
         Also the states at this many equally spaced anomalies over the orbit.
     max_nfev : int
         Right-hand sides per design at most (status -2 beyond, as :func:`integrate`).
+    design : tuple of ndarray, optional
+        :func:`pack_design` of ``params``, when the caller has it.
 
     Returns
     -------
     (x_end (N, m), monodromy (N, m, m), trace integral (N,), samples (N, S, m) or None, status (N,), nfev)
     or None when these equations have no kernel.
     """
-    prep = _prepared(eqs, params, e)
+    prep = _prepared(eqs, params, e, design)
     if prep is None:
         return None
     tree, free, design, N, ee = prep
@@ -1033,7 +1130,7 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED
     Y0[:, m:m + m * m] = np.eye(m).ravel()
     g1 = gamma0 + 2.0 * np.pi
     t_eval = gamma0 + np.linspace(0.0, 2.0 * np.pi, samples) if samples else np.array([g1])
-    t_eval = np.ascontiguousarray(t_eval, float)
+    t_eval = _arg(t_eval)
     Y = np.full((N, t_eval.size, size), np.nan)
     EV = np.full((N, 1 + size), np.nan)
     status = np.zeros(N, np.int64)
