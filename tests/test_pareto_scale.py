@@ -110,7 +110,7 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
     def interrupted_after_one(item):
         if len(calls) == 1:  # the second level task is interrupted (Ctrl-C inside the task)
             raise KeyboardInterrupt
-        calls.append(item[1])
+        calls.append((item[1], len(item)))  # the level, and whether it has a continuation path
         return real(item)
 
     monkeypatch.setattr(pareto, "solve_level", interrupted_after_one)
@@ -122,12 +122,13 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
     counted = []
 
     def counting(item):
-        counted.append(item[1])
+        counted.append((item[1], len(item)))
         return real(item)
 
     monkeypatch.setattr(pareto, "solve_level", counting)
     resumed = pareto_front("longitudinal", **SMALL, checkpoint=tmp_path, resume=True)
-    assert len(counted) == len(uninterrupted.levels) - 1 and calls[0] not in counted  # the finished one is not solved again
+    # the finished task is not solved again (its level may be: once more from its final neighbours, a path)
+    assert len(counted) == len(uninterrupted.levels) - 1 and calls[0] not in counted
     _same(resumed, uninterrupted)
     resumed.journal.clear()
     assert not (tmp_path / ".tasks").exists()
