@@ -105,7 +105,7 @@ def objectives(group: str | None = None) -> list:
     return list(OBJECTIVES.values()) if group is None else objectives_for(group)
 
 
-def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None,
+def evaluate(group: str, design: Mapping[str, Any] | None = None, *, spacecraft=None, preset=None,
              vectors: bool = False, **overrides):
     """Evaluate designs of ``group``, the keys not given taken from a spacecraft's defaults.
 
@@ -115,11 +115,13 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
         The equations (docs/model.md section 3).
     design : mapping of str to float or (N,) array, optional
         Design keys (normalized units, docs/model.md section 4).
-    preset : str or Spacecraft, optional
+    spacecraft : str, Spacecraft or mapping, optional
         The spacecraft, which fills the missing keys: a paper preset (default:
         the group's own, ``etkin-lateral`` for lateral...), a shipped
-        description (``damped-boom``), a FILE.toml or a Spacecraft
-        (docs/spacecraft.md).
+        description (``damped-boom``), a FILE.toml, a Spacecraft or a
+        description typed as a mapping (docs/spacecraft.md), as for :class:`Problem`.
+    preset : optional
+        The older name of ``spacecraft`` (the same; not both).
     vectors : bool
         Also compute mode shapes (for :meth:`Evaluation.modes`).
     **overrides : float or (N,) array
@@ -138,6 +140,7 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     DesignError, ConfigError, GroupError
         An unknown key, a value out of range, an unknown preset or group.
     """
+    preset = _spacecraft_argument(spacecraft, preset)
     given = {**design, **overrides} if design else overrides
     if not vectors and given and (preset is None or type(preset) is str):
         # one design as Python numbers, the keys of an earlier call: its design space, no per-call checks
@@ -179,6 +182,17 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, preset=None
     full: dict[str, Any] = sc.defaults
     full.update(given)
     return core_evaluate(group, full, spacecraft=sc, vectors=vectors, scalar=scalar)
+
+
+def _spacecraft_argument(spacecraft, preset):
+    """The spacecraft of a library call given as ``spacecraft=`` or by its older name ``preset=``."""
+    if spacecraft is None:
+        return preset
+    if preset is not None:
+        from ggopt.core.errors import ConfigError
+
+        raise ConfigError("preset and spacecraft are both given; valid: spacecraft alone (preset is its older name)")
+    return spacecraft
 
 
 #: (group, preset name or None, keys) -> the DesignSpace of ggopt.evaluate's last call with them.
@@ -247,9 +261,9 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
                     max_time=max_time, seed=seed, history=history, callback=callback, options=options)
 
 
-def sweep(group: str, sampling, out=None, *, preset: str | None = None, start: str | None = None,
-          sets: Mapping[str, float] | None = None, objectives=None, resume: bool = False,
-          chunk_size: int | None = None, progress=None):
+def sweep(group: str, sampling, out=None, *, spacecraft=None, start: str | None = None,
+          design: Mapping[str, float] | None = None, objectives=None, resume: bool = False,
+          chunk_size: int | None = None, progress=None, preset=None, sets: Mapping[str, float] | None = None):
     """Evaluate a parameter study: in memory, or streamed to a CSV/Parquet file.
 
     Parameters
@@ -262,10 +276,14 @@ def sweep(group: str, sampling, out=None, *, preset: str | None = None, start: s
     out : path, optional
         ``.csv`` or ``.parquet``: the rows are written there, atomically and
         resumably (:func:`run_sweep`). Without it, the columns are returned.
-    preset, start : str, optional
-        The base design (default preset: the group's own).
-    sets : mapping key -> float, optional
+    spacecraft : str or Spacecraft, optional
+        The spacecraft (default: the group's own paper preset), as for :func:`evaluate`.
+    start : str, optional
+        A start point or file laid over its defaults.
+    design : mapping key -> float, optional
         Overrides of the base design.
+    preset, sets : optional
+        The older names of ``spacecraft`` and ``design`` (the same; not both).
     objectives : sequence of str, optional
         Registry names; default t_half, period, stable (and forced_pitch).
     resume, chunk_size, progress
@@ -288,6 +306,10 @@ def sweep(group: str, sampling, out=None, *, preset: str | None = None, start: s
                 raise SweepError(f"sampling[{key!r}] = {axis!r} is not (start, stop, num)")
             axes.append(GridAxis(key, float(axis[0]), float(axis[1]), axis[2]))
         sampling = Grid(tuple(axes))
+    preset = _spacecraft_argument(spacecraft, preset)
+    if design is not None and sets is not None:
+        raise SweepError("sets and design are both given; valid: design alone (sets is its older name)")
+    sets = design if design is not None else sets
     spec = SweepSpec(group, sampling, preset, start, tuple((sets or {}).items()),
                      tuple(objectives) if objectives else None)
     if out is not None:

@@ -233,3 +233,26 @@ def test_optimize_keeps_the_older_spellings_preset_and_sets():
     with pytest.raises(OptimizeError, match="sets and design are both given") as e:
         ggopt.optimize("three-axis", sets={"L": 5.0}, design={"L": 5.0})
     assert "\n" not in str(e.value)
+
+
+def test_evaluate_and_sweep_take_the_spacecraft_and_design_as_optimize_does():
+    """One spelling across the library: ``spacecraft=``/``design=`` as Problem's, ``preset=``/``sets=`` their
+    older names (the same numbers, bit for bit); both at once is a one-line error."""
+    import ggopt
+    from ggopt.configs import spacecraft_of
+    from ggopt.core.errors import ConfigError
+    from ggopt.studies import SweepError
+
+    old = ggopt.evaluate("three-axis", preset=BOOM, L=5.0).t_half()
+    assert ggopt.evaluate("three-axis", spacecraft=BOOM, L=5.0).t_half() == old
+    assert ggopt.evaluate("three-axis", spacecraft=spacecraft_of(BOOM), L=5.0).t_half() == old
+    grid = ggopt.Grid([ggopt.GridAxis("L", 4.0, 6.0, 3)])
+    a = ggopt.sweep("three-axis", grid, preset=BOOM, sets={"c_hinge": 0.02})["t_half"]
+    b = ggopt.sweep("three-axis", grid, spacecraft=BOOM, design={"c_hinge": 0.02})["t_half"]
+    assert a.tolist() == b.tolist() and a[1] == ggopt.evaluate("three-axis", spacecraft=BOOM, L=5.0,
+                                                                c_hinge=0.02).t_half()
+    with pytest.raises(ConfigError, match="preset and spacecraft are both given") as e:
+        ggopt.evaluate("three-axis", spacecraft=BOOM, preset=BOOM)
+    assert "\n" not in str(e.value)
+    with pytest.raises(SweepError, match="sets and design are both given"):
+        ggopt.sweep("three-axis", grid, spacecraft=BOOM, design={"L": 5.0}, sets={"L": 5.0})
