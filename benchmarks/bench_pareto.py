@@ -137,7 +137,7 @@ def plot(front, ref_F, nsga, path) -> None:
     """ggopt's front beside the reference front (and NSGA-II's points), in the figures' style
     (ggopt.reproduce.style: publication size, words and units on the axes, the numbers in the caption)."""
     from ggopt.cli.pareto import FRONT_SIZE
-    from ggopt.reproduce.style import COLORS, label, new_figure, save_figure
+    from ggopt.reproduce.style import COLORS, LABELS, new_figure, save_figure
 
     f1, f2 = front.objectives
     fig = new_figure(FRONT_SIZE)
@@ -153,8 +153,8 @@ def plot(front, ref_F, nsga, path) -> None:
     y = [p.values[1] for p in front.points]
     ax.plot(x, y, "o-", color=COLORS[0], ms=3.5, lw=1.2, zorder=3, label="ggopt pareto (verified designs)")
     ax.set_xscale("log")
-    ax.set_xlabel(label(f1), fontsize=9)
-    ax.set_ylabel(label(f2), fontsize=9)
+    ax.set_xlabel(LABELS.get(f1, f1), fontsize=9)
+    ax.set_ylabel(LABELS.get(f2, f2), fontsize=9)
     ax.tick_params(labelsize=8)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="best", framealpha=0.9)
