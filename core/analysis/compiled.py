@@ -485,29 +485,49 @@ def _rhs1(gamma, X, e, tree, design, free, nfull, out):
     M = np.zeros((nfull, nfull), dt)
     F = np.zeros(nfull, dt)
     _mass_forces(gamma, q, qd, e, tree, design, M, F)
-    # M_ff y = F_f by Gaussian elimination (M is SPD: no pivoting; analytic, so the complex step holds)
     A = np.zeros((nf, nf), dt)
+    L = np.zeros((nf, nf), dt)
     y = np.zeros(nf, dt)
+    _factor(M, free, A, L)
     for i in range(nf):
         y[i] = F[free[i]]
+    _solve(A, L, y)
+    for i in range(nf):
+        out[i] = X[nf + i]
+        out[nf + i] = y[i]
+
+
+@njit(cache=True)
+def _factor(M, free, A, L):
+    """M_ff = L U by Gaussian elimination in place (M is SPD: no pivoting; analytic, so the complex step
+    holds): U in A's upper triangle, the multipliers in L's lower."""
+    nf = free.shape[0]
+    for i in range(nf):
         for j in range(nf):
             A[i, j] = M[free[i], free[j]]
     for kk in range(nf):
         piv = A[kk, kk]
         for i in range(kk + 1, nf):
             f = A[i, kk] / piv
+            L[i, kk] = f
             if f != 0:
                 for j in range(kk + 1, nf):
                     A[i, j] -= f * A[kk, j]
-                y[i] -= f * y[kk]
+
+
+@njit(cache=True)
+def _solve(A, L, y):
+    """y <- M_ff^-1 y from :func:`_factor`'s A and L (the same operations as eliminating y alongside)."""
+    nf = y.shape[0]
+    for kk in range(nf):
+        for i in range(kk + 1, nf):
+            if L[i, kk] != 0:
+                y[i] -= L[i, kk] * y[kk]
     for i in range(nf - 1, -1, -1):
         s = y[i]
         for j in range(i + 1, nf):
             s -= A[i, j] * y[j]
         y[i] = s / A[i, i]
-    for i in range(nf):
-        out[i] = X[nf + i]
-        out[nf + i] = y[i]
 
 
 @njit(cache=True)
@@ -556,17 +576,7 @@ def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
     kin = _kinematics(q, tree, design, M)
     A = np.zeros((nf, nf))
     L = np.zeros((nf, nf))
-    for i in range(nf):
-        for j in range(nf):
-            A[i, j] = M[free[i], free[j]]
-    for kk in range(nf):
-        piv = A[kk, kk]
-        for i in range(kk + 1, nf):
-            fk = A[i, kk] / piv
-            L[i, kk] = fk
-            if fk != 0:
-                for j in range(kk + 1, nf):
-                    A[i, j] -= fk * A[kk, j]
+    _factor(M, free, A, L)
     F = np.zeros(nfull, np.complex128)
     y = np.zeros(nf, np.complex128)
     for j in range(nf):
@@ -576,15 +586,7 @@ def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
         _forces(gamma, q, qd, e, tree, design, kin, M, F)
         for i in range(nf):
             y[i] = F[free[i]]
-        for kk in range(nf):
-            for i in range(kk + 1, nf):
-                if L[i, kk] != 0:
-                    y[i] -= L[i, kk] * y[kk]
-        for i in range(nf - 1, -1, -1):
-            s = y[i]
-            for k in range(i + 1, nf):
-                s -= A[i, k] * y[k]
-            y[i] = s / A[i, i]
+        _solve(A, L, y)
         for i in range(nf):
             J[i, nf + j] = 1.0 if i == j else 0.0
             J[nf + i, nf + j] = y[i].imag / _H
