@@ -110,7 +110,7 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
     def interrupted_after_one(item):
         if len(calls) == 1:  # the second level task is interrupted (Ctrl-C inside the task)
             raise KeyboardInterrupt
-        calls.append(item[1])
+        calls.append((item[1], len(item)))  # the level, and whether it has a continuation path
         return real(item)
 
     monkeypatch.setattr(pareto, "solve_level", interrupted_after_one)
@@ -122,12 +122,13 @@ def test_an_interrupted_run_resumes_to_the_same_front(tmp_path, monkeypatch, uni
     counted = []
 
     def counting(item):
-        counted.append(item[1])
+        counted.append((item[1], len(item)))
         return real(item)
 
     monkeypatch.setattr(pareto, "solve_level", counting)
     resumed = pareto_front("longitudinal", **SMALL, checkpoint=tmp_path, resume=True)
-    assert len(counted) == len(uninterrupted.levels) - 1 and calls[0] not in counted  # the finished one is not solved again
+    # the finished task is not solved again (its level may be: once more from its final neighbours, a path)
+    assert len(counted) == len(uninterrupted.levels) - 1 and calls[0] not in counted
     _same(resumed, uninterrupted)
     resumed.journal.clear()
     assert not (tmp_path / ".tasks").exists()
@@ -188,3 +189,11 @@ def test_a_level_above_the_chord_is_solved_again_by_continuation_from_its_looser
     assert [(lv, [d["k"] for d in starts], again, path) for lv, starts, again, path in todo] == \
         [(3.0, [100.0, 1.0], "neighbours", [4.0])]
     assert f._kinks() == []  # once per level
+    # on the chord but stopped on its budget (converged False): solved again the same way, once
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {3.0: (10.0, 3.0)})
+    f.found[3.0] = f.found[3.0][:2] + (False,)
+    assert [(lv, path) for lv, _, _, path in f._kinks()] == [(3.0, [4.0])] and f._kinks() == []
+    # at most k a round, the others kept for the next round (not marked done unsolved)
+    f = _fake([(1.0, 5.0), (100.0, 1.0)], {4.0: (2.0, 4.0), 2.0: (50.0, 2.0)})
+    f.found = {lv: v[:2] + (False,) for lv, v in f.found.items()}
+    assert [lv for lv, *_ in f._kinks(1)] == [4.0] and [lv for lv, *_ in f._kinks(1)] == [2.0] and f._kinks(1) == []
