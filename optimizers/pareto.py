@@ -80,7 +80,7 @@ from .base import minimize
 from ggopt.execution import TaskJournal, get_executor, task_key
 from .global_ import GlobalStrategy
 from .global_tasks import LocalTask, TaskStopped, run_task
-from .problem import Constraint, OptimizeError, Problem
+from .problem import Constraint, OptimizeError, Problem, older_names
 
 __all__ = ["ParetoPoint", "ParetoFront", "pareto_front", "hypervolume_2d", "nondominated", "best_at", "solve_anchor",
            "solve_level", "normalized", "DEFAULT_POINTS", "DEFAULT_RESOLUTION", "DEFAULT_LEVEL_EVALS"]
@@ -497,10 +497,11 @@ def _run(executor, journal, fn, items: list, name: str, note) -> list:
 
 def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_pitch"),
                  points: int = DEFAULT_POINTS, resolution: float = DEFAULT_RESOLUTION, start: str | None = None,
-                 preset: str | None = None, sets=(), constraints=(), free=None, bounds=None, seed: int = 0,
+                 spacecraft=None, design=None, constraints=(), free=None, bounds=None, seed: int = 0,
                  evals_per_point: int = DEFAULT_LEVEL_EVALS, anchor_method: str = "global",
                  anchor_evals: int | None = None, reference=None, batch: int = 4, scheduler: str | None = None,
-                 workers: int | None = None, checkpoint=None, resume: bool = False, on_task=None) -> ParetoFront:
+                 workers: int | None = None, checkpoint=None, resume: bool = False, on_task=None,
+                 preset=None, sets=None) -> ParetoFront:
     """The non-dominated front of two objectives by epsilon-constraint, each level solved to its optimum
     (module docs).
 
@@ -516,10 +517,12 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
     resolution : float
         Levels are added until every gap between neighbouring points is at most this long in the
         normalized objective space (:func:`normalized`; the front's diagonal is about 1.4), > 0.
-    start, preset, sets, constraints, free, bounds
-        As :class:`~ggopt.optimizers.problem.Problem` (a spacecraft description as ``preset``;
+    start, spacecraft, design, constraints, free, bounds
+        As :class:`~ggopt.optimizers.problem.Problem` (``design`` a mapping or (key, value) pairs;
         constraints and bounds may also be text, ``NAME<=VALUE`` and ``KEY=LO:HI``). ``start`` None:
         point A on the paper's spacecraft, the description's own defaults on a description.
+    preset, sets : optional
+        The older names of ``spacecraft`` and ``design`` (:func:`~ggopt.optimizers.problem.older_names`).
     seed : int
         Seed of every task (anchors and levels).
     evals_per_point : int
@@ -549,7 +552,8 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
         raise OptimizeError(f"batch = {batch!r} is invalid; valid: an integer >= 1")
     if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
         raise OptimizeError(f"resolution = {resolution!r} is invalid; valid: a number > 0")
-    spec = _spec(group, names, start, preset, sets, constraints, free, bounds)
+    preset, sets = older_names(spacecraft, design, preset, sets)
+    spec = _spec(group, names, start, preset, sets or (), constraints, free, bounds)
     budgets = (anchor_method, None if anchor_evals is None else int(anchor_evals), int(evals_per_point))
     identity = {"kind": "pareto-2", "spec": spec, "points": int(points), "resolution": float(resolution),
                 "seed": int(seed), "budgets": budgets, "batch": int(batch),

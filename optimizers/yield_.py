@@ -28,7 +28,7 @@ from ggopt.core.objectives import compute, get_objective
 from ggopt.core.spacecraft.params import suggest
 
 from ggopt.execution import Executor, InProcess, get_executor
-from .problem import Constraint, OptimizeError, StabilityConstraint
+from .problem import Constraint, OptimizeError, StabilityConstraint, older_names
 
 __all__ = ["BATCH", "SpreadSpec", "YieldResult", "design_yield", "evaluate_batch", "evaluate_samples",
            "sample_designs", "set_pairs", "spread_spec", "standard_samples", "wilson_interval", "yield_at"]
@@ -357,10 +357,10 @@ def _quantile(v: np.ndarray, f: float) -> float:
 
 
 def design_yield(group: str, requirements: Sequence[Constraint], *, start: str | None = None,
-                 preset: str | None = None, sets=(), relative: Mapping[str, float] | None = None,
+                 spacecraft=None, design=None, relative: Mapping[str, float] | None = None,
                  absolute: Mapping[str, float] | None = None, samples: int = 4096, seed: int = 0,
                  distribution: str = "normal", scheduler: str | None = None, workers: int | None = None,
-                 batch: int = BATCH) -> YieldResult:
+                 batch: int = BATCH, preset=None, sets=None) -> YieldResult:
     """The yield of a design under manufacturing spreads (module docs).
 
     Parameters
@@ -368,10 +368,12 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     group : str
     requirements : sequence of Constraint
         Each a registry objective, ``<=`` or ``>=``, and a limit in its unit.
-    start, preset, sets
-        The nominal design, as :func:`ggopt.configs.resolve_design` (``sets`` a mapping,
+    start, spacecraft, design
+        The nominal design, as :func:`ggopt.configs.resolve_design` (``design`` a mapping,
         (key, value) pairs or ``"KEY=VALUE"`` texts); without ``start`` the spacecraft's own
         (:func:`ggopt.configs.default_start`: the paper's A).
+    preset, sets : optional
+        The older names of ``spacecraft`` and ``design`` (:func:`~ggopt.optimizers.problem.older_names`).
     relative : mapping, optional
         key -> spread as a fraction of abs(nominal) (0.01: 1 %).
     absolute : mapping, optional
@@ -392,6 +394,7 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     -------
     YieldResult
     """
+    preset, sets = older_names(spacecraft, design, preset, sets)
     resolved = resolve_design(group, preset, default_start(start, preset, group), set_pairs(sets))
     spec = spread_spec(relative, absolute, distribution, resolved.spacecraft)
     n = check_samples(samples)

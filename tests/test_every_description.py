@@ -133,16 +133,16 @@ def test_library_functions_take_every_description(name, user_file, tmp_path):
     name = user_file if name == "user" else name
     sc = load_spacecraft(name)
     key = next(k for k in sc.keys if sc.defaults[k] > 0)
-    ev = ggopt.evaluate(sc.group, preset=name, **{key: sc.defaults[key] * 1.01})
+    ev = ggopt.evaluate(sc.group, spacecraft=name, **{key: sc.defaults[key] * 1.01})
     assert ev.scalar and np.isfinite(ev.max_real())
     r = ggopt.optimize(sc.group, spacecraft=name, max_evals=4)
     assert set(r.design) == set(sc.keys)
-    cols = ggopt.sweep(sc.group, {key: (sc.defaults[key], 1.1 * sc.defaults[key], 2)}, preset=name)
+    cols = ggopt.sweep(sc.group, {key: (sc.defaults[key], 1.1 * sc.defaults[key], 2)}, spacecraft=name)
     assert list(cols)[:len(sc.keys)] == list(sc.keys) and len(cols["t_half"]) == 2
-    y = design_yield(sc.group, [Constraint("t_half", "<=", 1000.0)], preset=name, relative={key: 0.01}, samples=4)
+    y = design_yield(sc.group, [Constraint("t_half", "<=", 1000.0)], spacecraft=name, relative={key: 0.01}, samples=4)
     assert y.samples == 4 and set(y.nominal) == set(sc.keys)
     if name == user_file:  # the front's plumbing once (it is the CLI's: test_the_costly_commands_run...)
-        front = pareto_front(sc.group, objectives=("t_half", "period"), preset=name, points=2, anchor_evals=20,
+        front = pareto_front(sc.group, objectives=("t_half", "period"), spacecraft=name, points=2, anchor_evals=20,
                              evals_per_point=10)
         assert front.objectives == ("t_half", "period")
 

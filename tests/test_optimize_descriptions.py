@@ -256,3 +256,23 @@ def test_evaluate_and_sweep_take_the_spacecraft_and_design_as_optimize_does():
     assert "\n" not in str(e.value)
     with pytest.raises(SweepError, match="sets and design are both given"):
         ggopt.sweep("three-axis", grid, spacecraft=BOOM, design={"L": 5.0}, sets={"L": 5.0})
+
+
+def test_pareto_and_yield_take_the_spacecraft_and_design_as_optimize_does():
+    """pareto_front and design_yield: spacecraft=/design= as Problem's, preset=/sets= their older names
+    (optimizers.problem.older_names): the same numbers; both spellings at once is a one-line error."""
+    from ggopt.optimizers import Constraint
+    from ggopt.optimizers.pareto import pareto_front
+    from ggopt.optimizers.yield_ import design_yield
+
+    req = [Constraint("t_half", "<=", 1000.0)]
+    a = design_yield("three-axis", req, preset=BOOM, sets={"L": 5.0}, relative={"L": 0.01}, samples=8)
+    b = design_yield("three-axis", req, spacecraft=BOOM, design={"L": 5.0}, relative={"L": 0.01}, samples=8)
+    assert a.nominal == b.nominal and a.nominal["L"] == 5.0 and a.samples == b.samples == 8
+    budget = dict(objectives=("t_half", "period"), points=2, anchor_evals=20, evals_per_point=10)
+    fa = pareto_front("three-axis", preset=BOOM, sets={"L": 5.0}, **budget)
+    fb = pareto_front("three-axis", spacecraft=BOOM, design={"L": 5.0}, **budget)
+    assert [p.values for p in fa.points] == [p.values for p in fb.points]
+    with pytest.raises(OptimizeError, match="preset and spacecraft are both given") as e:
+        design_yield("three-axis", req, spacecraft=BOOM, preset=BOOM)
+    assert "\n" not in str(e.value)
