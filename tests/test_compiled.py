@@ -170,6 +170,32 @@ def test_variational_shot_equals_solve_ivp(rigid, numpy_path):
     assert abs(np.linalg.det(s.monodromy[0]) - np.exp(s.trace_integral[0])) <= 1e-8
 
 
+def test_each_kernel_compiles_once_however_the_arrays_come(rigid):
+    """numba types a read-only array apart from a writable one (and compiles the kernel again, 15-40 s of CPU
+    on a cold cache): a scalar e, an (N,) e, read-only states, anomalies and limits, and a read-only packed
+    design all reach the kernels as one type (compiled._arg), with the same numbers."""
+    eqs, p = rigid
+    x0 = np.zeros((1, 6))
+    x0[0, 1] = 0.1
+    t = np.linspace(0.0, 1.0, 5)
+
+    def ro(a):
+        a = np.array(a, float)
+        a.flags.writeable = False
+        return a
+
+    lim = np.full(3, 1.5)
+    ref = compiled.integrate(eqs, p, x0, np.array([0.1]), t, rtol=1e-8, atol=1e-11, lim=lim)
+    design = tuple(ro(a) for a in compiled.pack_design(eqs, p))
+    for e in (0.1, ro([0.1])):
+        got = compiled.integrate(eqs, p, ro(x0), e, ro(t), rtol=1e-8, atol=1e-11, lim=ro(lim), design=design)
+        np.testing.assert_array_equal(got[0], ref[0])
+        compiled.jacobian(eqs, p, e)(0.3, ro(x0))
+        compiled.shoot(eqs, p, ro(x0), e, rtol=1e-6, design=design)
+    assert len(compiled._integrate_batch.signatures) == 1
+    assert len(compiled._jac_batch.signatures) == 1
+
+
 def test_without_numba_the_numpy_path_runs():
     """numba unimportable: the flag says so, no error, and the equations come from the numpy path."""
     code = ("import sys; sys.modules['numba'] = None\n"

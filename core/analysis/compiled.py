@@ -982,6 +982,7 @@ def _prepared(eqs, params, e, design=None):
         design = pack_design(eqs, params)
     if t is None or design is None:
         return None
+    design = tuple(_arg(a) for a in design)  # a caller's rows of a packed design: one kernel type
     tree, free = t
     N = design[0].shape[0]
     return tree, free, design, N, _arg(np.broadcast_to(np.asarray(e, float), (N,)))
