@@ -71,6 +71,20 @@ def pytest_configure(config):
             f"install the checkout in editable mode: pip install -e \".[test]\"")
     if not hasattr(config, "workerinput"):  # once per run: in the xdist controller, or the only process
         _byte_compile()
+    _interruptible()
+
+
+def _interruptible() -> None:
+    """Let the commands the suite starts be interrupted by SIGINT, as on a terminal.
+
+    A shell starts a background job (``cmd &``, ``nohup``) with SIGINT ignored, and an ignored signal stays
+    ignored across exec, so every ``ggopt`` subprocess would ignore the Ctrl-C that the interrupt tests
+    send (exit 0 instead of 130). Python's own handler here is reset to the default in each child.
+    """
+    import signal
+
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _byte_compile() -> None:
