@@ -140,7 +140,10 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, spacecraft=
     DesignError, ConfigError, GroupError
         An unknown key, a value out of range, an unknown preset or group.
     """
-    preset = _spacecraft_argument(spacecraft, preset)
+    if spacecraft is not None:
+        from ggopt.configs import older_names
+
+        preset = older_names(spacecraft, None, preset)[0]
     given = {**design, **overrides} if design else overrides
     if not vectors and given and (preset is None or type(preset) is str):
         # one design as Python numbers, the keys of an earlier call: its design space, no per-call checks
@@ -182,17 +185,6 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, spacecraft=
     full: dict[str, Any] = sc.defaults
     full.update(given)
     return core_evaluate(group, full, spacecraft=sc, vectors=vectors, scalar=scalar)
-
-
-def _spacecraft_argument(spacecraft, preset):
-    """The spacecraft of a library call given as ``spacecraft=`` or by its older name ``preset=``."""
-    if spacecraft is None:
-        return preset
-    if preset is not None:
-        from ggopt.core.errors import ConfigError
-
-        raise ConfigError("preset and spacecraft are both given; valid: spacecraft alone (preset is its older name)")
-    return spacecraft
 
 
 #: (group, preset name or None, keys) -> the DesignSpace of ggopt.evaluate's last call with them.
@@ -248,13 +240,12 @@ def optimize(group: str, *, method: str = "steepest-descent", max_evals: int | N
         ``design``, ``t_half`` (orbits), ``objective_value``, ``success``...;
         ``document()`` gives the JSON of ``ggopt optimize --format json``.
     """
+    from ggopt.configs import older_names
     from ggopt.optimizers import OptimizeError, Problem, RobustProblem, minimize
 
-    for old, new in (("preset", "spacecraft"), ("sets", "design")):  # the spellings docs/ used before Problem's
-        if old in problem:
-            if new in problem:
-                raise OptimizeError(f"{old} and {new} are both given; valid: {new} alone ({old} is its older name)")
-            problem[new] = problem.pop(old)
+    problem["spacecraft"], problem["design"] = older_names(problem.pop("spacecraft", None), problem.pop("design", None),
+                                                           problem.pop("preset", None), problem.pop("sets", None),
+                                                           OptimizeError)
     p = Problem(group, **problem)
     return minimize(p if tolerance is None else RobustProblem(p, tolerance), method, max_evals=max_evals,
                     max_iter=max_iter,
@@ -306,10 +297,9 @@ def sweep(group: str, sampling, out=None, *, spacecraft=None, start: str | None 
                 raise SweepError(f"sampling[{key!r}] = {axis!r} is not (start, stop, num)")
             axes.append(GridAxis(key, float(axis[0]), float(axis[1]), axis[2]))
         sampling = Grid(tuple(axes))
-    preset = _spacecraft_argument(spacecraft, preset)
-    if design is not None and sets is not None:
-        raise SweepError("sets and design are both given; valid: design alone (sets is its older name)")
-    sets = design if design is not None else sets
+    from ggopt.configs import older_names
+
+    preset, sets = older_names(spacecraft, design, preset, sets, SweepError)
     spec = SweepSpec(group, sampling, preset, start, tuple((sets or {}).items()),
                      tuple(objectives) if objectives else None)
     if out is not None:

@@ -18,6 +18,7 @@ from ggopt.core.errors import ConfigError, DesignError
 from ggopt.core.spacecraft.params import check_group, suggest
 
 __all__ = [
+    "older_names",
     "Preset",
     "Start",
     "ResolvedDesign",
@@ -405,6 +406,19 @@ def _typed_set(item, table: Mapping) -> tuple[str, float]:
     if not math.isfinite(number):
         raise DesignError(f"{key} = '{number!r}' is not a finite number; valid: {rng}")
     return key, number + 0.0  # -0.0 is 0.0
+
+
+def older_names(spacecraft=None, design=None, preset=None, sets=None, error: type[Exception] = ConfigError):
+    """(spacecraft, design) of a library call that may spell them by their older names ``preset``/``sets``.
+
+    ``Problem``'s names are ``spacecraft`` and ``design``; ``ggopt.evaluate``, ``sweep``, ``optimize``,
+    ``pareto_front`` and ``design_yield`` took ``preset`` and ``sets`` before and still do (the same
+    meaning). Both spellings of one argument at once raise ``error`` (the caller's library error).
+    """
+    for old, new, a, b in (("preset", "spacecraft", preset, spacecraft), ("sets", "design", sets, design)):
+        if a is not None and b is not None:
+            raise error(f"{old} and {new} are both given; valid: {new} alone ({old} is its older name)")
+    return (spacecraft if spacecraft is not None else preset), (design if design is not None else sets)
 
 
 def spacecraft_of(preset=None, group: str = "three-axis"):

@@ -73,6 +73,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ggopt.configs import older_names
 from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 
@@ -80,7 +81,7 @@ from .base import minimize
 from ggopt.execution import TaskJournal, get_executor, task_key
 from .global_ import GlobalStrategy
 from .global_tasks import LocalTask, TaskStopped, run_task
-from .problem import Constraint, OptimizeError, Problem, older_names
+from .problem import Constraint, OptimizeError, Problem
 
 __all__ = ["ParetoPoint", "ParetoFront", "pareto_front", "hypervolume_2d", "nondominated", "best_at", "solve_anchor",
            "solve_level", "normalized", "DEFAULT_POINTS", "DEFAULT_RESOLUTION", "DEFAULT_LEVEL_EVALS"]
@@ -522,7 +523,7 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
         constraints and bounds may also be text, ``NAME<=VALUE`` and ``KEY=LO:HI``). ``start`` None:
         point A on the paper's spacecraft, the description's own defaults on a description.
     preset, sets : optional
-        The older names of ``spacecraft`` and ``design`` (:func:`~ggopt.optimizers.problem.older_names`).
+        The older names of ``spacecraft`` and ``design`` (:func:`~ggopt.configs.older_names`).
     seed : int
         Seed of every task (anchors and levels).
     evals_per_point : int
@@ -552,7 +553,7 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
         raise OptimizeError(f"batch = {batch!r} is invalid; valid: an integer >= 1")
     if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
         raise OptimizeError(f"resolution = {resolution!r} is invalid; valid: a number > 0")
-    preset, sets = older_names(spacecraft, design, preset, sets)
+    preset, sets = older_names(spacecraft, design, preset, sets, OptimizeError)
     spec = _spec(group, names, start, preset, sets or (), constraints, free, bounds)
     budgets = (anchor_method, None if anchor_evals is None else int(anchor_evals), int(evals_per_point))
     identity = {"kind": "pareto-2", "spec": spec, "points": int(points), "resolution": float(resolution),

@@ -58,18 +58,6 @@ class OptimizeError(GGoptError, ValueError):
     """A bad optimization request: method, option, bounds, tie, constraint."""
 
 
-def older_names(spacecraft=None, design=None, preset=None, sets=None):
-    """(spacecraft, design) of a library call that may spell them by their older names ``preset=``/``sets=``.
-
-    :class:`Problem`'s names are ``spacecraft`` and ``design``; ``ggopt.optimize``, ``pareto_front`` and
-    ``design_yield`` took ``preset`` and ``sets`` before and still do (the same meaning). Both spellings
-    of one argument at once are an :class:`OptimizeError`.
-    """
-    for old, new, a, b in (("preset", "spacecraft", preset, spacecraft), ("sets", "design", sets, design)):
-        if a is not None and b is not None:
-            raise OptimizeError(f"{old} and {new} are both given; valid: {new} alone ({old} is its older name)")
-    return (spacecraft if spacecraft is not None else preset), (design if design is not None else sets)
-
 
 #: A point is feasible when every continuous constraint form is <= this (strict: 0).
 FEASIBILITY_TOL = 0.0

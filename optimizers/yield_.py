@@ -22,13 +22,13 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.stats import norm, qmc
 
-from ggopt.configs import default_start, parse_set, resolve_design
+from ggopt.configs import default_start, older_names, parse_set, resolve_design
 from ggopt.core import evaluate
 from ggopt.core.objectives import compute, get_objective
 from ggopt.core.spacecraft.params import suggest
 
 from ggopt.execution import Executor, InProcess, get_executor
-from .problem import Constraint, OptimizeError, StabilityConstraint, older_names
+from .problem import Constraint, OptimizeError, StabilityConstraint
 
 __all__ = ["BATCH", "SpreadSpec", "YieldResult", "design_yield", "evaluate_batch", "evaluate_samples",
            "sample_designs", "set_pairs", "spread_spec", "standard_samples", "wilson_interval", "yield_at"]
@@ -373,7 +373,7 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
         (key, value) pairs or ``"KEY=VALUE"`` texts); without ``start`` the spacecraft's own
         (:func:`ggopt.configs.default_start`: the paper's A).
     preset, sets : optional
-        The older names of ``spacecraft`` and ``design`` (:func:`~ggopt.optimizers.problem.older_names`).
+        The older names of ``spacecraft`` and ``design`` (:func:`~ggopt.configs.older_names`).
     relative : mapping, optional
         key -> spread as a fraction of abs(nominal) (0.01: 1 %).
     absolute : mapping, optional
@@ -394,7 +394,7 @@ def design_yield(group: str, requirements: Sequence[Constraint], *, start: str |
     -------
     YieldResult
     """
-    preset, sets = older_names(spacecraft, design, preset, sets)
+    preset, sets = older_names(spacecraft, design, preset, sets, OptimizeError)
     resolved = resolve_design(group, preset, default_start(start, preset, group), set_pairs(sets))
     spec = spread_spec(relative, absolute, distribution, resolved.spacecraft)
     n = check_samples(samples)
