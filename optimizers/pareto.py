@@ -326,21 +326,31 @@ def _spec(group, names, start, preset, sets, constraints, free, bounds) -> dict:
             "sets": [(str(k), float(v)) for k, v in (sets.items() if isinstance(sets, dict) else sets)],
             "constraints": [_as_constraint(c) for c in constraints],
             "free": None if free is None else list(free), "bounds": _as_bounds(bounds)}
-    spec["signs"] = [1.0 if get_objective(nm, group).sense == "min" else -1.0 for nm in names]
-    p = _problem(spec, names[0], [_bound(spec, 1, spec["signs"][1])])  # every error here, as one line
+    objs = [get_objective(nm, group) for nm in names]
+    spec["signs"] = [1.0 if o.sense == "min" else -1.0 for o in objs]
+    # every error of names, limits, keys and bounds here, as one line, without evaluating the start
+    p = _problem(spec, names[0], [_bound(spec, 1, spec["signs"][1])], check=False)
+    if not any(o.expensive for o in objs + [get_objective(c.name, group) for c in p.constraints]):
+        p._check_applies()  # every objective applies (one cheap evaluation of the start)
+    else:  # an expensive one (seconds per design) is checked by the anchor search that evaluates it first
+        p._check_damped()
     spec["constraints"] = [(c.name, c.op, float(c.limit)) for c in p.constraints[:-1]]
     spec["free_keys"] = list(p.free)
     return spec
 
 
-def _problem(spec: dict, objective: str, extra, design=None) -> Problem:
-    """The problem of ``objective`` under the user's constraints plus ``extra``, started at ``design``."""
+def _problem(spec: dict, objective: str, extra, design=None, check: bool = False) -> Problem:
+    """The problem of ``objective`` under the user's constraints plus ``extra``, started at ``design``.
+
+    ``check``: evaluate the start to check that every objective applies (Problem's ``check``); the
+    anchors' problems do (each objective and the user's constraints, before its search), the levels'
+    and the lexicographic steps' do not (their objectives are the anchors', checked)."""
     sets = list(spec["sets"])
     if design is not None:
         sets += [(k, float(design[k])) for k in spec.get("free_keys", ())]
     cons = [Constraint(*c) for c in spec["constraints"]] + list(extra)
     return Problem(spec["group"], spec["preset"], sets, start=spec["start"], objective=objective,
-                   constraints=cons, free=spec["free"], bounds=spec["bounds"])
+                   constraints=cons, free=spec["free"], bounds=spec["bounds"], check=check)
 
 
 def _solve(problem: Problem, method: str, seed: int, budget):
@@ -423,7 +433,7 @@ def solve_anchor(item: tuple) -> dict:
     """
     spec, which, seed, (anchor_method, anchor_evals, evals) = item
     f1, f2 = spec["names"]
-    r = _solve(_problem(spec, spec["names"][which], [STABLE]), anchor_method, seed, anchor_evals)
+    r = _solve(_problem(spec, spec["names"][which], [STABLE], check=True), anchor_method, seed, anchor_evals)
     nfev, converged = int(r.nfev), r.status == 0
     design = dict(r.design)
     v = _values(spec, design)

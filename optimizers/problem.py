@@ -386,6 +386,11 @@ class Problem:
     ties : mapping follower -> leader, or iterable of (follower, leader)
         The follower equals the leader (same ``kind`` where the parameters say); it leaves
         the free set and its bounds are intersected with the leader's.
+    check : bool
+        Evaluate the base design once to check that the objective and every constraint apply to
+        the description's equations (default). False skips that evaluation (seconds for an
+        expensive objective such as ``ceiling_km@BUDGET``) where the caller has checked them: the
+        Pareto front's many level problems, checked by its anchors'.
 
     Raises
     ------
@@ -405,6 +410,7 @@ class Problem:
         free: Sequence[str] | None = None,
         bounds: Mapping[str, tuple[float, float]] | None = None,
         ties: Mapping[str, str] | Iterable[tuple[str, str]] = (),
+        check: bool = True,
     ):
         self.group = check_group(group)
         self.resolved: ResolvedDesign = resolve_design(group, spacecraft, start, _pairs(design, "design", 2))
@@ -443,7 +449,8 @@ class Problem:
         groups = list(dict.fromkeys(g for g in needs if g))
         #: The implicit constraints (after the user's in ``g``): the stability the forms presume.
         self.implicit: tuple[StabilityConstraint, ...] = tuple(StabilityConstraint(g) for g in groups)
-        self._check_applies()
+        if check:
+            self._check_applies()
 
     def _check_damped(self) -> None:
         """A damping objective (t_half, decay_rate) on a spacecraft without dampers: refused, in physical terms.

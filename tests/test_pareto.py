@@ -9,7 +9,6 @@ from .paper import evaluate
 from ggopt.core.objectives import compute
 from ggopt.optimizers import OptimizeError
 from ggopt.optimizers.pareto import hypervolume_2d, nondominated, pareto_front
-from .conftest import COMPILED
 
 
 def _grid_hypervolume(F, ref, n=2001):
@@ -102,7 +101,6 @@ def test_a_level_stopped_by_its_budget_says_so():
     assert pareto._values(spec, r["design"])[1] <= 3.5 * (1 + 1e-9)  # the level holds all the same
 
 
-@COMPILED
 def test_a_maximized_objective_enters_as_its_negation():
     import ggopt.optimizers.pareto as pareto
 
@@ -111,6 +109,26 @@ def test_a_maximized_objective_enters_as_its_negation():
     c = pareto._bound(spec, 1, -300.0)  # a cost of -300 is a ceiling of at least 300 km
     assert (c.name, c.op, c.limit) == ("ceiling_km@1", ">=", 300.0)
     assert pareto._held(-300.0, 1e-3) == pytest.approx(-299.7, rel=1e-12)  # relaxed towards the worse side
+
+
+def test_the_spec_of_an_expensive_objective_evaluates_no_design(monkeypatch):
+    # issue 19: the spec (signs, limits, keys) evaluated ceiling_km at the start, seconds of orbit
+    # simulation for nothing; an expensive objective is checked by the anchor search that evaluates it
+    import ggopt.core.environment.solar as solar
+    import ggopt.optimizers.pareto as pareto
+    from ggopt.core.errors import GGoptError
+
+    def never(*args, **kwargs):
+        raise AssertionError("the spec evaluated ceiling_km")
+
+    monkeypatch.setattr(solar, "ceiling_km", never)
+    spec = pareto._spec("three-axis", ("t_half", "ceiling_km@1"), None, "typical-rod", (), (), None, None)
+    assert spec["signs"] == [1.0, -1.0] and spec["free_keys"]
+    # a cheap objective is still checked here, at once, by one evaluation of the start
+    with pytest.raises(GGoptError, match="'forced_pitch' does not apply to the lateral group"):
+        pareto._spec("lateral", ("t_half", "forced_pitch"), None, None, (), (), None, None)
+    with pytest.raises(OptimizeError, match="rigid-body cannot be damped"):  # no evaluation needed to know
+        pareto._spec("three-axis", ("t_half", "ceiling_km@1"), None, "rigid-body", (), (), None, None)
 
 
 def test_an_unsolved_anchor_is_reported_never_made_a_constraint_level():
