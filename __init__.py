@@ -148,14 +148,21 @@ def evaluate(group: str, design: Mapping[str, Any] | None = None, *, spacecraft=
     if not vectors and given and (preset is None or type(preset) is str):
         # one design as Python numbers, the keys of an earlier call: its design space, no per-call checks
         hit = _SPACES.get((group, preset, tuple(given)))
-        if hit is not None and all(type(v) is float or type(v) is int for v in given.values()):
-            space, path, mtime = hit
-            try:
-                fresh = os.stat(path).st_mtime == mtime  # the description file is unchanged
-            except OSError:
-                fresh = False
-            if fresh:
-                return space.evaluate_one([float(v) for v in given.values()])
+        if hit is not None:
+            row: list | None = [*given.values()]
+            for v in row:
+                if type(v) is not float:  # ints as floats (as the batch's arrays); anything else: below
+                    ok = all(type(v) is float or type(v) is int for v in row)
+                    row = [float(v) for v in row] if ok else None
+                    break
+            if row is not None:
+                space, path, mtime = hit
+                try:
+                    fresh = os.stat(path).st_mtime == mtime  # the description file is unchanged
+                except OSError:
+                    fresh = False
+                if fresh:
+                    return space.evaluate_one(row)
     import numpy as np
 
     from ggopt.configs import spacecraft_of

@@ -142,3 +142,23 @@ def test_eigenvector_sensitivities_call_numpys_lapack_as_numpy_does():
     assert _eig_inv(cases[-1])[0].dtype == np.float64
     with pytest.raises(np.linalg.LinAlgError):
         _eig_inv(np.array([[0.0, 1.0], [np.nan, 0.0]]))
+
+
+def test_t_half_of_one_designs_roots_is_the_batch_formula():
+    """core.analysis.evaluate.t_half_of_roots (one design, Python numbers) against the batch's numpy
+    operations (docs/model.md section 1: ln 2 / (2 pi sigma) of the least-damped root, inf unless every
+    root is left of the marginal band 1e-10 |s| + 1e-14), bit for bit, on the band's edge cases."""
+    from ggopt.core.analysis.evaluate import t_half_of_roots
+    from ggopt.core.analysis.modal import marginal_tolerance, t_half_orbits
+
+    edge = -(1e-10 * 2.0 + 1e-14)  # exactly on the band of a root at |s| = 2 (to rounding): not stable
+    cases = [[-0.1 + 1j, -0.1 - 1j, -0.5 + 0j], [-1e-15 + 1j, -1e-15 - 1j], [0.1 + 0j, -3.0 + 0j],
+             [-1e-10 + 0.1j, -1e-10 - 0.1j, -1e-9 + 100j, -1e-9 - 100j],  # the least damped stable, another not
+             [complex(edge, 2.0), -1.0 + 0j], [complex(np.nextafter(edge, -1.0), 2.0), -1.0 + 0j], [-0.0 + 0j, -1.0 + 0j], [-2.0 + 0j, -2.0 + 0j, -7e-3 + 3j, -7e-3 - 3j]]
+    for roots in cases:
+        s = np.array([roots])
+        top = s[0, np.argmax(np.real(s), axis=1)]
+        stable = np.all(np.real(s) < -marginal_tolerance(s), axis=1)
+        ref = np.where(stable, t_half_orbits(np.real(top) + 1j * np.abs(np.imag(top))), np.inf)[0]
+        assert t_half_of_roots(roots) == ref, roots
+    assert [np.isinf(t_half_of_roots(r)) for r in cases] == [False, True, True, True, True, False, True, False]

@@ -67,6 +67,19 @@ class Mode:
                 f"t_half {self.t_half_orbits:.6g} orbits, {period})")
 
 
+def t_half_of_roots(roots: list) -> float:
+    """t_half (orbits) of one design from its roots as Python complex numbers: the largest real part
+    (:meth:`Evaluation._least_damped`, the same number as ``max(roots, key=real).real``) and every root
+    strictly left of the marginal band (:meth:`Evaluation._stable`), in the same operations."""
+    top = max([z.real for z in roots])
+    if not top < 0.0:  # sigma = -top > 0 fails (nan too): not stable
+        return math.inf
+    for z in roots:
+        if not z.real < -(MARGINAL_RTOL * abs(z) + MARGINAL_ATOL):
+            return math.inf
+    return LN2 / (2.0 * math.pi * -top)
+
+
 class Evaluation:
     """The modal analysis of N designs of one group (batch-first).
 
@@ -242,10 +255,7 @@ class Evaluation:
 
     def _t_half_one(self, group, symmetry) -> float:
         """t_half of the only design: :meth:`_least_damped`'s and :meth:`_stable`'s operations on Python numbers."""
-        roots = self._one(group, symmetry)
-        sigma = -max(roots, key=lambda z: z.real).real
-        ok = sigma > 0 and all(z.real < -(MARGINAL_RTOL * abs(z) + MARGINAL_ATOL) for z in roots)
-        return LN2 / (2.0 * math.pi * sigma) if ok else math.inf
+        return t_half_of_roots(self._one(group, symmetry))
 
     def period(self, group: str | None = None, symmetry: str | None = None) -> np.ndarray:
         """Period (orbits) of the least-damped mode; inf where it is aperiodic.

@@ -40,8 +40,8 @@ from typing import Mapping, Sequence
 import numpy as np
 from numpy.linalg import _umath_linalg
 
-from .evaluate import Evaluation, raise_if_inaccurate
-from .modal import BlockModes, GroupModes, _quadratic_roots, _screen
+from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
+from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
 
@@ -123,7 +123,7 @@ class ModalProgram:
                 nb = T.shape[1]
                 Mb, Db, Kb = (_project(X, T) for X in (M, DG, K))
                 info = {"symmetry": symmetry, "nb": nb, "at": len(outs), "top": _top_list(nb),
-                        "shape": (1, 2 * nb, 2 * nb)}
+                        "shape": (1, 2 * nb, 2 * nb), "blank": np.concatenate([_top(nb).ravel(), np.zeros(2 * nb * nb)])}
                 if nb == 1:
                     outs += [Mb[0][0], Db[0][0], Kb[0][0]]
                 elif nb <= 3:
@@ -140,6 +140,7 @@ class ModalProgram:
                 sysinfo["blocks"].append(info)
             self.systems.append(sysinfo)
         self.n_out = len(outs)
+        self._blocks_one = [b for info in self.systems for b in info["blocks"]]  # in the order of the roots
         self.keys = tuple(spacecraft.keys)
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
@@ -202,23 +203,28 @@ class ModalProgram:
         if not math.isfinite(sum(out)):
             raise FloatingPointError("non-finite matrices")
         blocks, roots, screened = [], [], False
-        for info in self.systems:
-            for b in info["blocks"]:
-                nb, a = b["nb"], b["at"]
-                if nb == 1:
-                    try:
-                        r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
-                    except (ZeroDivisionError, OverflowError, ValueError):
-                        raise FloatingPointError("no roots in floats") from None
-                    s = None
-                else:
-                    s = eigvals(np.array(b["top"] + out[a:a + 2 * nb * nb]).reshape(b["shape"]))
-                    r = s[0].tolist()
-                    screened = screened or _screen(s).size > 0
-                if not cmath.isfinite(sum(r)):
-                    raise FloatingPointError("non-finite roots")
-                roots += r
-                blocks.append((s, r))
+        for b in self._blocks_one:
+            nb, a = b["nb"], b["at"]
+            if nb == 1:
+                try:
+                    r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
+                except (ZeroDivisionError, OverflowError, ValueError):
+                    raise FloatingPointError("no roots in floats") from None
+                s = None
+            else:  # [0, I] on top, the program's rows below: the same matrix as state_matrices' (a copy)
+                m2 = 2 * nb * nb
+                S = b["blank"].copy()
+                S[m2:] = out[a:a + m2]
+                s = eigvals(S.reshape(b["shape"]))
+                r = s[0].tolist()
+                if not screened:  # _screen's test of one design, on these Python numbers
+                    mag = [abs(z) for z in r]
+                    lo = min(mag)
+                    screened = not (lo > 0 and max(mag) <= SPREAD_SCREEN * lo)
+            if not cmath.isfinite(sum(r)):
+                raise FloatingPointError("non-finite roots")
+            roots += r
+            blocks.append((s, r))
         return blocks, roots, screened
 
     def modes_one(self, blocks: list) -> tuple:
@@ -555,6 +561,17 @@ class _OneEvaluation(Evaluation):
         self.scalar = scalar
         self._space, self._values, self._outputs, self._block_roots = space, values, out, blocks
         self._derived = {("one", None, None): roots}
+        self._root_list, self._t_half = roots, None
+
+    def t_half(self, group: str | None = None, symmetry: str | None = None):
+        """:meth:`Evaluation.t_half` (the same number, :func:`~ggopt.core.analysis.evaluate.t_half_of_roots`),
+        of every mode without a cache lookup."""
+        if group is not None or symmetry is not None:
+            return super().t_half(group, symmetry)
+        value = self._t_half
+        if value is None:
+            value = self._t_half = t_half_of_roots(self._root_list)
+        return value if self.scalar else np.array([value])
 
     @cached_property
     def params(self) -> dict:
