@@ -117,6 +117,8 @@ def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
             assert isinstance(one, fastmodal._OneEvaluation)  # the one-design path, not the general one
             th = one.t_half()
             assert type(th) is float and (th == batch.t_half()[i] or np.isinf(th) and np.isinf(batch.t_half()[i]))
+            if group != "lateral":  # first: the forced system alone (before the systems are built)
+                assert one.forced_pitch() == batch.forced_pitch()[i] and "systems" not in vars(one)
             assert one.max_real() == batch.max_real()[i] and one.stable() == batch.stable()[i]
             assert np.array_equal(one.eigenvalues(), batch.eigenvalues()[i])
             assert all(np.array_equal(one.params[k], batch.params[k][i:i + 1]) for k in batch.params)
@@ -124,6 +126,10 @@ def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
                 assert all(np.array_equal(getattr(a, m), getattr(b, m)[i:i + 1]) for m in ("M", "D", "K"))
             if group != "lateral":
                 assert one.forced_pitch() == batch.forced_pitch()[i]
+            assert one.pitch_group == batch.pitch_group
+            for g in {s.group for s in batch.systems}:  # the roots of one group's blocks, as _blocks selects them
+                assert one.max_real(g) == batch.max_real(g)[i] and one.stable(g) == batch.stable(g)[i]
+                assert np.array_equal(one.eigenvalues(g), batch.eigenvalues(g)[i])
 
 
 def test_eigenvector_sensitivities_call_numpys_lapack_as_numpy_does():

@@ -41,6 +41,7 @@ import numpy as np
 from numpy.linalg import _umath_linalg
 
 from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
+from .forced import forced_response
 from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
@@ -141,6 +142,7 @@ class ModalProgram:
             self.systems.append(sysinfo)
         self.n_out = len(outs)
         self._blocks_one = [b for info in self.systems for b in info["blocks"]]  # in the order of the roots
+        self._block_groups = [info["name"] for info in self.systems for b in info["blocks"]]
         self.keys = tuple(spacecraft.keys)
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
@@ -241,22 +243,24 @@ class ModalProgram:
 
     def systems_one(self, out: list) -> tuple:
         """The SecondOrderSystems (N = 1) of one design's outputs."""
+        return tuple(self.system_one(out, i) for i in range(len(self.systems)))
+
+    def system_one(self, out: list, i: int):
+        """The SecondOrderSystem (N = 1) of system ``i`` (of :attr:`systems`) of one design's outputs."""
         from ..spacecraft.linear import _system
 
         lm = self.lm
-        symmap = lm.symmetry_candidate()
-        syss = []
-        for info in self.systems:
-            m = info["m"]
-            mm = m * m
-            at = info["mats"]
-            mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
-            F = None
-            if not info["unforced"]:
-                f = info["forcing"]
-                F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
-            syss.append(_system(lm, symmap, info["name"], info["idx"], mats[0], mats[1], mats[2], F, verified=True))
-        return tuple(syss)
+        info = self.systems[i]
+        m = info["m"]
+        mm = m * m
+        at = info["mats"]
+        mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
+        F = None
+        if not info["unforced"]:
+            f = info["forcing"]
+            F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
+        return _system(lm, lm.symmetry_candidate(), info["name"], info["idx"], mats[0], mats[1], mats[2], F,
+                       verified=True)
 
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
@@ -585,3 +589,33 @@ class _OneEvaluation(Evaluation):
     @cached_property
     def groups(self) -> tuple:
         return self._space.program.modes_one(self._block_roots)
+
+    # what an optimizer's step asks of one design, without building the arrays above: the same numbers
+    @property
+    def pitch_group(self) -> str | None:
+        """:attr:`Evaluation.pitch_group` from the program's systems (the groups' names, in their order)."""
+        return "longitudinal" if "longitudinal" in self._space.program._block_groups else None
+
+    def _one(self, group, symmetry) -> list:
+        """The roots of the selected blocks as Python complex numbers: the roots already computed, in the
+        order of :meth:`Evaluation._eigenvalues` (the blocks of ``group``, as ``_blocks`` selects them)."""
+        key = ("one", group, symmetry)
+        roots = self._derived.get(key)
+        if roots is None and symmetry is None:
+            roots = []
+            for (_, r), name in zip(self._block_roots, self._space.program._block_groups):
+                if name == group:
+                    roots += r
+            if roots:
+                self._derived[key] = roots
+        return roots if roots else super()._one(group, symmetry)
+
+    @cached_property
+    def forced(self):
+        """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
+        if "systems" not in self.__dict__:
+            prog = self._space.program
+            for i, info in enumerate(prog.systems):
+                if not info["unforced"]:
+                    return forced_response(prog.system_one(self._outputs, i))
+        return Evaluation.forced.func(self)
