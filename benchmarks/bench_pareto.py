@@ -16,7 +16,8 @@ solves it, by the global search, and adds it to the cache). NSGA-II (pymoo,
 population 40, seeded, as many evaluations as ggopt's front used) stays as a
 second comparison. Needs the ``bench`` extra (``pip install "ggopt[bench]"``).
 No timed assertion; the time is wall and CPU (``time.process_time``) of the
-front in this process.
+front in this process, and where it went: the CPU of each kind of task (the
+anchor searches, the levels' first solves, their re-solves) with its evaluations.
 
 Run: ``python benchmarks/bench_pareto.py [--group three-axis] [--points N] [--resolution D] [--seed 0]
 [--compute-missing] [--nsga-seeds 0] [--png FILE] [--markdown FILE] [--front-json FILE]``.
@@ -163,6 +164,25 @@ def plot(front, ref_F, nsga, path) -> None:
     save_figure(fig, Path(path))
 
 
+def task_profile(tasks: list, levels: list, cpu: float) -> str:
+    """Where a front's CPU time went: the anchors, the levels' first solves and their re-solves (``levels``'
+    ``resolve``: from a dominating point, or from the final neighbours), each as tasks, evaluations, CPU s."""
+    levs = [t for t in tasks if t[0] == "level"]
+    kinds = {"anchor searches": [t for t in tasks if t[0] == "anchor"]}
+    for t, lv in zip(levs, levels):  # the levels' tasks finish in the order of ``levels`` (one process)
+        kind = ("first solves of the levels" if lv["resolve"] == 0 else
+                "re-solves from the final neighbours" if lv["resolve"] == "neighbours" else
+                "re-solves from a dominating point")
+        kinds.setdefault(kind, []).append(t)
+    lines = [f"CPU by task ({cpu:.1f} s in all; the rest, placement and verification: "
+             f"{cpu - sum(t[2] for t in tasks):.1f} s):"]
+    for kind, ts in kinds.items():
+        c = sum(t[2] for t in ts)
+        lines.append(f"  {kind}: {len(ts)} tasks, {sum(t[1] for t in ts)} evaluations, {c:.1f} s CPU "
+                     f"({100 * c / cpu if cpu else 0:.0f} %)")
+    return "\n".join(lines)
+
+
 def _args(argv):
     from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION
 
@@ -199,9 +219,20 @@ def main(argv=None) -> None:
     if a.from_front:
         front = from_document(json.loads(Path(a.from_front).read_text()))
     else:
+        tasks: list = []  # (kind, evaluations, CPU s) per task, in the order they finish (in this process)
+        clock = [time.process_time()]
+
+        def note(kind, result):
+            now = time.process_time()
+            tasks.append((kind, int(result["nfev"]), now - clock[0]))
+            clock[0] = now
+
         front = pareto_front(a.group, start=a.start, points=a.points, resolution=a.resolution, seed=a.seed,
-                             anchor_evals=a.anchor_evals, evals_per_point=a.evals_per_point, batch=a.batch)
+                             anchor_evals=a.anchor_evals, evals_per_point=a.evals_per_point, batch=a.batch,
+                             on_task=note)
     seconds, cpu = time.perf_counter() - t, time.process_time() - c
+    if not a.from_front:
+        print(task_profile(tasks, front.levels, cpu))
     load = f"{load:.1f} to {os.getloadavg()[0]:.1f}"
     if a.front_json:
         Path(a.front_json).write_text(json.dumps(front.document(), indent=1, default=float))
