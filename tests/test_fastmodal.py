@@ -50,6 +50,13 @@ def test_roots_do_not_depend_on_the_batch(group, designs):
                 assert np.array_equal(getattr(one, what)(**sel), getattr(batch, what)(**sel)[i:i + 1]), (what, sel)
     for i in range(0, len(designs), 5):  # a few at a time: floats per design
         assert np.array_equal(space.evaluate(designs[i:i + 5]).eigenvalues(), roots[i:i + 5])
+    # overlapping small batches: the designs seen before come from the space's recent outputs, the same bits
+    # (-0.0 is not 0.0 there: a key of the row's bits)
+    for i in range(0, len(designs) - 8, 3):
+        ev = space.evaluate(designs[i:i + 8])
+        assert np.array_equal(ev.eigenvalues(), roots[i:i + 8])
+        assert all(np.array_equal(ev.params[k], batch.params[k][i:i + 8]) for k in batch.params)
+    assert len(space._recent) > 0
 
 
 @pytest.mark.parametrize("group", GROUPS)

@@ -50,6 +50,9 @@ __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigva
 #: floats, one design at a time (measured: 99 us against 196 us on arrays for 8 three-axis designs, even at 16).
 SMALL_BATCH = 12
 
+#: Designs whose outputs a DesignSpace keeps for its next small batches (the same design, the same outputs).
+RECENT = 256
+
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
 
@@ -428,6 +431,10 @@ class DesignSpace:
         self._base_col = np.array([self.base[k] for k in self.keys], dtype=float)
         # keys whose validity involves other keys are checked by the full validation every call
         self._coupled = any(k in coupled for k in moving)
+        # the outputs of the last small batches' designs by their free values: the stencils of a point's
+        # eigenvalue and constraint gradients share about 40 % of their designs (x + h w and from_unit(u + h)
+        # round alike), measured on a three-axis level solve
+        self._recent: dict = {}
 
     def _ranges(self, p) -> None:
         """The free keys' valid ranges (arrays and lists), for the per-call range check."""
@@ -470,11 +477,18 @@ class DesignSpace:
     def _outputs_small(self, X: np.ndarray) -> np.ndarray | None:
         """The program's outputs (n_out, N) of a small batch, design by design on Python floats (the same
         bits as the arrays'), or None where the floats' semantics differ (the caller takes the arrays)."""
-        rows = []
-        for row in X.tolist():
-            out = self.program.outputs_one(self._values(row))
+        rows, recent = [], self._recent
+        raw, width = np.ascontiguousarray(X, dtype=float).tobytes(), 8 * X.shape[1]
+        for i, row in enumerate(X.tolist()):
+            key = raw[i * width:(i + 1) * width]  # the bits: 0.0 and -0.0 apart
+            out = recent.get(key)
             if out is None:
-                return None
+                out = self.program.outputs_one(self._values(row))
+                if out is None:
+                    return None
+                if len(recent) >= RECENT:
+                    recent.clear()
+                recent[key] = out
             rows.append(out)
         n_out = self.program.n_out
         return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
