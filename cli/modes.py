@@ -96,6 +96,12 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     error. With --orbit-period or --altitude (or a description's [physical]
     orbit), times are also in min or h and rates in rad/s; a description
     with a [physical] scale also shows its keys in the SI units it gives.
+
+    With -e (Floquet, seconds) a terminal shows the orbits integrated and the
+    elapsed time on stderr; one design's shooting is one calculation, so
+    Ctrl-C leaves nothing partial to print or resume. Many designs or
+    eccentricities: ggopt sweep --objective t_half_elliptic@E (chunked,
+    resumable, --scheduler).
     """
     r = resolve_design(group, preset, start, sets)
     orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)  # else the description's [physical] orbit

@@ -21,10 +21,55 @@ def seed_option(help_text: str):
     return click.option("--seed", type=Integer(0), metavar="N", help=help_text)
 
 
-def out_option(what: str, metavar: str = "DIR", default=None, show_default: bool = False):
-    """The shared ``-o/--out PATH``: where a command writes its files (docs/conventions.md, "Commands")."""
+class OutputPath(click.ParamType):
+    """An output path (``--out DIR``, ``--figure FILE.png``...) checked when the command line is parsed,
+    so before any work: a folder that can be made or written, or a file of an accepted suffix in an
+    existing folder that can be written (docs/conventions.md, "Output paths"). Nothing is created;
+    the value is returned as typed (a str). A bad path is a one-line usage error (exit 2) naming the
+    option, the value and what is valid.
+
+    Parameters
+    ----------
+    kind : {"dir", "file"}
+    suffixes : sequence of str, optional
+        A file's accepted endings (``(".png", ".svg", ".pdf")``); ``"figure"`` for a figure's formats.
+    stdout : bool
+        Whether ``-`` (stdout) is accepted as is.
+    """
+
+    name = "path"
+
+    def __init__(self, kind: str = "dir", suffixes=None, stdout: bool = False):
+        if kind not in ("dir", "file"):
+            raise ValueError(f"kind = {kind!r}; valid: 'dir' or 'file'")
+        self.kind, self.suffixes, self.stdout = kind, suffixes, stdout
+
+    def convert(self, value, param, ctx):
+        if value is None or (self.stdout and value == "-"):
+            return value
+        from ggopt.configs.files import check_output_dir, check_output_file
+
+        from .errors import UsageError
+
+        label = option_label(param)
+        if self.kind == "dir":
+            check_output_dir(value, UsageError, label)
+        else:
+            suffixes = self.suffixes
+            if suffixes == "figure":
+                from ggopt.reproduce.style import FORMATS
+
+                suffixes = tuple(FORMATS)
+            check_output_file(value, UsageError, label, suffixes=tuple(suffixes) if suffixes else None)
+        return str(value)
+
+
+def out_option(what: str, metavar: str = "DIR", default=None, show_default: bool = False,
+               kind: str = "dir", suffixes=None, stdout: bool = False):
+    """The shared ``-o/--out PATH``: where a command writes its files (docs/conventions.md, "Commands"),
+    checked when parsed (:class:`OutputPath`)."""
     return click.option("-o", "--out", "out", metavar=metavar, default=default, show_default=show_default,
-                        help=what)
+                        type=OutputPath(kind, suffixes, stdout), help=what)
 
 
 def yes_option(f):

@@ -15,7 +15,7 @@ from ggopt.execution import has_journal, journal_path
 from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
-from .options import FiniteFloat, Integer, scheduler_option, unique_sets
+from .options import FiniteFloat, Integer, OutputPath, scheduler_option, unique_sets
 from .output import dumps_json, fmt_num, table
 
 #: The paper's named designs marked on the plot, where they apply to the group and are stable.
@@ -49,7 +49,7 @@ _MARKED = ("A", "paper-optimum", "fig5")
               metavar="N", help="Evaluation budget of each level (its solve usually converges well before).")
 @click.option("--anchor-evals", type=Integer(10), default=None, metavar="N",
               help="Evaluation budget of each single-objective optimum [default: the global search's, 40000].")
-@click.option("--out", "out", type=click.Path(file_okay=False), metavar="DIR",
+@click.option("--out", "out", type=OutputPath(), metavar="DIR",
               help="Write DIR/front.csv, front.parquet, front.json and front.png, atomically; finished points "
               "are kept in DIR/.tasks until then (a checkpoint for --resume).")
 @click.option("--resume", is_flag=True,

@@ -283,7 +283,7 @@ def _lognorm(v):
 @click.option("--size", metavar="WxH", help="Figure size in inches, e.g. 3.5x2.6 (default 6.4x4.4, wider "
               "with facets).")
 @out_option("The figure to write, atomically; its format follows the extension: .png, .svg or .pdf "
-            "(default: FILE with .png).", metavar="OUT.png|svg|pdf")
+            "(default: FILE with .png).", metavar="OUT.png|svg|pdf", kind="file", suffixes="figure")
 def plot(file, x, by, facet, where, contour, y, log, title, dpi, size, out):
     """Draw a sweep result: an objective against one, two or three design keys.
 

@@ -8,14 +8,14 @@ import click
 from ggopt.core import GROUPS
 
 from .errors import UsageError
-from .options import FiniteFloat, design_options, unique_sets
+from .options import FiniteFloat, OutputPath, design_options, unique_sets
 
 
 @click.command(short_help="One design's report: HTML (self-contained) and Markdown, figures and commands.")
 @click.argument("group", required=False, type=click.Choice(GROUPS, case_sensitive=False),
                 metavar="[" + "|".join(GROUPS) + "]")
 @design_options
-@click.option("-o", "--out", "out", required=True, metavar="DIR",
+@click.option("-o", "--out", "out", required=True, metavar="DIR", type=OutputPath(),
               help="Write DIR/report.html, DIR/report.md and DIR/figures/*.svg (created if missing), atomically.")
 @click.option("--sections", metavar="LIST", default=None,
               help="Comma-separated sections, or all (default: all but ceiling): drawing, design, modes, forced, "

@@ -19,7 +19,7 @@ from ggopt.core import GROUPS
 from ggopt.core.analysis.simulate import METHODS, MODELS, design_params, run as run_simulation
 
 from .errors import EXIT_FAILED, UsageError
-from .options import FiniteFloat, Integer, check_number, design_options
+from .options import FiniteFloat, Integer, OutputPath, check_number, design_options
 from .output import design_line, dumps_json, fmt_num, format_option, table
 from .progress import Ticker
 
@@ -101,7 +101,7 @@ class _progress:
 @click.option("--model", type=click.Choice(MODELS), default="nonlinear", show_default=True,
               help="nonlinear: the multibody equations of the spacecraft; rigid: hinges locked; "
               "linear: the paper's equations.")
-@click.option("--out", metavar="DIR", help="Write series.csv (or .parquet), simulate.png and summary.json here.")
+@click.option("--out", metavar="DIR", type=OutputPath(), help="Write series.csv (or .parquet), simulate.png and summary.json here.")
 @click.option("--series", type=click.Choice(["csv", "parquet"]), default="csv", show_default=True,
               help="Format of the time series in --out.")
 @format_option(("table", "json"))
@@ -264,6 +264,11 @@ def check(group, preset, start, sets, amplitude, ecc, orbits, tolerance, fmt):
     periodic motion at --eccentricity (Floquet shooting): its amplitude over e
     against the forced response. Exit 1 when a relative difference exceeds
     --tolerance (the decay rate's relative to |s|).
+
+    On a terminal the stage (the free decay's orbit, then the orbits of the
+    Floquet shooting) and the elapsed time are shown on stderr. Ctrl-C
+    during the Floquet stage prints the free decay's rows, no verdict; one
+    design's two calculations leave nothing to resume (run it again).
     """
     from ggopt.core import evaluate
 
@@ -301,26 +306,43 @@ def _check_rest(group, r, params, ev, res, ecc, amplitude, tolerance, fmt, tick)
     if group != "lateral" and _forced_pitch_stable(ev):
         eqs, p = group_equations(group, params, spacecraft=r.spacecraft)
         stage = f"2 of 2: the periodic motion at e = {ecc:g} (Floquet shooting)"
-        fl = floquet(eqs, p, ecc, strict=True,
-                     progress=(lambda k: tick.update(f"{stage}, {k} orbits integrated")) if tick.active else None)
+        try:
+            fl = floquet(eqs, p, ecc, strict=True,
+                         progress=(lambda k: tick.update(f"{stage}, {k} orbits integrated")) if tick.active else None)
+        except KeyboardInterrupt as exc:  # what it has: the free decay's rows
+            from ggopt.core.errors import Interrupted
+
+            tick.close()
+            _check_print(group, r, rows, tolerance, fmt, amplitude, ecc, partial=True)
+            raise Interrupted(getattr(exc, "signum", 2), "the free decay is printed; the Floquet stage did not "
+                              "finish (one design: nothing to resume, run it again)") from None
         lin = float(ev.forced_pitch()[0])
         a = float(fl.pitch_amplitude[0]) / ecc
         rows.append((f"pitch amplitude / e at e = {ecc:g} [rad]", a, lin, abs(a - lin) / lin))
+    tick.close()  # the progress line is erased before the result
+    return 0 if _check_print(group, r, rows, tolerance, fmt, amplitude, ecc) else EXIT_FAILED
+
+
+def _check_print(group, r, rows, tolerance, fmt, amplitude, ecc, partial=False) -> bool:
+    """Print ``ggopt check``'s table (or JSON) of ``rows``; returns whether every difference is within
+    ``tolerance``. ``partial``: interrupted before the Floquet stage's row, no verdict."""
     ok = all(d <= tolerance for *_, d in rows)
     doc = {"group": group, "preset": r.preset, "start": r.start_label, "design": r.design, "tolerance": tolerance,
-           "amplitude_deg": amplitude, "eccentricity": ecc, "passed": ok,
+           "amplitude_deg": amplitude, "eccentricity": ecc, "passed": None if partial else ok,
            "rows": [{"quantity": q, "nonlinear": a, "linear": b, "relative_difference": d} for q, a, b, d in rows]}
-    tick.close()  # the progress line is erased before the result
     if fmt == "json":
-        click.echo(dumps_json(doc))
+        click.echo(dumps_json({**doc, "interrupted": True} if partial else doc))
+        return ok
+    click.echo(f"check {group}   preset {r.preset}" + (f"   start {r.start_label}" if r.start else ""))
+    click.echo("design  " + design_line(r.design))
+    click.echo(table(["quantity", "nonlinear", "linear", "rel. difference"],
+                     [[q, fmt_num(a, 6), fmt_num(b, 6), f"{d:.2e}"] for q, a, b, d in rows],
+                     right=[False, True, True, True]))
+    if partial:
+        click.echo("INTERRUPTED before the forced-pitch check: no verdict")
     else:
-        click.echo(f"check {group}   preset {r.preset}" + (f"   start {r.start_label}" if r.start else ""))
-        click.echo("design  " + design_line(r.design))
-        click.echo(table(["quantity", "nonlinear", "linear", "rel. difference"],
-                         [[q, fmt_num(a, 6), fmt_num(b, 6), f"{d:.2e}"] for q, a, b, d in rows],
-                         right=[False, True, True, True]))
         click.echo(f"{'PASS' if ok else 'FAIL'}: every difference {'within' if ok else 'NOT within'} {tolerance:g}")
-    return 0 if ok else EXIT_FAILED
+    return ok
 
 
 # -- ggopt modes --eccentricity ------------------------------------------------------

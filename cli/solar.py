@@ -16,9 +16,7 @@ import click
 import numpy as np
 
 from ggopt.configs import resolve_design
-from ggopt.configs.files import ensure_dir, write_json
-from ggopt.execution import has_journal, journal_path
-from ggopt.core.errors import Interrupted
+from ggopt.configs.files import write_json
 from ggopt.configs.solar import physical_of
 from ggopt.core.spacecraft.multibody import nonlinear_equations
 from ggopt.core.environment.units import ALTITUDE_RANGE_TEXT, MAX_ALTITUDE_KM, MIN_ALTITUDE_KM
@@ -26,8 +24,9 @@ from ggopt.core.environment.solar import (SolarEquations, ceiling as solar_ceili
                               trim as solar_trim, worst_trim)
 
 from .errors import UsageError
-from .options import FiniteFloat, Integer, check_number, design_options, out_option, scheduler_option
+from .options import FiniteFloat, Integer, OutputPath, check_number, design_options, out_option, scheduler_option
 from .progress import Ticker
+from .tasks import check_resume
 
 #: The solar commands need a description with a [physical] table: the paper's presets have none.
 _solar_design = design_options(
@@ -93,19 +92,6 @@ _SPRING = FiniteFloat(0.0, metavar="NM_PER_RAD")
 _BUDGET = FiniteFloat(0.0, 45.0, lo_open=True, hi_open=True, metavar="DEG")
 
 
-def _figure_path(ctx, param, value):
-    """``--figure FILE.png|.svg|.pdf``: a figure name in an existing folder that can be written, its format
-    from its extension as every figure's (reproduce/style.py FORMATS), checked before the search (one-line
-    usage error otherwise)."""
-    if value is None:
-        return None
-    from ggopt.configs.files import check_output_file
-    from ggopt.reproduce.style import FORMATS
-
-    check_output_file(value, UsageError, "--figure", suffixes=tuple(FORMATS))
-    return value
-
-
 def _setup(preset, start, sets, spring=None):
     from ggopt.core.environment.solar import SolarError
 
@@ -131,6 +117,39 @@ def solar():
     preset: typical-rod)."""
 
 
+def _altitude_tasks(f):
+    """``--out DIR``, ``--resume`` and ``--scheduler`` of trim and pointing: one task per altitude."""
+    f = scheduler_option(f)
+    f = click.option("--resume", is_flag=True, help="With --out DIR: continue the interrupted run in DIR (its "
+                     "finished altitudes are loaded, not recomputed).")(f)
+    return out_option("Write the result to DIR/NAME.json after it is printed, and keep each finished altitude in "
+                      "DIR/.tasks (for --resume after Ctrl-C).")(f)
+
+
+def _per_altitude(command, setup, h, options, task, identity, out, resume, scheduler, workers, text):
+    """Each altitude a task (:func:`ggopt.cli.tasks.run_tasks`); the result document's rows, written to
+    DIR/NAME.json with --out (the journal cleared after)."""
+    from .tasks import run_tasks
+
+    preset, start, sets = setup[3]
+    items = [(preset, start, tuple(sets), float(a), options) for a in h]
+    identity = {"command": command, **identity, "options": options, "altitudes_km": [float(a) for a in h]}
+    return run_tasks(command, "altitude", items, task, identity, out, resume, scheduler, workers, text,
+                     local=functools.partial(task, setup=setup[:3]))
+
+
+def _trim_task(item, setup=None) -> dict:
+    """One altitude's trim (a task: the same row in this process or on a Dask worker)."""
+    preset, start, sets, h, o = item
+    r, ph, eqs = setup if setup is not None else _setup(preset, start, sets, o["spring"])
+    p = solar_params(r.design, ph, np.array([h]), beta=math.radians(o["beta"]), shadow=False, spring_si=o["spring"],
+                     body_shadow=o["body_shadow"])
+    ang = solar_trim(eqs, p).angle if o["sun"] == "across" else worst_trim(eqs, p)[1]
+    x = float(ang[0])
+    return {"altitude_km": h, "omega0_rad_s": float(orbit_rate(h)[0]),
+            "trim_deg": None if not math.isfinite(x) else math.degrees(x), "blown_over": not math.isfinite(x)}
+
+
 @solar.command(short_help="Static trim of the rods against altitude.")
 @_solar_design
 @click.option("--altitude", required=True, metavar="KM|LO:HI:N", help="Circular-orbit altitude(s), km: KM, LO:HI:N (N evenly spaced, linear) or LO:HI:N:log "
@@ -143,37 +162,67 @@ def solar():
 @click.option("--spring", type=_SPRING, default=None, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad (sets the description's spring key per altitude).")
 @body_shadow_option
+@_altitude_tasks
 @format_option(("table", "json"))
-def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
+def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, out, resume, scheduler, workers, fmt):
     """Static equilibrium of the rods under gravity gradient, radiation and
     hinge springs, the hub held in the orbiting frame, large angles
     (docs/solar.md section 7). The trim is each rod's angle from its rest
-    direction, deg; "blown over" where no equilibrium exists below 90 deg."""
+    direction, deg; "blown over" where no equilibrium exists below 90 deg.
+
+    Each altitude is a task, solved on its own (the same row whatever other
+    altitudes are asked): on a terminal the altitudes done and the elapsed
+    time are shown on stderr; Ctrl-C prints the altitudes done; with --out
+    DIR they are kept in DIR/.tasks for --resume and the result is written
+    to DIR/trim.json; --scheduler runs them on Dask (docs/scale.md)."""
     h = parse_altitudes(altitude)
+    check_resume(out, resume)
     r, ph, eqs = _setup(preset, start, sets, spring)
-    p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=False, spring_si=spring, body_shadow=body_shadow)
-    if sun == "across":
-        t = solar_trim(eqs, p)
-        ang = t.angle
-    else:
-        with Ticker("solar trim").heartbeat() as tick:
-            tick.update(f"the worst of 24 sun directions at {len(h)} altitude{'s' if len(h) > 1 else ''}", force=True)
-            _, ang = worst_trim(eqs, p)
-    rows = [{"altitude_km": float(a), "omega0_rad_s": float(w),
-             "trim_deg": (None if not np.isfinite(x) else math.degrees(float(x))),
-             "blown_over": bool(not np.isfinite(x))}
-            for a, w, x in zip(h, orbit_rate(h), ang)]
-    if fmt == "json":
-        click.echo(dumps_json({"preset": r.preset, "design": r.design, "sun": sun, "beta_deg": beta,
-                               "spring_N_m_per_rad": spring, "body_shadow": body_shadow, "trim": rows}))
-        return
-    lines = [f"solar trim   preset {r.preset}   sun {sun}   beta {_fixed(beta, 2)} deg"
-             + (f"   spring {spring:g} N m/rad" if spring is not None else ""),
-             "design  " + design_line(r.design), ""]
-    lines.append(table(["altitude km", "trim deg"],
-                       [[_fixed(x["altitude_km"], 0), "blown over" if x["trim_deg"] is None else _fixed(x["trim_deg"], 2)]
-                        for x in rows], right=[True, True]))
-    click.echo("\n".join(lines))
+    options = {"sun": sun, "beta": beta, "spring": spring, "body_shadow": body_shadow}
+
+    def render(rows, as_json=fmt == "json"):
+        if as_json:
+            return dumps_json({"preset": r.preset, "design": r.design, "sun": sun, "beta_deg": beta,
+                               "spring_N_m_per_rad": spring, "body_shadow": body_shadow, "trim": rows})
+        lines = [f"solar trim   preset {r.preset}   sun {sun}   beta {_fixed(beta, 2)} deg"
+                 + (f"   spring {spring:g} N m/rad" if spring is not None else ""),
+                 "design  " + design_line(r.design), ""]
+        lines.append(table(["altitude km", "trim deg"],
+                           [[_fixed(x["altitude_km"], 0), "blown over" if x["trim_deg"] is None else _fixed(x["trim_deg"], 2)]
+                            for x in rows], right=[True, True]))
+        return "\n".join(lines)
+
+    rows, journal = _per_altitude("solar trim", (r, ph, eqs, (preset, start, sets)), h, options, _trim_task,
+                                  {"preset": r.preset, "design": r.design}, out, resume, scheduler, workers, render)
+    _finish(render(rows), render(rows, True), out, "trim.json", journal)
+
+
+def _finish(printed: str, doc_json: str, out, name: str, journal) -> None:
+    """Print the result, then write DIR/NAME.json (atomically) and clear the journal: a failing write
+    cannot lose the printed result."""
+    click.echo(printed)
+    sys.stdout.flush()
+    if out is not None:
+        import json
+
+        write_json(Path(out) / name, json.loads(doc_json))
+        if journal is not None:
+            journal.clear()
+
+
+def _pointing_task(item, setup=None) -> dict:
+    """One altitude's steady pointing error (a task: the same row in this process or on a Dask worker)."""
+    preset, start, sets, h, o = item
+    r, ph, eqs = setup if setup is not None else _setup(preset, start, sets, o["spring"])
+    p = solar_params(r.design, ph, np.array([h]), beta=math.radians(o["beta"]), shadow=o["shadow"],
+                     spring_si=o["spring"], body_shadow=o["body_shadow"])
+    pe = pointing_error(eqs, p, orbits=float(o["orbits"]), shoot=o["shoot"], eccentricity=o["eccentricity"])
+    pk, per, fp = pe.peak[0], float(pe.periodicity[0]), float(pe.forced_pitch[0])
+    return {"altitude_km": h, "tumbled": bool(pe.tumbled[0]),
+            **{f"peak_{n}_deg": (None if not np.isfinite(v) else math.degrees(float(v)))
+               for n, v in zip(("roll", "pitch", "yaw"), pk)},
+            "forced_pitch_deg": None if not math.isfinite(fp) else math.degrees(fp),
+            "periodicity": None if not math.isfinite(per) else per}
 
 
 @solar.command(short_help="Peak body roll, pitch, yaw over an orbit under the turning sun.")
@@ -191,37 +240,44 @@ def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, fmt):
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
 @eccentricity_option
 @body_shadow_option
+@_altitude_tasks
 @format_option(("table", "json"))
-def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, eccentricity, body_shadow, fmt):
+def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, eccentricity, body_shadow, out,
+             resume, scheduler, workers, fmt):
     """The steady motion under the sun turning once per orbit, from the
     nonlinear simulation with radiation (docs/solar.md section 8): the peak
     |roll|, |pitch|, |yaw| of the body over the last of --orbits orbits, deg,
-    and how far that orbit is from periodic."""
+    and how far that orbit is from periodic.
+
+    Each altitude is a task, simulated on its own (the same row whatever
+    other altitudes are asked): on a terminal the altitudes done and the
+    elapsed time are shown on stderr; Ctrl-C prints the altitudes done; with
+    --out DIR they are kept in DIR/.tasks for --resume and the result is
+    written to DIR/pointing.json; --scheduler runs them on Dask
+    (docs/scale.md). One altitude is one simulation: nothing partial to keep."""
     h = parse_altitudes(altitude)
+    check_resume(out, resume)
     r, ph, eqs = _setup(preset, start, sets, spring)
-    p = solar_params(r.design, ph, h, beta=math.radians(beta), shadow=shadow, spring_si=spring, body_shadow=body_shadow)
-    with Ticker("solar pointing").heartbeat() as tick:  # tens of seconds per altitude: a TTY shows it runs
-        tick.update(f"{len(h)} altitude{'s' if len(h) > 1 else ''}: {orbits} orbits simulated with radiation, then "
-                    f"{shoot} Newton step{'s' if shoot != 1 else ''} of shooting", force=True)
-        pe = pointing_error(eqs, p, orbits=float(orbits), shoot=shoot, eccentricity=eccentricity)
-    rows = [{"altitude_km": float(a), "tumbled": bool(tb),
-             **{f"peak_{n}_deg": (None if not np.isfinite(v) else math.degrees(float(v))) for n, v in zip(("roll", "pitch", "yaw"), pk)},
-             "forced_pitch_deg": None if not np.isfinite(fp) else math.degrees(float(fp)),
-             "periodicity": None if not np.isfinite(per) else float(per)}
-            for a, pk, per, tb, fp in zip(h, pe.peak, pe.periodicity, pe.tumbled, pe.forced_pitch)]
-    if fmt == "json":
-        click.echo(dumps_json({"preset": r.preset, "design": r.design, "beta_deg": beta, "shadow": shadow,
+    options = {"beta": beta, "spring": spring, "shadow": shadow, "orbits": orbits, "shoot": shoot,
+               "eccentricity": eccentricity, "body_shadow": body_shadow}
+
+    def render(rows, as_json=fmt == "json"):
+        if as_json:
+            return dumps_json({"preset": r.preset, "design": r.design, "beta_deg": beta, "shadow": shadow,
                                "spring_N_m_per_rad": spring, "orbits": orbits, "eccentricity": eccentricity,
-                               "body_shadow": body_shadow, "pointing": rows}))
-        return
-    lines = [f"solar pointing   preset {r.preset}   beta {_fixed(beta, 2)} deg   shadow {'on' if shadow else 'off'}"
-             + (f"   eccentricity {eccentricity:g} (pitch includes its forced pitch)" if eccentricity else ""),
-             "design  " + design_line(r.design), ""]
-    lines.append(table(["altitude km", "roll deg", "pitch deg", "yaw deg", "periodicity"],
-                       [[_fixed(x["altitude_km"], 0)] + (["tumbled"] * 3 if x["tumbled"] else
-                        [fmt_num(x[f"peak_{n}_deg"], 3) for n in ("roll", "pitch", "yaw")]) + [fmt_num(x["periodicity"], 6)]
-                        for x in rows], right=[True] * 5))
-    click.echo("\n".join(lines))
+                               "body_shadow": body_shadow, "pointing": rows})
+        lines = [f"solar pointing   preset {r.preset}   beta {_fixed(beta, 2)} deg   shadow {'on' if shadow else 'off'}"
+                 + (f"   eccentricity {eccentricity:g} (pitch includes its forced pitch)" if eccentricity else ""),
+                 "design  " + design_line(r.design), ""]
+        lines.append(table(["altitude km", "roll deg", "pitch deg", "yaw deg", "periodicity"],
+                           [[_fixed(x["altitude_km"], 0)] + (["tumbled"] * 3 if x["tumbled"] else
+                            [fmt_num(x[f"peak_{n}_deg"], 3) for n in ("roll", "pitch", "yaw")])
+                            + [fmt_num(x["periodicity"], 6)] for x in rows], right=[True] * 5))
+        return "\n".join(lines)
+
+    rows, journal = _per_altitude("solar pointing", (r, ph, eqs, (preset, start, sets)), h, options, _pointing_task,
+                                  {"preset": r.preset, "design": r.design}, out, resume, scheduler, workers, render)
+    _finish(render(rows), render(rows, True), out, "pointing.json", journal)
 
 
 @solar.command(short_help="The altitude above which the pointing error exceeds a budget.")
@@ -243,8 +299,7 @@ def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot,
                    "detected on it).")
 @click.option("--rounds", type=Integer(0, 10), default=2, show_default=True,
               help="Refinement rounds of each crossing (3 altitudes inside each bracket per round).")
-@click.option("--figure", type=click.Path(dir_okay=False), default=None, metavar="FILE.png|.svg|.pdf",
-              callback=_figure_path,
+@click.option("--figure", type=OutputPath("file", "figure"), default=None, metavar="FILE.png|.svg|.pdf",
               help="Also draw the ceiling figure; its format follows the extension (PNG at 300 dpi, SVG, PDF).")
 @eccentricity_option
 @body_shadow_option
@@ -280,12 +335,7 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     r, ph, eqs = _setup(preset, start, sets, springs)
     if springs and ph.spring is None:
         raise UsageError(f"--spring: {r.preset} names no spring key in [physical]; valid: a description with physical.spring")
-    if resume and out is None:
-        raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
-    if resume and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
-    if out is not None:
-        ensure_dir(out, UsageError)  # before the search
+    check_resume(out, resume)  # before the search
     cases = list(springs) if springs else [None]
     search = {"budget": budget, "lo_km": lo, "hi_km": hi, "beta": beta, "shadow": shadow, "orbits": float(orbits),
               "shoot": shoot, "points": points, "rounds": rounds, "eccentricity": eccentricity,
@@ -312,48 +362,25 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
 
 
 def _search_springs(setup, items, identity, out, resume, scheduler, workers, text):
-    """Every spring's ceiling as a task (journaled in ``out``); on Ctrl-C ``text(rows done)`` is printed and
-    :class:`Interrupted` says what is kept. Returns (rows, journal or None)."""
-    from ggopt.execution import TaskJournal, get_executor, task_key
+    """Every spring's ceiling as a task (:func:`ggopt.cli.tasks.run_tasks`: journaled in ``out``, on Ctrl-C
+    ``text(rows done)`` is printed); the progress line also counts the current search's altitudes.
+    Returns (rows, journal or None)."""
+    from .tasks import run_tasks
 
     rounds = items[0][4]["rounds"]
-    rows: list = [None] * len(items)
-    ticker = Ticker("solar ceiling").heartbeat()
-    state = {"done": 0, "altitudes": 0}
+    ticker = Ticker("solar ceiling")
+    done = [0]
+
+    def status(k, n):
+        done[0] = k
+        return _ceiling_status({"done": k}, n, 0 if k == 0 else None, 0, rounds)
 
     def on_altitudes(n, round_):
-        state["altitudes"] = n
-        ticker.update(_ceiling_status(state, len(items), n, round_, rounds), force=True)
+        ticker.update(_ceiling_status({"done": done[0]}, len(items), n, round_, rounds), force=True)
 
-    def on_result(i, row):
-        rows[i] = row
-        state["done"] += 1
-        ticker.update(_ceiling_status(state, len(items), None, None, rounds), force=True)
-
-    ticker.update(_ceiling_status(state, len(items), 0, 0, rounds), force=True)
-    journal = None
-    try:
-        with get_executor(scheduler, workers) as executor:
-            fn = _ceiling_task if scheduler is not None else functools.partial(
-                _ceiling_task, setup=setup, progress=on_altitudes if ticker.active else None)
-            if out is not None:
-                journal = TaskJournal(out, identity, resume=resume)
-                journal.run(executor, fn, items, [task_key(identity, i) for i in range(len(items))],
-                            name="ceiling", on_result=on_result)
-            else:
-                for i, row in executor.map_unordered(fn, items, name="ceiling"):
-                    on_result(i, row)
-    except KeyboardInterrupt as exc:
-        ticker.close()
-        done = [x for x in rows if x is not None]
-        if done:  # what it has: the finished springs
-            click.echo(text(done))
-        kept = (f"; the finished springs are kept in {out}: run the same command with --resume" if out is not None
-                else "")
-        raise Interrupted(getattr(exc, "signum", 2), f"{len(done)} of {len(items)} springs done{kept}") from None
-    finally:
-        ticker.close()
-    return rows, journal
+    local = functools.partial(_ceiling_task, setup=setup, progress=on_altitudes if ticker.active else None)
+    return run_tasks("solar ceiling", "spring", items, _ceiling_task, identity, out, resume, scheduler, workers,
+                     text, local=local, status=status, ticker=ticker)
 
 
 def _ceiling_status(state, n_cases, altitudes, round_, rounds) -> str:

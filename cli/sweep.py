@@ -17,7 +17,7 @@ from ggopt.studies import DesignList, Grid, LatinHypercube, SweepSpec, load_stud
 
 from .completion import complete_key_value, complete_objective, complete_study
 from .errors import UsageError
-from .options import Integer, design_options, out_option, scheduler_option, seed_option, yes_option
+from .options import Integer, OutputPath, design_options, out_option, scheduler_option, seed_option, yes_option
 from .output import csv_text, format_option
 from .progress import human_bytes, human_seconds
 from .units import echo_conversions
@@ -127,8 +127,9 @@ def _check_size(spec: SweepSpec, fmt: str, yes: bool, quiet: bool) -> dict | Non
               "Default: t_half, period, stable, decay_rate, and forced_pitch where it applies.")
 @out_option("The output file, OUT.csv or OUT.parquet, written atomically (it appears only when complete), "
             "with OUT.json beside it (spec, versions, seed); '-' writes CSV to stdout.",
-            metavar="OUT.csv|OUT.parquet|-")
-@click.option("--output", "output_alias", hidden=True, metavar="OUT", help="Old name of --out.")
+            metavar="OUT.csv|OUT.parquet|-", kind="file", suffixes=(".csv", ".parquet", ".pq"), stdout=True)
+@click.option("--output", "output_alias", hidden=True, metavar="OUT", help="Old name of --out.",
+              type=OutputPath("file", (".csv", ".parquet", ".pq"), stdout=True))
 @click.option("--resume", is_flag=True,
               help="Continue an interrupted sweep into OUT after verifying its state (version, spec, checksums).")
 @click.option("--chunk-size", type=Integer(1), metavar="N",

@@ -10,8 +10,9 @@ from ggopt.core import GROUPS
 from ggopt.optimizers.text import parse_constraint
 
 from .errors import UsageError
-from .options import Integer, scheduler_option, unique_sets
-from .output import dumps_json, fmt_num, table
+from .options import Integer, out_option, scheduler_option, unique_sets
+from .output import design_line, dumps_json, fmt_num, table
+from .tasks import check_resume
 
 
 def _spreads(values) -> tuple[dict, dict]:
@@ -84,11 +85,15 @@ def _quantile(text):
               help="With --optimize: at most about N candidate designs (default 200 per free key).")
 @click.option("--check-seed", type=Integer(0), metavar="N",
               help="With --optimize: the seed of the fresh samples of the re-check (default: --seed + 1).")
+@out_option("Write DIR/yield.json after the result is printed; with --optimize, keep each candidate evaluated in "
+            "DIR/.tasks (for --resume after Ctrl-C).")
+@click.option("--resume", is_flag=True, help="With --optimize and --out DIR: continue the interrupted search in DIR "
+              "(its candidates are loaded, not evaluated again) to the uninterrupted run's result.")
 @scheduler_option
 @click.option("--format", "fmt", type=click.Choice(["table", "json"], case_sensitive=False), default="table",
               show_default=True, help="An aligned table or JSON.")
 def yield_(group, start, preset, sets, spreads, requires, samples, seed, distribution, optimize, quantile, free,
-           bounds, max_evals, check_seed, scheduler, workers, fmt):
+           bounds, max_evals, check_seed, out, resume, scheduler, workers, fmt):
     """The yield of a design under manufacturing spreads: the fraction of
     quasi-Monte Carlo samples (scrambled Sobol, batched) that meet every
     --require, with Wilson's 95 % interval. A sample outside a key's
@@ -96,7 +101,13 @@ def yield_(group, start, preset, sets, spreads, requires, samples, seed, distrib
 
     With --optimize, the design that maximizes the yield over the --free
     keys; with --minimize-quantile NAME:Q, the one that minimizes the
-    Q-quantile of NAME. Every candidate is evaluated on the same samples."""
+    Q-quantile of NAME. Every candidate is evaluated on the same samples.
+
+    With --optimize, a terminal shows the candidates evaluated, the best so
+    far and the elapsed time (stderr); Ctrl-C or SIGTERM prints the best
+    candidate so far (on the common samples, not re-checked) and, with --out
+    DIR, keeps every candidate in DIR/.tasks: --resume replays the
+    deterministic search from them to the uninterrupted run's result."""
     rel, ab = _spreads(spreads)
     reqs = [parse_constraint(t, "--require") for t in requires]
     q = _quantile(quantile)
@@ -105,11 +116,12 @@ def yield_(group, start, preset, sets, spreads, requires, samples, seed, distrib
                          "with --minimize-quantile)")
     if not (optimize or q):
         for flag, v in (("--free", free), ("--bounds", bounds), ("--max-evals", max_evals),
-                        ("--check-seed", check_seed)):
+                        ("--check-seed", check_seed), ("--resume", resume)):
             if v:
                 raise UsageError(f"{flag} is given without --optimize; valid: add --optimize or drop {flag}")
         return _estimate(group, start, preset, sets, rel, ab, reqs, samples, seed, distribution, scheduler,
-                         workers, fmt)
+                         workers, fmt, out)
+    check_resume(out, resume)
     from ggopt.optimizers.text import parse_bounds, parse_free
     from ggopt.optimizers.yield_opt import optimize_yield
 
@@ -119,31 +131,88 @@ def yield_(group, start, preset, sets, spreads, requires, samples, seed, distrib
         bnd[k] = (lo, hi)
     from .progress import Ticker
 
-    with Ticker("yield").heartbeat() as tick:  # on a terminal: what runs and the elapsed time
-        tick.update(f"optimizing {'the yield' if q is None else q[0] + ' quantile'} on {samples} common samples, "
-                    "then the re-check on fresh samples", force=True)
-        r = optimize_yield(group, reqs, quantile=q, start=start, preset=preset, sets=sets, relative=rel, absolute=ab,
-                           free=parse_free(free, "--free") if free else None, bounds=bnd or None, samples=samples,
-                           seed=seed, check_seed=check_seed, distribution=distribution, max_evals=max_evals,
-                           scheduler=scheduler, workers=workers)
+    best = [0, None]  # candidates evaluated, the best record so far
+    what = "the yield" if q is None else f"the {q[0]} quantile"
+
+    def progress(k, rec):
+        best[:] = [k, rec]
+        tick.update(f"optimizing {what}: {k} candidate{'s' if k != 1 else ''} on {samples} common samples, best "
+                    f"{_best_text(rec)}")
+
+    with Ticker("yield").heartbeat() as tick:  # on a terminal: the candidates, the best so far, the elapsed time
+        tick.update(f"optimizing {what} on {samples} common samples, then the re-check on fresh samples", force=True)
+        try:
+            r = optimize_yield(group, reqs, quantile=q, start=start, preset=preset, sets=sets, relative=rel,
+                               absolute=ab, free=parse_free(free, "--free") if free else None, bounds=bnd or None,
+                               samples=samples, seed=seed, check_seed=check_seed, distribution=distribution,
+                               max_evals=max_evals, scheduler=scheduler, workers=workers, callback=progress,
+                               checkpoint=out, resume=resume)
+        except KeyboardInterrupt as exc:
+            tick.close()
+            _interrupted(exc, best, out, fmt)
+    doc = r.document()
     if fmt == "json":
-        click.echo(dumps_json(r.document()))
-        return 0
-    _print_optimum(r)
+        click.echo(dumps_json(doc))
+    else:
+        _print_optimum(r)
+    _write(out, doc)
     return 0
 
 
-def _estimate(group, start, preset, sets, rel, ab, reqs, samples, seed, distribution, scheduler, workers, fmt):
-    """The yield of one design (no --optimize)."""
+def _best_text(rec) -> str:
+    """``yield 93.75 %`` or ``t_half 0.31`` of a candidate's record on the common samples."""
+    if rec is None:
+        return "-"
+    return f"yield {100 * rec['yield']:.2f} %" if rec["quantile"] is None else f"quantile {fmt_num(rec['quantile'])}"
+
+
+def _interrupted(exc, best, out, fmt):
+    """What an interrupted --optimize has: the best candidate so far on the common samples (not re-checked)."""
+    from ggopt.core.errors import Interrupted
+
+    k, rec = best
+    if rec is not None:
+        if fmt == "json":
+            click.echo(dumps_json({"interrupted": True, "evaluations": k, "best_so_far": rec}))
+        else:
+            click.echo(f"yield --optimize interrupted after {k} candidates: the best so far, on the common samples "
+                       f"(not re-checked): {_best_text(rec)}")
+            click.echo("design  " + design_line(rec["design"]))
+    kept = (f"; they are kept in {out}: run the same command with --resume" if out is not None
+            else " (with --out DIR they are kept for --resume)")
+    raise Interrupted(getattr(exc, "signum", 2), f"{k} candidates evaluated{kept}") from None
+
+
+def _write(out, doc) -> None:
+    """DIR/yield.json (atomically), after the result is printed; the journal of a finished search removed."""
+    if out is None:
+        return
+    import sys
+    from pathlib import Path
+
+    from ggopt.configs.files import write_json
+    from ggopt.execution import discard_journal
+
+    sys.stdout.flush()
+    write_json(Path(out) / "yield.json", doc)
+    discard_journal(out)
+
+
+def _estimate(group, start, preset, sets, rel, ab, reqs, samples, seed, distribution, scheduler, workers, fmt,
+              out=None):
+    """The yield of one design (no --optimize): one batched evaluation of the samples (seconds), nothing to
+    resume."""
     from ggopt.optimizers.yield_ import design_yield  # scipy.stats loads only for this command
 
+    check_resume(out, False)
     r = design_yield(group, reqs, start=start, preset=preset, sets=sets, relative=rel, absolute=ab,
                      samples=samples, seed=seed, distribution=distribution, scheduler=scheduler, workers=workers)
     if fmt == "json":
         click.echo(dumps_json(r.document()))
-        return 0
-    click.echo(f"yield {group}   {r.samples} samples ({distribution}, Sobol, seed {seed})")
-    _print_result(r)
+    else:
+        click.echo(f"yield {group}   {r.samples} samples ({distribution}, Sobol, seed {seed})")
+        _print_result(r)
+    _write(out, r.document())
     return 0
 
 

@@ -215,7 +215,7 @@ def check_output_file(path: str | Path, error: type[Exception], option: str, suf
         Whether a missing folder is made (by the write) rather than an error.
     """
     path = Path(path)
-    if suffixes and path.suffix.lower() not in suffixes:
+    if suffixes and not any(path.name.lower().endswith(s) for s in suffixes):  # a bare ".csv" too
         raise error(f"{option} {path} is not a {' or '.join(suffixes)} file name; valid: "
                     + " or ".join(f"FILE{s}" for s in suffixes))
     if path.is_dir():
@@ -259,7 +259,8 @@ def check_output_dir(out: str | Path, error: type[Exception], option: str = "--o
     while not base.exists() and base != base.parent:
         base = base.parent
     if not base.is_dir():
-        raise error(f"{option} {out} cannot be created: {base} is not a folder")
+        raise error(f"{option} {out} cannot be created: {base} is not a folder; valid: a folder (created if "
+                    "missing) in a folder you can write to")
     try:
         fd, probe = tempfile.mkstemp(prefix=".ggopt-write-test.", dir=base)
         os.close(fd)
@@ -288,7 +289,8 @@ def ensure_dir(out: str | Path, error: type[Exception], option: str = "--out") -
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise error(f"{option} {out} cannot be created: {exc.strerror}") from None
+        raise error(f"{option} {out} cannot be created: {exc.strerror}; valid: a folder (created if missing) in a "
+                    "folder you can write to") from None
     try:  # before any work: a read-only folder would only fail at the first file
         fd, probe = tempfile.mkstemp(prefix=".ggopt-write-test.", dir=out)
         os.close(fd)

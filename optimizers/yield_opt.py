@@ -49,7 +49,7 @@ from scipy.optimize import minimize as scipy_minimize
 
 from ggopt.core.objectives import get_objective
 
-from ggopt.execution import Executor, get_executor
+from ggopt.execution import Executor, TaskJournal, get_executor, task_key
 from .problem import Constraint, OptimizeError, Problem
 from .yield_ import (BATCH, SpreadSpec, YieldResult, evaluate_samples, sample_designs,
                      spread_spec, standard_samples, yield_at)
@@ -157,6 +157,8 @@ class _Candidates:
     forms: tuple = ()
     scale: np.ndarray | None = None
     seen: dict = field(default_factory=dict)
+    journal: TaskJournal | None = None
+    callback: object = None
 
     def __post_init__(self):
         group = self.problem.group
@@ -173,8 +175,25 @@ class _Candidates:
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
         key = tuple(u.tolist())
         if key not in self.seen:
-            self.seen[key] = self._evaluate(self.problem.from_unit(u) if x is None else x)
+            self.seen[key] = self._journaled(key, self.problem.from_unit(u) if x is None else x)
+            if self.callback is not None:
+                self.callback(len(self.seen), self.best())
         return self.seen[key]["objective"]
+
+    def _journaled(self, key: tuple, x: np.ndarray) -> dict:
+        """A candidate's record: from the journal of an interrupted run (with the margins' scales of the
+        start, so that the replayed search is the same), else evaluated and journaled."""
+        if self.journal is None:
+            return self._evaluate(x)
+        k = task_key(list(key))
+        if self.journal.done(k):
+            rec, scale = self.journal.load(k)
+            if self.scale is None and scale is not None:
+                self.scale = np.asarray(scale)
+            return rec
+        rec = self._evaluate(x)
+        self.journal.record(k, (rec, self.scale))
+        return rec
 
     def _evaluate(self, x: np.ndarray) -> dict:
         p = self.problem
@@ -271,7 +290,7 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
                    samples: int = 1024, seed: int = 0, check_seed: int | None = None,
                    check_samples: int | None = None, distribution: str = "normal", max_evals: int | None = None,
                    smoothing: float = SMOOTHING, scheduler: str | None = None, workers: int | None = None,
-                   batch: int = BATCH) -> YieldOptimum:
+                   batch: int = BATCH, callback=None, checkpoint=None, resume: bool = False) -> YieldOptimum:
     """Maximize the yield, or minimize a quantile of an objective, over the free keys (module docs).
 
     Parameters
@@ -297,6 +316,17 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
         The logistic's width (yield target), > 0.
     scheduler, workers, batch
         Where each candidate's sample batches run (:func:`ggopt.execution.get_executor`).
+    callback : callable, optional
+        ``callback(candidates evaluated, best record so far)`` after each new candidate; the record has
+        ``design``, ``yield``, ``quantile`` and ``objective`` on the common samples (for progress, and
+        what an interrupted run has).
+    checkpoint : path, optional
+        A folder: each candidate is journaled in ``checkpoint/.tasks`` (:class:`ggopt.execution.TaskJournal`,
+        keyed by its scaled coordinates) as it is evaluated.
+    resume : bool
+        Continue the interrupted run in ``checkpoint``: Nelder-Mead is deterministic, so it asks the same
+        candidates again, which are loaded, not evaluated, and the result is the uninterrupted run's.
+        The journal is left in ``checkpoint``; remove it with :func:`ggopt.execution.discard_journal`.
 
     Returns
     -------
@@ -315,8 +345,19 @@ def optimize_yield(group: str, requirements: Sequence[Constraint] = (), *, quant
     target = _target(quantile, reqs, problem.group)
     budget = _count(200 * problem.n if max_evals is None else max_evals, "max_evals")
     z = standard_samples(len(spec.keys()), n, seed, distribution)
+    journal = None
+    if checkpoint is not None:
+        sc = problem.spacecraft
+        identity = {"kind": "yield-optimize", "group": problem.group,
+                    "spacecraft": [sc.name, task_key(repr(sc.parameters), repr(sc.bodies))],
+                    "requirements": [c.expr for c in reqs], "target": target, "free": list(problem.free),
+                    "lower": problem.lower.tolist(), "upper": problem.upper.tolist(),
+                    "start": problem.design(problem.x0), "spreads": [spec.relative, spec.absolute], "samples": n, "seed": int(seed),
+                    "distribution": distribution, "max_evals": budget, "smoothing": float(smoothing)}
+        journal = TaskJournal(checkpoint, identity, resume=resume)
     with get_executor(scheduler, workers) as ex:
-        cands = _Candidates(problem, spec, reqs, target, z, ex, batch, float(smoothing))
+        cands = _Candidates(problem, spec, reqs, target, z, ex, batch, float(smoothing), journal=journal,
+                            callback=callback)
         u0 = problem.to_unit(problem.x0)
         cands(u0, problem.x0)
         message = _nelder_mead(cands, u0, budget)

@@ -61,8 +61,9 @@ def test_figure_format_follows_the_extension(sweeps, tmp_path):
         assert res.exit_code == 0, res.output
         assert (tmp_path / f"f{ext}").read_bytes().startswith(magic)
     res = run("plot", tmp_path / "missing.csv", "-o", tmp_path / "x.jpg")
-    assert res.exit_code == 2 and res.output.strip() == (
-        f"Error: -o {tmp_path / 'x.jpg'}: unknown figure format '.jpg'; valid: .png, .svg, .pdf")
+    assert res.exit_code == 2 and res.output.strip() == (  # the shared check of every output option, when parsed
+        f"Error: --out {tmp_path / 'x.jpg'} is not a .png or .svg or .pdf file name; valid: FILE.png or FILE.svg "
+        "or FILE.pdf")
     assert not (tmp_path / "x.jpg").exists()
 
 

@@ -18,7 +18,7 @@ import click
 import pytest
 from click.testing import CliRunner
 
-from ggopt.cli.main import COMMANDS, cli
+from ggopt.cli.main import cli
 
 
 def _computed(*args, **kwargs):
@@ -59,19 +59,6 @@ def test_an_unwritable_output_is_refused_before_computing(args, option, work, mo
     assert ".tmp" not in lines[0] and r.stdout == ""
 
 
-def test_the_cases_cover_every_command_with_an_output_option():
-    """A command with -o/--out or --figure is in CASES (a new one must be added there)."""
-    ctx = click.Context(cli)
-    writers = set()
-    for _, name, _ in COMMANDS:
-        cmd = cli.get_command(ctx, name)
-        subs = cmd.commands.items() if isinstance(cmd, click.Group) else [(None, cmd)]
-        for sub, c in subs:
-            if any(set(p.opts) & {"-o", "--out", "--figure"} for p in c.params if isinstance(p, click.Option)):
-                writers.add(name if sub is None else f"{name} {sub}")
-    assert writers == {" ".join(c[0][:2]) if c[0][0] == "solar" else c[0][0] for c in CASES}
-
-
 def test_a_write_error_names_the_target_not_the_temporary_file(tmp_path):
     from ggopt.configs.files import write_bytes_atomic
 
@@ -107,3 +94,107 @@ def test_simulate_prints_its_summary_before_writing(monkeypatch, tmp_path):
     r = CliRunner().invoke(cli, ["simulate", "lateral", "--orbits", "0.2", "--model", "linear", "--out", str(tmp_path)])
     assert r.exit_code == 70, r.output
     assert "t_half [orbits]" in r.stdout and "No space left on device" in r.stderr
+
+
+# -- every output option, checked by the parser (issue 18 item 4) --------------------------------------
+# A meta-test over the CLI: every option that names where a command writes (its name says out, figure,
+# journal...) must be an OutputPath and have a row in PARSED, so a new output option cannot skip the
+# check. Each row is run with bad paths while the command's body is replaced by a stand-in that records
+# the call: the usage error (exit 2, one line naming the option, the value and what is valid) comes from
+# the parser, so no body ran; a good path reaches the body and creates nothing.
+
+import os  # noqa: E402
+
+from ggopt.cli.options import OutputPath  # noqa: E402
+
+#: A parameter name with one of these words names a path the command writes.
+_OUTPUT_WORDS = ("out", "figure", "journal", "save", "dest", "report_file")
+
+_FIGURE = (".png", ".svg", ".pdf")
+_SWEEP = (".csv", ".parquet", ".pq")
+
+#: (command, option) -> (the arguments before it, "dir" or the file suffixes accepted).
+PARSED = {
+    ("optimize", "--out"): (["optimize", "lateral"], "dir"),
+    ("sweep", "--out"): (["sweep", "lateral", "--grid", "b_a=2:3:2"], _SWEEP),
+    ("sweep", "--output"): (["sweep", "lateral", "--grid", "b_a=2:3:2"], _SWEEP),
+    ("reproduce", "--out"): (["reproduce", "--quick"], "dir"),
+    ("batch", "--out"): (["batch", "ci"], "dir"),
+    ("plot", "--out"): (["plot", "sweep.csv"], _FIGURE),
+    ("simulate", "--out"): (["simulate", "lateral"], "dir"),
+    ("pareto", "--out"): (["pareto", "lateral"], "dir"),
+    ("report", "--out"): (["report", "lateral"], "dir"),
+    ("solar ceiling", "--figure"): (["solar", "ceiling", "--budget", "5"], _FIGURE),
+    ("solar ceiling", "--out"): (["solar", "ceiling", "--budget", "5"], "dir"),
+    ("solar pointing", "--out"): (["solar", "pointing", "--altitude", "6437"], "dir"),
+    ("solar trim", "--out"): (["solar", "trim", "--altitude", "6437"], "dir"),
+    ("yield", "--out"): (["yield", "lateral", "--require", "t_half<=1", "--optimize"], "dir"),
+}
+
+
+def _commands(cmd=cli, path=()):
+    if isinstance(cmd, click.Group):
+        ctx = click.Context(cmd)
+        for name in cmd.list_commands(ctx):
+            yield from _commands(cmd.get_command(ctx, name), path + (name,))
+    else:
+        yield " ".join(path), cmd
+
+
+def _long(p: click.Option) -> str:
+    return next((o for o in p.opts if o.startswith("--")), p.opts[0])
+
+
+def _output_options():
+    for name, cmd in _commands():
+        for p in cmd.params:
+            if isinstance(p, click.Option) and (isinstance(p.type, OutputPath)
+                                                or any(w in (p.name or "") for w in _OUTPUT_WORDS)):
+                yield name, cmd, p
+
+
+def test_every_output_option_is_checked_when_parsed():
+    found = {(name, _long(p)): p for name, _, p in _output_options()}
+    assert set(found) == set(PARSED), "an output option without a row in PARSED (or a row without its option)"
+    for key, p in found.items():
+        assert isinstance(p.type, OutputPath), f"{key}: not an OutputPath, so not checked before the work"
+        kind = PARSED[key][1]
+        assert p.type.kind == ("dir" if kind == "dir" else "file"), key
+
+
+def _bad_values(tmp_path, kind):
+    """(value, what the message says) of paths no command can write."""
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    if kind == "dir":
+        bad = [(str(afile), "is a file"), (str(afile / "sub"), "is not a folder")]
+        probe = "/proc/ggopt-output-test"
+    else:
+        folder = tmp_path / f"folder{kind[0]}"
+        folder.mkdir()
+        bad = [(str(tmp_path / "missing" / f"x{kind[0]}"), "does not exist"),
+               (str(tmp_path / "x.bad"), "is not a"), (str(folder), "is a folder")]
+        probe = f"/proc/ggopt-output-test{kind[0]}"
+    if os.path.isdir("/proc/self"):  # Linux: a folder that even root cannot write (a read-only mode does not stop root)
+        bad.append((probe, "not writable"))
+    return bad
+
+
+@pytest.mark.parametrize("key", sorted(PARSED), ids=lambda k: f"{k[0]} {k[1]}".replace(" ", "-"))
+def test_a_bad_output_path_is_a_usage_error_before_any_work(key, tmp_path, monkeypatch):
+    prefix, kind = PARSED[key]
+    cmd = dict((n, c) for n, c in _commands())[key[0]]
+    calls = []
+    monkeypatch.setattr(cmd, "callback", lambda *a, **kw: calls.append(kw))
+    monkeypatch.chdir(tmp_path)
+    runner = CliRunner()
+    for value, says in _bad_values(tmp_path, kind):
+        r = runner.invoke(cli, [*prefix, key[1], value])
+        assert r.exit_code == 2, (key, value, r.output)
+        err = r.stderr.strip()
+        assert len(err.splitlines()) == 1 and f"{key[1]} {value}" in err and says in err and "valid:" in err, err
+    assert calls == []  # the command's body never ran
+    good = str(tmp_path / ("new" if kind == "dir" else f"good{kind[0]}"))
+    r = runner.invoke(cli, [*prefix, key[1], good])
+    assert r.exit_code == 0 and len(calls) == 1, r.output
+    assert not os.path.exists(good)  # checking creates nothing

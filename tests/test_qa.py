@@ -402,7 +402,7 @@ def test_sweep_output_path_messages(tmp_path):
     (tmp_path / "afile").write_text("x")
     # was "output directory '.../afile' does not exist", though it exists (as a file)
     assert one_line_error(run("sweep", "lateral", "--grid", "b_a=1:2:2", "-o", tmp_path / "afile" / "x.csv")) == (
-        f"Error: output directory '{tmp_path / 'afile'}' is not a directory")
+        f"Error: --out {tmp_path / 'afile' / 'x.csv'}: {tmp_path / 'afile'} is not a folder; valid: a file in a folder")
     # a bare ".csv" was "must end in .csv, .parquet or .pq"
     r = run("sweep", "lateral", "--grid", "b_a=1:2:2", "-o", tmp_path / ".csv", "-q")
     assert r.exit_code == 0 and (tmp_path / ".csv").read_text().startswith('"b_a"')

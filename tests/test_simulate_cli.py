@@ -163,3 +163,27 @@ def test_steady_in_a_circular_orbit_is_a_usage_error(extra):
     assert r.stderr.strip() == ("Error: --steady needs --eccentricity > 0 (a circular orbit forces no periodic "
                                 "motion); valid: --eccentricity E with 0 < E < 1")
     assert r.stdout == ""
+
+
+def test_check_interrupted_in_the_floquet_stage_prints_the_free_decay(linear_equations, monkeypatch):
+    """Ctrl-C during check's second stage: the free decay's rows are printed with no verdict (exit 130), the
+    same rows as a finished check prints; one design leaves nothing to resume, and the message says so."""
+    import ggopt.core.analysis.floquet as floquet_mod
+
+    base = ["check", "longitudinal", "--set", "b_a=7", "--set", "gamma1=1", "--orbits", "0.5"]
+    done = _run(base)
+    assert done.exit_code == 0, done.output
+
+    def interrupted(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(floquet_mod, "floquet", interrupted)
+    r = _run(base)
+    assert r.exit_code == 130, r.output
+    printed = r.stdout.splitlines()
+    assert printed[-1] == "INTERRUPTED before the forced-pitch check: no verdict"
+    def cells(lines):  # the table's cells (its widths follow the longest quantity)
+        return [x.split() for x in lines if not x.startswith(("pitch amplitude", "---"))]
+
+    assert cells(printed[:-1]) == cells(done.stdout.splitlines()[:-1])
+    assert "nothing to resume" in r.stderr

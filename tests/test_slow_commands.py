@@ -19,6 +19,7 @@ from ggopt.cli.main import cli
 from ggopt.core.environment import solar as core_solar
 
 
+
 def _fake_ceiling(calls, interrupt_at=None):
     def fake(eqs, design, ph, budget, *, spring_si=None, progress=None, **kw):
         calls.append(spring_si)
@@ -118,3 +119,167 @@ def test_ceiling_tasks_pickle_for_a_cluster():
 
     item = ("typical-rod", None, ("k_h=0.0",), 3e-5, {"budget": 5.0})
     assert pickle.loads(pickle.dumps((_ceiling_task, item)))[1] == item
+
+
+# -- solar pointing and solar trim: one task per altitude ------------------------------------------------
+
+def _fake_per_altitude(command, calls, interrupt_at=None):
+    """A stand-in for the library call of ``command`` (one altitude per call) whose answer is known."""
+    import numpy as np
+
+    def answer(p):
+        h = (float(p[core_solar.RADIUS_KEY][0]) - 1.0) * core_solar.R_EARTH / 1e3  # the altitude, km
+        calls.append(h)
+        if interrupt_at is not None and len(calls) == interrupt_at:
+            raise KeyboardInterrupt
+        return h / 100.0
+
+    if command == "pointing":
+        def fake(eqs, p, **kw):
+            k = answer(p)
+            return core_solar.Pointing(np.array([[0.0, 0.01 * k, 0.0]]), np.array([0.01 * k]), np.array([1e-7]),
+                                       np.array([False]), 3.0, 0.0, np.zeros(1))
+        return "ggopt.cli.solar.pointing_error", fake
+
+    class _Trim:
+        def __init__(self, k):
+            self.angle = np.array([0.001 * k])
+
+    def fake_trim(eqs, p, **kw):
+        return _Trim(answer(p))
+    return "ggopt.cli.solar.solar_trim", fake_trim
+
+
+@pytest.mark.parametrize("command", ["pointing", "trim"])
+def test_per_altitude_ctrl_c_prints_the_altitudes_done_and_resume_finishes_the_same(command, monkeypatch, tmp_path):
+    """Each altitude a task: Ctrl-C at the second prints the first, keeps it in DIR/.tasks; --resume computes
+    only the other two and prints what an uninterrupted run prints; DIR/NAME.json written, the journal gone."""
+    args = ["solar", command, "--altitude", "500:1500:3"]
+    out = tmp_path / "run"
+    calls: list = []
+    monkeypatch.setattr(*_fake_per_altitude(command, calls, interrupt_at=2))
+    r = CliRunner().invoke(cli, [*args, "--out", str(out)])
+    assert r.exit_code == 130, r.output
+    assert "altitude km" in r.stdout and "   500 " in r.stdout + " " and "1000" not in r.stdout
+    assert r.stderr.strip() == (f"Interrupted (SIGINT): 1 of 3 altitudes done; the finished altitudes are kept in "
+                                f"{out}: run the same command with --resume")
+
+    calls.clear()
+    monkeypatch.setattr(*_fake_per_altitude(command, calls))
+    resumed = CliRunner().invoke(cli, [*args, "--out", str(out), "--resume"])
+    assert resumed.exit_code == 0, resumed.output
+    assert len(calls) == 2  # the finished altitude is loaded, not recomputed
+    assert not (out / ".tasks").exists() and (out / f"{command}.json").exists()
+
+    calls.clear()
+    fresh = CliRunner().invoke(cli, args)
+    assert fresh.exit_code == 0 and len(calls) == 3 and resumed.stdout == fresh.stdout
+    assert [round(h, 6) for h in calls] == [500.0, 1000.0, 1500.0]  # one altitude per call, in order
+
+
+# -- yield --optimize: every candidate journaled, the search replayed on --resume ---------------------------
+
+_YIELD = ["yield", "lateral", "--spread", "b_a=1%", "--spread", "gamma2=1%", "--require", "t_half<=0.5",
+          "--samples", "32", "--optimize", "--free", "b_a,gamma2", "--max-evals", "10"]
+
+
+def _count_evaluations(monkeypatch, interrupt_at=None):
+    """Count the candidates really evaluated (not loaded from a journal); Ctrl-C at the ``interrupt_at``-th."""
+    from ggopt.optimizers import yield_opt
+
+    calls: list = []
+    real = yield_opt._Candidates._evaluate
+
+    def counted(self, x):
+        calls.append(tuple(x))
+        if interrupt_at is not None and len(calls) == interrupt_at:
+            raise KeyboardInterrupt
+        return real(self, x)
+
+    monkeypatch.setattr(yield_opt._Candidates, "_evaluate", counted)
+    return calls
+
+
+def test_yield_optimize_ctrl_c_prints_the_best_so_far_and_resume_gives_the_uninterrupted_result(monkeypatch,
+                                                                                                tmp_path):
+    """Nelder-Mead is deterministic: resumed, it asks the same candidates, the journaled ones are loaded
+    (with the start's margin scales), and the result document is the uninterrupted run's, bit for bit."""
+    import json
+
+    out = tmp_path / "run"
+    calls = _count_evaluations(monkeypatch, interrupt_at=6)
+    r = CliRunner().invoke(cli, [*_YIELD, "--out", str(out)])
+    assert r.exit_code == 130, r.output
+    assert r.stdout.startswith("yield --optimize interrupted after 5 candidates: the best so far, on the common "
+                               "samples (not re-checked): yield ") and "design  b_a=" in r.stdout
+    assert r.stderr.strip() == (f"Interrupted (SIGINT): 5 candidates evaluated; they are kept in {out}: run the "
+                                "same command with --resume")
+
+    calls = _count_evaluations(monkeypatch)
+    resumed = CliRunner().invoke(cli, [*_YIELD, "--out", str(out), "--resume", "--format", "json"])
+    assert resumed.exit_code == 0, resumed.output
+    resumed_calls = len(calls)
+    assert not (out / ".tasks").exists() and json.loads((out / "yield.json").read_text()) == json.loads(resumed.stdout)
+
+    calls = _count_evaluations(monkeypatch)
+    fresh = CliRunner().invoke(cli, [*_YIELD, "--format", "json"])
+    assert fresh.exit_code == 0 and resumed.stdout == fresh.stdout
+    assert resumed_calls == len(calls) - 5  # the 5 journaled candidates were loaded, not evaluated
+
+
+def test_yield_resume_needs_an_optimize_journal(tmp_path):
+    r = CliRunner().invoke(cli, [*_YIELD, "--resume"])
+    assert r.exit_code == 2 and r.stderr.strip() == "Error: --resume needs --out DIR (the folder of the interrupted run)"
+    r = CliRunner().invoke(cli, [*_YIELD, "--out", str(tmp_path), "--resume"])
+    assert r.exit_code == 2 and "--resume: no interrupted run in" in r.stderr
+    r = CliRunner().invoke(cli, [*_YIELD[:8], "--resume"])  # no --optimize
+    assert r.exit_code == 2 and "--resume is given without --optimize" in r.stderr
+
+
+def test_yield_optimize_progress_on_a_terminal_only(monkeypatch):
+    import ggopt.cli.progress as progress
+
+    plain = CliRunner().invoke(cli, _YIELD)
+    assert plain.exit_code == 0 and plain.stderr == ""
+    tty = _Terminal()
+    real_init = progress.Ticker.__init__
+    monkeypatch.setattr(progress.Ticker, "__init__",
+                        lambda self, label, interval=0.2, stream=None: real_init(self, label, 0.0, tty))
+    r = CliRunner().invoke(cli, _YIELD)
+    assert r.exit_code == 0 and r.stdout == plain.stdout  # the same result on stdout
+    assert "yield  optimizing the yield: 1 candidate on 32 common samples, best yield " in tty.getvalue()
+
+
+def test_per_altitude_progress_on_a_terminal_only(monkeypatch):
+    """On a TTY: the altitudes done, on stderr, erased before the table; in a pipe nothing; stdout the same."""
+    import ggopt.cli.progress as progress
+
+    args = ["solar", "pointing", "--altitude", "500:1500:3"]
+    monkeypatch.setattr(*_fake_per_altitude("pointing", []))
+    plain = CliRunner().invoke(cli, args)
+    assert plain.exit_code == 0 and plain.stderr == ""
+    tty = _Terminal()
+    real_init = progress.Ticker.__init__
+    monkeypatch.setattr(progress.Ticker, "__init__",
+                        lambda self, label, interval=0.2, stream=None: real_init(self, label, interval, tty))
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 0 and r.stdout == plain.stdout
+    text = tty.getvalue()
+    assert "solar pointing  0 of 3 altitudes done" in text and "solar pointing  3 of 3 altitudes done" in text
+    assert text.endswith("\r")
+
+
+def test_an_altitude_task_is_what_a_worker_computes():
+    """What --scheduler sends (task function and item) pickles, and the task without this process's setup
+    (a Dask worker loads the description again) gives the in-process row exactly. A real cluster run of
+    trim and pointing took 6-11 s per command on the shared test cluster, too slow for the suite."""
+    import pickle
+
+    from ggopt.cli.solar import _setup, _trim_task
+
+    item = ("typical-rod", None, (), 500.0, {"sun": "across", "beta": 0.0, "spring": None, "body_shadow": False})
+    fn, again = pickle.loads(pickle.dumps((_trim_task, item)))
+    assert again == item
+    row = fn(item)
+    assert row == _trim_task(item, setup=_setup("typical-rod", None, (), None))
+    assert round(row["trim_deg"], 2) == 2.05  # docs/solar.md: 2.05 deg at 500 km

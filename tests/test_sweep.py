@@ -298,7 +298,8 @@ def test_bad_list_names_row_and_column(tmp_path, text, needle):
 
 def test_bad_output_paths(tmp_path):
     args = ["sweep", "lateral", "--grid", "b_a=1:3:3", "-o"]
-    for out, needle in ((tmp_path / "o.txt", "must end in .csv"), (tmp_path / "no" / "o.csv", "does not exist")):
+    for out, needle in ((tmp_path / "o.txt", "is not a .csv or .parquet or .pq file name; valid: FILE.csv"),
+                        (tmp_path / "no" / "o.csv", "does not exist")):
         r = invoke(*args, str(out))
         assert r.exit_code == 2 and needle in r.stderr and len(r.stderr.splitlines()) == 1
 
