@@ -31,34 +31,56 @@ SHOW_SIZE_DESIGNS = 100_000
 
 
 class _Progress:
-    """A click progress bar on stderr with the rate; only used on a terminal."""
+    """A click progress bar on stderr with the rate and the elapsed time; only used on a terminal.
 
-    def __init__(self):
+    A daemon thread redraws it every second, so that a chunk of an expensive objective (seconds per
+    design: a Floquet shooting, a ceiling search) still shows that it runs."""
+
+    def __init__(self, every: float = 1.0):
+        import threading
+
         self.bar = None
         self.t0 = self.done0 = None
         self.last = 0
+        self.every = every
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
 
     def _rate(self, _item):
         if self.t0 is None:
             return ""
         dt = time.perf_counter() - self.t0
-        return f"{(self.last - self.done0) / dt:,.0f} designs/s" if dt > 0 else ""
+        r = (self.last - self.done0) / dt if dt > 0 else 0.0
+        rate = f"{r:,.0f} designs/s, " if r >= 100 else (f"{r:.2g} designs/s, " if r > 0 else "")
+        return f"{rate}{human_seconds(dt)} elapsed"
+
+    def _beat(self):
+        while not self._stop.wait(self.every):
+            with self._lock:
+                if self.bar is not None:
+                    self.bar.render_progress()
 
     def __call__(self, done: int, total: int) -> None:
-        if self.bar is None:
-            self.bar = click.progressbar(length=total, label="sweep", file=sys.stderr, show_eta=True,
-                                         show_percent=True, show_pos=True, item_show_func=self._rate)
-            self.bar.__enter__()
-            self.t0, self.done0, self.last = time.perf_counter(), done, done
-            self.bar.update(done)
-            return
-        step, self.last = done - self.last, done  # the rate shown counts this chunk
-        self.bar.update(step)
+        with self._lock:
+            if self.bar is None:
+                import threading
+
+                self.bar = click.progressbar(length=total, label="sweep", file=sys.stderr, show_eta=True,
+                                             show_percent=True, show_pos=True, item_show_func=self._rate)
+                self.bar.__enter__()
+                self.t0, self.done0, self.last = time.perf_counter(), done, done
+                self.bar.update(done)
+                threading.Thread(target=self._beat, name="ggopt-sweep-progress", daemon=True).start()
+                return
+            step, self.last = done - self.last, done  # the rate shown counts this chunk
+            self.bar.update(step)
 
     def close(self):
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-            self.bar = None
+        self._stop.set()
+        with self._lock:
+            if self.bar is not None:
+                self.bar.__exit__(None, None, None)
+                self.bar = None
 
 
 def estimate(spec: SweepSpec, fmt: str, sample: int = 4096) -> dict:

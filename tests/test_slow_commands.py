@@ -283,3 +283,36 @@ def test_an_altitude_task_is_what_a_worker_computes():
     row = fn(item)
     assert row == _trim_task(item, setup=_setup("typical-rod", None, (), None))
     assert round(row["trim_deg"], 2) == 2.05  # docs/solar.md: 2.05 deg at 500 km
+
+
+def test_sweep_bar_redraws_the_elapsed_time_while_a_chunk_runs(monkeypatch):
+    """A chunk of an expensive objective takes seconds: the bar (designs done, rate, elapsed) is redrawn by
+    its heartbeat meanwhile, and stops with it."""
+    import sys
+    import time
+
+    from ggopt.cli.sweep import _Progress
+
+    tty = _Terminal()
+    monkeypatch.setattr(sys, "stderr", tty)
+    bar = _Progress(every=0.01)
+    bar(0, 10)
+    deadline = time.monotonic() + 5.0
+    while tty.getvalue().count("elapsed") < 3 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    bar(5, 10)
+    bar.close()
+    text = tty.getvalue()
+    assert text.count("elapsed") >= 3 and "0/10" in text and "5/10" in text
+    time.sleep(0.05)
+    assert tty.getvalue() == text  # closed: no more redraws
+
+
+def test_yield_out_writes_the_printed_document(tmp_path):
+    """Without --optimize, --out DIR writes DIR/yield.json: the document printed with --format json."""
+    import json
+
+    r = CliRunner().invoke(cli, [*_YIELD[:8], "--out", str(tmp_path / "y"), "--format", "json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads((tmp_path / "y" / "yield.json").read_text()) == json.loads(r.stdout)
+    assert not (tmp_path / "y" / ".tasks").exists()
