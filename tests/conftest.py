@@ -74,6 +74,25 @@ def pytest_configure(config):
     _interruptible()
 
 
+@pytest.hookimpl(wrapper=True)
+def pytest_collection(session):
+    """Keep pytest's rewritten test modules (tests/__pycache__/*-pytest-*.pyc) across runs.
+
+    pytest rewrites the asserts of every test module while collecting, in every xdist worker; it caches the
+    result only if Python may write bytecode, and PYTHONDONTWRITEBYTECODE is set on this machine (and
+    inherited by .ci/run). Rewriting the suite cost each collecting process about 5 s of CPU (collection
+    9.9 -> 4.6 s CPU measured); the cache is checked against each source's hash, so an edited test is
+    rewritten again. Only collection writes it: test runs and the processes they start keep the variable.
+    """
+    import sys
+
+    saved, sys.dont_write_bytecode = sys.dont_write_bytecode, False
+    try:
+        return (yield)
+    finally:
+        sys.dont_write_bytecode = saved
+
+
 def _interruptible() -> None:
     """Let the commands the suite starts be interrupted by SIGINT, as on a terminal.
 

@@ -108,16 +108,22 @@ def test_beletsky_sigma1_boundaries():
 
 def test_newton_failure_names_the_eccentricity():
     """Bad input (issue): near the 3 sigma_p = 1 resonance the continuation fails; strict mode says at which e
-    and from which e it was continued; non-strict returns converged False (a result)."""
+    and from which e it was continued; non-strict returns converged False (a result).
+
+    The target is e = 0.05, one continuation step (0.05): the default start's Newton at the target from the
+    linear forced motion fails there as at e = 0.2, then the continuation from e = 0 halves its step to
+    0.0125 and fails there, as from 0.2 (the same two paths; measured: failed at 0.0125, reached 0, for
+    both targets). Each Newton shot near the resonance integrates a large motion, so the shot at 0.2 cost
+    3x the one at 0.05."""
     eq, p = RigidBodyEquations("pitch"), rigid_params(1 + 0.34, 1.0, 1.0)
-    ps = periodic_solution(eq, p, 0.2, step=0.05, max_iter=5, min_step=0.01)
-    assert not ps.converged[0] and 0 < ps.failed_at_e[0] <= 0.2 and ps.reached_e[0] < ps.failed_at_e[0]
-    # Strict, from the continuation directly: the default start first tries Newton at e = 0.2 from the linear
-    # forced motion (most of this test's cost, near the resonance), fails as above, then runs the same
+    ps = periodic_solution(eq, p, 0.05, step=0.05, max_iter=5, min_step=0.01)
+    assert not ps.converged[0] and 0 < ps.failed_at_e[0] <= 0.05 and ps.reached_e[0] < ps.failed_at_e[0]
+    # Strict, from the continuation directly: the default start first tries Newton at the target from the
+    # linear forced motion (most of this test's cost, near the resonance), fails as above, then runs the same
     # continuation from e = 0 that start="continuation" runs; the error names the same eccentricities.
     failed, reached = (re.escape(f"{v:.6g}") for v in (ps.failed_at_e[0], ps.reached_e[0]))
     with pytest.raises(FloquetError, match=rf"Newton failed at e = {failed}, continued from e = 0 to e = {reached};"):
-        periodic_solution(eq, p, 0.2, step=0.05, max_iter=5, min_step=0.01, strict=True, start="continuation")
+        periodic_solution(eq, p, 0.05, step=0.05, max_iter=5, min_step=0.01, strict=True, start="continuation")
 
 
 def test_elliptic_objectives_are_registered_and_not_in_every_objective(monkeypatch):

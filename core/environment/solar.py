@@ -332,16 +332,21 @@ class SolarEquations:
             return self._last[1]
         base = self.base
         pkey = (id(params), tuple(id(v) for v in params.values()), np.asarray(q).shape[0] if np.ndim(q) > 1 else 1)
-        if self._props is not None and self._props[0] == pkey:
-            p, N, dtype0, props, ends = self._props[1]
+        # The last two designs' mass properties and rod ends: the trim's Newton alternates between the
+        # designs (N, real) and their complex-step copies (N * joints): one entry recomputed both each call.
+        held = self._props or ()
+        hit = next((h for h in held if h[0] == pkey), None)
+        if hit is not None:
+            p, N, dtype0, props, ends = hit[1]
             dtype = np.result_type(dtype0, np.asarray(q))
             qq = np.broadcast_to(np.asarray(q).reshape(-1, self.n), (N, self.n)).astype(dtype)
         else:
             p, N, dtype, qq, props = base._setup(q, self._split(params))
             ends = [(self._vec(r.a, p, N), self._vec(r.b, p, N)) for r in self.physical.rods]
-            self._props = (pkey, (p, N, np.result_type(*(v for v in p.values())) if p else float, props, ends),
-                           params)  # held: ids in the key stay unique while cached
-        self._ends = self._props[1][4]
+            hit = (pkey, (p, N, np.result_type(*(v for v in p.values())) if p else float, props, ends),
+                   params)  # held: ids in the key stay unique while cached
+        self._props = (hit,) + tuple(h for h in held if h is not hit)[:1]
+        self._ends = hit[1][4]
         kin = base._c.kinematics(qq, props)
         M = base._c.mass_matrix(kin, props[0])
         out = (p, N, dtype, qq, props, kin, M)
@@ -564,10 +569,12 @@ def _trim_newton(eqs, base_p: dict, eps: np.ndarray, joints: np.ndarray, scale: 
     m = idx.size
     tiled = {k: np.repeat(v, nj) for k, v in sub.items()}
     ok = np.zeros(m, bool)
+    converged = False
     for _ in range(25):
         r = _joint_residual(eqs, sub, joints, qq)
         ok = np.all(np.abs(r) <= tol * scale[idx], axis=1)
         if ok.all():
+            converged = True  # r and ok are those of qq: no need to evaluate them again below
             break
         qc = np.repeat(qq.astype(complex), nj, axis=0)
         qc[:, joints] += 1j * 1e-30 * np.tile(eye, (m, 1))
@@ -582,8 +589,9 @@ def _trim_newton(eqs, base_p: dict, eps: np.ndarray, joints: np.ndarray, scale: 
         big = np.max(np.abs(dq), axis=1)
         dq *= np.minimum(1.0, 0.2 / np.maximum(big, 1e-300))[:, None]
         qq[:, joints] += np.where(ok[:, None], 0.0, dq)
-    r = _joint_residual(eqs, sub, joints, qq)
-    ok = np.all(np.abs(r) <= tol * scale[idx], axis=1)
+    if not converged:
+        r = _joint_residual(eqs, sub, joints, qq)
+        ok = np.all(np.abs(r) <= tol * scale[idx], axis=1)
     tilt = _rod_tilts(eqs, sub, qq)
     ok &= np.all(tilt <= max_tilt, axis=1) & np.isfinite(qq).all(axis=1)
     ok &= _statically_stable(eqs, tiled, joints, qq)
@@ -1181,8 +1189,20 @@ def trim_angle_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "
     ndarray, shape (N,)
         deg; NaN where no equilibrium exists (blown over).
     """
-    eqs, p = _objective_setup(ev, name, altitude_km)
-    return np.degrees(trim(eqs, p).angle)
+    def compute():
+        eqs, p = _objective_setup(ev, name, altitude_km)
+        return np.degrees(trim(eqs, p).angle)
+
+    return _once_per_evaluation(ev, ("trim_angle_deg", float(altitude_km)), compute)
+
+
+def _once_per_evaluation(ev, what, compute) -> np.ndarray:
+    """``compute()`` once per Evaluation and ``what`` (a copy each call): an optimizer asks one evaluation for
+    an objective's value and for its constraint form, and each would run the trim or the simulation again."""
+    cached = getattr(ev, "_cached", None)
+    if cached is None:  # not an Evaluation (a caller's own object with params and spacecraft)
+        return compute()
+    return cached(what, None, None, compute).copy()
 
 
 def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "pointing_error") -> np.ndarray:
@@ -1196,6 +1216,9 @@ def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str
     altitude_km : float
         Circular orbit altitude, km.
     """
-    eqs, p = _objective_setup(ev, name, altitude_km)
-    p = {**p, SHADOW_KEY: np.ones_like(p[SHADOW_KEY])}
-    return np.degrees(pointing_error(eqs, p).error)
+    def compute():
+        eqs, p = _objective_setup(ev, name, altitude_km)
+        p = {**p, SHADOW_KEY: np.ones_like(p[SHADOW_KEY])}
+        return np.degrees(pointing_error(eqs, p).error)
+
+    return _once_per_evaluation(ev, ("pointing_error_deg", float(altitude_km)), compute)
