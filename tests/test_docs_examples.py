@@ -38,7 +38,6 @@ FENCE = re.compile(r"^(`{3,})\s*([\w+-]*)")
 COMMENT = re.compile(r"^<!--\s*(illustrative|file:\s*(\S+))\s*-->\s*$")
 TIMING = re.compile(r"\d+(?:\.\d+)? s\b")
 NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
-SHELL_CHARS = set("|;&<>$`(){}*?")
 LONG_DIGITS = 10  # floats with more significant digits than this are compared with REL_TOL
 REL_TOL = 1e-9
 
@@ -97,17 +96,21 @@ def parse(path: Path) -> Page:
     return page
 
 
+#: One shell word that splits the same with shlex as in bash: no character bash treats specially outside
+#: quotes, and quoted parts either '...' (literal) or "..." without what bash expands there ($ ` \ !).
+WORD = r'''(?:[^\s|;&<>$`'"(){}*?\\]|'[^']*'|"[^"$`\\!]*")+'''
 #: ``ggopt ARGS`` optionally followed by one shell tail that the test can emulate without a
 #: second Python process: ``| PIPELINE`` (ggopt's stdout is piped into bash), ``; echo "exit $?"``
-#: or ``|| exit 1``.
-IN_PROCESS = re.compile(r'^ggopt(?P<args>(?:\s+[^|;&<>$`\'"()]+?)*?)\s*'
+#: or ``|| exit 1``. (Quoted arguments such as ``--require "t_half<=0.5"`` ran in bash, so each such
+#: example started a Python process and imported ggopt: about 1.2 s of CPU each.)
+IN_PROCESS = re.compile(rf'^ggopt(?P<args>(?:\s+{WORD})*?)\s*'
                         r'(?:(?P<echo>;\s*echo "exit \$\?")|(?P<or_exit>\|\|\s*exit 1)|\|(?P<pipe>[^|].*))?$')
 
 
 def run(command: str, cwd: Path) -> str:
     """The output a terminal would show (stdout and stderr)."""
     m = IN_PROCESS.match(command.split(" #")[0].strip())
-    if m is None or SHELL_CHARS & set(m.group("args")):
+    if m is None:
         return _bash(command, cwd)
     result = CliRunner().invoke(cli, shlex.split(m.group("args")), prog_name="ggopt")
     if result.exception is not None and not isinstance(result.exception, SystemExit):
