@@ -465,12 +465,13 @@ def chart_data(quick: bool = False):
     Parameters
     ----------
     quick : bool
-        A coarse grid (for tests).
+        A coarse grid (for tests): 10 sigma_p by 6 eccentricities (0, 0.1, ..., 0.5). Each eccentricity is
+        one batched Newton continuation step over every sigma_p, which is the chart's cost.
     """
     from ggopt.core.analysis.floquet import stability_chart
 
     if quick:
-        return stability_chart(np.linspace(0.1, 1.0, 10), np.linspace(0.0, 0.5, 11))
+        return stability_chart(np.linspace(0.1, 1.0, 10), np.linspace(0.0, 0.5, 6))
     return stability_chart(np.linspace(0.025, 1.0, 40), np.round(np.arange(0.0, 0.601, 0.01), 10))
 
 

@@ -34,6 +34,8 @@ pytestmark = pytest.mark.xdist_group("test_reproduce")
 
 #: Wall time of the module's one reproduce run, s (measured around the CLI call).
 WALL: dict[str, float] = {}
+#: What the library's Section IV functions returned to that run: (name, args, result) per call.
+CALLS: list[tuple] = []
 
 FIGURES = ["fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "optimization", "stability_chart", "solar_trim"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -41,11 +43,30 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def out(tmp_path_factory) -> Path:
-    """One quick reproduce through the CLI, shared by the tests of this module."""
+    """One quick reproduce through the CLI, shared by the tests of this module.
+
+    The run's calls of the library functions ``solar_trim_data`` and ``headroom`` are recorded (in
+    :data:`CALLS`, the functions themselves called through), so the tests of those values check what the
+    library returned to this run instead of computing the trims a second time (about 3.5 s of CPU)."""
+    import ggopt.reproduce as rp
+
     folder = tmp_path_factory.mktemp("reproduce")
-    t0 = time.perf_counter()
-    r = CliRunner().invoke(cli, ["reproduce", "--quick", "--out", str(folder)])
-    WALL["reproduce"] = time.perf_counter() - t0
+
+    def spy(name):
+        real = getattr(rp, name)
+
+        def call(*args, **kw):
+            result = real(*args, **kw)
+            CALLS.append((name, args, kw, result))
+            return result
+        return call
+
+    with pytest.MonkeyPatch.context() as mp:
+        for name in ("solar_trim_data", "headroom"):
+            mp.setattr(rp, name, spy(name))
+        t0 = time.perf_counter()
+        r = CliRunner().invoke(cli, ["reproduce", "--quick", "--out", str(folder)])
+        WALL["reproduce"] = time.perf_counter() - t0
     assert r.exit_code == 0, r.output
     assert "report:" in r.stdout
     return folder
@@ -277,21 +298,28 @@ def test_solar_rows_are_the_core_trim(out):
     assert at == pytest.approx(20.0, abs=0.01)  # the shown km is rounded to 1 km: about 0.004 deg
 
 
-def test_solar_library_values_match_core_trim():
-    """The data function itself (the library side of ggopt reproduce), to 1e-9 deg of core.environment.solar.trim."""
-    from ggopt.core.environment.solar import solar_params, trim
-    from ggopt.reproduce.solar import solar_trim_data
+def _returned(name: str):
+    """What the library function ``name`` returned to the module's reproduce run (called once, as --quick asks)."""
+    (call,) = [c for c in CALLS if c[0] == name]
+    return call
 
-    d = solar_trim_data(quick=True)
+
+def test_solar_library_values_match_core_trim(out):
+    """The data function itself (the library side of ggopt reproduce, as the --quick run called it:
+    solar_trim_data(True) and headroom()), to 1e-9 deg of core.environment.solar.trim."""
+    from ggopt.core.environment.solar import solar_params, trim
+
+    _, args, kw, d = _returned("solar_trim_data")
+    assert (args, kw) == ((True,), {})  # the quick grid
     sc, ph, eqs = _typical_rod()
     ref = np.degrees(trim(eqs, solar_params(sc.defaults, ph, [6437.0, 35786.0], shadow=False)).angle)
     np.testing.assert_allclose([d.low_deg, d.geo_deg], ref, rtol=0, atol=1e-9)
     assert np.all(np.diff(d.across_deg) > 0)  # the trim grows with altitude (eps grows as r^3, Eq. (5.1))
     # The headroom on d / (mu L): the radiation strength times it (Eq. (5.1)) puts the trim at 6,437 km at 20 deg.
     from ggopt.core.environment.solar import EPS_KEY
-    from ggopt.reproduce.solar import headroom
 
-    f = headroom()
+    _, args, kw, f = _returned("headroom")
+    assert (args, kw) == ((), {})  # the default target, the paper's 20 deg
     p = solar_params(sc.defaults, ph, [6437.0], shadow=False)
     p[EPS_KEY] = p[EPS_KEY] * f
     assert np.degrees(trim(eqs, p).angle[0]) == pytest.approx(20.0, abs=1e-3)
