@@ -7,9 +7,10 @@ path (ggopt.core.analysis.compiled.use(False): core/spacecraft/multibody.py's ve
 equations driven by scipy.integrate.solve_ivp):
 
   (a) one orbit of one design;
-  (b) N designs (one orbit each): design-orbits per second, the compiled
-      DOP853 design by design against the numpy equations stacked in one
-      solve_ivp (run over --numpy-orbits and scaled);
+  (b) N designs (one orbit each): design-orbits per second, simulate's compiled
+      path (the lanes kernel, ggopt.core.analysis.lanes: the designs side by side,
+      each with its own steps; one process, one core) against the numpy equations
+      stacked in one solve_ivp (run over --numpy-orbits and scaled);
   (c) one Floquet evaluation, t_half_elliptic at e = 0.1 (periodic solution,
       monodromy, multipliers): compiled (Newton from the linear forced motion)
       against the numpy path as it was (continuation in e from 0);

@@ -191,9 +191,9 @@ def test_each_kernel_compiles_once_however_the_arrays_come(rigid):
         got = compiled.integrate(eqs, p, ro(x0), e, ro(t), rtol=1e-8, atol=1e-11, lim=ro(lim), design=design)
         np.testing.assert_array_equal(got[0], ref[0])
         compiled.jacobian(eqs, p, e)(0.3, ro(x0))
+        compiled.rhs(eqs, p, e)(0.3, ro(x0))
         compiled.shoot(eqs, p, ro(x0), e, rtol=1e-6, design=design)
-    assert len(compiled._integrate_batch.signatures) == 1
-    assert len(compiled._jac_batch.signatures) == 1
+    assert len(compiled._kernel.signatures) == 1  # the one entry: right-hand side, Jacobian and DOP853
 
 
 def test_without_numba_the_numpy_path_runs():

@@ -91,6 +91,12 @@ LONG_FUNCTIONS: dict[str, str] = {
                                          "from the kinematics, so the per-body intermediates never leave the frame",
     "core/analysis/compiled.py:_dop853": "scipy's DOP853 step loop (stages, error norm, step control, dense output, "
                                          "the tumble's bisection) as one compiled function, line for line with scipy's",
+    "core/analysis/lanes.py:_kin": "compiled._kinematics over many designs (the design axis innermost): one pass "
+                                   "over the bodies, the same statements as the one-design kernel",
+    "core/analysis/lanes.py:_frc": "compiled._forces over many designs: Kane's generalized forces in one pass over "
+                                   "the bodies, line for line with the one-design kernel",
+    "core/analysis/lanes.py:_dop853_lanes": "compiled._dop853's step loop for every lane with one call site of the "
+                                            "right-hand side (a second would compile the equations twice)",
     "core/analysis/fastmodal.py:__init__": "traces the whole modal program once (blocks, inverses, state matrices) "
                                            "on one tape; split, the tape's shared subexpressions would be traced twice",
 }

@@ -14,9 +14,10 @@ Products, per design (loops over designs for a batch):
 - the right-hand side x' = f(gamma, x) of the first-order state equations
   in true anomaly, x = (q, q') of the free coordinates (the others locked at
   zero, as :class:`ggopt.core.analysis.simulate.RestrictedEquations`);
-- its exact Jacobian by the complex step: the same kernel run on complex128,
-  J[:, j] = Im f(x + i h e_j) / h with h = 1e-30 (exact to rounding: no
-  subtraction, Squire and Trapp 1998);
+- its exact Jacobian: in the angles by the complex step, the same kernel run on
+  complex128, J[:, j] = Im f(x + i h e_j) / h with h = 1e-30 (exact to rounding: no
+  subtraction, Squire and Trapp 1998); in the rates by central differences of the
+  forces, exact because they are quadratic in the rates (:func:`_jac1`);
 - DOP853 (Hairer, Norsett and Wanner, Solving ODEs I, sec. II.5; the
   algorithm, coefficients, error norm and step control of
   :class:`scipy.integrate.DOP853`), with its 7th-order dense output at
@@ -38,6 +39,7 @@ __all__ = ["AVAILABLE", "REASON", "enabled", "use", "Tree", "tree_of", "pack_des
 
 try:  # pragma: no cover - which branch runs depends on the machine
     from numba import njit
+    from numba.extending import register_jitable as jitable
 
     AVAILABLE = True
     REASON = ""
@@ -49,6 +51,8 @@ except Exception as exc:  # ImportError, or a numba that does not match numpy  #
         if len(args) == 1 and callable(args[0]):
             return args[0]
         return lambda f: f
+
+    jitable = njit
 
 _STATE = {"on": AVAILABLE}
 
@@ -71,6 +75,11 @@ def use(on: bool) -> bool:
     return prev
 
 
+# The kernels' parts are ``jitable`` (numba's register_jitable): compiled into the entry that calls them
+# (:func:`_kernel`), not each as an entry of its own with its own machine code (on a cold cache numba
+# optimizes and emits an entry together with everything it calls, so every extra entry repeats that).
+
+
 def _arg(a, dtype=float):
     """``a`` as a C-contiguous, aligned, writable array of ``dtype``: a copy only when it is not one already.
 
@@ -84,19 +93,19 @@ def _arg(a, dtype=float):
 
 # -- the equations, one design --------------------------------------------------------
 
-@njit(cache=True)
+@jitable
 def _mat3(A, B, out):
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
-@njit(cache=True)
+@jitable
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@jitable
 def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     """M(q) and the forces of M q'' = forces (NonlinearEquations.forces), full coordinates, one design.
 
@@ -107,7 +116,7 @@ def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     _forces(gamma, q, qd, e, tree, design, kin, M, F)
 
 
-@njit(cache=True)
+@jitable
 def _kinematics(q, tree, design, M):
     """The positions, orientations, Jacobians and the mass matrix M(q) (in place) of one design.
 
@@ -228,7 +237,7 @@ def _kinematics(q, tree, design, M):
     return R, o, u, x, Iw, Jx, Jw, Jr, (cc0, cc1, cc2)
 
 
-@njit(cache=True)
+@jitable
 def _forces(gamma, q, qd, e, tree, design, kin, M, F):
     """The forces of M q'' = forces (in gamma) of one design, from its :func:`_kinematics` ``kin``.
 
@@ -359,13 +368,13 @@ def _forces(gamma, q, qd, e, tree, design, kin, M, F):
         F[l] = F[l] * inv - rat * s
 
 
-@njit(cache=True)
+@jitable
 def _less(a, b):
     """Re a < Re b (the comparisons of the body's shadow on the real part keep the complex step)."""
     return a.real < b.real
 
 
-@njit(cache=True)
+@jitable
 def _lit_part(pa0, pa1, pa2, d0, d1, d2, c0, c1, c2, radius, s0, s1, s2):
     """(lit fraction, its centroid sigma) of a rod partly in the body's shadow (solar.body_shadow_interval)."""
     w0_, w1_, w2_ = pa0 - c0, pa1 - c1, pa2 - c2
@@ -409,7 +418,7 @@ def _lit_part(pa0, pa1, pa2, d0, d1, d2, c0, c1, c2, radius, s0, s1, s2):
     return f, (lo * lo + 1.0 - hi * hi) / (2.0 * f)
 
 
-@njit(cache=True)
+@jitable
 def _radiation(gamma, q, srp, rod_body, rod_c, hub, rodA, rodB, R, o, u, Jx, Jr, rcoord, rbody, path, plen, F):
     """F += the generalized radiation forces Q (SolarEquations._radiation, docs/solar.md Eq. (6.1))."""
     n = F.shape[0]
@@ -472,7 +481,7 @@ def _radiation(gamma, q, srp, rod_body, rod_c, hub, rodA, rodB, R, o, u, Jx, Jr,
                          + u2 * (Jx[0, 2, l] - Jr[0, 2, l]))
 
 
-@njit(cache=True)
+@jitable
 def _rhs1(gamma, X, e, tree, design, free, nfull, out):
     """x' of the free coordinates, one design; X = (q_f, q_f')."""
     nf = free.shape[0]
@@ -497,7 +506,7 @@ def _rhs1(gamma, X, e, tree, design, free, nfull, out):
         out[nf + i] = y[i]
 
 
-@njit(cache=True)
+@jitable
 def _factor(M, free, A, L):
     """M_ff = L U by Gaussian elimination in place (M is SPD: no pivoting; analytic, so the complex step
     holds): U in A's upper triangle, the multipliers in L's lower."""
@@ -515,7 +524,7 @@ def _factor(M, free, A, L):
                     A[i, j] -= f * A[kk, j]
 
 
-@njit(cache=True)
+@jitable
 def _solve(A, L, y):
     """y <- M_ff^-1 y from :func:`_factor`'s A and L (the same operations as eliminating y alongside)."""
     nf = y.shape[0]
@@ -530,7 +539,7 @@ def _solve(A, L, y):
         y[i] = s / A[i, i]
 
 
-@njit(cache=True)
+@jitable
 def _design_i(design, i):
     m, cen, Ib, hinge, cd, ks, rodA, rodB, srp = design
     return (m[i], cen[i], Ib[i], hinge[i], cd[i], ks[i], rodA[i], rodB[i], srp[i])
@@ -538,20 +547,27 @@ def _design_i(design, i):
 
 @njit(cache=True)
 def _rhs_batch(gamma, X, e, tree, design, free, nfull, out):
+    """x' of every design at complex X (the real one goes through :func:`_kernel`)."""
     for i in range(X.shape[0]):
         _rhs1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, out[i])
 
 
 _H = 1e-30
+#: The step of the rates' central differences in :func:`_jac1`: the forces are a polynomial of degree 2 in
+#: the rates (Kane's equations: velocities linear in q', accelerations' velocity terms quadratic), on
+#: which a central difference is exact for any step; 1 (rad per unit anomaly) keeps the rounding at
+#: the level of the forces' own.
+_HQ = 1.0
 
 
-@njit(cache=True)
+@jitable
 def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
-    """f(x) and J = df/dx by the complex step, one design.
+    """f(x) and J = df/dx, one design: the complex step in the angles, exact central differences in the rates.
 
-    In an angle q_j the whole right-hand side is stepped; in a rate q'_j only the forces are
-    (:func:`_forces`): the kinematics and M(q) do not depend on the rates, so they are computed
-    once in real arithmetic and M_ff is factored once. The same derivative, about half the work.
+    In an angle q_j the whole right-hand side is stepped (complex, h = 1e-30). In a rate q'_j only the
+    forces change (:func:`_forces`): the kinematics and M(q) do not depend on the rates, so they are
+    computed once and M_ff is factored once; the forces are quadratic in the rates, so the central
+    difference (F(q' + e_j) - F(q' - e_j)) / 2 is their exact derivative (to rounding), in real arithmetic.
     """
     m = x.shape[0]
     nf = m // 2
@@ -569,7 +585,7 @@ def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
                 f[i] = oc[i].real
     # the rates: real kinematics and a real factorization of M_ff (as _rhs1's, no pivoting), once
     q = np.zeros(nfull)
-    qd = np.zeros(nfull, np.complex128)
+    qd = np.zeros(nfull)
     for i in range(nf):
         q[free[i]] = x[i]
     M = np.zeros((nfull, nfull))
@@ -577,25 +593,22 @@ def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
     A = np.zeros((nf, nf))
     L = np.zeros((nf, nf))
     _factor(M, free, A, L)
-    F = np.zeros(nfull, np.complex128)
-    y = np.zeros(nf, np.complex128)
+    Fp = np.zeros(nfull)
+    Fm = np.zeros(nfull)
+    y = np.zeros(nf)
     for j in range(nf):
         for i in range(nf):
             qd[free[i]] = x[nf + i]
-        qd[free[j]] = x[nf + j] + 1j * _H
-        _forces(gamma, q, qd, e, tree, design, kin, M, F)
+        qd[free[j]] = x[nf + j] + _HQ
+        _forces(gamma, q, qd, e, tree, design, kin, M, Fp)
+        qd[free[j]] = x[nf + j] - _HQ
+        _forces(gamma, q, qd, e, tree, design, kin, M, Fm)
         for i in range(nf):
-            y[i] = F[free[i]]
+            y[i] = Fp[free[i]] - Fm[free[i]]
         _solve(A, L, y)
         for i in range(nf):
             J[i, nf + j] = 1.0 if i == j else 0.0
-            J[nf + i, nf + j] = y[i].imag / _H
-
-
-@njit(cache=True)
-def _jac_batch(gamma, X, e, tree, design, free, nfull, f, J):
-    for i in range(X.shape[0]):
-        _jac1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i], J[i])
+            J[nf + i, nf + j] = y[i] / (2.0 * _HQ)
 
 
 # -- DOP853 (scipy.integrate.DOP853's algorithm) ------------------------------------------
@@ -618,7 +631,7 @@ def _tables():
     return _TAB
 
 
-@njit(cache=True)
+@jitable
 def _aug_rhs(mode, g, y, e, tree, design, free, nfull, out, f, J):
     """mode 0: the state equations; mode 1: with the variational equations Phi' = J Phi and tr J."""
     m = free.shape[0] * 2
@@ -639,7 +652,7 @@ def _aug_rhs(mode, g, y, e, tree, design, free, nfull, out, f, J):
     out[m + m * m] = tr
 
 
-@njit(cache=True)
+@jitable
 def _norm(v, scale):
     s = 0.0
     for i in range(v.shape[0]):
@@ -647,7 +660,7 @@ def _norm(v, scale):
     return np.sqrt(s / v.shape[0])
 
 
-@njit(cache=True)
+@jitable
 def _dense(F, y_old, t_old, h, t, out):
     xx = (t - t_old) / h
     P = F.shape[0]
@@ -665,7 +678,7 @@ def _dense(F, y_old, t_old, h, t, out):
         out[i] += y_old[i]
 
 
-@njit(cache=True)
+@jitable
 def _event(y, lim, nf):
     g = np.inf
     for i in range(nf):
@@ -675,7 +688,7 @@ def _event(y, lim, nf):
     return g
 
 
-@njit(cache=True)
+@jitable
 def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull, tabs,
             Y, ev, max_nfev):
     """Integrate one design from t0 to t_end; Y[k] = the state at t_eval[k] (t0 <= t_eval <= t_end).
@@ -854,14 +867,44 @@ def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
 
 
 @njit(cache=True)
-def _integrate_batch(mode, Y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull,
-                     tabs, Y, EV, status, nwritten, nfev, max_nfev):
-    for i in range(Y0.shape[0]):
-        st, k, nf_ = _dop853(mode, Y0[i], t0, t_end, t_eval, rtol, atol, lim, use_event, e[i], tree,
-                             _design_i(design, i), free, nfull, tabs, Y[i], EV[i], max_nfev)
-        status[i] = st
-        nwritten[i] = k
-        nfev[i] = nf_
+def _kernel(op, gamma, X, f, J, mode, Y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free,
+            nfull, tabs, Y, EV, status, nwritten, nfev, max_nfev):
+    """The one compiled entry of the kernels, per design i: op 0 f[i] = x'(gamma, X[i]); op 1 also J[i]
+    (:func:`_jac1`); op 2 :func:`_dop853` from Y0[i] (``mode`` 0 the state, 1 with the
+    variational equations) into Y[i], EV[i], status[i], nwritten[i], nfev[i].
+
+    One entry, not one per operation: numba compiles an entry with everything it calls and optimizes and
+    emits that whole again for each entry, so three entries cost about twice one on a cold cache. The
+    arguments an operation does not use are empty arrays of the same types (:func:`_call`).
+    """
+    if op == 0:
+        for i in range(X.shape[0]):
+            _rhs1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i])
+    elif op == 1:
+        for i in range(X.shape[0]):
+            _jac1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i], J[i])
+    else:
+        for i in range(Y0.shape[0]):
+            st, k, nf_ = _dop853(mode, Y0[i], t0, t_end, t_eval, rtol, atol, lim, use_event, e[i], tree,
+                                 _design_i(design, i), free, nfull, tabs, Y[i], EV[i], max_nfev)
+            status[i] = st
+            nwritten[i] = k
+            nfev[i] = nf_
+
+
+def _call(op, tree, design, free, e, *, gamma=0.0, X=None, f=None, J=None, mode=0, Y0=None, t0=0.0, t_end=0.0,
+          t_eval=None, rtol=1.0, atol=1.0, lim=None, use_event=False, Y=None, EV=None, status=None, nwritten=None,
+          nfev=None, max_nfev=0):
+    """:func:`_kernel` with empty arrays for the arguments ``op`` does not use."""
+    m = 2 * free.size
+    z2 = np.zeros((0, m))
+    zi = np.zeros(0, np.int64)
+    _kernel(op, float(gamma), z2 if X is None else X, z2 if f is None else f, np.zeros((0, m, m)) if J is None else J,
+            int(mode), z2 if Y0 is None else Y0, float(t0), float(t_end), np.zeros(1) if t_eval is None else t_eval,
+            float(rtol), float(atol), np.zeros(free.size) if lim is None else lim, bool(use_event), e, tree.arrays,
+            design, free, tree.n, _tables(), np.zeros((0, 1, m)) if Y is None else Y,
+            np.zeros((0, 1 + m)) if EV is None else EV, zi if status is None else status,
+            zi if nwritten is None else nwritten, zi if nfev is None else nfev, int(max_nfev))
 
 
 # -- the Python side: the tree and the design as arrays ---------------------------------------
@@ -1016,7 +1059,10 @@ def rhs(eqs, params, e):
             idx = np.arange(rows) // (rows // N)
             des, e_ = tuple(_arg(a[idx]) for a in design), _arg(ee[idx])
         out = np.empty_like(Xc)
-        _rhs_batch(float(np.real(gamma)), Xc, e_, tree.arrays, des, free, nfull, out)
+        if cplx:
+            _rhs_batch(float(np.real(gamma)), Xc, e_, tree.arrays, des, free, nfull, out)
+        else:
+            _call(0, tree, des, free, e_, gamma=float(np.real(gamma)), X=Xc, f=out)
         return out
 
     return f
@@ -1041,7 +1087,7 @@ def jacobian(eqs, params, e):
         Xc = _arg(X)
         f = np.empty((N, m))
         J = np.empty((N, m, m))
-        _jac_batch(float(gamma), Xc, ee, tree.arrays, design, free, tree.n, f, J)
+        _call(1, tree, design, free, ee, gamma=float(gamma), X=Xc, f=f, J=J)
         return f, J
 
     return fj
@@ -1051,7 +1097,7 @@ def jacobian(eqs, params, e):
 UNLIMITED = np.iinfo(np.int64).max
 
 
-def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED, design=None):
+def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED, design=None, lanes=False):
     """DOP853 per design from t_eval[0] to t_eval[-1], sampled at t_eval, stopped at a tumble.
 
     Parameters
@@ -1070,6 +1116,10 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
         Right-hand sides per design at most; a design that needs more stops with status -2.
     design : tuple of ndarray, optional
         :func:`pack_design` of ``params``, when the caller has it.
+    lanes : bool
+        Several designs without radiation: integrate them side by side in
+        :mod:`ggopt.core.analysis.lanes` (each with its own steps, as alone; the same numbers to
+        rounding, several times faster per design). False: design by design.
 
     Returns
     -------
@@ -1086,14 +1136,20 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
     t_eval = _arg(t_eval)
     use_event = lim is not None
     limv = _arg(np.broadcast_to(np.asarray(np.inf if lim is None else lim, float), (free.size,)))
+    if lanes and N > 1:
+        from . import lanes as _lanes
+
+        if _lanes.supported(design):
+            return _lanes.integrate_lanes(tree, free, design, _arg(x0), ee, t_eval, rtol=rtol, atol=atol, limv=limv,
+                                          use_event=use_event, max_nfev=max_nfev)
     Y = np.full((N, t_eval.size, m), np.nan)
     EV = np.full((N, 1 + m), np.nan)
     status = np.zeros(N, np.int64)
     nw = np.zeros(N, np.int64)
     nfev = np.zeros(N, np.int64)
-    _integrate_batch(0, _arg(x0), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
-                     float(atol), limv, use_event, ee, tree.arrays, design, free, tree.n, _tables(), Y, EV, status,
-                     nw, nfev, int(max_nfev))
+    _call(2, tree, design, free, ee, mode=0, Y0=_arg(x0), t0=t_eval[0], t_end=t_eval[-1], t_eval=t_eval, rtol=rtol,
+          atol=atol, lim=limv, use_event=use_event, Y=Y, EV=EV, status=status, nwritten=nw, nfev=nfev,
+          max_nfev=max_nfev)
     return Y, status, nw, EV, nfev
 
 
@@ -1140,8 +1196,8 @@ def shoot(eqs, params, x0, e, *, rtol, gamma0=0.0, samples=0, max_nfev=UNLIMITED
     nw = np.zeros(N, np.int64)
     nfev = np.zeros(N, np.int64)
     limv = np.full(free.size, np.inf)
-    _integrate_batch(1, Y0, float(gamma0), float(g1), t_eval, float(rtol), float(rtol) * 1e-3, limv, False, ee,
-                     tree.arrays, design, free, tree.n, _tables(), Y, EV, status, nw, nfev, int(max_nfev))
+    _call(2, tree, design, free, ee, mode=1, Y0=Y0, t0=gamma0, t_end=g1, t_eval=t_eval, rtol=rtol, atol=float(rtol) * 1e-3,
+          lim=limv, use_event=False, Y=Y, EV=EV, status=status, nwritten=nw, nfev=nfev, max_nfev=max_nfev)
     end = Y[:, -1]
     S = Y[:, :, :m] if samples else None
     return end[:, :m], end[:, m:m + m * m].reshape(N, m, m), end[:, -1], S, status, int(nfev.sum())

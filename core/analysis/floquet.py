@@ -300,10 +300,16 @@ def _state_residual(eqs, params, x, e, act, ledger, rows, *, rtol):
     return np.where((status == 0)[:, None], Y[:, -1] - x[act], np.nan)
 
 
+#: The tolerance of the chord's first variational shot (its Phi(2 pi) steers the iterations only; about a
+#: third of the steps of rtol 1e-10). The residual, the convergence and the final monodromy are at rtol.
+CHORD_RTOL = 1e-6
+
+
 def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows=None):
     """The chord method on r(x) = x(2 pi; x) - x with the compiled kernels; None without them.
 
-    One shot with the variational equations gives Phi(2 pi) at the start; the
+    One shot with the variational equations at CHORD_RTOL gives Phi(2 pi) at the start, a state-only
+    orbit at rtol the residual there; the
     iterations then reuse (Phi - I)^-1 and integrate the state alone (about a
     twentieth of a variational shot) for the designs not yet converged; the last
     shot, from the converged states, is a variational one again (the monodromy
@@ -323,8 +329,15 @@ def _chord(eqs, params, x, e, *, rtol, tol, max_iter, samples, ledger=None, rows
     if not compiled.enabled() or compiled.tree_of(eqs) is None or ledger.design is None:
         return None
     x = x.copy()
-    first = _charged_shot(eqs, params, x, e, np.ones(N, dtype=bool), ledger, rows, rtol=rtol)
-    r, phi = first.x_end - x, first.monodromy
+    # Phi only steers the iterations (the solution is where the residual, at rtol, vanishes): a loose shot
+    first = _charged_shot(eqs, params, x, e, np.ones(N, dtype=bool), ledger, rows, rtol=max(rtol, CHORD_RTOL))
+    phi = first.monodromy
+    r = np.full((N, m), np.nan)
+    act = np.flatnonzero(~ledger.out[rows])
+    if act.size:
+        act = act[ledger.take(rows[act])]
+    if act.size:
+        r[act] = _state_residual(eqs, params, x, e, act, ledger, rows, rtol=rtol)
     conv = np.max(np.abs(r), axis=1) <= tol * (1.0 + np.max(np.abs(x), axis=1))
     with np.errstate(all="ignore"):
         A = phi - np.eye(m)

@@ -919,11 +919,12 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
 
 
 def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress):
-    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.analysis.compiled.integrate`), one design at a time.
+    """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.analysis.compiled.integrate`).
 
     Each design has its own step control at ``rtol`` and ``atol`` (as if
-    integrated alone) and stops at its own tumble; None when the equations
-    have no compiled kernel.
+    integrated alone) and stops at its own tumble; designs without radiation
+    go side by side through the lanes kernel (:mod:`ggopt.core.analysis.lanes`).
+    None when the equations have no compiled kernel.
     """
     from . import compiled
 
@@ -936,11 +937,14 @@ def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress)
     t_orbit = np.where(tumbled, 0.0, np.nan)
     alive = np.flatnonzero(~tumbled)
     nfev = 0
-    chunk = max(1, -(-alive.size // 20))  # about 20 progress reports
-    for start in range(0, alive.size, chunk):
-        idx = alive[start:start + chunk]
+    # up to 20 progress reports, in near-equal chunks of at least 128 designs side by side (compiled.integrate's
+    # lanes: per design, 100 side by side cost about 60 % of 34 and 40 % of 8)
+    done = 0
+    for idx in np.array_split(alive, max(1, min(20, alive.size // 128))):
+        if not idx.size:
+            continue
         sub = {k: np.atleast_1d(np.asarray(v))[idx] for k, v in params.items()}
-        r = compiled.integrate(eqs, sub, x0[idx], e[idx], gamma, rtol=rtol, atol=atol, lim=limv)
+        r = compiled.integrate(eqs, sub, x0[idx], e[idx], gamma, rtol=rtol, atol=atol, lim=limv, lanes=True)
         if r is None:
             return None
         Y, status, _, ev, nf = r
@@ -952,8 +956,9 @@ def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress)
         tumbled[idx[hit]] = True
         t_orbit[idx[hit]] = (ev[hit, 0] - gamma[0]) / TWO_PI
         nfev += int(nf.sum())
+        done += idx.size
         if progress is not None:
-            progress(min(1.0, (start + idx.size) / alive.size))
+            progress(min(1.0, done / alive.size))
     return X, tumbled, t_orbit, nfev
 
 

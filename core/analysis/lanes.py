@@ -1,0 +1,795 @@
+"""The compiled equations and DOP853 over many designs at once, the design axis innermost (SIMD lanes).
+
+:mod:`ggopt.core.analysis.compiled` integrates design after design, each
+right-hand side a few thousand scalar operations on one design. Here every
+array carries the designs as its last, contiguous axis (``L`` lanes), and
+every statement of the equations is a loop over the lanes, which the
+compiler turns into vector instructions (4 or 8 designs per instruction);
+the work arrays are allocated once per integration, not per right-hand
+side. The equations are :func:`ggopt.core.analysis.compiled._kinematics`
+and ``_forces`` (docs/model.md section 8), operation for operation except
+the sums' grouping in M(q) (the same numbers to rounding; tested against
+them and against ``solve_ivp`` on the numpy path).
+
+The integrator is the same DOP853 (:func:`ggopt.core.analysis.compiled._dop853`,
+scipy's algorithm, coefficients, error norm and step control), every lane
+with its own anomaly, step size, error norm, accepted and rejected steps,
+samples and tumble: each design is integrated as if alone. A lane that is done
+waits (its arithmetic still runs, its results are dropped) until the
+others are: the designs of a batch should need similar numbers of steps
+(simulate's batches of one description do).
+
+Only the state equations without radiation (the solar equations and the
+variational equations stay on the design-by-design kernels).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .compiled import _arg, _tables, jitable, njit
+
+__all__ = ["supported", "integrate_lanes"]
+
+
+#: fdlibm's __kernel_sin and __kernel_cos (|r| <= pi/4) and its two-part pi/2 (Cody and Waite)
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_PIO2_1, _PIO2_1T, _INVPIO2 = 1.57079632673412561417e+00, 6.07710050650619224932e-11, 6.36619772367581382433e-01
+
+
+@jitable
+def _sincos(x, s, c):
+    """s, c = sin x, cos x of every lane, in loops the compiler vectorizes (libm's sin is a call per lane).
+
+    fdlibm's polynomials after reducing x by the nearest multiple of pi/2 (two-part pi/2): within 2 ulp
+    of libm for |x| <= 1e5 rad, 1e-20 absolute next to a zero (tested); beyond 1e5 rad, libm's own.
+    """
+    L = x.shape[0]
+    for d in range(L):
+        xx = x[d]
+        n = np.floor(xx * _INVPIO2 + 0.5)
+        r = (xx - n * _PIO2_1) - n * _PIO2_1T
+        z = r * r
+        sp = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+        cp = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+        k = n - 4.0 * np.floor(n * 0.25)  # the quadrant, 0..3
+        odd = k == 1.0 or k == 3.0
+        a = cp if odd else sp
+        b = sp if odd else cp
+        s[d] = -a if k >= 2.0 else a
+        c[d] = -b if (k == 1.0 or k == 2.0) else b
+    big = 0
+    for d in range(L):
+        big += abs(x[d]) > 1e5
+    if big:
+        for d in range(L):
+            s[d] = np.sin(x[d])
+            c[d] = np.cos(x[d])
+
+
+@jitable
+def _kin(q, tree, des, W):
+    """R, o, u, x, Iw, Jx, Jw, Jr, the mass centre cc and M(q) of every lane, in the work arrays ``W``."""
+    parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
+    m, cen, Ib, hinge = des[:4]
+    R, o, u, x, Iw, Jx, Jw, Jr, cc, M, Rc, T, sn, cs, mt, IJ = W[:16]
+    n3 = hinge.shape[1]  # 3, as a run-time value: the compiler keeps these loops rolled
+    B = parent.shape[0]
+    n = q.shape[0]
+    L = q.shape[1]
+    for k in range(B):
+        pk = parent[k]
+        if pk < 0:
+            for i in range(n3):
+                for j in range(n3):
+                    v = 1.0 if i == j else 0.0
+                    for d in range(L):
+                        Rc[i, j, d] = v
+                for d in range(L):
+                    o[k, i, d] = 0.0
+        else:
+            for i in range(n3):
+                for j in range(n3):
+                    for d in range(L):
+                        Rc[i, j, d] = R[pk, i, j, d]
+            for i in range(n3):
+                for d in range(L):
+                    o[k, i, d] = o[pk, i, d] + (Rc[i, 0, d] * hinge[k, 0, d] + Rc[i, 1, d] * hinge[k, 1, d]
+                                                + Rc[i, 2, d] * hinge[k, 2, d])
+        for r in range(r0[k], r1[k]):
+            a0, a1, a2 = axis[r, 0], axis[r, 1], axis[r, 2]
+            for i in range(n3):
+                for d in range(L):
+                    u[r, i, d] = Rc[i, 0, d] * a0 + Rc[i, 1, d] * a1 + Rc[i, 2, d] * a2
+            jq = rcoord[r]
+            _sincos(q[jq], sn, cs)
+            for d in range(L):
+                cs[d] = 1.0 - cs[d]
+            # Rt = I + s A + (1 - c) A A (Rodrigues, A = [a]x); T = Rc Rt
+            for j in range(n3):
+                A0, A1, A2 = (0.0, a2, -a1) if j == 0 else ((-a2, 0.0, a0) if j == 1 else (a1, -a0, 0.0))
+                # (A A)[:, j] = a a_j - delta_j (a unit)
+                aj = a0 if j == 0 else (a1 if j == 1 else a2)
+                B0 = a0 * aj - (1.0 if j == 0 else 0.0)
+                B1 = a1 * aj - (1.0 if j == 1 else 0.0)
+                B2 = a2 * aj - (1.0 if j == 2 else 0.0)
+                for i in range(n3):
+                    for d in range(L):
+                        T[i, j, d] = (Rc[i, j, d] + sn[d] * (Rc[i, 0, d] * A0 + Rc[i, 1, d] * A1 + Rc[i, 2, d] * A2)
+                                      + cs[d] * (Rc[i, 0, d] * B0 + Rc[i, 1, d] * B1 + Rc[i, 2, d] * B2))
+            for i in range(n3):
+                for j in range(n3):
+                    for d in range(L):
+                        Rc[i, j, d] = T[i, j, d]
+        for i in range(n3):
+            for j in range(n3):
+                for d in range(L):
+                    R[k, i, j, d] = Rc[i, j, d]
+    for d in range(L):
+        mt[d] = 0.0
+        cc[0, d] = 0.0
+        cc[1, d] = 0.0
+        cc[2, d] = 0.0
+    for k in range(B):
+        for i in range(n3):
+            for d in range(L):
+                x[k, i, d] = o[k, i, d] + (R[k, i, 0, d] * cen[k, 0, d] + R[k, i, 1, d] * cen[k, 1, d]
+                                           + R[k, i, 2, d] * cen[k, 2, d])
+        for d in range(L):
+            mt[d] += m[k, d]
+        for i in range(n3):
+            for d in range(L):
+                cc[i, d] += m[k, d] * x[k, i, d]
+        for i in range(n3):  # Iw = R Ib R^T
+            for j in range(n3):
+                for d in range(L):
+                    T[i, j, d] = R[k, i, 0, d] * Ib[k, 0, j, d] + R[k, i, 1, d] * Ib[k, 1, j, d] + R[k, i, 2, d] * Ib[k, 2, j, d]
+        for i in range(n3):
+            for j in range(n3):
+                for d in range(L):
+                    Iw[k, i, j, d] = T[i, 0, d] * R[k, j, 0, d] + T[i, 1, d] * R[k, j, 1, d] + T[i, 2, d] * R[k, j, 2, d]
+    for i in range(n3):
+        for d in range(L):
+            cc[i, d] /= mt[d]
+    Jx[:] = 0.0
+    Jw[:] = 0.0
+    for k in range(B):
+        for p in range(plen[k]):
+            r = path[k, p]
+            j = rcoord[r]
+            b = rbody[r]
+            for d in range(L):
+                u0, u1, u2 = u[r, 0, d], u[r, 1, d], u[r, 2, d]
+                e0, e1, e2 = x[k, 0, d] - o[b, 0, d], x[k, 1, d] - o[b, 1, d], x[k, 2, d] - o[b, 2, d]
+                Jw[k, 0, j, d] = u0
+                Jw[k, 1, j, d] = u1
+                Jw[k, 2, j, d] = u2
+                Jx[k, 0, j, d] = u1 * e2 - u2 * e1
+                Jx[k, 1, j, d] = u2 * e0 - u0 * e2
+                Jx[k, 2, j, d] = u0 * e1 - u1 * e0
+    s = sn  # reused as a scratch lane vector
+    for i in range(n3):
+        for j in range(n):
+            for d in range(L):
+                s[d] = 0.0
+            for k in range(B):
+                for d in range(L):
+                    s[d] += m[k, d] * Jx[k, i, j, d]
+            for d in range(L):
+                s[d] /= mt[d]
+            for k in range(B):
+                for d in range(L):
+                    Jr[k, i, j, d] = Jx[k, i, j, d] - s[d]
+    # the mass matrix: M = sum_k m_k Jr_k^T Jr_k + Jw_k^T (Iw_k Jw_k)
+    for k in range(B):
+        for i in range(n3):
+            for mm in range(n):
+                for d in range(L):
+                    IJ[k, i, mm, d] = Iw[k, i, 0, d] * Jw[k, 0, mm, d] + Iw[k, i, 1, d] * Jw[k, 1, mm, d] + Iw[k, i, 2, d] * Jw[k, 2, mm, d]
+    for l in range(n):
+        for mm in range(l, n):
+            for d in range(L):
+                M[l, mm, d] = 0.0
+            for k in range(B):
+                for i in range(n3):
+                    for d in range(L):
+                        M[l, mm, d] += m[k, d] * Jr[k, i, l, d] * Jr[k, i, mm, d] + Jw[k, i, l, d] * IJ[k, i, mm, d]
+    for l in range(n):
+        for mm in range(l):
+            for d in range(L):
+                M[l, mm, d] = M[mm, l, d]
+
+
+@jitable
+def _frc(gamma, q, qd, e, tree, des, W):
+    """The forces of M q'' = forces (in gamma) of every lane into W's F, from :func:`_kin`'s arrays."""
+    parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
+    m, cen, Ib, hinge, cdm, ksm = des[:6]
+    R, o, u, x, Iw, Jx, Jw, Jr, cc, M, Rc, T, sn, cs, mt, IJ = W[:16]
+    w, v, qdt, qdr, uq, du, vo, F, sc = W[16:25]
+    bw, bx, ln = W[28], W[29], W[30]
+    n3 = hinge.shape[1]  # 3, as a run-time value: the compiler keeps these loops rolled
+    B = parent.shape[0]
+    nr = axis.shape[0]
+    n = q.shape[0]
+    L = q.shape[1]
+    nu, nup, n2, inv, rat = sc[0], sc[1], sc[2], sc[3], sc[4]
+    _sincos(gamma, inv, rat)
+    for d in range(L):
+        ec = 1.0 + e[d] * rat[d]
+        nu[d] = ec * ec
+        nup[d] = -2.0 * e[d] * inv[d] * ec
+        n2[d] = ec * ec * ec
+    for j in range(n):
+        for d in range(L):
+            qdt[j, d] = nu[d] * qd[j, d]
+    for k in range(B):
+        for i in range(n3):
+            for d in range(L):
+                w[k, i, d] = 0.0
+                v[k, i, d] = 0.0
+            for j in range(n):
+                for d in range(L):
+                    w[k, i, d] += Jw[k, i, j, d] * qdt[j, d]
+                    v[k, i, d] += Jx[k, i, j, d] * qdt[j, d]
+    for r in range(nr):
+        for d in range(L):
+            qdr[r, d] = qdt[rcoord[r], d]
+        for i in range(n3):
+            for d in range(L):
+                uq[r, i, d] = u[r, i, d] * qdr[r, d]
+    for r in range(nr):
+        b = rbody[r]
+        for i in range(n3):
+            for d in range(L):
+                bw[i, d] = 0.0
+        for p in range(plen[b]):
+            s_ = path[b, p]
+            if s_ < r:
+                for i in range(n3):
+                    for d in range(L):
+                        bw[i, d] += uq[s_, i, d]
+        for d in range(L):
+            p0, p1, p2 = bw[0, d], bw[1, d], bw[2, d]
+            du[r, 0, d] = p1 * u[r, 2, d] - p2 * u[r, 1, d]
+            du[r, 1, d] = p2 * u[r, 0, d] - p0 * u[r, 2, d]
+            du[r, 2, d] = p0 * u[r, 1, d] - p1 * u[r, 0, d]
+    vo[0] = 0.0
+    for b in range(1, B):
+        pb = parent[b]
+        for i in range(n3):
+            for d in range(L):
+                vo[b, i, d] = 0.0
+        for p in range(plen[pb]):
+            r = path[pb, p]
+            rb = rbody[r]
+            for d in range(L):
+                e0, e1, e2 = o[b, 0, d] - o[rb, 0, d], o[b, 1, d] - o[rb, 1, d], o[b, 2, d] - o[rb, 2, d]
+                vo[b, 0, d] += uq[r, 1, d] * e2 - uq[r, 2, d] * e1
+                vo[b, 1, d] += uq[r, 2, d] * e0 - uq[r, 0, d] * e2
+                vo[b, 2, d] += uq[r, 0, d] * e1 - uq[r, 1, d] * e0
+    F[:] = 0.0
+    for b in range(B):
+        for i in range(n3):
+            for d in range(L):
+                bw[i, d] = 0.0
+                bx[i, d] = 0.0
+        for p in range(plen[b]):
+            r = path[b, p]
+            rb = rbody[r]
+            for d in range(L):
+                qr = qdr[r, d]
+                du0, du1, du2 = du[r, 0, d], du[r, 1, d], du[r, 2, d]
+                u0, u1, u2 = u[r, 0, d], u[r, 1, d], u[r, 2, d]
+                bw[0, d] += du0 * qr
+                bw[1, d] += du1 * qr
+                bw[2, d] += du2 * qr
+                e0, e1, e2 = x[b, 0, d] - o[rb, 0, d], x[b, 1, d] - o[rb, 1, d], x[b, 2, d] - o[rb, 2, d]
+                f0, f1, f2 = v[b, 0, d] - vo[rb, 0, d], v[b, 1, d] - vo[rb, 1, d], v[b, 2, d] - vo[rb, 2, d]
+                bx[0, d] += ((du1 * e2 - du2 * e1) + (u1 * f2 - u2 * f1)) * qr
+                bx[1, d] += ((du2 * e0 - du0 * e2) + (u2 * f0 - u0 * f2)) * qr
+                bx[2, d] += ((du0 * e1 - du1 * e0) + (u0 * f1 - u1 * f0)) * qr
+        for d in range(L):
+            bw0, bw1, bw2 = bw[0, d], bw[1, d], bw[2, d]
+            bx0, bx1, bx2 = bx[0, d], bx[1, d], bx[2, d]
+            Om = -nu[d]
+            Omd = -(nu[d] * nup[d])
+            nn = n2[d]
+            rr0 = x[b, 0, d] - cc[0, d]
+            rr1 = x[b, 1, d] - cc[1, d]
+            rr2 = x[b, 2, d] - cc[2, d]
+            g0 = nn * (-rr0)
+            g1 = nn * (-rr1)
+            g2 = nn * (3.0 * rr2 - rr2)
+            ov0, ov2 = Om * v[b, 2, d], -Om * v[b, 0, d]
+            oor0, oor2 = Om * rr2, -Om * rr0
+            oo0, oo2 = Om * oor2, -Om * oor0
+            odr0, odr2 = Omd * rr2, -Omd * rr0
+            mb = m[b, d]
+            l0 = mb * (bx0 + 2.0 * ov0 + oo0 + odr0 - g0)
+            l1 = mb * (bx1 - g1)
+            l2 = mb * (bx2 + 2.0 * ov2 + oo2 + odr2 - g2)
+            wa0, wa1, wa2 = w[b, 0, d], Om + w[b, 1, d], w[b, 2, d]
+            ow0, ow2 = Om * w[b, 2, d], -Om * w[b, 0, d]
+            a0 = bw0 + ow0
+            a1 = bw1 + Omd
+            a2 = bw2 + ow2
+            I00, I01, I02 = Iw[b, 0, 0, d], Iw[b, 0, 1, d], Iw[b, 0, 2, d]
+            I10, I11, I12 = Iw[b, 1, 0, d], Iw[b, 1, 1, d], Iw[b, 1, 2, d]
+            I20, I21, I22 = Iw[b, 2, 0, d], Iw[b, 2, 1, d], Iw[b, 2, 2, d]
+            Ia0 = I00 * wa0 + I01 * wa1 + I02 * wa2
+            Ia1 = I10 * wa0 + I11 * wa1 + I12 * wa2
+            Ia2 = I20 * wa0 + I21 * wa1 + I22 * wa2
+            c0 = wa1 * Ia2 - wa2 * Ia1
+            c1 = wa2 * Ia0 - wa0 * Ia2
+            c2 = wa0 * Ia1 - wa1 * Ia0
+            n0 = (I00 * a0 + I01 * a1 + I02 * a2) + c0 - 3.0 * nn * (-I12)
+            n1 = (I10 * a0 + I11 * a1 + I12 * a2) + c1 - 3.0 * nn * I02
+            nz = (I20 * a0 + I21 * a1 + I22 * a2) + c2
+            # the six body sums go to the work row of this lane, then into F below
+            ln[0, d] = l0
+            ln[1, d] = l1
+            ln[2, d] = l2
+            ln[3, d] = n0
+            ln[4, d] = n1
+            ln[5, d] = nz
+        for l in range(n):
+            for d in range(L):
+                F[l, d] -= (Jr[b, 0, l, d] * ln[0, d] + Jr[b, 1, l, d] * ln[1, d] + Jr[b, 2, l, d] * ln[2, d]
+                            + Jw[b, 0, l, d] * ln[3, d] + Jw[b, 1, l, d] * ln[4, d] + Jw[b, 2, l, d] * ln[5, d])
+    for d in range(L):
+        inv[d] = 1.0 / (nu[d] * nu[d])
+        rat[d] = nup[d] / nu[d]
+    for l in range(n):
+        for d in range(L):
+            F[l, d] = F[l, d] - cdm[l, d] * qdt[l, d] - ksm[l, d] * q[l, d]
+    for l in range(n):
+        for d in range(L):
+            sn[d] = 0.0
+        for j in range(n):
+            for d in range(L):
+                sn[d] += M[l, j, d] * qd[j, d]
+        for d in range(L):
+            F[l, d] = F[l, d] * inv[d] - rat[d] * sn[d]
+
+
+@jitable
+def _rhs(gamma, X, e, tree, des, free, W, out):
+    """x' of the free coordinates of every lane: X (2 nf, L) -> out (2 nf, L)."""
+    M, F = W[9], W[23]
+    q, qd, A = W[25], W[26], W[27]
+    nf = free.shape[0]
+    L = X.shape[1]
+    q[:] = 0.0
+    qd[:] = 0.0
+    for i in range(nf):
+        for d in range(L):
+            q[free[i], d] = X[i, d]
+            qd[free[i], d] = X[nf + i, d]
+    _kin(q, tree, des, W)
+    _frc(gamma, q, qd, e, tree, des, W)
+    # M_ff y = F_f by Gaussian elimination without pivoting (M is SPD), lane by lane in step
+    for i in range(nf):
+        for j in range(nf):
+            for d in range(L):
+                A[i, j, d] = M[free[i], free[j], d]
+        for d in range(L):
+            out[nf + i, d] = F[free[i], d]
+        for d in range(L):
+            out[i, d] = X[nf + i, d]
+    y = out[nf:]
+    fac = W[12]
+    for kk in range(nf):
+        for i in range(kk + 1, nf):
+            for d in range(L):
+                fac[d] = A[i, kk, d] / A[kk, kk, d]
+            for j in range(kk + 1, nf):
+                for d in range(L):
+                    A[i, j, d] -= fac[d] * A[kk, j, d]
+            for d in range(L):
+                y[i, d] -= fac[d] * y[kk, d]
+    for i in range(nf - 1, -1, -1):
+        for j in range(i + 1, nf):
+            for d in range(L):
+                y[i, d] -= A[i, j, d] * y[j, d]
+        for d in range(L):
+            y[i, d] = y[i, d] / A[i, i, d]
+
+
+def _work(tree, free, L):
+    """The work arrays of :func:`_kin`, :func:`_frc` and :func:`_rhs` for L lanes."""
+    parent, axis = tree[0], tree[1]
+    B, nr = parent.shape[0], axis.shape[0]
+    n = int(np.max(tree[2])) + 1 if nr else 0
+    nf = free.shape[0]
+    z = np.zeros
+    return (z((B, 3, 3, L)), z((B, 3, L)), z((nr, 3, L)), z((B, 3, L)), z((B, 3, 3, L)), z((B, 3, n, L)),
+            z((B, 3, n, L)), z((B, 3, n, L)), z((3, L)), z((n, n, L)), z((3, 3, L)), z((3, 3, L)), z(L), z(L), z(L),
+            z((B, 3, n, L)),
+            z((B, 3, L)), z((B, 3, L)), z((n, L)), z((nr, L)), z((nr, 3, L)), z((nr, 3, L)), z((B, 3, L)), z((n, L)),
+            z((5, L)), z((n, L)), z((n, L)), z((nf, nf, L)), z((3, L)), z((3, L)), z((6, L)))
+
+
+@jitable
+def _stage(K, A, s, ns, y, h, out):
+    """out = y + h sum_{j < ns} K[j] A[s, j], lanes innermost (the sums in compiled._dop853's order)."""
+    size, L = y.shape
+    for i in range(size):
+        for d in range(L):
+            out[i, d] = 0.0
+        for j in range(ns):
+            a = A[s, j]
+            for d in range(L):
+                out[i, d] += K[j, i, d] * a
+        for d in range(L):
+            out[i, d] = y[i, d] + out[i, d] * h[d]
+
+
+@jitable
+def _dense_lane(Fd, y, d, t_old, h, t, out):
+    """The dense output of lane d at t (compiled._dense, the same operations)."""
+    xx = (t - t_old) / h
+    P = Fd.shape[0]
+    for i in range(out.shape[0]):
+        acc = 0.0
+        for ii in range(P):
+            acc += Fd[P - 1 - ii, i, d]
+            if ii % 2 == 0:
+                acc *= xx
+            else:
+                acc *= 1.0 - xx
+        out[i] = acc + y[i, d]
+
+
+@jitable
+def _event_lane(y, d, lim, nf):
+    g = np.inf
+    for i in range(nf):
+        dd = lim[i] - abs(y[i, d])
+        if dd < g:
+            g = dd
+    return g
+
+
+@jitable
+def _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3):
+    """e5, e3 of every lane: the two error sums of compiled._dop853's norm (the same operations)."""
+    size, L = y.shape
+    for d in range(L):
+        e5[d] = 0.0
+        e3[d] = 0.0
+    for i in range(size):
+        for d in range(L):
+            a5[d] = 0.0
+            a3[d] = 0.0
+        for j in range(ns + 1):
+            c5 = E5[j]
+            c3 = E3[j]
+            for d in range(L):
+                a5[d] += K[j, i, d] * c5
+                a3[d] += K[j, i, d] * c3
+        for d in range(L):
+            sc = atol + max(abs(y[i, d]), abs(ynew[i, d])) * rtol
+            e5[d] += (a5[d] / sc) ** 2
+            e3[d] += (a3[d] / sc) ** 2
+
+
+@jitable
+def _interpolant(K, D, y, ynew, h, ns, Fd, acc):
+    """Fd: the dense output's coefficients of every lane (compiled._dop853's, the same operations)."""
+    size, L = y.shape
+    nse = K.shape[0]
+    P = Fd.shape[0]
+    for i in range(size):
+        for d in range(L):
+            hd = h[d]
+            dy = ynew[i, d] - y[i, d]
+            Fd[0, i, d] = dy
+            Fd[1, i, d] = hd * K[0, i, d] - dy
+            Fd[2, i, d] = 2 * dy - hd * (K[ns, i, d] + K[0, i, d])
+        for r in range(P - 3):
+            for d in range(L):
+                acc[d] = 0.0
+            for j in range(nse):
+                c = D[r, j]
+                for d in range(L):
+                    acc[d] += c * K[j, i, d]
+            for d in range(L):
+                Fd[3 + r, i, d] = h[d] * acc[d]
+
+
+@jitable
+def _start(y, K, t0, t_end, rtol, atol, h, h_abs, w, k):
+    """select_initial_step (scipy.integrate._ivp.common) of every lane: k = 0 before f(t0 + h0), 1 after.
+
+    k = 0: h = h0 and w = y + h0 f0 (where f is to be evaluated); k = 1 (w = f(t0 + h0, y + h0 f0)): h_abs.
+    """
+    size, L = y.shape
+    interval = abs(t_end - t0)
+    for d in range(L):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for i in range(size):
+            sc = atol + abs(y[i, d]) * rtol
+            s0 += (y[i, d] / sc) ** 2
+            s1 += (K[0, i, d] / sc) ** 2
+            if k == 1:
+                s2 += ((w[i, d] - K[0, i, d]) / sc) ** 2
+        d0 = np.sqrt(s0 / size)
+        d1 = np.sqrt(s1 / size)
+        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h0 = min(h0, interval)
+        if k == 0:
+            h[d] = h0
+            for i in range(size):
+                w[i, d] = y[i, d] + h0 * K[0, i, d]
+        else:
+            d2 = np.sqrt(s2 / size) / h0
+            if d1 <= 1e-15 and d2 <= 1e-15:
+                h1 = max(1e-6, h0 * 1e-3)
+            else:
+                h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+            h_abs[d] = min(100 * h0, h1, interval)
+
+
+@njit(cache=True)
+def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, des, free, tabs, W,
+                  Y, EV, status, nwritten, nfev, max_nfev):
+    """:func:`ggopt.core.analysis.compiled._dop853` (mode 0) for every lane, each with its own steps.
+
+    y0 (size, L); Y (L, T, size), EV (L, 1 + size); status, nwritten, nfev (L,) as compiled._dop853's.
+    One call of the right-hand side (stage s of every lane at once) in the loop below.
+    """
+    A, Bc, C, E3, E5, D, ns, nse, P = tabs
+    nf = free.shape[0]
+    size = y0.shape[0]
+    L = y0.shape[1]
+    T = t_eval.shape[0]
+    K = np.zeros((nse, size, L))
+    B2 = Bc.reshape((1, Bc.shape[0]))
+    y = y0.copy()
+    ynew = np.zeros((size, L))
+    tmp = np.zeros((size, L))
+    Fd = np.zeros((P, size, L))
+    fcur = np.zeros((size, L))
+    t = np.full(L, t0)
+    tl = np.zeros(L)
+    h = np.zeros(L)
+    h_abs = np.zeros(L)
+    t_new = np.zeros(L)
+    lane = np.zeros((6, L))
+    a5, a3, e5, e3, gnew, acc = lane[0], lane[1], lane[2], lane[3], lane[4], lane[5]
+    g_old = np.ones(L)
+    run = np.ones(L, np.bool_)  # still integrating
+    fresh = np.ones(L, np.bool_)  # at the start of a step (not after a rejection)
+    rejected = np.zeros(L, np.bool_)
+    acc_ = np.zeros(L, np.bool_)
+    need = np.zeros(L, np.bool_)
+    hit = np.zeros(L, np.bool_)
+    ke = np.zeros(L, np.int64)
+    row = np.zeros(size)
+    for d in range(L):
+        status[d] = 0
+        nfev[d] = 0
+        tl[d] = t0
+    # s = -2: f(t0, y0); s = -1: f(t0 + h0, y0 + h0 f0) (the first step's size); s >= 1: the stages of a step
+    s = -2
+    first = True
+    any_need = False
+    while True:
+        if s == -2:
+            yin, kout = y, K[0]
+        elif s == -1:
+            _start(y, K, t0, t_end, rtol, atol, h, h_abs, tmp, 0)
+            for d in range(L):
+                tl[d] = t0 + h[d]
+            yin, kout = tmp, ynew
+        elif s == 0:
+            if first:
+                first = False
+                _start(y, K, t0, t_end, rtol, atol, h, h_abs, ynew, 1)
+                for d in range(L):
+                    nfev[d] = 2
+                    g_old[d] = _event_lane(y, d, lim, nf) if use_event else 1.0
+                    for i in range(size):
+                        fcur[i, d] = K[0, i, d]
+                    if not t0 < t_end:
+                        run[d] = False
+            # one attempt of a step in every running lane
+            nrun = 0
+            for d in range(L):
+                if not run[d]:
+                    continue
+                if fresh[d]:
+                    if nfev[d] >= max_nfev:
+                        status[d] = -2
+                        run[d] = False
+                        continue
+                    min_step = 10 * abs(np.nextafter(t[d], np.inf) - t[d])
+                    if h_abs[d] < min_step:
+                        h_abs[d] = min_step
+                    rejected[d] = False
+                    fresh[d] = False
+                min_step = 10 * abs(np.nextafter(t[d], np.inf) - t[d])
+                if h_abs[d] < min_step:
+                    status[d] = -1
+                    run[d] = False
+                    continue
+                tn = t[d] + h_abs[d]
+                if tn - t_end > 0:
+                    tn = t_end
+                t_new[d] = tn
+                h[d] = tn - t[d]
+                h_abs[d] = abs(h[d])
+                nrun += 1
+            if nrun == 0:
+                break
+            for i in range(size):
+                for d in range(L):
+                    K[0, i, d] = fcur[i, d]
+            s = 1
+            continue
+        elif s < ns:
+            _stage(K, A, s, s, y, h, tmp)
+            for d in range(L):
+                tl[d] = t[d] + C[s] * h[d]
+            yin, kout = tmp, K[s]
+        elif s == ns:
+            _stage(K, B2, 0, ns, y, h, ynew)
+            for d in range(L):
+                tl[d] = t_new[d]
+            yin, kout = ynew, K[ns]
+        else:
+            if s == ns + 1:
+                # the step's error, acceptance and the lanes that need the dense output
+                _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3)
+                any_need = False
+                for d in range(L):
+                    acc_[d] = False
+                    need[d] = False
+                    hit[d] = False
+                    if not run[d]:
+                        continue
+                    nfev[d] += ns
+                    if e5[d] == 0 and e3[d] == 0:
+                        er = 0.0
+                    else:
+                        er = abs(h[d]) * e5[d] / np.sqrt((e5[d] + 0.01 * e3[d]) * size)
+                    if er < 1:
+                        factor = 10.0 if er == 0 else min(10.0, 0.9 * er ** (-1.0 / 8.0))
+                        if rejected[d]:
+                            factor = min(1.0, factor)
+                        h_abs[d] *= factor
+                        acc_[d] = True
+                        need[d] = ke[d] < T and t_eval[ke[d]] <= t_new[d]
+                        if use_event:
+                            gnew[d] = _event_lane(ynew, d, lim, nf)
+                            hit[d] = g_old[d] >= 0 and gnew[d] <= 0
+                        any_need = any_need or need[d] or hit[d]
+                    else:
+                        h_abs[d] *= max(0.2, 0.9 * er ** (-1.0 / 8.0))
+                        rejected[d] = True
+            if s < nse and any_need:
+                _stage(K, A, s, s, y, h, tmp)
+                for d in range(L):
+                    tl[d] = t[d] + C[s] * h[d]
+                yin, kout = tmp, K[s]
+            else:
+                if any_need:
+                    _interpolant(K, D, y, ynew, h, ns, Fd, acc)
+                _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit, fresh, ke, g_old,
+                        gnew, use_event, t_eval, lim, nf, row, Y, EV, status, nfev)
+                s = 0
+                continue
+        _rhs(tl, yin, e, tree, des, free, W, kout)
+        s += 1
+    for d in range(L):
+        nwritten[d] = ke[d]
+
+
+@jitable
+def _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit, fresh, ke, g_old, gnew,
+            use_event, t_eval, lim, nf, row, Y, EV, status, nfev):
+    """After an attempt: the accepted lanes' samples, tumble and new state (compiled._dop853's, per lane)."""
+    size, L = y.shape
+    T = t_eval.shape[0]
+    for d in range(L):
+        if not (run[d] and acc_[d]):
+            continue
+        if need[d] or hit[d]:
+            nfev[d] += nse - ns - 1
+        t_old = t[d]
+        hd = t_new[d] - t_old
+        t_stop = t_new[d]
+        if hit[d]:
+            a_, b_ = t_old, t_new[d]
+            for _ in range(200):
+                mid = 0.5 * (a_ + b_)
+                if mid <= a_ or mid >= b_:
+                    break
+                _dense_lane(Fd, y, d, t_old, hd, mid, row)
+                g = np.inf
+                for i in range(nf):
+                    g = min(g, lim[i] - abs(row[i]))
+                if g > 0:
+                    a_ = mid
+                else:
+                    b_ = mid
+            t_stop = b_
+            _dense_lane(Fd, y, d, t_old, hd, t_stop, row)
+            EV[d, 0] = t_stop
+            for i in range(size):
+                EV[d, 1 + i] = row[i]
+        while ke[d] < T and t_eval[ke[d]] <= t_stop:
+            _dense_lane(Fd, y, d, t_old, hd, t_eval[ke[d]], Y[d, ke[d]])
+            ke[d] += 1
+        if hit[d]:
+            status[d] = 1
+            run[d] = False
+            continue
+        for i in range(size):
+            y[i, d] = ynew[i, d]
+            fcur[i, d] = K[ns, i, d]
+        t[d] = t_new[d]
+        g_old[d] = gnew[d] if use_event else 1.0
+        fresh[d] = True
+        if not t[d] < t_end:
+            run[d] = False
+
+
+def lanes_design(design):
+    """The design arrays of :func:`ggopt.core.analysis.compiled.pack_design` with the designs last (lanes).
+
+    Parameters
+    ----------
+    design : tuple of ndarray
+        (m, cen, Ib, hinge, damping, stiffness, ...) stacked over N designs (axis 0).
+    """
+    return tuple(_arg(np.moveaxis(a, 0, -1)) for a in design[:6])
+
+
+def supported(design) -> bool:
+    """True when the lanes kernel applies: no radiation in any design (the srp strengths zero).
+
+    Parameters
+    ----------
+    design : tuple of ndarray
+        :func:`ggopt.core.analysis.compiled.pack_design`'s arrays.
+    """
+    return not np.any(design[8][:, 0] != 0.0)
+
+
+def integrate_lanes(tree, free, design, x0, e, t_eval, *, rtol, atol, limv, use_event, max_nfev):
+    """The lanes DOP853 over N designs: (Y (N, T, m), status, nwritten, event (N, 1 + m), nfev), as compiled.integrate.
+
+    Parameters
+    ----------
+    tree : compiled.Tree
+    free : ndarray of int
+    design : tuple of ndarray
+        :func:`ggopt.core.analysis.compiled.pack_design`'s arrays (N designs).
+    x0 : ndarray, shape (N, m)
+    e : ndarray, shape (N,)
+    t_eval : ndarray, shape (T,)
+    rtol, atol : float
+    limv : ndarray, shape (n_free,)
+    use_event : bool
+    max_nfev : int
+    """
+    N = x0.shape[0]
+    m = x0.shape[1]
+    des = lanes_design(design)
+    W = _work(tree.arrays, free, N)
+    Y = np.full((N, t_eval.size, m), np.nan)
+    EV = np.full((N, 1 + m), np.nan)
+    status = np.zeros(N, np.int64)
+    nw = np.zeros(N, np.int64)
+    nfev = np.zeros(N, np.int64)
+    _dop853_lanes(_arg(np.ascontiguousarray(x0.T)), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
+                  float(atol), limv, use_event, e, tree.arrays[:8], des, free, _tables(), W, Y, EV, status, nw, nfev,
+                  int(max_nfev))
+    return Y, status, nw, EV, nfev
