@@ -116,13 +116,15 @@ def main() -> None:
     many = designs(a.n)
     eqb, pb = group_equations("three-axis", many, spacecraft=spacecraft_of())
     xb = mode_state(eqb.linearize(pb), 0, np.radians(1.0))
-    wb, cb, _ = timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL))
+    simulate(eqb, pb, xb, 0.01, E, rtol=RTOL)  # the lanes kernel loaded (numba's cache: 0.1-0.2 s once)
+    runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL)) for _ in range(3)]
+    wb, cb = min(r[0] for r in runs), min(r[1] for r in runs)
     on(False)
     wbn, cbn, _ = timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL))
     on(True)
     rc, rn = a.n / wb, a.n * a.numpy_orbits / wbn
     rcc, rnc = a.n / cb, a.n * a.numpy_orbits / cbn
-    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU = {rc:.0f} / {rcc:.0f} "
+    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU (best of 3) = {rc:.0f} / {rcc:.0f} "
           f"design-orbits/s; numpy path stacked ({a.numpy_orbits:g} orbit) {wbn:.2f} s wall / {cbn:.2f} s CPU = "
           f"{rn:.2f} / {rnc:.2f} design-orbits/s: {rc / rn:.0f}x wall, {rcc / rnc:.0f}x CPU")
 
