@@ -7,7 +7,7 @@ import numpy as np
 
 from .base import Algorithm, Capabilities, Run, Stop, register
 from .nlopt_methods import nlopt_guard
-from .sensitivity import constraint_gradients, mode_gradients
+from .sensitivity import constraint_gradients, mode_gradients, mode_values
 
 __all__ = ["Epigraph"]
 
@@ -63,8 +63,7 @@ class Epigraph(Algorithm):
         problem = run.problem
         m = problem.n_constraints
         grp, sym = problem.objective.modes or (None, None)
-        s0, _ = mode_gradients(problem, u0, grp, sym)
-        n_modes = len(s0)
+        n_modes = len(mode_values(problem, u0, grp, sym))
         pending: list = []
         found = [None]
         fobj, modes, user = _box_callbacks(run, phase, (grp, sym), n_modes, pending, found)
@@ -119,22 +118,30 @@ def _box_callbacks(run: Run, phase, selector, n_modes: int, pending: list, found
     grp, sym = selector
     cache: dict = {}
 
-    def at(u):
+    def at(u, grad: bool):
+        """[batch row, Re s_i (largest first), their gradients, the user's constraint gradients] at u: the
+        gradients only once asked for (SLSQP's line-search points need values alone, :func:`mode_values`,
+        the same numbers as :func:`mode_gradients`'), each computed once per point."""
         key = u.tobytes()
-        if key not in cache:
+        hit = cache.get(key)
+        if hit is None:
             b = run.evaluate(u[None, :], phase=phase)
             if found[0] is None or _key(b) < _key(found[0]):
                 found[0] = b
+            cache.clear()
+            hit = cache[key] = [b, None, None, None]
+        if grad and hit[2] is None:
             s, dS = mode_gradients(problem, u, grp, sym)
             run.njev += 1
             re, G = np.real(s), np.real(dS)
             order = np.argsort(-re)[:n_modes]
-            Gc = None
+            hit[1], hit[2] = re[order], G[order]
             if m:
-                Gc = constraint_gradients(run, u)
-            cache.clear()
-            cache[key] = (b, re[order], G[order], Gc)
-        return cache[key]
+                hit[3] = constraint_gradients(run, u)
+        elif hit[1] is None:
+            re = np.real(mode_values(problem, u, grp, sym))
+            hit[1] = re[np.argsort(-re)[:n_modes]]
+        return hit
 
     def fobj(z, grad):
         if grad.size:
@@ -146,7 +153,7 @@ def _box_callbacks(run: Run, phase, selector, n_modes: int, pending: list, found
         return float(z[-1])
 
     def modes(result, z, grad):
-        _, re, G, _ = at(np.clip(z[:n], 0.0, 1.0))
+        _, re, G, _ = at(np.clip(z[:n], 0.0, 1.0), grad.size > 0)
         k = len(re)
         result[:k] = re - z[-1]
         result[k:] = -1.0  # fewer modes than at the centre: inactive padding
@@ -156,7 +163,7 @@ def _box_callbacks(run: Run, phase, selector, n_modes: int, pending: list, found
             grad[:k, -1] = -1.0
 
     def user(result, z, grad):
-        b, _, _, Gc = at(np.clip(z[:n], 0.0, 1.0))
+        b, _, _, Gc = at(np.clip(z[:n], 0.0, 1.0), grad.size > 0)
         result[:] = b.g[0]
         if grad.size:
             grad[:] = 0.0

@@ -213,7 +213,10 @@ class Evaluated:
 def _finite(a: np.ndarray, big: float = 1e6) -> np.ndarray:
     """Replace inf/nan by large finite numbers of the right sign (a singular resonance)."""
     a = np.asarray(a, dtype=float)
-    if math.isfinite(np.add.reduce(a, axis=None)):  # every entry finite (a sum that overflows: nan_to_num, a no-op)
+    if a.size <= 1:  # one design's value (or none): its own finiteness, no reduction
+        if a.size == 0 or math.isfinite(a.item()):
+            return a
+    elif math.isfinite(np.add.reduce(a, axis=None)):  # every entry finite (a sum that overflows: nan_to_num, a no-op)
         return a
     return np.nan_to_num(a, nan=big, posinf=big, neginf=-big)
 
@@ -663,8 +666,12 @@ class Problem:
         evaluated and reported exactly.
         """
         u = _clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        x = _clip(self.lower + u * (self.upper - self.lower), self.lower, self.upper)
-        return np.where(u == self.to_unit(self.x0), self.x0, x)
+        lower, upper, x0 = self.lower, self.upper, self.x0
+        cached = self.__dict__.get("_unit_start")
+        if cached is None or cached[0] is not lower or cached[1] is not upper or cached[2] is not x0:
+            cached = self._unit_start = (lower, upper, x0, upper - lower, self.to_unit(x0))
+        x = _clip(lower + u * cached[3], lower, upper)
+        return np.where(u == cached[4], x0, x)
 
     def designs(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every design key for an (N, n) batch ``x`` of free values (ties applied)."""

@@ -25,7 +25,7 @@ from numpy.linalg import _umath_linalg
 
 from ggopt.core.spacecraft.linear import design_batch, systems
 
-__all__ = ["mode_gradients", "state_matrices"]
+__all__ = ["mode_gradients", "mode_values", "state_matrices"]
 
 
 def state_matrices(M: np.ndarray, D: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -67,6 +67,40 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
     grad : ndarray (m, n), complex
         ds / du, 1/rad per unit of scaled coordinate (the real part is d Re s / du).
     """
+    flat, p, steps = _stencil_designs(problem, u, h)
+    generated = problem._design_space().state_matrices(flat)
+    if generated is not None:  # the generated state matrices (ggopt.core.analysis.fastmodal), no block products
+        return _mode_gradients(generated, p, 1 + 2 * problem.n, steps, group, symmetry)
+    return _mode_gradients(_general_state_matrices(problem, flat, group, symmetry), p, 1 + 2 * problem.n, steps,
+                           group, symmetry)
+
+
+def mode_values(problem, u: np.ndarray, group: str | None = None, symmetry: str | None = None,
+                h: float = 1e-6) -> np.ndarray:
+    """The eigenvalues ``s`` of :func:`mode_gradients` alone: the same numbers to the last bit, from the
+    centre's state matrices (its eigenvectors and their inverse included, so the same failures), without
+    the stencil's other 2n designs.
+
+    Where :func:`mode_gradients` would take the general path (a stencil design outside its key's valid
+    range, the generated code not applicable or a non-finite centre), so does this (it calls it). Its one
+    difference: a centre whose matrices are finite but a neighbour's, 1e-6 away, are not (a singular
+    design there) gives the generated centre's values where :func:`mode_gradients` gives the general path's.
+    What a line search's trial point needs (:mod:`~ggopt.optimizers.epigraph`: values at every point,
+    gradients only where SLSQP asks for them).
+    """
+    flat, p, steps = _stencil_designs(problem, u, h)
+    space = problem._design_space()
+    if space._in_range(flat):
+        k = 1 + 2 * problem.n
+        centre = flat.reshape(p, k, -1)[:, 0]  # every point's centre design (point-major)
+        generated = space.state_matrices(centre)
+        if generated is not None:
+            return _mode_gradients(generated, p, 1, steps, group, symmetry, values_only=True)
+    return mode_gradients(problem, u, group, symmetry, h)[0]
+
+
+def _stencil_designs(problem, u: np.ndarray, h: float):
+    """(the (1 + 2n) x p stencil's designs point-major, p, each key's stencil width in scaled units)."""
     n = problem.n
     width = problem.upper - problem.lower
     x = problem.from_unit(u)
@@ -76,11 +110,11 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
         X[1 + 2 * j, j] += h * width[j]
         X[2 + 2 * j, j] -= h * width[j]
     P = problem.perturb(X)  # (1 + 2n, p, n)
-    p = P.shape[1]
-    flat = P.transpose(1, 0, 2).reshape(-1, n)  # point-major
-    generated = problem._design_space().state_matrices(flat)
-    if generated is not None:  # the generated state matrices (ggopt.core.analysis.fastmodal), no block products
-        return _mode_gradients(generated, p, n, steps, group, symmetry)
+    return P.transpose(1, 0, 2).reshape(-1, n), P.shape[1], steps  # point-major
+
+
+def _general_state_matrices(problem, flat: np.ndarray, group, symmetry) -> list:
+    """Every selected block's state matrices of the designs ``flat`` by the general path (block products)."""
     designs = problem.designs(flat)
     params, _ = design_batch(problem.spacecraft, designs, check_ranges=False)  # a stencil may cross a bound
     group_systems = systems(problem.spacecraft, problem.group, params)
@@ -91,25 +125,30 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
         blocks = [(b.symmetry, sys.block_matrices(b)) for b in sys.blocks] or [("full", (sys.M, sys.D, sys.K))]
         mats += [(sys.group, sym, state_matrices(M, D, K)) for sym, (M, D, K) in blocks
                  if symmetry is None or sym == symmetry]
-    return _mode_gradients(mats, p, n, steps, group, symmetry)
+    return mats
 
 
-def _mode_gradients(generated, p: int, n: int, steps, group, symmetry):
-    """:func:`mode_gradients` from the state matrices of every block of the (1 + 2n) x p stencil."""
+def _mode_gradients(generated, p: int, k: int, steps, group, symmetry, values_only: bool = False):
+    """:func:`mode_gradients` from the state matrices of every block of the k x p stencil (k = 1 + 2n; with
+    ``values_only``, k = 1: the centres alone, and only ``s`` is returned)."""
     s_all, g_all = [], []
     for grp, sym, S in generated:
         if (group is not None and grp != group) or (symmetry is not None and sym != symmetry):
             continue
-        S = S.reshape((p, 1 + 2 * n) + S.shape[1:])
+        S = S.reshape((p, k) + S.shape[1:])
         for i in range(p):
             s, V, Y = _eig_inv(S[i, 0])
-            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
-            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
             keep = np.imag(s) >= 0
             s_all.append(s[keep])
+            if values_only:
+                continue
+            dS = (S[i, 1::2] - S[i, 2::2]) / steps[:, None, None]  # (n, 2nb, 2nb)
+            ds = np.einsum("ik,jkl,li->ij", Y, dS, V)  # (2nb, n)
             g_all.append(ds[keep])
     if not s_all:
         raise ValueError(f"no modes of group={group!r}, symmetry={symmetry!r}")
+    if values_only:
+        return np.concatenate(s_all)
     return np.concatenate(s_all), np.concatenate(g_all, axis=0)
 
 

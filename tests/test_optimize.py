@@ -164,6 +164,38 @@ def test_sensitivities_match_finite_differences():
     assert np.allclose(dS[i].real, fd, rtol=1e-5, atol=1e-7)
 
 
+def test_mode_values_are_the_gradients_values_to_the_last_bit():
+    """Invariant: mode_values (a line-search point's modes, no stencil) is mode_gradients' s bit for bit:
+    nominal and on a tolerance box, inside the box and on its bounds (a stencil across a bound)."""
+    from ggopt.optimizers.robust import RobustProblem
+    from ggopt.optimizers.sensitivity import mode_values
+
+    nominal = Problem("lateral", start="A")
+    robust = RobustProblem(Problem("lateral", start="A"), (0.02, {"gamma2": 0.01}))
+    rng = np.random.default_rng(3)
+    for p in (nominal, robust):
+        points = [p.to_unit(p.x0), np.zeros(p.n), np.ones(p.n)] + list(rng.uniform(size=(4, p.n)))
+        for u in points:
+            s, _ = mode_gradients(p, u)
+            v = mode_values(p, u)
+            assert v.dtype == s.dtype and v.tobytes() == s.tobytes()
+            assert np.array_equal(mode_values(p, u, "lateral", "antisymmetric"),
+                                  mode_gradients(p, u, "lateral", "antisymmetric")[0])
+
+
+def test_epigraph_with_gradients_only_where_asked_is_the_same_search(monkeypatch):
+    """Invariant: the epigraph form computes the stencil only where SLSQP asks for a gradient; with the
+    stencil at every point (mode_values replaced by mode_gradients' s) the search is the same, bit for bit."""
+    import ggopt.optimizers.epigraph as epigraph
+
+    p = Problem("lateral", start="A")
+    lazy = minimize(p, "epigraph", max_evals=120)
+    monkeypatch.setattr(epigraph, "mode_values", lambda *a: mode_gradients(*a)[0])
+    eager = minimize(p, "epigraph", max_evals=120)
+    assert lazy.x.tobytes() == eager.x.tobytes() and lazy.fun == eager.fun and lazy.nfev == eager.nfev
+    assert lazy.njev == eager.njev < lazy.nfev  # a stencil (njev) only where SLSQP asked for a gradient
+
+
 def test_min_norm_hull_closed_form():
     # the min-norm point of the segment [(1,0), (0,1)] is (1/2, 1/2)
     assert np.allclose(min_norm_hull(np.array([[1.0, 0.0], [0.0, 1.0]])), [0.5, 0.5], atol=1e-6)
