@@ -175,18 +175,21 @@ class Run:
         raise LocalStop()
 
     def _track(self, b: Evaluated) -> None:
-        if len(b) == 1:  # one design (a line search's step): it is the batch's best
+        one = len(b) == 1
+        if one:  # one design (a line search's step): it is the batch's best
             i = 0
         else:
             feas_key, viol = self.merit(b)
             i = int(np.lexsort((viol, feas_key))[0])
-        key = (0 if b.feasible[i] else 1, float(b.surrogate[i]) if b.feasible[i] else float(b.violation[i]))
-        if self._best_key is None or key < self._best_key:
-            self._best_key = key
-            self.best = b.take(slice(i, i + 1))
-        if self._local_key is None or key < self._local_key:
-            self._local_key = key
-            self.local_best = b.take(slice(i, i + 1))
+        key = (0, float(b.surrogate[i])) if b.feasible[i] else (1, float(b.violation[i]))
+        best = self._best_key is None or key < self._best_key
+        local = self._local_key is None or key < self._local_key
+        if best or local:  # the row without its Evaluation (one row: the batch itself, its arrays shared)
+            row = b.without_evaluation() if one else b.take(slice(i, i + 1))
+            if best:
+                self._best_key, self.best = key, row
+            if local:
+                self._local_key, self.local_best = key, row
 
     def mark(self) -> None:
         """Start tracking a local best (``local_best``) from the next evaluation on."""
@@ -373,13 +376,14 @@ def _active(g: float, limit: float) -> bool:
 def _untrusted(run: Run) -> int:
     """Evaluations whose objective or a constraint has no value (NaN: the numerics ran out of their budget,
     e.g. a Floquet search; their continuous forms count them infeasible)."""
-    n = 0
-    for _, _, b in run.history._chunks:
-        bad = ~np.isfinite(b.objective) & ~np.isinf(b.objective)
-        if b.constraint_values.size:
-            bad |= np.isnan(b.constraint_values).any(axis=1)
-        n += int(bad.sum())
-    return n
+    chunks = run.history._chunks
+    if not chunks:
+        return 0
+    bad = np.isnan(np.concatenate([b.objective for _, _, b in chunks]))
+    cv = np.concatenate([b.constraint_values for _, _, b in chunks])
+    if cv.size:
+        bad |= np.isnan(cv).any(axis=1)
+    return int(bad.sum())
 
 
 def _result(run: Run, problem: Problem, method: str, status: int, message: str, history) -> OptimizeResult:

@@ -23,7 +23,7 @@ Kinds of task:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -175,7 +175,7 @@ def task_seed(task: LocalTask) -> int:
 
 def _result(run: Run, status: int, message: str) -> TaskResult:
     # the batches without their Evaluation (memory, pickling to a worker); the arrays shared, not copied
-    chunks = [(phase, it, replace(b, evaluation=None)) for phase, it, b in run.history._chunks]
+    chunks = [(phase, it, b.without_evaluation()) for phase, it, b in run.history._chunks]
     return TaskResult(best=run.best, chunks=chunks, nfev=run.nfev, nit=run.nit, njev=run.njev, path=run.path,
                       status=status, message=message)
 

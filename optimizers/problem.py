@@ -201,6 +201,15 @@ class Evaluated:
     def __len__(self) -> int:
         return len(self.objective)
 
+    def without_evaluation(self) -> "Evaluated":
+        """The batch without its core :attr:`evaluation` (memory, pickling to a worker), the arrays shared:
+        ``dataclasses.replace(self, evaluation=None)`` without its per-field ``__init__`` (a search's every
+        step)."""
+        out = object.__new__(Evaluated)
+        out.__dict__.update(self.__dict__)
+        out.evaluation = None
+        return out
+
     def take(self, idx) -> "Evaluated":
         """The rows ``idx`` (a slice or an index array) as a new batch."""
         return Evaluated(
@@ -672,11 +681,22 @@ class Problem:
         the round trip's 3.9999999999999996): the start and every key a method leaves unmoved are
         evaluated and reported exactly.
         """
-        u = _clip(np.asarray(u, dtype=float), 0.0, 1.0)
+        u = np.asarray(u, dtype=float)
         lower, upper, x0 = self.lower, self.upper, self.x0
         cached = self.__dict__.get("_unit_start")
         if cached is None or cached[0] is not lower or cached[1] is not upper or cached[2] is not x0:
-            cached = self._unit_start = (lower, upper, x0, upper - lower, self.to_unit(x0))
+            u0 = self.to_unit(x0)
+            w = upper - lower
+            cached = self._unit_start = (lower, upper, x0, w, u0,
+                                         list(zip(lower.tolist(), upper.tolist(), w.tolist(), u0.tolist(), x0.tolist())))
+        if u.shape == (1, len(x0)):  # one point (an optimizer's step): the same operations on Python floats
+            row = []
+            for v, (lo, hi, w, v0, start) in zip(u[0].tolist(), cached[5]):
+                v = 0.0 if v < 0.0 else 1.0 if v > 1.0 else v  # np.clip (nan stays nan)
+                x = lo + v * w
+                row.append(start if v == v0 else lo if x < lo else hi if x > hi else x)
+            return np.array([row])
+        u = _clip(u, 0.0, 1.0)
         x = _clip(lower + u * cached[3], lower, upper)
         return np.where(u == cached[4], x0, x)
 

@@ -20,6 +20,9 @@ derivative grows without bound: this is the square-root branch point.
 
 from __future__ import annotations
 
+import cmath
+import math
+
 import numpy as np
 from numpy.linalg import _umath_linalg
 
@@ -88,11 +91,18 @@ def mode_values(problem, u: np.ndarray, group: str | None = None, symmetry: str 
     What a line search's trial point needs (:mod:`~ggopt.optimizers.epigraph`: values at every point,
     gradients only where SLSQP asks for them).
     """
-    flat, p, steps = _stencil_designs(problem, u, h)
     space = problem._design_space()
+    if problem.points == 1:  # the stencil's entries are x and x_j +- h width_j: its range checked on those
+        x = problem.from_unit(u)
+        step = h * (problem.upper - problem.lower)
+        if space._in_range(np.stack([x, x + step, x - step])):
+            generated = space.state_matrices(x[None, :])
+            if generated is not None:
+                return _mode_gradients(generated, 1, 1, None, group, symmetry, values_only=True)
+        return mode_gradients(problem, u, group, symmetry, h)[0]
+    flat, p, steps = _stencil_designs(problem, u, h)
     if space._in_range(flat):
-        k = 1 + 2 * problem.n
-        centre = flat.reshape(p, k, -1)[:, 0]  # every point's centre design (point-major)
+        centre = flat.reshape(p, 1 + 2 * problem.n, -1)[:, 0]  # every point's centre design (point-major)
         generated = space.state_matrices(centre)
         if generated is not None:
             return _mode_gradients(generated, p, 1, steps, group, symmetry, values_only=True)
@@ -106,9 +116,12 @@ def _stencil_designs(problem, u: np.ndarray, h: float):
     x = problem.from_unit(u)
     X = np.repeat(x[None, :], 1 + 2 * n, axis=0)
     steps = np.full(n, 2 * h)  # the stencil's width per key, in scaled units
-    for j in range(n):
-        X[1 + 2 * j, j] += h * width[j]
-        X[2 + 2 * j, j] -= h * width[j]
+    keys = np.arange(n)
+    step = h * width
+    X[1 + 2 * keys, keys] += step  # x_j + h width_j, x_j - h width_j: the same operations key by key
+    X[2 + 2 * keys, keys] -= step
+    if problem.points == 1:  # no box: the stencil itself
+        return X, 1, steps
     P = problem.perturb(X)  # (1 + 2n, p, n)
     return P.transpose(1, 0, 2).reshape(-1, n), P.shape[1], steps  # point-major
 
@@ -138,7 +151,7 @@ def _mode_gradients(generated, p: int, k: int, steps, group, symmetry, values_on
         S = S.reshape((p, k) + S.shape[1:])
         for i in range(p):
             s, V, Y = _eig_inv(S[i, 0])
-            keep = np.imag(s) >= 0
+            keep = s.imag >= 0
             s_all.append(s[keep])
             if values_only:
                 continue
@@ -160,14 +173,16 @@ def _eig_inv(A: np.ndarray):
     same bits; a non-finite matrix, an eigen solver that does not converge or a singular V goes through
     numpy's functions, which raise their LinAlgError.
     """
-    if np.isfinite(A).all():
+    # finiteness by sums (an overflowing sum of finite entries only sends the matrix to numpy's functions,
+    # which give the same numbers)
+    if math.isfinite(np.add.reduce(A, axis=None)):
         with np.errstate(all="ignore"):
             s, V = _umath_linalg.eig(A, signature="d->DD")
-            if np.isfinite(s).all():
-                if all(s.imag == 0.0):  # as numpy.linalg.eig: real roots, real vectors
+            if cmath.isfinite(np.add.reduce(s)):
+                if not s.imag.any():  # as numpy.linalg.eig: real roots, real vectors
                     s, V = s.real, V.real
                 Y = _umath_linalg.inv(V, signature="d->d" if V.dtype.kind == "f" else "D->D")
-                if np.isfinite(Y).all():
+                if cmath.isfinite(np.add.reduce(Y, axis=None)):
                     return s, V, Y
     s, V = np.linalg.eig(A)
     return s, V, np.linalg.inv(V)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import linprog, nnls
 
@@ -227,7 +229,7 @@ def _unique_directions(u, lp_dirs, hulls):
     dirs, actives = [], []
     for d in lp_dirs:
         nd = float(np.linalg.norm(d))
-        if nd > 1e-13 and not any(np.allclose(d / nd, e) for e in dirs):
+        if nd > 1e-13 and not any(_close(d / nd, e) for e in dirs):
             dirs.append(d / nd)
             actives.append(-1)
     for H in hulls:
@@ -235,7 +237,17 @@ def _unique_directions(u, lp_dirs, hulls):
         d[(u <= 0.0) & (d < 0)] = 0.0
         d[(u >= 1.0) & (d > 0)] = 0.0
         nd = float(np.linalg.norm(d))
-        if nd > 1e-13 and not any(np.allclose(d / nd, e) for e in dirs):
+        if nd > 1e-13 and not any(_close(d / nd, e) for e in dirs):
             dirs.append(d / nd)
             actives.append(len(H))
     return dirs, actives
+
+
+def _close(a: np.ndarray, b: np.ndarray) -> bool:
+    """``numpy.allclose(a, b)`` (rtol 1e-5, atol 1e-8) of two finite vectors by its own formula,
+    |a - b| <= atol + rtol |b|, without its wrappers (a line search compares every pair of directions);
+    a non-finite entry goes to numpy's."""
+    diff = np.abs(a - b)
+    if not math.isfinite(np.add.reduce(diff)):
+        return bool(np.allclose(a, b))
+    return bool((diff <= 1e-8 + 1e-5 * np.abs(b)).all())

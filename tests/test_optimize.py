@@ -183,6 +183,19 @@ def test_mode_values_are_the_gradients_values_to_the_last_bit():
                                   mode_gradients(p, u, "lateral", "antisymmetric")[0])
 
 
+def test_from_unit_of_one_point_is_the_batch_formula_to_the_last_bit():
+    """Invariant: one point (an optimizer's step, Python floats) maps as a batch row does (numpy's clip,
+    the start's own values where a coordinate sits on the start), also outside [0, 1], at nan and inf."""
+    p = Problem("three-axis", start="A")
+    rng = np.random.default_rng(5)
+    U = np.vstack([rng.uniform(-0.2, 1.2, size=(200, p.n)), p.to_unit(p.x0), np.zeros(p.n), np.ones(p.n),
+                   -np.zeros(p.n), np.full(p.n, np.nan), np.full(p.n, np.inf), np.full(p.n, -np.inf)])
+    batch = p.from_unit(np.vstack([U, U]))[: len(U)]  # two rows or more: the array path
+    for u, row in zip(U, batch):
+        one = p.from_unit(u[None, :])
+        assert one.shape == (1, p.n) and one.tobytes() == row.tobytes()
+
+
 def test_epigraph_with_gradients_only_where_asked_is_the_same_search(monkeypatch):
     """Invariant: the epigraph form computes the stencil only where SLSQP asks for a gradient; with the
     stencil at every point (mode_values replaced by mode_gradients' s) the search is the same, bit for bit."""
