@@ -41,6 +41,7 @@ import numpy as np
 from numpy.linalg import _umath_linalg
 
 from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
+from .forced import forced_response
 from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
@@ -48,6 +49,9 @@ __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigva
 #: Batches up to this size (a sensitivity stencil of 1 + 2n designs among them) run the program on Python
 #: floats, one design at a time (measured: 99 us against 196 us on arrays for 8 three-axis designs, even at 16).
 SMALL_BATCH = 12
+
+#: Designs whose outputs a DesignSpace keeps for its next small batches (the same design, the same outputs).
+RECENT = 256
 
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
@@ -141,6 +145,7 @@ class ModalProgram:
             self.systems.append(sysinfo)
         self.n_out = len(outs)
         self._blocks_one = [b for info in self.systems for b in info["blocks"]]  # in the order of the roots
+        self._block_groups = [info["name"] for info in self.systems for b in info["blocks"]]
         self.keys = tuple(spacecraft.keys)
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
@@ -241,22 +246,24 @@ class ModalProgram:
 
     def systems_one(self, out: list) -> tuple:
         """The SecondOrderSystems (N = 1) of one design's outputs."""
+        return tuple(self.system_one(out, i) for i in range(len(self.systems)))
+
+    def system_one(self, out: list, i: int):
+        """The SecondOrderSystem (N = 1) of system ``i`` (of :attr:`systems`) of one design's outputs."""
         from ..spacecraft.linear import _system
 
         lm = self.lm
-        symmap = lm.symmetry_candidate()
-        syss = []
-        for info in self.systems:
-            m = info["m"]
-            mm = m * m
-            at = info["mats"]
-            mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
-            F = None
-            if not info["unforced"]:
-                f = info["forcing"]
-                F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
-            syss.append(_system(lm, symmap, info["name"], info["idx"], mats[0], mats[1], mats[2], F, verified=True))
-        return tuple(syss)
+        info = self.systems[i]
+        m = info["m"]
+        mm = m * m
+        at = info["mats"]
+        mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
+        F = None
+        if not info["unforced"]:
+            f = info["forcing"]
+            F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
+        return _system(lm, lm.symmetry_candidate(), info["name"], info["idx"], mats[0], mats[1], mats[2], F,
+                       verified=True)
 
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
@@ -424,6 +431,10 @@ class DesignSpace:
         self._base_col = np.array([self.base[k] for k in self.keys], dtype=float)
         # keys whose validity involves other keys are checked by the full validation every call
         self._coupled = any(k in coupled for k in moving)
+        # the outputs of the last small batches' designs by their free values: the stencils of a point's
+        # eigenvalue and constraint gradients share about 40 % of their designs (x + h w and from_unit(u + h)
+        # round alike), measured on a three-axis level solve
+        self._recent: dict = {}
 
     def _ranges(self, p) -> None:
         """The free keys' valid ranges (arrays and lists), for the per-call range check."""
@@ -466,11 +477,18 @@ class DesignSpace:
     def _outputs_small(self, X: np.ndarray) -> np.ndarray | None:
         """The program's outputs (n_out, N) of a small batch, design by design on Python floats (the same
         bits as the arrays'), or None where the floats' semantics differ (the caller takes the arrays)."""
-        rows = []
-        for row in X.tolist():
-            out = self.program.outputs_one(self._values(row))
+        rows, recent = [], self._recent
+        raw, width = np.ascontiguousarray(X, dtype=float).tobytes(), 8 * X.shape[1]
+        for i, row in enumerate(X.tolist()):
+            key = raw[i * width:(i + 1) * width]  # the bits: 0.0 and -0.0 apart
+            out = recent.get(key)
             if out is None:
-                return None
+                out = self.program.outputs_one(self._values(row))
+                if out is None:
+                    return None
+                if len(recent) >= RECENT:
+                    recent.clear()
+                recent[key] = out
             rows.append(out)
         n_out = self.program.n_out
         return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
@@ -585,3 +603,33 @@ class _OneEvaluation(Evaluation):
     @cached_property
     def groups(self) -> tuple:
         return self._space.program.modes_one(self._block_roots)
+
+    # what an optimizer's step asks of one design, without building the arrays above: the same numbers
+    @property
+    def pitch_group(self) -> str | None:
+        """:attr:`Evaluation.pitch_group` from the program's systems (the groups' names, in their order)."""
+        return "longitudinal" if "longitudinal" in self._space.program._block_groups else None
+
+    def _one(self, group, symmetry) -> list:
+        """The roots of the selected blocks as Python complex numbers: the roots already computed, in the
+        order of :meth:`Evaluation._eigenvalues` (the blocks of ``group``, as ``_blocks`` selects them)."""
+        key = ("one", group, symmetry)
+        roots = self._derived.get(key)
+        if roots is None and symmetry is None:
+            roots = []
+            for (_, r), name in zip(self._block_roots, self._space.program._block_groups):
+                if name == group:
+                    roots += r
+            if roots:
+                self._derived[key] = roots
+        return roots if roots else super()._one(group, symmetry)
+
+    @cached_property
+    def forced(self):
+        """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
+        if "systems" not in self.__dict__:
+            prog = self._space.program
+            for i, info in enumerate(prog.systems):
+                if not info["unforced"]:
+                    return forced_response(prog.system_one(self._outputs, i))
+        return Evaluation.forced.func(self)
