@@ -30,7 +30,13 @@ DASK = pytest.mark.xdist_group("dask")
 # child processes inherit it): the workers' statistical profiler samples every 10 ms and the event loops tick
 # every 20 ms, which cost an idle LocalCluster about 0.13 s of CPU per second (0.04 without). Neither touches
 # a task's result; the tests' claims are about results, files and errors.
-for _key, _value in (("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False"),
+# The worker processes start as forks of a server process that has imported distributed and the packages
+# it lists (numpy, pandas) once: the "forkserver" method, which distributed's own test suite uses, not
+# "spawn" (the default), where each is a fresh interpreter that imports them again. The suite starts five
+# LocalClusters of two nannies each, and the nannies restart killed workers. The Dask tests' CPU (every
+# process, reaped by a subreaper) 84.7 -> 63.9 s at load 6-8; the tasks run the same code either way.
+for _key, _value in (("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", "forkserver"),
+                     ("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False"),
                      ("DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL", "1s"),
                      ("DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL", "5s")):
     os.environ.setdefault(_key, _value)
