@@ -343,15 +343,18 @@ def ceiling(preset, start, sets, budget, springs, beta, shadow, hrange, orbits, 
     items = [(preset, start, tuple(sets), k, search) for k in cases]
     identity = {"command": "solar ceiling", "preset": r.preset, "design": r.design, "search": search,
                 "springs": [None if k is None else float(k) for k in cases]}
-    rows, journal = _search_springs((r, ph, eqs), items, identity, out, resume, scheduler, workers,
-                                    lambda done: _ceiling_text(r, budget, beta, shadow, eccentricity, done))
-    doc = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
-           "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits,
-           "shoot": shoot, "points": points, "rounds": rounds, "ceilings": rows}
-    if fmt == "json":
-        click.echo(dumps_json(doc))
-    else:
-        click.echo(_ceiling_text(r, budget, beta, shadow, eccentricity, rows))
+    head = {"preset": r.preset, "design": r.design, "budget_deg": budget, "beta_deg": beta, "shadow": shadow,
+            "eccentricity": eccentricity, "body_shadow": body_shadow, "range_km": [lo, hi], "orbits": orbits,
+            "shoot": shoot, "points": points, "rounds": rounds}
+
+    def render(done):  # the result, or on Ctrl-C the springs done, in the format asked
+        if fmt == "json":
+            return dumps_json({**head, "ceilings": done})
+        return _ceiling_text(r, budget, beta, shadow, eccentricity, done)
+
+    rows, journal = _search_springs((r, ph, eqs), items, identity, out, resume, scheduler, workers, render)
+    doc = {**head, "ceilings": rows}
+    click.echo(render(rows))
     sys.stdout.flush()
     if figure:  # after the result: a failing write (a full disk) cannot lose the table
         _figure(figure, rows, budget)

@@ -316,3 +316,14 @@ def test_yield_out_writes_the_printed_document(tmp_path):
     assert r.exit_code == 0, r.output
     assert json.loads((tmp_path / "y" / "yield.json").read_text()) == json.loads(r.stdout)
     assert not (tmp_path / "y" / ".tasks").exists()
+
+
+def test_ctrl_c_prints_the_finished_springs_in_the_format_asked(monkeypatch):
+    """--format json: what an interrupted ceiling has is printed as the JSON document of the springs done."""
+    import json
+
+    monkeypatch.setattr("ggopt.cli.solar.solar_ceiling", _fake_ceiling([], interrupt_at=2))
+    r = CliRunner().invoke(cli, [*ARGS, "--format", "json"])
+    assert r.exit_code == 130, r.output
+    doc = json.loads(r.stdout)
+    assert [c["spring_N_m_per_rad"] for c in doc["ceilings"]] == [0.0] and doc["ceilings"][0]["ceiling_km"] == 5000.0
