@@ -111,11 +111,17 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
 
         from .progress import Ticker
 
+        from ggopt.core.errors import Interrupted
+
         with Ticker("modes").heartbeat() as tick:  # seconds per design: show that it runs (a TTY only)
             stage = f"Floquet at e = {ecc:g}: the periodic motion by Newton shooting, then its monodromy"
             tick.update(stage, force=True)
-            fdoc = floquet_document(group, r, ecc, progress=(lambda k: tick.update(f"{stage}: {k} orbits integrated"))
-                                    if tick.active else None)
+            try:
+                fdoc = floquet_document(group, r, ecc, progress=(lambda k: tick.update(
+                    f"{stage}: {k} orbits integrated")) if tick.active else None)
+            except KeyboardInterrupt as exc:
+                raise Interrupted(getattr(exc, "signum", 2), "one design's Floquet analysis is one calculation: "
+                                  "nothing partial to print or resume") from None
         click.echo(dumps_json(fdoc) if fmt == "json" else floquet_text(fdoc))
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)

@@ -187,3 +187,16 @@ def test_check_interrupted_in_the_floquet_stage_prints_the_free_decay(linear_equ
 
     assert cells(printed[:-1]) == cells(done.stdout.splitlines()[:-1])
     assert "nothing to resume" in r.stderr
+
+
+def test_modes_e_interrupted_says_there_is_nothing_to_resume(monkeypatch):
+    import ggopt.core.analysis.floquet as floquet_mod
+
+    def interrupted(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(floquet_mod, "floquet", interrupted)
+    r = _run(["modes", "lateral", "--start", "A", "-e", "0.1"])
+    assert r.exit_code == 130 and r.stdout == ""
+    assert r.stderr.strip() == ("Interrupted (SIGINT): one design's Floquet analysis is one calculation: nothing "
+                                "partial to print or resume")
