@@ -54,6 +54,8 @@ def run_tasks(label: str, unit: str, items: list, fn: Callable, identity: dict, 
         says what is kept.
     status : callable, optional
         ``status(done, total)`` -> the progress text (default ``3 of 8 altitudes done``).
+    ticker : Ticker, optional
+        The progress line (a command that also draws on it from its tasks passes its own).
 
     Returns
     -------

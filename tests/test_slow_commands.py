@@ -327,3 +327,22 @@ def test_ctrl_c_prints_the_finished_springs_in_the_format_asked(monkeypatch):
     assert r.exit_code == 130, r.output
     doc = json.loads(r.stdout)
     assert [c["spring_N_m_per_rad"] for c in doc["ceilings"]] == [0.0] and doc["ceilings"][0]["ceiling_km"] == 5000.0
+
+
+def test_sigterm_during_an_altitude_exits_143_with_the_altitudes_done(monkeypatch, tmp_path):
+    """SIGTERM is raised as Interrupted(15) (cli/main.py's handler): the same path as Ctrl-C, exit 143."""
+    from ggopt.core.errors import Interrupted
+
+    calls: list = []
+    target, fake = _fake_per_altitude("trim", calls)
+
+    def terminated(eqs, p, **kw):
+        if len(calls) == 1:
+            raise Interrupted(15)
+        return fake(eqs, p, **kw)
+
+    monkeypatch.setattr(target, terminated)
+    r = CliRunner().invoke(cli, ["solar", "trim", "--altitude", "500:1500:3", "--out", str(tmp_path)])
+    assert r.exit_code == 143, r.output
+    assert r.stderr.startswith("Interrupted (SIGTERM): 1 of 3 altitudes done; the finished altitudes are kept in")
+    assert len(list((tmp_path / ".tasks").glob("*.pkl"))) == 1 and not (tmp_path / "trim.json").exists()
