@@ -425,8 +425,11 @@ def _ggopt(*args):
     return [sys.executable, "-m", "ggopt", *map(str, args)]
 
 
-@pytest.mark.parametrize("sig, code, name", [(15, 143, "SIGTERM"), (2, 130, "SIGINT")])
+@pytest.mark.parametrize("sig, code, name", [(15, 143, "SIGTERM")])
 def test_d12_sweep_interrupt_is_one_line_and_resumable(tmp_path, sig, code, name):
+    """SIGTERM: exit 143 and one line. SIGINT, the same sweep command, is checked with these assertions by
+    tests/test_qa.py::test_ctrl_c_during_a_sweep_is_clean_and_resumable, which also resumes it (the two
+    tests ran the same subprocess sweep, a Python process importing ggopt and computing a chunk, each)."""
     import subprocess
     import time
 

@@ -278,6 +278,10 @@ def test_ctrl_c_during_a_sweep_is_clean_and_resumable(tmp_path):
     assert p.returncode == 130, stderr
     assert "Traceback" not in stderr and stdout == ""
     assert "designs are kept beside" in stderr and "rerun the same command with --resume to continue" in stderr
+    # defect 12 (interrupts alike everywhere; tests/test_interface.py checks SIGTERM the same way): one line
+    lines = stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Interrupted (SIGINT): ") and "kept beside" in lines[0], stderr
+    assert "Aborted" not in stderr
     assert not out.exists() and part.exists() and state.exists()  # nothing half-written
     r = run(*args, "--resume", "-q")
     assert r.exit_code == 0, r.stderr
