@@ -117,13 +117,15 @@ def solar():
     preset: typical-rod)."""
 
 
-def _altitude_tasks(f):
-    """``--out DIR``, ``--resume`` and ``--scheduler`` of trim and pointing: one task per altitude."""
-    f = scheduler_option(f)
-    f = click.option("--resume", is_flag=True, help="With --out DIR: continue the interrupted run in DIR (its "
-                     "finished altitudes are loaded, not recomputed).")(f)
-    return out_option("Write the result to DIR/NAME.json after it is printed, and keep each finished altitude in "
-                      "DIR/.tasks (for --resume after Ctrl-C).")(f)
+def _altitude_tasks(name: str):
+    """``--out DIR`` (DIR/``name``), ``--resume`` and ``--scheduler`` of trim and pointing: one task per altitude."""
+    def options(f):
+        f = scheduler_option(f)
+        f = click.option("--resume", is_flag=True, help="With --out DIR: continue the interrupted run in DIR (its "
+                         "finished altitudes are loaded, not recomputed).")(f)
+        return out_option(f"Write the result to DIR/{name} after it is printed, and keep each finished altitude "
+                          "in DIR/.tasks (for --resume after Ctrl-C).")(f)
+    return options
 
 
 def _per_altitude(command, setup, h, options, task, identity, out, resume, scheduler, workers, text):
@@ -162,7 +164,7 @@ def _trim_task(item, setup=None) -> dict:
 @click.option("--spring", type=_SPRING, default=None, metavar="NM_PER_RAD",
               help="Hinge spring in N m/rad (sets the description's spring key per altitude).")
 @body_shadow_option
-@_altitude_tasks
+@_altitude_tasks("trim.json")
 @format_option(("table", "json"))
 def trim(preset, start, sets, altitude, sun, beta, spring, body_shadow, out, resume, scheduler, workers, fmt):
     """Static equilibrium of the rods under gravity gradient, radiation and
@@ -240,7 +242,7 @@ def _pointing_task(item, setup=None) -> dict:
               help="Newton iterations of shooting for the periodic motion after the simulation (0: none).")
 @eccentricity_option
 @body_shadow_option
-@_altitude_tasks
+@_altitude_tasks("pointing.json")
 @format_option(("table", "json"))
 def pointing(preset, start, sets, altitude, beta, spring, shadow, orbits, shoot, eccentricity, body_shadow, out,
              resume, scheduler, workers, fmt):
