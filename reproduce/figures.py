@@ -465,13 +465,15 @@ def chart_data(quick: bool = False):
     Parameters
     ----------
     quick : bool
-        A coarse grid (for tests): 10 sigma_p by 6 eccentricities (0, 0.1, ..., 0.5). Each eccentricity is
-        one batched Newton continuation step over every sigma_p, which is the chart's cost.
+        A coarse grid (for tests): 10 sigma_p by 4 eccentricities (0, 0.1, 0.2, 0.3), which still has
+        stable, unstable and unsolved cells. Each eccentricity is one batched Newton continuation step over
+        every sigma_p, and the Newton steps that fail at large e are the chart's cost (the 10 by 11 grid to
+        e = 0.5 took 7.1 s of CPU, this one 2.1 s).
     """
     from ggopt.core.analysis.floquet import stability_chart
 
     if quick:
-        return stability_chart(np.linspace(0.1, 1.0, 10), np.linspace(0.0, 0.5, 6))
+        return stability_chart(np.linspace(0.1, 1.0, 10), np.linspace(0.0, 0.3, 4))
     return stability_chart(np.linspace(0.025, 1.0, 40), np.round(np.arange(0.0, 0.601, 0.01), 10))
 
 
