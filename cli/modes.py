@@ -96,6 +96,12 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
     error. With --orbit-period or --altitude (or a description's [physical]
     orbit), times are also in min or h and rates in rad/s; a description
     with a [physical] scale also shows its keys in the SI units it gives.
+
+    With -e (Floquet, seconds) a terminal shows the orbits integrated and the
+    elapsed time on stderr; one design's shooting is one calculation, so
+    Ctrl-C leaves nothing partial to print or resume. Many designs or
+    eccentricities: ggopt sweep --objective t_half_elliptic@E (chunked,
+    resumable, --scheduler).
     """
     r = resolve_design(group, preset, start, sets)
     orbit = orbit_of(orbit_min, altitude_km, r.spacecraft)  # else the description's [physical] orbit
@@ -105,11 +111,17 @@ def modes(group, preset, start, sets, orbit_min, altitude_km, sensitivity, fmt, 
 
         from .progress import Ticker
 
+        from ggopt.core.errors import Interrupted
+
         with Ticker("modes").heartbeat() as tick:  # seconds per design: show that it runs (a TTY only)
             stage = f"Floquet at e = {ecc:g}: the periodic motion by Newton shooting, then its monodromy"
             tick.update(stage, force=True)
-            fdoc = floquet_document(group, r, ecc, progress=(lambda k: tick.update(f"{stage}: {k} orbits integrated"))
-                                    if tick.active else None)
+            try:
+                fdoc = floquet_document(group, r, ecc, progress=(lambda k: tick.update(
+                    f"{stage}: {k} orbits integrated")) if tick.active else None)
+            except KeyboardInterrupt as exc:
+                raise Interrupted(getattr(exc, "signum", 2), "one design's Floquet analysis is one calculation: "
+                                  "nothing partial to print or resume") from None
         click.echo(dumps_json(fdoc) if fmt == "json" else floquet_text(fdoc))
         return
     ev = evaluate(group, r.design, vectors=True, spacecraft=r.spacecraft)

@@ -30,7 +30,13 @@ DASK = pytest.mark.xdist_group("dask")
 # child processes inherit it): the workers' statistical profiler samples every 10 ms and the event loops tick
 # every 20 ms, which cost an idle LocalCluster about 0.13 s of CPU per second (0.04 without). Neither touches
 # a task's result; the tests' claims are about results, files and errors.
-for _key, _value in (("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False"),
+# The worker processes start as forks of a server process that has imported distributed and the packages
+# it lists (numpy, pandas) once: the "forkserver" method, which distributed's own test suite uses, not
+# "spawn" (the default), where each is a fresh interpreter that imports them again. The suite starts five
+# LocalClusters of two nannies each, and the nannies restart killed workers. The Dask tests' CPU (every
+# process, reaped by a subreaper) 84.7 -> 63.9 s at load 6-8; the tasks run the same code either way.
+for _key, _value in (("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", "forkserver"),
+                     ("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False"),
                      ("DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL", "1s"),
                      ("DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL", "5s")):
     os.environ.setdefault(_key, _value)
@@ -72,6 +78,25 @@ def pytest_configure(config):
     if not hasattr(config, "workerinput"):  # once per run: in the xdist controller, or the only process
         _byte_compile()
     _interruptible()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_collection(session):
+    """Keep pytest's rewritten test modules (tests/__pycache__/*-pytest-*.pyc) across runs.
+
+    pytest rewrites the asserts of every test module while collecting, in every xdist worker; it caches the
+    result only if Python may write bytecode, and PYTHONDONTWRITEBYTECODE is set on this machine (and
+    inherited by .ci/run). Rewriting the suite cost each collecting process about 5 s of CPU (collection
+    9.9 -> 4.6 s CPU measured); the cache is checked against each source's hash, so an edited test is
+    rewritten again. Only collection writes it: test runs and the processes they start keep the variable.
+    """
+    import sys
+
+    saved, sys.dont_write_bytecode = sys.dont_write_bytecode, False
+    try:
+        return (yield)
+    finally:
+        sys.dont_write_bytecode = saved
 
 
 def _interruptible() -> None:

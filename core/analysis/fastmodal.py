@@ -40,14 +40,18 @@ from typing import Mapping, Sequence
 import numpy as np
 from numpy.linalg import _umath_linalg
 
-from .evaluate import Evaluation, raise_if_inaccurate
-from .modal import BlockModes, GroupModes, _quadratic_roots, _screen
+from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
+from .forced import forced_response
+from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
 
 #: Batches up to this size (a sensitivity stencil of 1 + 2n designs among them) run the program on Python
 #: floats, one design at a time (measured: 99 us against 196 us on arrays for 8 three-axis designs, even at 16).
 SMALL_BATCH = 12
+
+#: Designs whose outputs a DesignSpace keeps for its next small batches (the same design, the same outputs).
+RECENT = 256
 
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
@@ -123,7 +127,7 @@ class ModalProgram:
                 nb = T.shape[1]
                 Mb, Db, Kb = (_project(X, T) for X in (M, DG, K))
                 info = {"symmetry": symmetry, "nb": nb, "at": len(outs), "top": _top_list(nb),
-                        "shape": (1, 2 * nb, 2 * nb)}
+                        "shape": (1, 2 * nb, 2 * nb), "blank": np.concatenate([_top(nb).ravel(), np.zeros(2 * nb * nb)])}
                 if nb == 1:
                     outs += [Mb[0][0], Db[0][0], Kb[0][0]]
                 elif nb <= 3:
@@ -140,6 +144,8 @@ class ModalProgram:
                 sysinfo["blocks"].append(info)
             self.systems.append(sysinfo)
         self.n_out = len(outs)
+        self._blocks_one = [b for info in self.systems for b in info["blocks"]]  # in the order of the roots
+        self._block_groups = [info["name"] for info in self.systems for b in info["blocks"]]
         self.keys = tuple(spacecraft.keys)
         batch = tape.compile(outs, broadcast=False)
         self._run_arrays = batch
@@ -202,23 +208,28 @@ class ModalProgram:
         if not math.isfinite(sum(out)):
             raise FloatingPointError("non-finite matrices")
         blocks, roots, screened = [], [], False
-        for info in self.systems:
-            for b in info["blocks"]:
-                nb, a = b["nb"], b["at"]
-                if nb == 1:
-                    try:
-                        r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
-                    except (ZeroDivisionError, OverflowError, ValueError):
-                        raise FloatingPointError("no roots in floats") from None
-                    s = None
-                else:
-                    s = eigvals(np.array(b["top"] + out[a:a + 2 * nb * nb]).reshape(b["shape"]))
-                    r = s[0].tolist()
-                    screened = screened or _screen(s).size > 0
-                if not cmath.isfinite(sum(r)):
-                    raise FloatingPointError("non-finite roots")
-                roots += r
-                blocks.append((s, r))
+        for b in self._blocks_one:
+            nb, a = b["nb"], b["at"]
+            if nb == 1:
+                try:
+                    r = list(_quadratic_roots_one(out[a], out[a + 1], out[a + 2]))
+                except (ZeroDivisionError, OverflowError, ValueError):
+                    raise FloatingPointError("no roots in floats") from None
+                s = None
+            else:  # [0, I] on top, the program's rows below: the same matrix as state_matrices' (a copy)
+                m2 = 2 * nb * nb
+                S = b["blank"].copy()
+                S[m2:] = out[a:a + m2]
+                s = eigvals(S.reshape(b["shape"]))
+                r = s[0].tolist()
+                if not screened:  # _screen's test of one design, on these Python numbers
+                    mag = [abs(z) for z in r]
+                    lo = min(mag)
+                    screened = not (lo > 0 and max(mag) <= SPREAD_SCREEN * lo)
+            if not cmath.isfinite(sum(r)):
+                raise FloatingPointError("non-finite roots")
+            roots += r
+            blocks.append((s, r))
         return blocks, roots, screened
 
     def modes_one(self, blocks: list) -> tuple:
@@ -235,22 +246,24 @@ class ModalProgram:
 
     def systems_one(self, out: list) -> tuple:
         """The SecondOrderSystems (N = 1) of one design's outputs."""
+        return tuple(self.system_one(out, i) for i in range(len(self.systems)))
+
+    def system_one(self, out: list, i: int):
+        """The SecondOrderSystem (N = 1) of system ``i`` (of :attr:`systems`) of one design's outputs."""
         from ..spacecraft.linear import _system
 
         lm = self.lm
-        symmap = lm.symmetry_candidate()
-        syss = []
-        for info in self.systems:
-            m = info["m"]
-            mm = m * m
-            at = info["mats"]
-            mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
-            F = None
-            if not info["unforced"]:
-                f = info["forcing"]
-                F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
-            syss.append(_system(lm, symmap, info["name"], info["idx"], mats[0], mats[1], mats[2], F, verified=True))
-        return tuple(syss)
+        info = self.systems[i]
+        m = info["m"]
+        mm = m * m
+        at = info["mats"]
+        mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
+        F = None
+        if not info["unforced"]:
+            f = info["forcing"]
+            F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
+        return _system(lm, lm.symmetry_candidate(), info["name"], info["idx"], mats[0], mats[1], mats[2], F,
+                       verified=True)
 
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
@@ -418,6 +431,10 @@ class DesignSpace:
         self._base_col = np.array([self.base[k] for k in self.keys], dtype=float)
         # keys whose validity involves other keys are checked by the full validation every call
         self._coupled = any(k in coupled for k in moving)
+        # the outputs of the last small batches' designs by their free values: the stencils of a point's
+        # eigenvalue and constraint gradients share about 40 % of their designs (x + h w and from_unit(u + h)
+        # round alike), measured on a three-axis level solve
+        self._recent: dict = {}
 
     def _ranges(self, p) -> None:
         """The free keys' valid ranges (arrays and lists), for the per-call range check."""
@@ -460,11 +477,18 @@ class DesignSpace:
     def _outputs_small(self, X: np.ndarray) -> np.ndarray | None:
         """The program's outputs (n_out, N) of a small batch, design by design on Python floats (the same
         bits as the arrays'), or None where the floats' semantics differ (the caller takes the arrays)."""
-        rows = []
-        for row in X.tolist():
-            out = self.program.outputs_one(self._values(row))
+        rows, recent = [], self._recent
+        raw, width = np.ascontiguousarray(X, dtype=float).tobytes(), 8 * X.shape[1]
+        for i, row in enumerate(X.tolist()):
+            key = raw[i * width:(i + 1) * width]  # the bits: 0.0 and -0.0 apart
+            out = recent.get(key)
             if out is None:
-                return None
+                out = self.program.outputs_one(self._values(row))
+                if out is None:
+                    return None
+                if len(recent) >= RECENT:
+                    recent.clear()
+                recent[key] = out
             rows.append(out)
         n_out = self.program.n_out
         return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
@@ -555,6 +579,17 @@ class _OneEvaluation(Evaluation):
         self.scalar = scalar
         self._space, self._values, self._outputs, self._block_roots = space, values, out, blocks
         self._derived = {("one", None, None): roots}
+        self._root_list, self._t_half = roots, None
+
+    def t_half(self, group: str | None = None, symmetry: str | None = None):
+        """:meth:`Evaluation.t_half` (the same number, :func:`~ggopt.core.analysis.evaluate.t_half_of_roots`),
+        of every mode without a cache lookup."""
+        if group is not None or symmetry is not None:
+            return super().t_half(group, symmetry)
+        value = self._t_half
+        if value is None:
+            value = self._t_half = t_half_of_roots(self._root_list)
+        return value if self.scalar else np.array([value])
 
     @cached_property
     def params(self) -> dict:
@@ -568,3 +603,33 @@ class _OneEvaluation(Evaluation):
     @cached_property
     def groups(self) -> tuple:
         return self._space.program.modes_one(self._block_roots)
+
+    # what an optimizer's step asks of one design, without building the arrays above: the same numbers
+    @property
+    def pitch_group(self) -> str | None:
+        """:attr:`Evaluation.pitch_group` from the program's systems (the groups' names, in their order)."""
+        return "longitudinal" if "longitudinal" in self._space.program._block_groups else None
+
+    def _one(self, group, symmetry) -> list:
+        """The roots of the selected blocks as Python complex numbers: the roots already computed, in the
+        order of :meth:`Evaluation._eigenvalues` (the blocks of ``group``, as ``_blocks`` selects them)."""
+        key = ("one", group, symmetry)
+        roots = self._derived.get(key)
+        if roots is None and symmetry is None:
+            roots = []
+            for (_, r), name in zip(self._block_roots, self._space.program._block_groups):
+                if name == group:
+                    roots += r
+            if roots:
+                self._derived[key] = roots
+        return roots if roots else super()._one(group, symmetry)
+
+    @cached_property
+    def forced(self):
+        """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
+        if "systems" not in self.__dict__:
+            prog = self._space.program
+            for i, info in enumerate(prog.systems):
+                if not info["unforced"]:
+                    return forced_response(prog.system_one(self._outputs, i))
+        return Evaluation.forced.func(self)
