@@ -51,7 +51,7 @@ __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigva
 SMALL_BATCH = 12
 
 #: Designs whose outputs a DesignSpace keeps for its next small batches (the same design, the same outputs).
-RECENT = 256
+RECENT = 64
 
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
