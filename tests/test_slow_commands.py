@@ -35,6 +35,18 @@ def _fake_ceiling(calls, interrupt_at=None):
     return fake
 
 
+def _ticker_to_terminal(monkeypatch, interval=None):
+    """Route ggopt.cli.progress.Ticker to a fake terminal (``interval`` None: the command's own)."""
+    import ggopt.cli.progress as progress
+
+    tty = _Terminal()
+    real_init = progress.Ticker.__init__
+    monkeypatch.setattr(progress.Ticker, "__init__",
+                        lambda self, label, interval_=0.2, stream=None:
+                        real_init(self, label, interval_ if interval is None else interval, tty))
+    return tty
+
+
 ARGS = ["solar", "ceiling", "--budget", "5", "--spring", "0", "--spring", "3e-5", "--spring", "1e-4"]
 
 
@@ -76,17 +88,12 @@ class _Terminal(io.StringIO):
 
 def test_progress_on_a_terminal_only(monkeypatch):
     """On a TTY: springs done and the altitudes of the current search, on stderr; in a pipe: nothing."""
-    import ggopt.cli.progress as progress
-
     calls: list = []
     monkeypatch.setattr("ggopt.cli.solar.solar_ceiling", _fake_ceiling(calls))
     r = CliRunner().invoke(cli, ARGS)
     assert r.exit_code == 0 and r.stderr == ""
 
-    tty = _Terminal()
-    real_init = progress.Ticker.__init__
-    monkeypatch.setattr(progress.Ticker, "__init__",
-                        lambda self, label, interval=0.2, stream=None: real_init(self, label, interval, tty))
+    tty = _ticker_to_terminal(monkeypatch)
     r = CliRunner().invoke(cli, ARGS)
     assert r.exit_code == 0, r.output
     text = tty.getvalue()
@@ -237,14 +244,9 @@ def test_yield_resume_needs_an_optimize_journal(tmp_path):
 
 
 def test_yield_optimize_progress_on_a_terminal_only(monkeypatch):
-    import ggopt.cli.progress as progress
-
     plain = CliRunner().invoke(cli, _YIELD)
     assert plain.exit_code == 0 and plain.stderr == ""
-    tty = _Terminal()
-    real_init = progress.Ticker.__init__
-    monkeypatch.setattr(progress.Ticker, "__init__",
-                        lambda self, label, interval=0.2, stream=None: real_init(self, label, 0.0, tty))
+    tty = _ticker_to_terminal(monkeypatch, interval=0.0)
     r = CliRunner().invoke(cli, _YIELD)
     assert r.exit_code == 0 and r.stdout == plain.stdout  # the same result on stdout
     assert "yield  optimizing the yield: 1 candidate on 32 common samples, best yield " in tty.getvalue()
@@ -252,16 +254,11 @@ def test_yield_optimize_progress_on_a_terminal_only(monkeypatch):
 
 def test_per_altitude_progress_on_a_terminal_only(monkeypatch):
     """On a TTY: the altitudes done, on stderr, erased before the table; in a pipe nothing; stdout the same."""
-    import ggopt.cli.progress as progress
-
     args = ["solar", "pointing", "--altitude", "500:1500:3"]
     monkeypatch.setattr(*_fake_per_altitude("pointing", []))
     plain = CliRunner().invoke(cli, args)
     assert plain.exit_code == 0 and plain.stderr == ""
-    tty = _Terminal()
-    real_init = progress.Ticker.__init__
-    monkeypatch.setattr(progress.Ticker, "__init__",
-                        lambda self, label, interval=0.2, stream=None: real_init(self, label, interval, tty))
+    tty = _ticker_to_terminal(monkeypatch)
     r = CliRunner().invoke(cli, args)
     assert r.exit_code == 0 and r.stdout == plain.stdout
     text = tty.getvalue()
