@@ -7,16 +7,16 @@ from pathlib import Path
 import click
 
 from ggopt.configs import resolve_design
-from ggopt.configs.files import ensure_dir, write_bytes_atomic, write_json, write_text_atomic
+from ggopt.configs.files import write_bytes_atomic, write_json, write_text_atomic
 from ggopt.core import evaluate
 from ggopt.core.errors import GGoptError, Interrupted
 from ggopt.core.objectives import compute
-from ggopt.execution import has_journal, journal_path
 from ggopt.optimizers.pareto import DEFAULT_LEVEL_EVALS, DEFAULT_POINTS, DEFAULT_RESOLUTION, pareto_front
 
 from .errors import UsageError
 from .options import FiniteFloat, Integer, OutputPath, scheduler_option, unique_sets
 from .output import dumps_json, fmt_num, table
+from .tasks import check_resume
 
 #: The paper's named designs marked on the plot, where they apply to the group and are stable.
 _MARKED = ("A", "paper-optimum", "fig5")
@@ -76,12 +76,7 @@ def pareto(group, objectives, start, preset, sets, constraints, free, bounds, po
     names = [s.strip() for s in objectives.split(",")]
     if len(names) != 2:
         raise UsageError(f"--objectives '{objectives}' is invalid; valid: two names, e.g. t_half,forced_pitch")
-    if resume and out is None:
-        raise UsageError("--resume needs --out DIR (the folder of the interrupted run)")
-    if resume and out is not None and not has_journal(out):
-        raise UsageError(f"--resume: no interrupted run in '{out}' (no {journal_path(out)}); run without --resume")
-    if out is not None:
-        ensure_dir(out, UsageError)
+    check_resume(out, resume)  # before the search
     try:
         front = _solve(group, names, start, preset, sets, constraints, free, bounds, points, resolution, seed,
                        evals_per_point, anchor_evals, out, resume, scheduler, workers)
