@@ -139,3 +139,34 @@ def test_optimize_with_a_trim_constraint(rod):
     again = get_objective("trim_angle@20000")(_ev(rod, k_h=k))[0]
     assert abs(again - c["value"]) <= 1e-10
     assert get_objective("t_half")(_ev(rod, k_h=0.99 * k))[0] < best["objective"]
+
+
+def test_one_trim_per_evaluation_for_every_form(rod, monkeypatch):
+    """An optimizer asks one Evaluation for trim_angle's value, continuous form and constraint form: the
+    trim runs once (Evaluation.once), every form equals a fresh evaluation's, and what it hands out is a
+    copy (changing it changes nothing after). Another altitude is another trim."""
+    import ggopt.core.environment.solar as solar
+
+    calls = []
+    real = solar.trim
+
+    def counted(eqs, p, *a, **kw):
+        calls.append(1)
+        return real(eqs, p, *a, **kw)
+
+    monkeypatch.setattr(solar, "trim", counted)
+    obj = get_objective("trim_angle@20000")
+    ev = _ev(rod)
+    value = obj(ev)
+    form = obj.surrogate(ev)
+    g = obj.constraint(ev, "<=", 10.0)
+    assert len(calls) == 1
+    fresh = obj(_ev(rod))
+    assert len(calls) == 2
+    np.testing.assert_array_equal(value, fresh)
+    np.testing.assert_array_equal(form, fresh)  # the angle itself where an equilibrium exists
+    np.testing.assert_array_equal(g, fresh - 10.0)
+    value[:] = -1.0
+    np.testing.assert_array_equal(obj(ev), fresh)
+    get_objective("trim_angle@30000")(ev)
+    assert len(calls) == 3

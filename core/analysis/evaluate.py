@@ -163,13 +163,22 @@ class Evaluation:
         """
         return self._out(self._least_damped(group, symmetry).copy())
 
-    def _cached(self, what: str, group, symmetry, compute):
+    def _cached(self, what, group, symmetry, compute):
         """``compute()`` once per evaluation and selection (the optimizers ask for several forms)."""
         cache = self.__dict__.setdefault("_derived", {})
         key = (what, group, symmetry)
         if key not in cache:
             cache[key] = compute()
         return cache[key]
+
+    def once(self, key, compute):
+        """``compute()`` once per evaluation under ``key`` (hashable), then the same object.
+
+        For what an objective derives from these designs and asks for in several forms (its value, its
+        continuous form, its constraint form): the Floquet analysis at an eccentricity, the solar trim and
+        the pointing error at an altitude. The caller copies what it hands out.
+        """
+        return self._cached(key, None, None, compute)
 
     def _least_damped(self, group, symmetry) -> np.ndarray:
         def compute():

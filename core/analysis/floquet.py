@@ -1031,11 +1031,11 @@ def _floquet_of(ev, e):
     """The Floquet analysis of an evaluation's designs, cached on it per e (both objectives share it)."""
     from .simulate import group_equations
 
-    cache = ev.__dict__.setdefault("_floquet_cache", {})
-    if e not in cache:
+    def compute():
         eqs, p = group_equations(ev.group, ev.params, spacecraft=ev.spacecraft)
-        cache[e] = floquet(eqs, p, e, max_orbits=MAX_ORBITS, max_nfev=MAX_NFEV)  # the budget as set at call time
-    return cache[e]
+        return floquet(eqs, p, e, max_orbits=MAX_ORBITS, max_nfev=MAX_NFEV)  # the budget as set at call time
+
+    return ev.once(("floquet", e), compute)
 
 
 def t_half_elliptic(ev, e: float = ELLIPTIC_E) -> np.ndarray:

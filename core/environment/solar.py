@@ -1193,16 +1193,8 @@ def trim_angle_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "
         eqs, p = _objective_setup(ev, name, altitude_km)
         return np.degrees(trim(eqs, p).angle)
 
-    return _once_per_evaluation(ev, ("trim_angle_deg", float(altitude_km)), compute)
-
-
-def _once_per_evaluation(ev, what, compute) -> np.ndarray:
-    """``compute()`` once per Evaluation and ``what`` (a copy each call): an optimizer asks one evaluation for
-    an objective's value and for its constraint form, and each would run the trim or the simulation again."""
-    cached = getattr(ev, "_cached", None)
-    if cached is None:  # not an Evaluation (a caller's own object with params and spacecraft)
-        return compute()
-    return cached(what, None, None, compute).copy()
+    # once per Evaluation: an optimizer asks one evaluation for the value and for its constraint form
+    return ev.once(("trim_angle_deg", float(altitude_km)), compute).copy()
 
 
 def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str = "pointing_error") -> np.ndarray:
@@ -1221,4 +1213,4 @@ def pointing_error_deg(ev, altitude_km: float = OBJECTIVE_ALTITUDE_KM, name: str
         p = {**p, SHADOW_KEY: np.ones_like(p[SHADOW_KEY])}
         return np.degrees(pointing_error(eqs, p).error)
 
-    return _once_per_evaluation(ev, ("pointing_error_deg", float(altitude_km)), compute)
+    return ev.once(("pointing_error_deg", float(altitude_km)), compute).copy()
