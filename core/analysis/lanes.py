@@ -42,13 +42,19 @@ _PIO2_1, _PIO2_1T, _INVPIO2 = 1.57079632673412561417e+00, 6.07710050650619224932
 
 @jitable
 def _sincos(x, s, c):
-    """s, c = sin x, cos x of every lane, in loops the compiler vectorizes (libm's sin is a call per lane).
+    """s, c = sin x, cos x of every lane (:func:`_sincos_n` over all of x)."""
+    _sincos_n(x, s, c, x.shape[0])
+
+
+@jitable
+def _sincos_n(x, s, c, La):
+    """s, c = sin x, cos x of the first La lanes, in loops the compiler vectorizes (libm's sin is a call per lane).
 
     fdlibm's polynomials after reducing x by the nearest multiple of pi/2 (two-part pi/2): within 2 ulp
     of libm for |x| <= 1e5 rad, 1e-20 absolute next to a zero (tested); beyond 1e5 rad, libm's own.
     """
-    L = x.shape[0]
-    for d in range(L):
+    big = 0
+    for d in range(La):
         xx = x[d]
         n = np.floor(xx * _INVPIO2 + 0.5)
         r = (xx - n * _PIO2_1) - n * _PIO2_1T
@@ -61,52 +67,49 @@ def _sincos(x, s, c):
         b = sp if odd else cp
         s[d] = -a if k >= 2.0 else a
         c[d] = -b if (k == 1.0 or k == 2.0) else b
-    big = 0
-    for d in range(L):
-        big += abs(x[d]) > 1e5
+        big += abs(xx) > 1e5
     if big:
-        for d in range(L):
+        for d in range(La):
             s[d] = np.sin(x[d])
             c[d] = np.cos(x[d])
 
 
 @jitable
-def _kin(q, tree, des, W):
-    """R, o, u, x, Iw, Jx, Jw, Jr, the mass centre cc and M(q) of every lane, in the work arrays ``W``."""
+def _kin(q, tree, des, W, La):
+    """R, o, u, x, Iw, Jx, Jw, Jr, the mass centre cc and M(q) of the first La lanes, in the work arrays ``W``."""
     parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
     m, cen, Ib, hinge = des[:4]
     R, o, u, x, Iw, Jx, Jw, Jr, cc, M, Rc, T, sn, cs, mt, IJ = W[:16]
     n3 = hinge.shape[1]  # 3, as a run-time value: the compiler keeps these loops rolled
     B = parent.shape[0]
     n = q.shape[0]
-    L = q.shape[1]
     for k in range(B):
         pk = parent[k]
         if pk < 0:
             for i in range(n3):
                 for j in range(n3):
                     v = 1.0 if i == j else 0.0
-                    for d in range(L):
+                    for d in range(La):
                         Rc[i, j, d] = v
-                for d in range(L):
+                for d in range(La):
                     o[k, i, d] = 0.0
         else:
             for i in range(n3):
                 for j in range(n3):
-                    for d in range(L):
+                    for d in range(La):
                         Rc[i, j, d] = R[pk, i, j, d]
             for i in range(n3):
-                for d in range(L):
+                for d in range(La):
                     o[k, i, d] = o[pk, i, d] + (Rc[i, 0, d] * hinge[k, 0, d] + Rc[i, 1, d] * hinge[k, 1, d]
                                                 + Rc[i, 2, d] * hinge[k, 2, d])
         for r in range(r0[k], r1[k]):
             a0, a1, a2 = axis[r, 0], axis[r, 1], axis[r, 2]
             for i in range(n3):
-                for d in range(L):
+                for d in range(La):
                     u[r, i, d] = Rc[i, 0, d] * a0 + Rc[i, 1, d] * a1 + Rc[i, 2, d] * a2
             jq = rcoord[r]
-            _sincos(q[jq], sn, cs)
-            for d in range(L):
+            _sincos_n(q[jq], sn, cs, La)
+            for d in range(La):
                 cs[d] = 1.0 - cs[d]
             # Rt = I + s A + (1 - c) A A (Rodrigues, A = [a]x); T = Rc Rt
             for j in range(n3):
@@ -117,51 +120,50 @@ def _kin(q, tree, des, W):
                 B1 = a1 * aj - (1.0 if j == 1 else 0.0)
                 B2 = a2 * aj - (1.0 if j == 2 else 0.0)
                 for i in range(n3):
-                    for d in range(L):
+                    for d in range(La):
                         T[i, j, d] = (Rc[i, j, d] + sn[d] * (Rc[i, 0, d] * A0 + Rc[i, 1, d] * A1 + Rc[i, 2, d] * A2)
                                       + cs[d] * (Rc[i, 0, d] * B0 + Rc[i, 1, d] * B1 + Rc[i, 2, d] * B2))
             for i in range(n3):
                 for j in range(n3):
-                    for d in range(L):
+                    for d in range(La):
                         Rc[i, j, d] = T[i, j, d]
         for i in range(n3):
             for j in range(n3):
-                for d in range(L):
+                for d in range(La):
                     R[k, i, j, d] = Rc[i, j, d]
-    for d in range(L):
+    for d in range(La):
         mt[d] = 0.0
         cc[0, d] = 0.0
         cc[1, d] = 0.0
         cc[2, d] = 0.0
     for k in range(B):
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 x[k, i, d] = o[k, i, d] + (R[k, i, 0, d] * cen[k, 0, d] + R[k, i, 1, d] * cen[k, 1, d]
                                            + R[k, i, 2, d] * cen[k, 2, d])
-        for d in range(L):
+        for d in range(La):
             mt[d] += m[k, d]
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 cc[i, d] += m[k, d] * x[k, i, d]
         for i in range(n3):  # Iw = R Ib R^T
             for j in range(n3):
-                for d in range(L):
+                for d in range(La):
                     T[i, j, d] = R[k, i, 0, d] * Ib[k, 0, j, d] + R[k, i, 1, d] * Ib[k, 1, j, d] + R[k, i, 2, d] * Ib[k, 2, j, d]
         for i in range(n3):
             for j in range(n3):
-                for d in range(L):
+                for d in range(La):
                     Iw[k, i, j, d] = T[i, 0, d] * R[k, j, 0, d] + T[i, 1, d] * R[k, j, 1, d] + T[i, 2, d] * R[k, j, 2, d]
     for i in range(n3):
-        for d in range(L):
+        for d in range(La):
             cc[i, d] /= mt[d]
-    Jx[:] = 0.0
-    Jw[:] = 0.0
+    # Jx and Jw keep the zeros of _work where a body's path has no coordinate (the same in every call)
     for k in range(B):
         for p in range(plen[k]):
             r = path[k, p]
             j = rcoord[r]
             b = rbody[r]
-            for d in range(L):
+            for d in range(La):
                 u0, u1, u2 = u[r, 0, d], u[r, 1, d], u[r, 2, d]
                 e0, e1, e2 = x[k, 0, d] - o[b, 0, d], x[k, 1, d] - o[b, 1, d], x[k, 2, d] - o[b, 2, d]
                 Jw[k, 0, j, d] = u0
@@ -173,39 +175,41 @@ def _kin(q, tree, des, W):
     s = sn  # reused as a scratch lane vector
     for i in range(n3):
         for j in range(n):
-            for d in range(L):
+            for d in range(La):
                 s[d] = 0.0
             for k in range(B):
-                for d in range(L):
+                for d in range(La):
                     s[d] += m[k, d] * Jx[k, i, j, d]
-            for d in range(L):
+            for d in range(La):
                 s[d] /= mt[d]
             for k in range(B):
-                for d in range(L):
+                for d in range(La):
                     Jr[k, i, j, d] = Jx[k, i, j, d] - s[d]
     # the mass matrix: M = sum_k m_k Jr_k^T Jr_k + Jw_k^T (Iw_k Jw_k)
     for k in range(B):
         for i in range(n3):
             for mm in range(n):
-                for d in range(L):
+                for d in range(La):
                     IJ[k, i, mm, d] = Iw[k, i, 0, d] * Jw[k, 0, mm, d] + Iw[k, i, 1, d] * Jw[k, 1, mm, d] + Iw[k, i, 2, d] * Jw[k, 2, mm, d]
     for l in range(n):
         for mm in range(l, n):
-            for d in range(L):
+            for d in range(La):
                 M[l, mm, d] = 0.0
             for k in range(B):
                 for i in range(n3):
-                    for d in range(L):
+                    for d in range(La):
                         M[l, mm, d] += m[k, d] * Jr[k, i, l, d] * Jr[k, i, mm, d] + Jw[k, i, l, d] * IJ[k, i, mm, d]
     for l in range(n):
         for mm in range(l):
-            for d in range(L):
+            for d in range(La):
                 M[l, mm, d] = M[mm, l, d]
 
 
+
+
 @jitable
-def _frc(gamma, q, qd, e, tree, des, W):
-    """The forces of M q'' = forces (in gamma) of every lane into W's F, from :func:`_kin`'s arrays."""
+def _frc(gamma, q, qd, e, tree, des, W, La):
+    """The forces of M q'' = forces (in gamma) of the first La lanes into W's F, from :func:`_kin`'s arrays."""
     parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
     m, cen, Ib, hinge, cdm, ksm = des[:6]
     R, o, u, x, Iw, Jx, Jw, Jr, cc, M, Rc, T, sn, cs, mt, IJ = W[:16]
@@ -215,72 +219,75 @@ def _frc(gamma, q, qd, e, tree, des, W):
     B = parent.shape[0]
     nr = axis.shape[0]
     n = q.shape[0]
-    L = q.shape[1]
     nu, nup, n2, inv, rat = sc[0], sc[1], sc[2], sc[3], sc[4]
-    _sincos(gamma, inv, rat)
-    for d in range(L):
+    _sincos_n(gamma, inv, rat, La)
+    for d in range(La):
         ec = 1.0 + e[d] * rat[d]
         nu[d] = ec * ec
         nup[d] = -2.0 * e[d] * inv[d] * ec
         n2[d] = ec * ec * ec
     for j in range(n):
-        for d in range(L):
+        for d in range(La):
             qdt[j, d] = nu[d] * qd[j, d]
     for k in range(B):
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 w[k, i, d] = 0.0
                 v[k, i, d] = 0.0
             for j in range(n):
-                for d in range(L):
+                for d in range(La):
                     w[k, i, d] += Jw[k, i, j, d] * qdt[j, d]
                     v[k, i, d] += Jx[k, i, j, d] * qdt[j, d]
     for r in range(nr):
-        for d in range(L):
+        for d in range(La):
             qdr[r, d] = qdt[rcoord[r], d]
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 uq[r, i, d] = u[r, i, d] * qdr[r, d]
     for r in range(nr):
         b = rbody[r]
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 bw[i, d] = 0.0
         for p in range(plen[b]):
             s_ = path[b, p]
             if s_ < r:
                 for i in range(n3):
-                    for d in range(L):
+                    for d in range(La):
                         bw[i, d] += uq[s_, i, d]
-        for d in range(L):
+        for d in range(La):
             p0, p1, p2 = bw[0, d], bw[1, d], bw[2, d]
             du[r, 0, d] = p1 * u[r, 2, d] - p2 * u[r, 1, d]
             du[r, 1, d] = p2 * u[r, 0, d] - p0 * u[r, 2, d]
             du[r, 2, d] = p0 * u[r, 1, d] - p1 * u[r, 0, d]
-    vo[0] = 0.0
+    for i in range(n3):
+        for d in range(La):
+            vo[0, i, d] = 0.0
     for b in range(1, B):
         pb = parent[b]
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 vo[b, i, d] = 0.0
         for p in range(plen[pb]):
             r = path[pb, p]
             rb = rbody[r]
-            for d in range(L):
+            for d in range(La):
                 e0, e1, e2 = o[b, 0, d] - o[rb, 0, d], o[b, 1, d] - o[rb, 1, d], o[b, 2, d] - o[rb, 2, d]
                 vo[b, 0, d] += uq[r, 1, d] * e2 - uq[r, 2, d] * e1
                 vo[b, 1, d] += uq[r, 2, d] * e0 - uq[r, 0, d] * e2
                 vo[b, 2, d] += uq[r, 0, d] * e1 - uq[r, 1, d] * e0
-    F[:] = 0.0
+    for l in range(n):
+        for d in range(La):
+            F[l, d] = 0.0
     for b in range(B):
         for i in range(n3):
-            for d in range(L):
+            for d in range(La):
                 bw[i, d] = 0.0
                 bx[i, d] = 0.0
         for p in range(plen[b]):
             r = path[b, p]
             rb = rbody[r]
-            for d in range(L):
+            for d in range(La):
                 qr = qdr[r, d]
                 du0, du1, du2 = du[r, 0, d], du[r, 1, d], du[r, 2, d]
                 u0, u1, u2 = u[r, 0, d], u[r, 1, d], u[r, 2, d]
@@ -292,7 +299,7 @@ def _frc(gamma, q, qd, e, tree, des, W):
                 bx[0, d] += ((du1 * e2 - du2 * e1) + (u1 * f2 - u2 * f1)) * qr
                 bx[1, d] += ((du2 * e0 - du0 * e2) + (u2 * f0 - u0 * f2)) * qr
                 bx[2, d] += ((du0 * e1 - du1 * e0) + (u0 * f1 - u1 * f0)) * qr
-        for d in range(L):
+        for d in range(La):
             bw0, bw1, bw2 = bw[0, d], bw[1, d], bw[2, d]
             bx0, bx1, bx2 = bx[0, d], bx[1, d], bx[2, d]
             Om = -nu[d]
@@ -337,70 +344,71 @@ def _frc(gamma, q, qd, e, tree, des, W):
             ln[4, d] = n1
             ln[5, d] = nz
         for l in range(n):
-            for d in range(L):
+            for d in range(La):
                 F[l, d] -= (Jr[b, 0, l, d] * ln[0, d] + Jr[b, 1, l, d] * ln[1, d] + Jr[b, 2, l, d] * ln[2, d]
                             + Jw[b, 0, l, d] * ln[3, d] + Jw[b, 1, l, d] * ln[4, d] + Jw[b, 2, l, d] * ln[5, d])
-    for d in range(L):
+    for d in range(La):
         inv[d] = 1.0 / (nu[d] * nu[d])
         rat[d] = nup[d] / nu[d]
     for l in range(n):
-        for d in range(L):
+        for d in range(La):
             F[l, d] = F[l, d] - cdm[l, d] * qdt[l, d] - ksm[l, d] * q[l, d]
     for l in range(n):
-        for d in range(L):
+        for d in range(La):
             sn[d] = 0.0
         for j in range(n):
-            for d in range(L):
+            for d in range(La):
                 sn[d] += M[l, j, d] * qd[j, d]
-        for d in range(L):
+        for d in range(La):
             F[l, d] = F[l, d] * inv[d] - rat[d] * sn[d]
 
 
+
+
 @jitable
-def _rhs(gamma, X, e, tree, des, free, W, out):
-    """x' of the free coordinates of every lane: X (2 nf, L) -> out (2 nf, L)."""
+def _rhs(gamma, X, e, tree, des, free, W, out, La):
+    """x' of the free coordinates of the first La lanes: X (2 nf, L) -> out (2 nf, L)."""
     M, F = W[9], W[23]
     q, qd, A = W[25], W[26], W[27]
     nf = free.shape[0]
-    L = X.shape[1]
-    q[:] = 0.0
-    qd[:] = 0.0
+    # the coordinates that are not free stay at the zeros of _work
     for i in range(nf):
-        for d in range(L):
+        for d in range(La):
             q[free[i], d] = X[i, d]
             qd[free[i], d] = X[nf + i, d]
-    _kin(q, tree, des, W)
-    _frc(gamma, q, qd, e, tree, des, W)
+    _kin(q, tree, des, W, La)
+    _frc(gamma, q, qd, e, tree, des, W, La)
     # M_ff y = F_f by Gaussian elimination without pivoting (M is SPD), lane by lane in step
     for i in range(nf):
         for j in range(nf):
-            for d in range(L):
+            for d in range(La):
                 A[i, j, d] = M[free[i], free[j], d]
-        for d in range(L):
+        for d in range(La):
             out[nf + i, d] = F[free[i], d]
-        for d in range(L):
+        for d in range(La):
             out[i, d] = X[nf + i, d]
     y = out[nf:]
     fac = W[12]
     for kk in range(nf):
         for i in range(kk + 1, nf):
-            for d in range(L):
+            for d in range(La):
                 fac[d] = A[i, kk, d] / A[kk, kk, d]
             for j in range(kk + 1, nf):
-                for d in range(L):
+                for d in range(La):
                     A[i, j, d] -= fac[d] * A[kk, j, d]
-            for d in range(L):
+            for d in range(La):
                 y[i, d] -= fac[d] * y[kk, d]
     for i in range(nf - 1, -1, -1):
         for j in range(i + 1, nf):
-            for d in range(L):
+            for d in range(La):
                 y[i, d] -= A[i, j, d] * y[j, d]
-        for d in range(L):
+        for d in range(La):
             y[i, d] = y[i, d] / A[i, i, d]
 
 
+
 def _work(tree, free, L):
-    """The work arrays of :func:`_kin`, :func:`_frc` and :func:`_rhs` for L lanes."""
+    """The work arrays of :func:`_kin`, :func:`_frc` and :func:`_rhs` for L lanes (zeros)."""
     parent, axis = tree[0], tree[1]
     B, nr = parent.shape[0], axis.shape[0]
     n = int(np.max(tree[2])) + 1 if nr else 0
@@ -414,17 +422,19 @@ def _work(tree, free, L):
 
 
 @jitable
-def _stage(K, A, s, ns, y, h, out):
-    """out = y + h sum_{j < ns} K[j] A[s, j], lanes innermost (the sums in compiled._dop853's order)."""
+def _stage(K, A, s, ns, y, h, out, La):
+    """out = y + h sum_{j < ns} K[j] A[s, j] (the sums in compiled._dop853's order), the sums over all lanes
+    in one pass per term (K's stages are contiguous), the update in the first La."""
     size, L = y.shape
+    Kf = K.reshape((K.shape[0], size * L))
+    of = out.reshape(size * L)
+    for j in range(ns):
+        a = A[s, j]
+        Kj = Kf[j]
+        for x in range(size * L):
+            of[x] = (0.0 if j == 0 else of[x]) + Kj[x] * a
     for i in range(size):
-        for d in range(L):
-            out[i, d] = 0.0
-        for j in range(ns):
-            a = A[s, j]
-            for d in range(L):
-                out[i, d] += K[j, i, d] * a
-        for d in range(L):
+        for d in range(La):
             out[i, d] = y[i, d] + out[i, d] * h[d]
 
 
@@ -455,50 +465,54 @@ def _event_lane(y, d, lim, nf):
 
 
 @jitable
-def _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3):
-    """e5, e3 of every lane: the two error sums of compiled._dop853's norm (the same operations)."""
+def _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3, La):
+    """e5, e3 of the first La lanes: the two error sums of compiled._dop853's norm (the same operations).
+
+    a5, a3 (size, L): the error estimates, each term in one pass over all lanes.
+    """
     size, L = y.shape
-    for d in range(L):
-        e5[d] = 0.0
-        e3[d] = 0.0
+    Kf = K.reshape((K.shape[0], size * L))
+    a5f = a5.reshape(size * L)
+    a3f = a3.reshape(size * L)
+    for j in range(ns + 1):
+        c5 = E5[j]
+        c3 = E3[j]
+        Kj = Kf[j]
+        for x in range(size * L):
+            a5f[x] = (0.0 if j == 0 else a5f[x]) + Kj[x] * c5
+            a3f[x] = (0.0 if j == 0 else a3f[x]) + Kj[x] * c3
     for i in range(size):
-        for d in range(L):
-            a5[d] = 0.0
-            a3[d] = 0.0
-        for j in range(ns + 1):
-            c5 = E5[j]
-            c3 = E3[j]
-            for d in range(L):
-                a5[d] += K[j, i, d] * c5
-                a3[d] += K[j, i, d] * c3
-        for d in range(L):
+        for d in range(La):
             sc = atol + max(abs(y[i, d]), abs(ynew[i, d])) * rtol
-            e5[d] += (a5[d] / sc) ** 2
-            e3[d] += (a3[d] / sc) ** 2
+            e5[d] = (0.0 if i == 0 else e5[d]) + (a5[i, d] / sc) ** 2
+            e3[d] = (0.0 if i == 0 else e3[d]) + (a3[i, d] / sc) ** 2
 
 
 @jitable
-def _interpolant(K, D, y, ynew, h, ns, Fd, acc):
-    """Fd: the dense output's coefficients of every lane (compiled._dop853's, the same operations)."""
+def _interpolant(K, D, y, ynew, h, ns, Fd, La):
+    """Fd: the dense output's coefficients of the first La lanes (compiled._dop853's, the same operations)."""
     size, L = y.shape
     nse = K.shape[0]
     P = Fd.shape[0]
     for i in range(size):
-        for d in range(L):
+        for d in range(La):
             hd = h[d]
             dy = ynew[i, d] - y[i, d]
             Fd[0, i, d] = dy
             Fd[1, i, d] = hd * K[0, i, d] - dy
             Fd[2, i, d] = 2 * dy - hd * (K[ns, i, d] + K[0, i, d])
-        for r in range(P - 3):
-            for d in range(L):
-                acc[d] = 0.0
-            for j in range(nse):
-                c = D[r, j]
-                for d in range(L):
-                    acc[d] += c * K[j, i, d]
-            for d in range(L):
-                Fd[3 + r, i, d] = h[d] * acc[d]
+    Kf = K.reshape((nse, size * L))
+    Ff = Fd.reshape((P, size * L))
+    for r in range(P - 3):
+        Fr = Ff[3 + r]
+        for j in range(nse):
+            c = D[r, j]
+            Kj = Kf[j]
+            for x in range(size * L):
+                Fr[x] = (0.0 if j == 0 else Fr[x]) + c * Kj[x]
+        for i in range(size):
+            for d in range(La):
+                Fd[3 + r, i, d] = h[d] * Fd[3 + r, i, d]
 
 
 @jitable
@@ -536,13 +550,56 @@ def _start(y, K, t0, t_end, rtol, atol, h, h_abs, w, k):
             h_abs[d] = min(100 * h0, h1, interval)
 
 
-@njit(cache=True)
+@jitable
+def _swap(a, i, j):
+    """Exchange lanes i and j of a (..., L) array (viewed as rows of lanes)."""
+    L = a.shape[-1]
+    a2 = a.reshape((a.size // L, L))
+    for r in range(a2.shape[0]):
+        v = a2[r, i]
+        a2[r, i] = a2[r, j]
+        a2[r, j] = v
+
+
+@jitable
+def _compact(La, run, y, fcur, t, h_abs, g_old, fresh, rejected, ke, nfl, stl, perm, e, des):
+    """Move the running lanes to the front (every lane's state and design with it): the new La.
+
+    A lane's arithmetic does not depend on its place, so the numbers are the same; the loops of the
+    right-hand side then stop at the last running lane.
+    """
+    m, cen, Ib, hinge, cdm, ksm = des[:6]
+    j = 0
+    for d in range(La):
+        if not run[d]:
+            continue
+        if d != j:
+            for a in (y, fcur):
+                _swap(a, d, j)
+            for a1 in (t, h_abs, g_old, e):
+                a1[d], a1[j] = a1[j], a1[d]
+            for b1 in (fresh, rejected, run):
+                b1[d], b1[j] = b1[j], b1[d]
+            for i1 in (ke, nfl, stl, perm):
+                i1[d], i1[j] = i1[j], i1[d]
+            for a2 in (m, cdm, ksm):
+                _swap(a2, d, j)
+            for a3 in (cen, hinge):
+                _swap(a3, d, j)
+            _swap(Ib, d, j)
+        j += 1
+    return j
+
+
+@njit(cache=True, error_model="numpy")
 def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, des, free, tabs, W,
                   Y, EV, status, nwritten, nfev, max_nfev):
     """:func:`ggopt.core.analysis.compiled._dop853` (mode 0) for every lane, each with its own steps.
 
     y0 (size, L); Y (L, T, size), EV (L, 1 + size); status, nwritten, nfev (L,) as compiled._dop853's.
-    One call of the right-hand side (stage s of every lane at once) in the loop below.
+    One call of the right-hand side (stage s of every lane at once) in the loop below. Lanes that are
+    done move behind the running ones (perm: the design of each place), so the work shrinks with them.
+    e and des are permuted in place.
     """
     A, Bc, C, E3, E5, D, ns, nse, P = tabs
     nf = free.shape[0]
@@ -556,13 +613,15 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
     tmp = np.zeros((size, L))
     Fd = np.zeros((P, size, L))
     fcur = np.zeros((size, L))
+    a5 = np.zeros((size, L))
+    a3 = np.zeros((size, L))
     t = np.full(L, t0)
     tl = np.zeros(L)
     h = np.zeros(L)
     h_abs = np.zeros(L)
     t_new = np.zeros(L)
-    lane = np.zeros((6, L))
-    a5, a3, e5, e3, gnew, acc = lane[0], lane[1], lane[2], lane[3], lane[4], lane[5]
+    lane = np.zeros((3, L))
+    e5, e3, gnew = lane[0], lane[1], lane[2]
     g_old = np.ones(L)
     run = np.ones(L, np.bool_)  # still integrating
     fresh = np.ones(L, np.bool_)  # at the start of a step (not after a rejection)
@@ -571,10 +630,12 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
     need = np.zeros(L, np.bool_)
     hit = np.zeros(L, np.bool_)
     ke = np.zeros(L, np.int64)
+    nfl = np.zeros(L, np.int64)  # nfev and status by place
+    stl = np.zeros(L, np.int64)
+    perm = np.arange(L)
     row = np.zeros(size)
+    La = L
     for d in range(L):
-        status[d] = 0
-        nfev[d] = 0
         tl[d] = t0
     # s = -2: f(t0, y0); s = -1: f(t0 + h0, y0 + h0 f0) (the first step's size); s >= 1: the stages of a step
     s = -2
@@ -593,20 +654,21 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
                 first = False
                 _start(y, K, t0, t_end, rtol, atol, h, h_abs, ynew, 1)
                 for d in range(L):
-                    nfev[d] = 2
+                    nfl[d] = 2
                     g_old[d] = _event_lane(y, d, lim, nf) if use_event else 1.0
                     for i in range(size):
                         fcur[i, d] = K[0, i, d]
                     if not t0 < t_end:
                         run[d] = False
+            La = _compact(La, run, y, fcur, t, h_abs, g_old, fresh, rejected, ke, nfl, stl, perm, e, des)
             # one attempt of a step in every running lane
             nrun = 0
-            for d in range(L):
+            for d in range(La):
                 if not run[d]:
                     continue
                 if fresh[d]:
-                    if nfev[d] >= max_nfev:
-                        status[d] = -2
+                    if nfl[d] >= max_nfev:
+                        stl[d] = -2
                         run[d] = False
                         continue
                     min_step = 10 * abs(np.nextafter(t[d], np.inf) - t[d])
@@ -616,7 +678,7 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
                     fresh[d] = False
                 min_step = 10 * abs(np.nextafter(t[d], np.inf) - t[d])
                 if h_abs[d] < min_step:
-                    status[d] = -1
+                    stl[d] = -1
                     run[d] = False
                     continue
                 tn = t[d] + h_abs[d]
@@ -629,32 +691,32 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
             if nrun == 0:
                 break
             for i in range(size):
-                for d in range(L):
+                for d in range(La):
                     K[0, i, d] = fcur[i, d]
             s = 1
             continue
         elif s < ns:
-            _stage(K, A, s, s, y, h, tmp)
-            for d in range(L):
+            _stage(K, A, s, s, y, h, tmp, La)
+            for d in range(La):
                 tl[d] = t[d] + C[s] * h[d]
             yin, kout = tmp, K[s]
         elif s == ns:
-            _stage(K, B2, 0, ns, y, h, ynew)
-            for d in range(L):
+            _stage(K, B2, 0, ns, y, h, ynew, La)
+            for d in range(La):
                 tl[d] = t_new[d]
             yin, kout = ynew, K[ns]
         else:
             if s == ns + 1:
                 # the step's error, acceptance and the lanes that need the dense output
-                _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3)
+                _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3, La)
                 any_need = False
-                for d in range(L):
+                for d in range(La):
                     acc_[d] = False
                     need[d] = False
                     hit[d] = False
                     if not run[d]:
                         continue
-                    nfev[d] += ns
+                    nfl[d] += ns
                     if e5[d] == 0 and e3[d] == 0:
                         er = 0.0
                     else:
@@ -674,30 +736,35 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
                         h_abs[d] *= max(0.2, 0.9 * er ** (-1.0 / 8.0))
                         rejected[d] = True
             if s < nse and any_need:
-                _stage(K, A, s, s, y, h, tmp)
-                for d in range(L):
+                _stage(K, A, s, s, y, h, tmp, La)
+                for d in range(La):
                     tl[d] = t[d] + C[s] * h[d]
                 yin, kout = tmp, K[s]
             else:
                 if any_need:
-                    _interpolant(K, D, y, ynew, h, ns, Fd, acc)
+                    _interpolant(K, D, y, ynew, h, ns, Fd, La)
                 _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit, fresh, ke, g_old,
-                        gnew, use_event, t_eval, lim, nf, row, Y, EV, status, nfev)
+                        gnew, use_event, t_eval, lim, nf, row, Y, EV, stl, nfl, perm, La)
                 s = 0
                 continue
-        _rhs(tl, yin, e, tree, des, free, W, kout)
+        _rhs(tl, yin, e, tree, des, free, W, kout, La)
         s += 1
     for d in range(L):
-        nwritten[d] = ke[d]
+        status[perm[d]] = stl[d]
+        nfev[perm[d]] = nfl[d]
+        nwritten[perm[d]] = ke[d]
 
 
 @jitable
 def _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit, fresh, ke, g_old, gnew,
-            use_event, t_eval, lim, nf, row, Y, EV, status, nfev):
-    """After an attempt: the accepted lanes' samples, tumble and new state (compiled._dop853's, per lane)."""
-    size, L = y.shape
+            use_event, t_eval, lim, nf, row, Y, EV, status, nfev, perm, La):
+    """After an attempt: the accepted lanes' samples, tumble and new state (compiled._dop853's, per lane).
+
+    status, nfev, ke by place; Y and EV by design (perm: the design of each place).
+    """
+    size = y.shape[0]
     T = t_eval.shape[0]
-    for d in range(L):
+    for d in range(La):
         if not (run[d] and acc_[d]):
             continue
         if need[d] or hit[d]:
@@ -705,6 +772,7 @@ def _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit
         t_old = t[d]
         hd = t_new[d] - t_old
         t_stop = t_new[d]
+        pd = perm[d]
         if hit[d]:
             a_, b_ = t_old, t_new[d]
             for _ in range(200):
@@ -721,11 +789,11 @@ def _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit
                     b_ = mid
             t_stop = b_
             _dense_lane(Fd, y, d, t_old, hd, t_stop, row)
-            EV[d, 0] = t_stop
+            EV[pd, 0] = t_stop
             for i in range(size):
-                EV[d, 1 + i] = row[i]
+                EV[pd, 1 + i] = row[i]
         while ke[d] < T and t_eval[ke[d]] <= t_stop:
-            _dense_lane(Fd, y, d, t_old, hd, t_eval[ke[d]], Y[d, ke[d]])
+            _dense_lane(Fd, y, d, t_old, hd, t_eval[ke[d]], Y[pd, ke[d]])
             ke[d] += 1
         if hit[d]:
             status[d] = 1
@@ -742,14 +810,14 @@ def _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit
 
 
 def lanes_design(design):
-    """The design arrays of :func:`ggopt.core.analysis.compiled.pack_design` with the designs last (lanes).
+    """Copies of the design arrays of :func:`ggopt.core.analysis.compiled.pack_design`, the designs last (lanes).
 
     Parameters
     ----------
     design : tuple of ndarray
         (m, cen, Ib, hinge, damping, stiffness, ...) stacked over N designs (axis 0).
     """
-    return tuple(_arg(np.moveaxis(a, 0, -1)) for a in design[:6])
+    return tuple(_arg(np.moveaxis(a, 0, -1).copy()) for a in design[:6])  # copies: the kernel permutes them
 
 
 def supported(design) -> bool:
@@ -790,6 +858,6 @@ def integrate_lanes(tree, free, design, x0, e, t_eval, *, rtol, atol, limv, use_
     nw = np.zeros(N, np.int64)
     nfev = np.zeros(N, np.int64)
     _dop853_lanes(_arg(np.ascontiguousarray(x0.T)), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
-                  float(atol), limv, use_event, e, tree.arrays[:8], des, free, _tables(), W, Y, EV, status, nw, nfev,
+                  float(atol), limv, use_event, np.array(e, float), tree.arrays[:8], des, free, _tables(), W, Y, EV, status, nw, nfev,
                   int(max_nfev))
     return Y, status, nw, EV, nfev
