@@ -10,7 +10,9 @@ equations driven by scipy.integrate.solve_ivp):
   (b) N designs (one orbit each): design-orbits per second, simulate's compiled
       path (the lanes kernel, ggopt.core.analysis.lanes: the designs side by side,
       each with its own steps; one process, one core) against the numpy equations
-      stacked in one solve_ivp (run over --numpy-orbits and scaled);
+      stacked in one solve_ivp (run over --numpy-orbits and scaled); then the same
+      batch in --threads groups at once (simulate(threads=...), one thread each:
+      wall time on as many cores, CPU summed over them);
   (c) one Floquet evaluation, t_half_elliptic at e = 0.1 (periodic solution,
       monodromy, multipliers): compiled (Newton from the linear forced motion)
       against the numpy path as it was (continuation in e from 0);
@@ -84,6 +86,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--numpy-orbits", type=float, default=0.1)
+    ap.add_argument("--threads", type=int, default=2, help="(b) also in this many threads (1: not)")
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--no-floquet", action="store_true")
     ap.add_argument("--no-solar", action="store_true")
@@ -127,6 +130,13 @@ def main() -> None:
     print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU (best of 3) = {rc:.0f} / {rcc:.0f} "
           f"design-orbits/s; numpy path stacked ({a.numpy_orbits:g} orbit) {wbn:.2f} s wall / {cbn:.2f} s CPU = "
           f"{rn:.2f} / {rnc:.2f} design-orbits/s: {rc / rn:.0f}x wall, {rcc / rnc:.0f}x CPU")
+    if a.threads > 1:
+        runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=a.threads)) for _ in range(3)]
+        wt, ct = min(r[0] for r in runs), min(r[1] for r in runs)
+        same = np.array_equal(runs[0][2].x, simulate(eqb, pb, xb, 1.0, E, rtol=RTOL).x, equal_nan=True)
+        print(f"(b) {a.threads} threads: {wt:.3f} s wall / {ct:.3f} s CPU (best of 3) = {a.n / wt:.0f} design-orbits/s "
+              f"wall: {a.n / wt / rn:.0f}x wall against the numpy path (one core); "
+              f"{'the same series' if same else 'THE SERIES DIFFER'} as one thread")
 
     # (c) Floquet at e = 0.1
     if not a.no_floquet:

@@ -14,7 +14,7 @@ import pytest
 
 from ggopt.configs.spacecraft import load_spacecraft
 from ggopt.core.analysis import compiled, lanes
-from ggopt.core.analysis.simulate import simulate
+from ggopt.core.analysis.simulate import SimulationError, simulate
 from ggopt.core.spacecraft.multibody import nonlinear_equations
 
 from .conftest import COMPILED
@@ -83,3 +83,21 @@ def test_sincos_within_two_ulp_of_libm():
     lanes._sincos(big, sb, cb)
     np.testing.assert_array_equal(sb, np.sin(big))
     np.testing.assert_array_equal(cb, np.cos(big))
+
+
+def test_threads_give_the_same_numbers(three):
+    """The batch in two groups, each in its own thread (lanes.integrate_lanes' threads): every output equal to
+    one group's, bit for bit, since each design is integrated as if alone; a bad count is a one-line error."""
+    eqs, p, x0 = three
+    p4 = {k: np.concatenate([v, v[:1]]) for k, v in p.items()}
+    x4 = np.concatenate([x0, x0[:1] * 0.5])
+    e = np.array([0.1, 0.0, 0.2, 0.05])
+    t = np.linspace(0.0, 0.4 * np.pi, 9)
+    lim = np.full(eqs.n, 1.5)
+    one = compiled.integrate(eqs, p4, x4, e, t, rtol=1e-9, atol=1e-12, lim=lim, lanes=True)
+    two = compiled.integrate(eqs, p4, x4, e, t, rtol=1e-9, atol=1e-12, lim=lim, lanes=True, threads=2)
+    for a, b in zip(one, two):
+        assert np.array_equal(a, b, equal_nan=True)
+    assert one[1][2] == 1  # the third tumbles, in its group as in the whole batch
+    with pytest.raises(SimulationError, match="threads=0"):
+        simulate(eqs, p, x0, 0.1, 0.1, threads=0)

@@ -1097,7 +1097,8 @@ def jacobian(eqs, params, e):
 UNLIMITED = np.iinfo(np.int64).max
 
 
-def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED, design=None, lanes=False):
+def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLIMITED, design=None, lanes=False,
+              threads=1):
     """DOP853 per design from t_eval[0] to t_eval[-1], sampled at t_eval, stopped at a tumble.
 
     Parameters
@@ -1120,6 +1121,8 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
         Several designs without radiation: integrate them side by side in
         :mod:`ggopt.core.analysis.lanes` (each with its own steps, as alone; the same numbers to
         rounding, several times faster per design). False: design by design.
+    threads : int
+        With ``lanes``: the designs in this many groups, integrated at once in as many threads.
 
     Returns
     -------
@@ -1141,7 +1144,7 @@ def integrate(eqs, params, x0, e, t_eval, *, rtol, atol, lim=None, max_nfev=UNLI
 
         if _lanes.supported(design):
             return _lanes.integrate_lanes(tree, free, design, _arg(x0), ee, t_eval, rtol=rtol, atol=atol, limv=limv,
-                                          use_event=use_event, max_nfev=max_nfev)
+                                          use_event=use_event, max_nfev=max_nfev, threads=threads)
     Y = np.full((N, t_eval.size, m), np.nan)
     EV = np.full((N, 1 + m), np.nan)
     status = np.zeros(N, np.int64)

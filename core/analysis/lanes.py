@@ -552,54 +552,45 @@ def _start(y, K, t0, t_end, rtol, atol, h, h_abs, w, k):
 
 @jitable
 def _swap(a, i, j):
-    """Exchange lanes i and j of a (..., L) array (viewed as rows of lanes)."""
-    L = a.shape[-1]
-    a2 = a.reshape((a.size // L, L))
-    for r in range(a2.shape[0]):
-        v = a2[r, i]
-        a2[r, i] = a2[r, j]
-        a2[r, j] = v
+    """Exchange columns (lanes) i and j of a 2-d array."""
+    for r in range(a.shape[0]):
+        v = a[r, i]
+        a[r, i] = a[r, j]
+        a[r, j] = v
 
 
 @jitable
-def _compact(La, run, y, fcur, t, h_abs, g_old, fresh, rejected, ke, nfl, stl, perm, e, des):
+def _compact(La, run, y, fcur, lanef, lanei, laneb, packed):
     """Move the running lanes to the front (every lane's state and design with it): the new La.
 
     A lane's arithmetic does not depend on its place, so the numbers are the same; the loops of the
-    right-hand side then stop at the last running lane.
+    right-hand side then stop at the last running lane. lanef, lanei, laneb: the per-lane floats,
+    integers and flags of _dop853_lanes; packed: the designs and e (integrate_lanes).
     """
-    m, cen, Ib, hinge, cdm, ksm = des[:6]
     j = 0
     for d in range(La):
         if not run[d]:
             continue
         if d != j:
-            for a in (y, fcur):
-                _swap(a, d, j)
-            for a1 in (t, h_abs, g_old, e):
-                a1[d], a1[j] = a1[j], a1[d]
-            for b1 in (fresh, rejected, run):
-                b1[d], b1[j] = b1[j], b1[d]
-            for i1 in (ke, nfl, stl, perm):
-                i1[d], i1[j] = i1[j], i1[d]
-            for a2 in (m, cdm, ksm):
-                _swap(a2, d, j)
-            for a3 in (cen, hinge):
-                _swap(a3, d, j)
-            _swap(Ib, d, j)
+            _swap(y, d, j)
+            _swap(fcur, d, j)
+            _swap(lanef, d, j)
+            _swap(packed, d, j)
+            _swap(lanei, d, j)
+            _swap(laneb, d, j)
         j += 1
     return j
 
 
-@njit(cache=True, error_model="numpy")
-def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, des, free, tabs, W,
+@njit(cache=True, error_model="numpy", nogil=True)
+def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, des, packed, free, tabs, W,
                   Y, EV, status, nwritten, nfev, max_nfev):
     """:func:`ggopt.core.analysis.compiled._dop853` (mode 0) for every lane, each with its own steps.
 
     y0 (size, L); Y (L, T, size), EV (L, 1 + size); status, nwritten, nfev (L,) as compiled._dop853's.
     One call of the right-hand side (stage s of every lane at once) in the loop below. Lanes that are
-    done move behind the running ones (perm: the design of each place), so the work shrinks with them.
-    e and des are permuted in place.
+    done move behind the running ones (perm: the design of each place), so the work shrinks with them;
+    e and des are views of ``packed`` (integrate_lanes), permuted in place.
     """
     A, Bc, C, E3, E5, D, ns, nse, P = tabs
     nf = free.shape[0]
@@ -615,28 +606,29 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
     fcur = np.zeros((size, L))
     a5 = np.zeros((size, L))
     a3 = np.zeros((size, L))
-    t = np.full(L, t0)
+    lanef = np.zeros((3, L))  # by place: anomaly, step size, event function
+    t, h_abs, g_old = lanef[0], lanef[1], lanef[2]
     tl = np.zeros(L)
     h = np.zeros(L)
-    h_abs = np.zeros(L)
     t_new = np.zeros(L)
     lane = np.zeros((3, L))
     e5, e3, gnew = lane[0], lane[1], lane[2]
-    g_old = np.ones(L)
-    run = np.ones(L, np.bool_)  # still integrating
-    fresh = np.ones(L, np.bool_)  # at the start of a step (not after a rejection)
-    rejected = np.zeros(L, np.bool_)
+    laneb = np.zeros((3, L), np.bool_)
+    run, fresh, rejected = laneb[0], laneb[1], laneb[2]  # still integrating; at the start of a step
     acc_ = np.zeros(L, np.bool_)
     need = np.zeros(L, np.bool_)
     hit = np.zeros(L, np.bool_)
-    ke = np.zeros(L, np.int64)
-    nfl = np.zeros(L, np.int64)  # nfev and status by place
-    stl = np.zeros(L, np.int64)
-    perm = np.arange(L)
+    lanei = np.zeros((4, L), np.int64)  # by place: samples written, nfev, status, the design
+    ke, nfl, stl, perm = lanei[0], lanei[1], lanei[2], lanei[3]
     row = np.zeros(size)
     La = L
     for d in range(L):
         tl[d] = t0
+        t[d] = t0
+        g_old[d] = 1.0
+        run[d] = True
+        fresh[d] = True
+        perm[d] = d
     # s = -2: f(t0, y0); s = -1: f(t0 + h0, y0 + h0 f0) (the first step's size); s >= 1: the stages of a step
     s = -2
     first = True
@@ -660,7 +652,7 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
                         fcur[i, d] = K[0, i, d]
                     if not t0 < t_end:
                         run[d] = False
-            La = _compact(La, run, y, fcur, t, h_abs, g_old, fresh, rejected, ke, nfl, stl, perm, e, des)
+            La = _compact(La, run, y, fcur, lanef, lanei, laneb, packed)
             # one attempt of a step in every running lane
             nrun = 0
             for d in range(La):
@@ -809,15 +801,34 @@ def _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit
             run[d] = False
 
 
-def lanes_design(design):
-    """Copies of the design arrays of :func:`ggopt.core.analysis.compiled.pack_design`, the designs last (lanes).
+def lanes_design(design, e=None):
+    """The design arrays of :func:`ggopt.core.analysis.compiled.pack_design`, the designs last (lanes).
 
     Parameters
     ----------
     design : tuple of ndarray
         (m, cen, Ib, hinge, damping, stiffness, ...) stacked over N designs (axis 0).
+    e : ndarray, shape (N,), optional
+        Eccentricities, packed with them.
+
+    Returns
+    -------
+    (arrays, e, packed): copies, views of one (rows, N) array ``packed`` (its last row e), so that the
+    lanes kernel moves a design from lane to lane by exchanging two columns.
     """
-    return tuple(_arg(np.moveaxis(a, 0, -1).copy()) for a in design[:6])  # copies: the kernel permutes them
+    parts = [np.asarray(a, float) for a in design[:6]]
+    N = parts[0].shape[0]
+    sizes = [a[0].size for a in parts]
+    packed = np.zeros((sum(sizes) + 1, N))
+    out, r = [], 0
+    for a, k in zip(parts, sizes):
+        block = packed[r:r + k]
+        block[:] = a.reshape(N, k).T
+        out.append(block.reshape(a.shape[1:] + (N,)))
+        r += k
+    if e is not None:
+        packed[r] = e
+    return tuple(out), packed[r], packed
 
 
 def supported(design) -> bool:
@@ -831,7 +842,7 @@ def supported(design) -> bool:
     return not np.any(design[8][:, 0] != 0.0)
 
 
-def integrate_lanes(tree, free, design, x0, e, t_eval, *, rtol, atol, limv, use_event, max_nfev):
+def integrate_lanes(tree, free, design, x0, e, t_eval, *, rtol, atol, limv, use_event, max_nfev, threads=1):
     """The lanes DOP853 over N designs: (Y (N, T, m), status, nwritten, event (N, 1 + m), nfev), as compiled.integrate.
 
     Parameters
@@ -847,17 +858,35 @@ def integrate_lanes(tree, free, design, x0, e, t_eval, *, rtol, atol, limv, use_
     limv : ndarray, shape (n_free,)
     use_event : bool
     max_nfev : int
+    threads : int
+        The designs in this many near-equal groups (at least 2 designs each), each integrated by the
+        kernel in its own thread (it releases the GIL): the same numbers, as each design is integrated
+        as if alone.
     """
     N = x0.shape[0]
     m = x0.shape[1]
-    des = lanes_design(design)
-    W = _work(tree.arrays, free, N)
     Y = np.full((N, t_eval.size, m), np.nan)
     EV = np.full((N, 1 + m), np.nan)
     status = np.zeros(N, np.int64)
     nw = np.zeros(N, np.int64)
     nfev = np.zeros(N, np.int64)
-    _dop853_lanes(_arg(np.ascontiguousarray(x0.T)), float(t_eval[0]), float(t_eval[-1]), t_eval, float(rtol),
-                  float(atol), limv, use_event, np.array(e, float), tree.arrays[:8], des, free, _tables(), W, Y, EV, status, nw, nfev,
-                  int(max_nfev))
+    tabs = _tables()
+
+    def run(part):
+        a, b = part
+        des, ee, packed = lanes_design(tuple(x[a:b] for x in design[:6]), e[a:b])
+        _dop853_lanes(_arg(np.ascontiguousarray(x0[a:b].T)), float(t_eval[0]), float(t_eval[-1]), t_eval,
+                      float(rtol), float(atol), limv, use_event, ee, tree.arrays[:8], des, packed, free, tabs,
+                      _work(tree.arrays, free, b - a), Y[a:b], EV[a:b], status[a:b], nw[a:b], nfev[a:b],
+                      int(max_nfev))
+
+    cuts = np.linspace(0, N, max(1, min(int(threads), N // 2)) + 1).round().astype(int)
+    parts = list(zip(cuts[:-1], cuts[1:]))
+    if len(parts) == 1:
+        run(parts[0])
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(len(parts)) as pool:
+            list(pool.map(run, parts))
     return Y, status, nw, EV, nfev

@@ -848,7 +848,7 @@ def _tumbled_at_event(sol, n2: int, hub, lim):
     return ge, ye, over
 
 
-def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
+def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress, threads=1):
     """The sampled motions of N designs, each stopped at its tumble (NaN after).
 
     The designs are integrated as one stacked state; at a tumble the run
@@ -865,7 +865,7 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
         The samples' true anomalies, rad.
     lim : float or ndarray (n,)
         The tumbling limit, rad.
-    method, rtol, atol, progress
+    method, rtol, atol, progress, threads
         As :func:`simulate`.
 
     Returns
@@ -880,7 +880,8 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
         from . import compiled
 
         if compiled.enabled():
-            out = _integrate_compiled(eqs, params, x0, e, gamma, lim=lim, rtol=rtol, atol=atol, progress=progress)
+            out = _integrate_compiled(eqs, params, x0, e, gamma, lim=lim, rtol=rtol, atol=atol, progress=progress,
+                                      threads=threads)
             if out is not None:
                 return out
     N, n2 = x0.shape
@@ -918,7 +919,7 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress):
     return X, tumbled, t_orbit, nfev
 
 
-def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress):
+def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress, threads=1):
     """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.analysis.compiled.integrate`).
 
     Each design has its own step control at ``rtol`` and ``atol`` (as if
@@ -944,7 +945,8 @@ def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress)
         if not idx.size:
             continue
         sub = {k: np.atleast_1d(np.asarray(v))[idx] for k, v in params.items()}
-        r = compiled.integrate(eqs, sub, x0[idx], e[idx], gamma, rtol=rtol, atol=atol, lim=limv, lanes=True)
+        r = compiled.integrate(eqs, sub, x0[idx], e[idx], gamma, rtol=rtol, atol=atol, lim=limv, lanes=True,
+                               threads=threads)
         if r is None:
             return None
         Y, status, _, ev, nf = r
@@ -1010,6 +1012,7 @@ def simulate(
     tumble_deg: float = 85.0,
     gamma0: float = 0.0,
     progress=None,
+    threads: int = 1,
 ) -> Simulation:
     """Integrate N motions at once: one stacked state, one vectorized right-hand side.
 
@@ -1045,12 +1048,17 @@ def simulate(
         True anomaly at the start, rad.
     progress : callable, optional
         Called now and then with the fraction of the run done (0 to 1).
+    threads : int
+        Compiled path: the designs of a batch in this many groups, integrated at once in as many threads
+        (the same numbers; 1, the default, keeps to one core of a shared machine).
 
     Returns
     -------
     Simulation
     """
     _check_run(orbits, method, rtol)
+    if not (isinstance(threads, (int, np.integer)) and threads >= 1):
+        raise SimulationError(f"threads={threads!r}: valid: an integer >= 1")
     N = _n_of(params)
     x0 = _initial_state(x0, N, eqs.n)
     e = _e_batch(e, N)
@@ -1058,7 +1066,7 @@ def simulate(
     T = max(2, int(np.ceil(orbits * samples_per_orbit)) + 1)
     gamma = gamma0 + np.linspace(0.0, orbits * TWO_PI, T)
     X, tumbled, t_orbit, nfev = _integrate(eqs, params, x0, e, gamma, lim=np.radians(tumble_deg), method=method,
-                                           rtol=rtol, atol=atol, progress=progress)
+                                           rtol=rtol, atol=atol, progress=progress, threads=int(threads))
     jac, drift = _jacobi_record(eqs, params, X) if np.all(e == 0.0) else (None, None)
     return Simulation(tuple(eqs.coordinates), gamma, X, e, tumbled, t_orbit, jac, drift, nfev, method, rtol, atol,
                       tumble_deg)
