@@ -162,9 +162,10 @@ class Run:
             b = self.problem.evaluate(self.problem.from_unit(u))
         finally:
             self.evaluating = False
-        self.history.add(phase or self.phase, self.nit, b)
+        bare = b.without_evaluation()  # recorded without its core evaluation: a run's history holds no
+        self.history.add(phase or self.phase, self.nit, bare)  # modal objects (memory; the collector's passes)
         self.nfev += len(b)
-        self._track(b)
+        self._track(bare)
         if truncated:
             self._out_of_evals()
         return b
@@ -185,7 +186,7 @@ class Run:
         best = self._best_key is None or key < self._best_key
         local = self._local_key is None or key < self._local_key
         if best or local:  # the row without its Evaluation (one row: the batch itself, its arrays shared)
-            row = b.without_evaluation() if one else b.take(slice(i, i + 1))
+            row = (b if b.evaluation is None else b.without_evaluation()) if one else b.take(slice(i, i + 1))
             if best:
                 self._best_key, self.best = key, row
             if local:

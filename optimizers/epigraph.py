@@ -139,7 +139,7 @@ def _box_callbacks(run: Run, phase, selector, n_modes: int, pending: list, found
             if m:
                 hit[3] = constraint_gradients(run, u)
         elif hit[1] is None:
-            re = np.real(mode_values(problem, u, grp, sym))
+            re = np.real(mode_values(problem, u, grp, sym, b=hit[0]))
             hit[1] = re[np.argsort(-re)[:n_modes]]
         return hit
 

@@ -62,6 +62,9 @@ class OptimizeError(GGoptError, ValueError):
 #: A point is feasible when every continuous constraint form is <= this (strict: 0).
 FEASIBILITY_TOL = 0.0
 
+#: Batches whose evaluations a Problem keeps by their values' bits (:meth:`Problem._evaluate`).
+RECENT = 16
+
 
 @dataclass(frozen=True)
 class Constraint:
@@ -200,6 +203,18 @@ class Evaluated:
 
     def __len__(self) -> int:
         return len(self.objective)
+
+    @classmethod
+    def of(cls, x, design, objective, surrogate, t_half, max_real, constraint_values, g, violation, feasible,
+           evaluation, nominal_objective, worst_t_half) -> "Evaluated":
+        """The batch of these fields, all given (``nominal_objective`` and ``worst_t_half`` too), without the
+        dataclass's ``__init__`` and ``__post_init__``: what :meth:`Problem._evaluate` builds per step."""
+        out = object.__new__(cls)
+        out.__dict__.update(x=x, design=design, objective=objective, surrogate=surrogate, t_half=t_half,
+                            max_real=max_real, constraint_values=constraint_values, g=g, violation=violation,
+                            feasible=feasible, evaluation=evaluation, nominal_objective=nominal_objective,
+                            worst_t_half=worst_t_half)
+        return out
 
     def without_evaluation(self) -> "Evaluated":
         """The batch without its core :attr:`evaluation` (memory, pickling to a worker), the arrays shared:
@@ -748,25 +763,51 @@ class Problem:
             space = self._space = DesignSpace(self.spacecraft, self.group, self.base_design, self.free, self.ties)
         return space
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state.pop("_recent", None)  # the last batches' evaluations stay where they were computed
+        return state
+
     def _evaluate(self, x: np.ndarray) -> Evaluated:
-        """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
+        """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance).
+
+        The last :data:`RECENT` batches are kept by their values' bits: a batch asked for again (the
+        coalescence polish differentiates its objective and its equations at one point by two identical
+        central-difference batches) is the same :class:`Evaluated`, not computed twice.
+        """
+        key = (x.shape, x.dtype.str, x.tobytes())
+        recent = self.__dict__.get("_recent")
+        if recent is None:
+            recent = self._recent = {}
+        b = recent.get(key)
+        if b is None:
+            b = self._compute(x)
+            if len(recent) >= RECENT:
+                recent.clear()
+            recent[key] = b
+        return b
+
+    def _compute(self, x: np.ndarray) -> Evaluated:
+        """:meth:`_evaluate` of a batch not kept."""
         ev = self._design_space().evaluate(x)
         d = ev.params
+        n = len(x)
         with np.errstate(all="ignore"):
             value = self.objective(ev)
             surrogate = self.objective.surrogate(ev)
-            cvals = np.empty((len(x), len(self.constraints)))
-            g = np.empty((len(x), self.n_constraints))
+            cvals = np.empty((n, len(self.constraints)))
+            g = np.empty((n, self.n_constraints))
             for j, c in enumerate(self.constraints):
                 obj = get_objective(c.name, self.group)
                 cvals[:, j] = obj(ev)
                 g[:, j] = obj.constraint(ev, c.op, c.limit)
             for j, imp in enumerate(self.implicit, start=len(self.constraints)):
                 g[:, j] = imp.form(ev)
-            g = _finite(g)
-            violation = np.maximum(0.0, g.max(axis=1)) if g.shape[1] else np.zeros(len(x))
-        return Evaluated(
-            x=x, design=d, objective=value, surrogate=_finite(surrogate), t_half=ev.t_half(),
-            max_real=ev.max_real(), constraint_values=cvals, g=g, violation=violation,
-            feasible=violation <= FEASIBILITY_TOL, evaluation=ev,
-        )
+            if g.shape[1]:
+                g = _finite(g)
+                violation = np.maximum(0.0, g.max(axis=1))
+            else:  # no constraint (_finite of an empty g is g itself)
+                violation = np.zeros(n)
+        t_half = ev.t_half()
+        return Evaluated.of(x, d, value, _finite(surrogate), t_half, ev.max_real(), cvals, g, violation,
+                            violation <= FEASIBILITY_TOL, ev, value, t_half)

@@ -79,7 +79,7 @@ def mode_gradients(problem, u: np.ndarray, group: str | None = None, symmetry: s
 
 
 def mode_values(problem, u: np.ndarray, group: str | None = None, symmetry: str | None = None,
-                h: float = 1e-6) -> np.ndarray:
+                h: float = 1e-6, b=None) -> np.ndarray:
     """The eigenvalues ``s`` of :func:`mode_gradients` alone: the same numbers to the last bit, from the
     centre's state matrices (its eigenvectors and their inverse included, so the same failures), without
     the stencil's other 2n designs.
@@ -90,8 +90,22 @@ def mode_values(problem, u: np.ndarray, group: str | None = None, symmetry: str 
     design there) gives the generated centre's values where :func:`mode_gradients` gives the general path's.
     What a line search's trial point needs (:mod:`~ggopt.optimizers.epigraph`: values at every point,
     gradients only where SLSQP asks for them).
+
+    ``b``, optional, is the one-row :class:`~ggopt.optimizers.problem.Evaluated` of ``u`` (what
+    ``Run.evaluate`` returned for it): where its core evaluation is of this very design, the centre's
+    state matrices are those of its outputs
+    (:meth:`~ggopt.core.analysis.fastmodal.DesignSpace.state_matrices_of`), the same numbers without
+    running the generated code again (otherwise ``b`` is not used).
     """
     space = problem._design_space()
+    if problem.points == 1 and b is not None:
+        row = problem.from_unit(np.asarray(u, dtype=float)[None, :])[0].tolist()
+        generated = space.state_matrices_of(b.evaluation, row)  # None unless b is the evaluation of this row
+        if generated is not None:
+            step = (h * (problem.upper - problem.lower)).tolist()
+            if (space._row_in_range([v + s for v, s in zip(row, step)])
+                    and space._row_in_range([v - s for v, s in zip(row, step)])):  # x itself was evaluated
+                return _mode_gradients(generated, 1, 1, None, group, symmetry, values_only=True)
     if problem.points == 1:  # the stencil's entries are x and x_j +- h width_j: its range checked on those
         x = problem.from_unit(u)
         step = h * (problem.upper - problem.lower)

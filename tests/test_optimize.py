@@ -179,8 +179,45 @@ def test_mode_values_are_the_gradients_values_to_the_last_bit():
             s, _ = mode_gradients(p, u)
             v = mode_values(p, u)
             assert v.dtype == s.dtype and v.tobytes() == s.tobytes()
+            # given the point's own evaluation (the centre's matrices from its outputs), or another point's
+            # (not used): the same bits
+            for b in (p.evaluate(p.from_unit(u[None, :])), p.evaluate(p.from_unit(points[-1][None, :]))):
+                w = mode_values(p, u, b=b)
+                assert w.dtype == s.dtype and w.tobytes() == s.tobytes()
             assert np.array_equal(mode_values(p, u, "lateral", "antisymmetric"),
                                   mode_gradients(p, u, "lateral", "antisymmetric")[0])
+
+
+def test_one_design_is_its_batch_row_to_the_last_bit_and_a_batch_asked_again_is_not_recomputed(monkeypatch):
+    """Invariant: Problem._evaluate of one design (Python floats, Evaluated built field by field) gives the
+    row of a batch (arrays, more than fastmodal.SMALL_BATCH designs) bit for bit, every field; a batch asked
+    for again is the same Evaluated, computed once; a pickled Problem carries none of them."""
+    import pickle
+
+    from ggopt.core.analysis import fastmodal
+    from ggopt.optimizers import problem as problem_mod
+
+    for group, kw in (("lateral", {}), ("three-axis", {"constraints": [("forced_pitch", "<=", 2.5)]})):
+        p = Problem(group, start="A", **kw)
+        U = np.random.default_rng(11).uniform(size=(fastmodal.SMALL_BATCH + 4, p.n))
+        X = p.from_unit(U)
+        batch = p.evaluate(X)
+        for i in range(len(X)):
+            one = p.evaluate(X[i:i + 1])
+            row = batch.take(slice(i, i + 1))
+            for f in ("x", "objective", "surrogate", "t_half", "max_real", "constraint_values", "g",
+                      "violation", "feasible", "nominal_objective", "worst_t_half"):
+                a, b = getattr(one, f), getattr(row, f)
+                assert a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes(), (group, i, f)
+            assert {k: v.tobytes() for k, v in one.design.items()} == {k: v.tobytes() for k, v in row.design.items()}
+    calls = []
+    compute = problem_mod.Problem._compute
+    monkeypatch.setattr(problem_mod.Problem, "_compute", lambda self, x: calls.append(len(x)) or compute(self, x))
+    p = Problem("lateral", start="A")
+    X = p.from_unit(np.random.default_rng(2).uniform(size=(8, p.n)))
+    first, again, other = p.evaluate(X), p.evaluate(X.copy()), p.evaluate(X[:1])
+    assert again is first and other is not first and calls == [8, 1]
+    assert "_recent" in p.__dict__ and "_recent" not in p.__getstate__()
 
 
 def test_from_unit_of_one_point_is_the_batch_formula_to_the_last_bit():
@@ -203,7 +240,7 @@ def test_epigraph_with_gradients_only_where_asked_is_the_same_search(monkeypatch
 
     p = Problem("lateral", start="A")
     lazy = minimize(p, "epigraph", max_evals=120)
-    monkeypatch.setattr(epigraph, "mode_values", lambda *a: mode_gradients(*a)[0])
+    monkeypatch.setattr(epigraph, "mode_values", lambda *a, b=None: mode_gradients(*a)[0])
     eager = minimize(p, "epigraph", max_evals=120)
     assert lazy.x.tobytes() == eager.x.tobytes() and lazy.fun == eager.fun and lazy.nfev == eager.nfev
     assert lazy.njev == eager.njev < lazy.nfev  # a stencil (njev) only where SLSQP asked for a gradient

@@ -533,6 +533,14 @@ class DesignSpace:
             return None
         return prog.state_matrices(buf)
 
+    def state_matrices_of(self, ev, row: list) -> list | None:
+        """:meth:`state_matrices` of ``[row]`` (free values, Python floats) from ``ev``, when ``ev`` is this
+        space's one-design evaluation of ``row`` (:meth:`evaluate` of one row): the outputs it computed,
+        the same numbers without running the program again. None for any other evaluation."""
+        if type(ev) is not _OneEvaluation or ev._space is not self or [ev._values[k] for k in self.free] != row:
+            return None
+        return self.program.state_matrices(np.array(ev._outputs, dtype=float)[:, None])
+
     def evaluate(self, X: np.ndarray, *, scalar: bool = False):
         """The :class:`~ggopt.core.analysis.evaluate.Evaluation` of free values X (N, n).
 
