@@ -139,6 +139,32 @@ def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
                 assert np.array_equal(one.eigenvalues(g), batch.eigenvalues(g)[i])
 
 
+def test_forced_response_of_one_design_is_the_systems_to_the_last_bit(designs):
+    """ModalProgram.forced_one (the forced system's matrices solved without building the system) against
+    forced_response of that system (system_one) and of the batch: the same bits, amplitude and phase; a
+    singular K - M + iD (an undamped resonance) is left to forced_response (None), which gives inf there."""
+    from ggopt.core.analysis.forced import forced_response
+
+    space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
+    prog = space.program
+    i = next(j for j, info in enumerate(prog.systems) if not info["unforced"])
+    batch = space.evaluate(designs).forced
+    for k in range(len(designs)):
+        out = prog.outputs_one(space._values(designs[k].tolist()))
+        fast, ref = prog.forced_one(out, i), forced_response(prog.system_one(out, i))
+        assert fast.coords == ref.coords == batch.coords
+        for a in (ref, batch):
+            amp, ph = (a.amplitude, a.phase_deg) if a is ref else (a.amplitude[k:k + 1], a.phase_deg[k:k + 1])
+            assert fast.amplitude.tobytes() == amp.tobytes() and fast.phase_deg.tobytes() == ph.tobytes()
+    info = prog.systems[i]
+    m, at = info["m"], info["mats"]
+    out = list(out)
+    out[at + m * m:at + 2 * m * m] = [0.0] * (m * m)  # D = 0
+    out[at + 2 * m * m:at + 3 * m * m] = out[at:at + m * m]  # K = M: K - M + iD = 0
+    assert prog.forced_one(out, i) is None
+    assert np.isinf(forced_response(prog.system_one(out, i)).amplitude).all()
+
+
 def test_eigenvector_sensitivities_call_numpys_lapack_as_numpy_does():
     """optimizers.sensitivity._eig_inv against numpy.linalg.eig + inv, bit for bit: complex and real
     roots (real vectors then, as numpy chooses), and a defective matrix (numpy's own error)."""

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.linalg import _umath_linalg
 
 from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
-from .forced import forced_response
+from .forced import ForcedResponse, forced_response
 from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
@@ -264,6 +264,34 @@ class ModalProgram:
             F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
         return _system(lm, lm.symmetry_candidate(), info["name"], info["idx"], mats[0], mats[1], mats[2], F,
                        verified=True)
+
+    def forced_one(self, out: list, i: int):
+        """:func:`~ggopt.core.analysis.forced.forced_response` of system ``i`` (a forced one) of one design's
+        outputs, without building its SecondOrderSystem: the same arrays (M, D, K and F as
+        :meth:`system_one` builds them), the same operations and the same LAPACK solve (zgesv, its gufunc
+        called directly), so the same bits. None where that path would not give a finite answer the same
+        way (a forcing zero to rounding, which has no forced response; a singular K - M + iD, which
+        :func:`forced_response` solves design by design): the caller takes :func:`forced_response`."""
+        info = self.systems[i]
+        m, at, f = info["m"], info["mats"], info["forcing"]
+        mm = m * m
+        mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
+        M, D, K = mats[0], mats[1], mats[2]
+        F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
+        scale = np.abs(np.einsum("nii->n", M))  # _system's test of a forcing zero to rounding
+        if not (np.abs(F) > 1e-12 * scale[:, None]).any():
+            return None
+        Z = K - M + 1j * D
+        with np.errstate(all="ignore"):
+            Q = _umath_linalg.solve(Z, F[..., None], signature="DD->D")[..., 0]
+        if not cmath.isfinite(np.add.reduce(Q, axis=None)):
+            return None
+        amp = np.abs(Q)
+        phase = np.where(np.isfinite(amp), np.degrees(np.angle(Q)), np.nan)
+        coords = info.get("coords")
+        if coords is None:
+            coords = info["coords"] = tuple(self.lm.coordinates[j] for j in info["idx"])
+        return ForcedResponse(coords, amp, phase)
 
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
@@ -624,6 +652,11 @@ class _OneEvaluation(Evaluation):
                 self._derived[key] = roots
         return roots if roots else super()._one(group, symmetry)
 
+    def forced_pitch(self):
+        """:meth:`Evaluation.forced_pitch` on Python numbers: the amplitude where pitch is stable, else inf."""
+        value = float(self.forced.amplitude[0, 0]) if self._stable(self.pitch_group, None)[0] else math.inf
+        return value if self.scalar else np.array([value])
+
     @cached_property
     def forced(self):
         """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
@@ -631,5 +664,5 @@ class _OneEvaluation(Evaluation):
             prog = self._space.program
             for i, info in enumerate(prog.systems):
                 if not info["unforced"]:
-                    return forced_response(prog.system_one(self._outputs, i))
+                    return prog.forced_one(self._outputs, i) or forced_response(prog.system_one(self._outputs, i))
         return Evaluation.forced.func(self)
