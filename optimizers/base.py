@@ -169,6 +169,18 @@ class Run:
             self._out_of_evals()
         return b
 
+    def evaluate_again(self, u: np.ndarray, b: Evaluated, *, phase: str | None = None) -> Evaluated:
+        """:meth:`evaluate` of points ``u`` already evaluated as ``b`` (a method asking for the same batch
+        twice): counted, recorded and tracked as that call would (the same budget, history and best point),
+        without computing them again. A batch that would cross the budget is evaluated by :meth:`evaluate`."""
+        self.check()
+        if len(b) != len(u) or len(b) > self.remaining():
+            return self.evaluate(u, phase=phase)
+        self.history.add(phase or self.phase, self.nit, b)
+        self.nfev += len(b)
+        self._track(b)
+        return b
+
     def _out_of_evals(self):
         if self.max_evals is not None and self.nfev >= self.max_evals:
             raise Stop(1, f"max_evals {self.max_evals} reached")

@@ -113,12 +113,14 @@ class _Funcs:
         self.centre = complex(np.mean(cluster))
         self.scale = max(abs(self.centre), 1e-12)
         self._cache: dict = {}
+        self._jac: dict = {}  # point -> (its stencil, the stencil's batch, the gradients)
 
-    def _values(self, U: np.ndarray):
-        """(objective, equations, g) for each row of U, from one counted batch."""
+    def _values(self, U: np.ndarray, b=None):
+        """(objective, equations, g) for each row of U, from one counted batch (``b``: already evaluated)."""
         run = self.run
         U = np.clip(U, 0.0, 1.0)
-        b = run.evaluate(U, phase=self.phase)
+        if b is None:
+            b = run.evaluate(U, phase=self.phase)
         R = _roots(run.problem, b)
         out = []
         for i in range(len(U)):
@@ -140,14 +142,25 @@ class _Funcs:
         return self._cache[key]
 
     def jac(self, u):
+        """The gradients of (objective, equations, g) at ``u`` by central differences. SLSQP asks for them
+        once for the objective and once per kind of constraint at the same point: the stencil is
+        evaluated once, and counted each time as it was when it was evaluated each time (the same budget,
+        history and run, :meth:`~ggopt.optimizers.base.Run.evaluate_again`)."""
         u = np.asarray(u, dtype=float)
+        key = u.tobytes()
+        hit = self._jac.get(key)
+        if hit is not None:
+            U, b, out = hit
+            self.run.evaluate_again(U, b, phase=self.phase)
+            return [a.copy() for a in out]
         n = len(u)
         U = np.repeat(u[None, :], 2 * n, axis=0)
         for j in range(n):
             U[2 * j, j] += self.h
             U[2 * j + 1, j] -= self.h
         U = np.clip(U, 0.0, 1.0)
-        vals = self._values(U)
+        b = self.run.evaluate(U, phase=self.phase)
+        vals = self._values(U, b)
         out = []
         for part in range(3):
             cols = []
@@ -155,4 +168,5 @@ class _Funcs:
                 d = U[2 * j, j] - U[2 * j + 1, j]
                 cols.append((np.asarray(vals[2 * j][part]) - np.asarray(vals[2 * j + 1][part])) / max(d, 1e-300))
             out.append(np.array(cols).T)
-        return out
+        self._jac = {key: (U, b, out)}  # SLSQP asks at one point at a time
+        return [a.copy() for a in out]
