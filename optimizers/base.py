@@ -177,9 +177,10 @@ class Run:
         self.check()
         if len(b) != len(u) or len(b) > self.remaining():
             return self.evaluate(u, phase=phase)
-        self.history.add(phase or self.phase, self.nit, b)
+        bare = b.without_evaluation()  # as evaluate records it
+        self.history.add(phase or self.phase, self.nit, bare)
         self.nfev += len(b)
-        self._track(b)
+        self._track(bare)
         return b
 
     def _out_of_evals(self):

@@ -62,9 +62,6 @@ class OptimizeError(GGoptError, ValueError):
 #: A point is feasible when every continuous constraint form is <= this (strict: 0).
 FEASIBILITY_TOL = 0.0
 
-#: Batches whose evaluations a Problem keeps by their values' bits (:meth:`Problem._evaluate`).
-RECENT = 16
-
 
 @dataclass(frozen=True)
 class Constraint:
@@ -763,32 +760,8 @@ class Problem:
             space = self._space = DesignSpace(self.spacecraft, self.group, self.base_design, self.free, self.ties)
         return space
 
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state.pop("_recent", None)  # the last batches' evaluations stay where they were computed
-        return state
-
     def _evaluate(self, x: np.ndarray) -> Evaluated:
-        """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance).
-
-        The last :data:`RECENT` batches are kept by their values' bits: a batch asked for again (the
-        coalescence polish differentiates its objective and its equations at one point by two identical
-        central-difference batches) is the same :class:`Evaluated`, not computed twice.
-        """
-        key = (x.shape, x.dtype.str, x.tobytes())
-        recent = self.__dict__.get("_recent")
-        if recent is None:
-            recent = self._recent = {}
-        b = recent.get(key)
-        if b is None:
-            b = self._compute(x)
-            if len(recent) >= RECENT:
-                recent.clear()
-            recent[key] = b
-        return b
-
-    def _compute(self, x: np.ndarray) -> Evaluated:
-        """:meth:`_evaluate` of a batch not kept."""
+        """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
         ev = self._design_space().evaluate(x)
         d = ev.params
         n = len(x)

@@ -188,14 +188,10 @@ def test_mode_values_are_the_gradients_values_to_the_last_bit():
                                   mode_gradients(p, u, "lateral", "antisymmetric")[0])
 
 
-def test_one_design_is_its_batch_row_to_the_last_bit_and_a_batch_asked_again_is_not_recomputed(monkeypatch):
+def test_one_design_is_its_batch_row_to_the_last_bit():
     """Invariant: Problem._evaluate of one design (Python floats, Evaluated built field by field) gives the
-    row of a batch (arrays, more than fastmodal.SMALL_BATCH designs) bit for bit, every field; a batch asked
-    for again is the same Evaluated, computed once; a pickled Problem carries none of them."""
-    import pickle
-
+    row of a batch (arrays, more than fastmodal.SMALL_BATCH designs) bit for bit, every field."""
     from ggopt.core.analysis import fastmodal
-    from ggopt.optimizers import problem as problem_mod
 
     for group, kw in (("lateral", {}), ("three-axis", {"constraints": [("forced_pitch", "<=", 2.5)]})):
         p = Problem(group, start="A", **kw)
@@ -210,14 +206,6 @@ def test_one_design_is_its_batch_row_to_the_last_bit_and_a_batch_asked_again_is_
                 a, b = getattr(one, f), getattr(row, f)
                 assert a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes(), (group, i, f)
             assert {k: v.tobytes() for k, v in one.design.items()} == {k: v.tobytes() for k, v in row.design.items()}
-    calls = []
-    compute = problem_mod.Problem._compute
-    monkeypatch.setattr(problem_mod.Problem, "_compute", lambda self, x: calls.append(len(x)) or compute(self, x))
-    p = Problem("lateral", start="A")
-    X = p.from_unit(np.random.default_rng(2).uniform(size=(8, p.n)))
-    first, again, other = p.evaluate(X), p.evaluate(X.copy()), p.evaluate(X[:1])
-    assert again is first and other is not first and calls == [8, 1]
-    assert "_recent" in p.__dict__ and "_recent" not in p.__getstate__()
 
 
 def test_from_unit_of_one_point_is_the_batch_formula_to_the_last_bit():
