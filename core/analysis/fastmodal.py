@@ -267,23 +267,32 @@ class ModalProgram:
 
     def forced_one(self, out: list, i: int):
         """:func:`~ggopt.core.analysis.forced.forced_response` of system ``i`` (a forced one) of one design's
-        outputs, without building its SecondOrderSystem: the same arrays (M, D, K and F as
-        :meth:`system_one` builds them), the same operations and the same LAPACK solve (zgesv, its gufunc
-        called directly), so the same bits. None where that path would not give a finite answer the same
-        way (a forcing zero to rounding, which has no forced response; a singular K - M + iD, which
+        outputs, without building its SecondOrderSystem: the same bits.
+
+        ``Z = K - M + iD`` and ``F = 2 fy - i Qg`` from the outputs as numpy computes them from
+        :meth:`system_one`'s arrays (a float array and ``1j *`` a float array are complex numbers whose
+        parts are these sums and products, each product exact), in Python floats; then the same LAPACK
+        solve (zgesv, its gufunc called directly) and the same amplitude and phase operations. None where
+        that path might not give a finite answer the same way (a forcing near zero to rounding, which
+        :func:`~ggopt.core.spacecraft.linear._system` drops; a singular ``Z``, which
         :func:`forced_response` solves design by design): the caller takes :func:`forced_response`."""
         info = self.systems[i]
         m, at, f = info["m"], info["mats"], info["forcing"]
         mm = m * m
-        mats = np.array(out[at:at + 3 * mm]).reshape(3, 1, m, m)
-        M, D, K = mats[0], mats[1], mats[2]
-        F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
-        scale = np.abs(np.einsum("nii->n", M))  # _system's test of a forcing zero to rounding
-        if not (np.abs(F) > 1e-12 * scale[:, None]).any():
+        rows, k = [], at
+        for r in range(m):
+            row = []
+            for c in range(m):
+                M, D, K = out[k], out[k + mm], out[k + 2 * mm]
+                row.append(complex((K - M) + (0.0 * D - 0.0), 0.0 + (0.0 + D)))
+                k += 1
+            rows.append(row)
+        F = [complex(2.0 * out[f + j] - (0.0 * out[f + m + j] - 0.0), 0.0 - (0.0 + out[f + m + j])) for j in range(m)]
+        # _system keeps F where some |F_j| > 1e-12 |trace M| (einsum's trace, rounded): surely so here
+        if not max(abs(z) for z in F) > 1.0000001e-12 * sum(abs(out[at + j * (m + 1)]) for j in range(m)):
             return None
-        Z = K - M + 1j * D
         with np.errstate(all="ignore"):
-            Q = _umath_linalg.solve(Z, F[..., None], signature="DD->D")[..., 0]
+            Q = _umath_linalg.solve(np.array([rows]), np.array([[[z] for z in F]]), signature="DD->D")[..., 0]
         if not cmath.isfinite(np.add.reduce(Q, axis=None)):
             return None
         amp = np.abs(Q)
