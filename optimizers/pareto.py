@@ -75,6 +75,7 @@ import numpy as np
 
 from ggopt.configs import older_names
 from ggopt.core import evaluate
+from ggopt.core.analysis import fastmodal
 from ggopt.core.objectives import compute, get_objective
 
 from .base import minimize
@@ -369,14 +370,49 @@ def _task(task: LocalTask):
         raise KeyboardInterrupt from None
 
 
+#: (evaluations, best point, status) of the tasks of level solves run in this process, by what decides them (see
+#: :func:`_memo_task`); at most MEMO entries (the oldest dropped first).
+_MEMO: dict = {}
+MEMO = 256
+
+
+def _problem_key(spec: dict, objective: str, extra, design) -> tuple:
+    """What decides :func:`_problem`'s problem: the spec, the objective, the extra constraints (their
+    limits' bits) and the start's free keys."""
+    return (repr(spec), objective, tuple((c.name, c.op, float(c.limit).hex()) for c in extra),
+            tuple((k, float(design[k]).hex()) for k in spec.get("free_keys", ())))
+
+
+def _memo_task(key: tuple, task: LocalTask) -> tuple:
+    """(evaluations, best point, status) of ``task`` on the problem that ``key`` (:func:`_problem_key`) decides.
+
+    A task depends on its problem, start, budget, seed, kind, index and options alone (:func:`run_task`;
+    and on whether the small-batch path is on, :data:`ggopt.core.analysis.fastmodal.ENABLED`),
+    and a level solved again from a final neighbour that has not changed since the level's first solve
+    (from the same point, at the same share of the budget) runs the first solve's restart task again: its
+    result is taken instead, the same bits. An interrupted task raises and is not kept. The memo is per
+    process, as the spacecraft descriptions are (:func:`_spacecraft`)."""
+    k = (key, np.asarray(task.u0, dtype=float).tobytes(), task.budget, task.seed, task.kind, task.index,
+         repr(sorted(task.options.items())), fastmodal.ENABLED)  # (the general path rounds otherwise)
+    hit = _MEMO.get(k)
+    if hit is None:
+        r = _task(task)
+        hit = (int(r.nfev), r.best, r.status)
+        if len(_MEMO) >= MEMO:
+            del _MEMO[next(iter(_MEMO))]
+        _MEMO[k] = hit
+    return hit
+
+
 def _merit(b) -> tuple:
     return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
-def _polish_at(problem: Problem, starts: list, seed: int, budget: int) -> tuple[dict | None, bool, int]:
+def _polish_at(problem: Problem, starts: list, seed: int, budget: int, key: tuple) -> tuple[dict | None, bool, int]:
     """``problem`` solved from each of ``starts`` (designs) by a restart task of the global search, then
-    the final task (its convergence test) on the best end. Returns (design or None when no feasible
-    design was found, converged, evaluations)."""
+    the final task (its convergence test) on the best end (``key``: what decides the problem, for
+    :func:`_memo_task`). Returns (design or None when no feasible design was found, converged,
+    evaluations)."""
     options = dict(GlobalStrategy.defaults)
     xs, seen = [], []
     for d in starts:
@@ -386,17 +422,18 @@ def _polish_at(problem: Problem, starts: list, seed: int, budget: int) -> tuple[
     share = max(50, int(budget) // (2 * len(seen)))
     nfev, ends = 0, []
     for k, u in enumerate(seen):
-        r = _task(LocalTask(problem, u, share, int(seed), "restart", k, options))
-        nfev += r.nfev
-        ends.append(r.best)
+        n, end, _ = _memo_task(key, LocalTask(problem, u, share, int(seed), "restart", k, options))
+        nfev += n
+        ends.append(end)
     best = min(ends, key=_merit)
     left = max(50, int(budget) - nfev)
-    fin = _task(LocalTask(problem, problem.to_unit(best.x[0]), left, int(seed), "final", 0, options))
-    nfev += fin.nfev
-    best = min([best, fin.best], key=_merit)
+    n, end, status = _memo_task(key, LocalTask(problem, problem.to_unit(best.x[0]), left, int(seed), "final", 0,
+                                               options))
+    nfev += n
+    best = min([best, end], key=_merit)
     if not best.feasible[0]:
         return None, False, nfev
-    return problem.design(best.x[0]), fin.status == 0, nfev
+    return problem.design(best.x[0]), status == 0, nfev
 
 
 def _augment(spec, design: dict, seed: int, budget: int) -> tuple[dict, int]:
@@ -447,8 +484,9 @@ def solve_anchor(item: tuple) -> dict:
     if which == 0:
         design, n = _augment(spec, design, seed, evals)
         return {"design": design, "converged": converged, "nfev": nfev + n, "unsolved": None}
-    p = _problem(spec, f1, [STABLE, _bound(spec, 1, _held(_values(spec, design)[1], HOLD_F2))], design)
-    better, conv, n = _polish_at(p, [design], seed, evals)
+    cons = [STABLE, _bound(spec, 1, _held(_values(spec, design)[1], HOLD_F2))]
+    better, conv, n = _polish_at(_problem(spec, f1, cons, design), [design], seed, evals,
+                                 _problem_key(spec, f1, cons, design))
     if better is not None and _values(spec, better)[0] < _values(spec, design)[0]:
         design, converged = better, converged and conv
     return {"design": design, "converged": converged, "nfev": nfev + n, "unsolved": None}
@@ -476,14 +514,16 @@ def solve_level(item: tuple) -> dict:
     f1, f2 = spec["names"]
     starts, nfev = list(starts), 0
     for step in (item[5] if len(item) > 5 else ()):
-        q = _problem(spec, f1, [STABLE, _bound(spec, 1, step)], starts[-1])
-        d, _, n = _polish_at(q, [starts[-1]], seed, evals)
+        cons = [STABLE, _bound(spec, 1, step)]
+        d, _, n = _polish_at(_problem(spec, f1, cons, starts[-1]), [starts[-1]], seed, evals,
+                             _problem_key(spec, f1, cons, starts[-1]))
         nfev += n
         if d is None:
             break
         starts[-1] = d
-    p = _problem(spec, f1, [STABLE, _bound(spec, 1, level)], starts[0])
-    design, converged, n = _polish_at(p, starts, seed, evals)
+    cons = [STABLE, _bound(spec, 1, level)]
+    design, converged, n = _polish_at(_problem(spec, f1, cons, starts[0]), starts, seed, evals,
+                                      _problem_key(spec, f1, cons, starts[0]))
     nfev += n
     out = {"epsilon": float(level), "feasible": design is not None, "converged": bool(converged),
            "design": None, "nfev": int(nfev)}

@@ -220,3 +220,38 @@ def test_a_lateral_front_on_a_tiny_budget_accounts_for_every_level():
     f = pareto_front("lateral", objectives=("t_half", "period"), points=4, anchor_evals=100, evals_per_point=60)
     assert len(f.points) >= 2
     _accounted(f)
+
+
+def test_a_level_solved_again_from_the_same_starts_takes_its_tasks_results(monkeypatch):
+    """A level solve's tasks are memoized by what decides them (pareto._memo_task): solved again from the
+    same starts, the level runs no task and gives the same bits; with the memo emptied it runs every task
+    again and gives the same bits too (a task depends on its problem, start, budget and seed alone); on
+    the general path (fastmodal.ENABLED False: other roundings) it runs its own."""
+    from ggopt.optimizers import pareto as P
+
+    spec = P._spec("three-axis", ("t_half", "forced_pitch"), None, None, {}, (), None, None)
+    start = dict(zip(spec["free_keys"], (3.0104513634109358, 1.583934753350028, 0.13233733096317218,
+                                         1.4181128016380486, 0.20992960927223284)))
+    cons = [P.STABLE, P._bound(spec, 1, 2.3453)]
+    key = P._problem_key(spec, "t_half", cons, start)
+
+    def solve():
+        design, converged, nfev = P._polish_at(P._problem(spec, "t_half", cons, start), [start], 0, 100, key)
+        return {k: float(v).hex() for k, v in design.items()}, converged, nfev
+
+    runs = []
+    run_task = P.run_task
+    monkeypatch.setattr(P, "run_task", lambda task: runs.append(task.kind) or run_task(task))
+    monkeypatch.setattr(P, "_MEMO", {})
+    first = solve()
+    assert solve() == first and runs == ["restart", "final"]  # one start: its restart task, then the final one
+    P._MEMO.clear()
+    assert solve() == first and runs == ["restart", "final"] * 2
+
+    class Ran(Exception):
+        pass
+
+    monkeypatch.setattr(P, "run_task", lambda task: (_ for _ in ()).throw(Ran()))
+    monkeypatch.setattr(P.fastmodal, "ENABLED", False)  # the general path rounds otherwise: its own tasks
+    with pytest.raises(Ran):
+        solve()
