@@ -162,11 +162,25 @@ class Run:
             b = self.problem.evaluate(self.problem.from_unit(u))
         finally:
             self.evaluating = False
-        self.history.add(phase or self.phase, self.nit, b)
+        bare = b.without_evaluation()  # recorded without its core evaluation: a run's history holds no
+        self.history.add(phase or self.phase, self.nit, bare)  # modal objects (memory; the collector's passes)
         self.nfev += len(b)
-        self._track(b)
+        self._track(bare)
         if truncated:
             self._out_of_evals()
+        return b
+
+    def evaluate_again(self, u: np.ndarray, b: Evaluated, *, phase: str | None = None) -> Evaluated:
+        """:meth:`evaluate` of points ``u`` already evaluated as ``b`` (a method asking for the same batch
+        twice): counted, recorded and tracked as that call would (the same budget, history and best point),
+        without computing them again. A batch that would cross the budget is evaluated by :meth:`evaluate`."""
+        self.check()
+        if len(b) != len(u) or len(b) > self.remaining():
+            return self.evaluate(u, phase=phase)
+        bare = b.without_evaluation()  # as evaluate records it
+        self.history.add(phase or self.phase, self.nit, bare)
+        self.nfev += len(b)
+        self._track(bare)
         return b
 
     def _out_of_evals(self):
@@ -185,7 +199,7 @@ class Run:
         best = self._best_key is None or key < self._best_key
         local = self._local_key is None or key < self._local_key
         if best or local:  # the row without its Evaluation (one row: the batch itself, its arrays shared)
-            row = b.without_evaluation() if one else b.take(slice(i, i + 1))
+            row = (b if b.evaluation is None else b.without_evaluation()) if one else b.take(slice(i, i + 1))
             if best:
                 self._best_key, self.best = key, row
             if local:

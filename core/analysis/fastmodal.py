@@ -41,7 +41,7 @@ import numpy as np
 from numpy.linalg import _umath_linalg
 
 from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
-from .forced import forced_response
+from .forced import ForcedResponse, forced_response
 from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
@@ -264,6 +264,43 @@ class ModalProgram:
             F = 2.0 * np.array([out[f:f + m]]) - 1j * np.array([out[f + m:f + 2 * m]])
         return _system(lm, lm.symmetry_candidate(), info["name"], info["idx"], mats[0], mats[1], mats[2], F,
                        verified=True)
+
+    def forced_one(self, out: list, i: int):
+        """:func:`~ggopt.core.analysis.forced.forced_response` of system ``i`` (a forced one) of one design's
+        outputs, without building its SecondOrderSystem: the same bits.
+
+        ``Z = K - M + iD`` and ``F = 2 fy - i Qg`` from the outputs as numpy computes them from
+        :meth:`system_one`'s arrays (a float array and ``1j *`` a float array are complex numbers whose
+        parts are these sums and products, each product exact), in Python floats; then the same LAPACK
+        solve (zgesv, its gufunc called directly) and the same amplitude and phase operations. None where
+        that path might not give a finite answer the same way (a forcing near zero to rounding, which
+        :func:`~ggopt.core.spacecraft.linear._system` drops; a singular ``Z``, which
+        :func:`forced_response` solves design by design): the caller takes :func:`forced_response`."""
+        info = self.systems[i]
+        m, at, f = info["m"], info["mats"], info["forcing"]
+        mm = m * m
+        rows, k = [], at
+        for r in range(m):
+            row = []
+            for c in range(m):
+                M, D, K = out[k], out[k + mm], out[k + 2 * mm]
+                row.append(complex((K - M) + (0.0 * D - 0.0), 0.0 + (0.0 + D)))
+                k += 1
+            rows.append(row)
+        F = [complex(2.0 * out[f + j] - (0.0 * out[f + m + j] - 0.0), 0.0 - (0.0 + out[f + m + j])) for j in range(m)]
+        # _system keeps F where some |F_j| > 1e-12 |trace M| (einsum's trace, rounded): surely so here
+        if not max(abs(z) for z in F) > 1.0000001e-12 * sum(abs(out[at + j * (m + 1)]) for j in range(m)):
+            return None
+        with np.errstate(all="ignore"):
+            Q = _umath_linalg.solve(np.array([rows]), np.array([[[z] for z in F]]), signature="DD->D")[..., 0]
+        if not cmath.isfinite(np.add.reduce(Q, axis=None)):
+            return None
+        amp = np.abs(Q)
+        phase = np.where(np.isfinite(amp), np.degrees(np.angle(Q)), np.nan)
+        coords = info.get("coords")
+        if coords is None:
+            coords = info["coords"] = tuple(self.lm.coordinates[j] for j in info["idx"])
+        return ForcedResponse(coords, amp, phase)
 
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
@@ -533,6 +570,14 @@ class DesignSpace:
             return None
         return prog.state_matrices(buf)
 
+    def state_matrices_of(self, ev, row: list) -> list | None:
+        """:meth:`state_matrices` of ``[row]`` (free values, Python floats) from ``ev``, when ``ev`` is this
+        space's one-design evaluation of ``row`` (:meth:`evaluate` of one row): the outputs it computed,
+        the same numbers without running the program again. None for any other evaluation."""
+        if type(ev) is not _OneEvaluation or ev._space is not self or [ev._values[k] for k in self.free] != row:
+            return None
+        return self.program.state_matrices(np.array(ev._outputs, dtype=float)[:, None])
+
     def evaluate(self, X: np.ndarray, *, scalar: bool = False):
         """The :class:`~ggopt.core.analysis.evaluate.Evaluation` of free values X (N, n).
 
@@ -624,6 +669,11 @@ class _OneEvaluation(Evaluation):
                 self._derived[key] = roots
         return roots if roots else super()._one(group, symmetry)
 
+    def forced_pitch(self):
+        """:meth:`Evaluation.forced_pitch` on Python numbers: the amplitude where pitch is stable, else inf."""
+        value = float(self.forced.amplitude[0, 0]) if self._stable(self.pitch_group, None)[0] else math.inf
+        return value if self.scalar else np.array([value])
+
     @cached_property
     def forced(self):
         """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
@@ -631,5 +681,5 @@ class _OneEvaluation(Evaluation):
             prog = self._space.program
             for i, info in enumerate(prog.systems):
                 if not info["unforced"]:
-                    return forced_response(prog.system_one(self._outputs, i))
+                    return prog.forced_one(self._outputs, i) or forced_response(prog.system_one(self._outputs, i))
         return Evaluation.forced.func(self)
