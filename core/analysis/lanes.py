@@ -191,14 +191,19 @@ def _kin(q, tree, des, W, La):
             for mm in range(n):
                 for d in range(La):
                     IJ[k, i, mm, d] = Iw[k, i, 0, d] * Jw[k, 0, mm, d] + Iw[k, i, 1, d] * Jw[k, 1, mm, d] + Iw[k, i, 2, d] * Jw[k, 2, mm, d]
-    for l in range(n):
+    for l in range(n):  # one pass per body: the three components' terms in the order of the sum
         for mm in range(l, n):
-            for d in range(La):
-                M[l, mm, d] = 0.0
+            Mr = M[l, mm]
             for k in range(B):
-                for i in range(n3):
-                    for d in range(La):
-                        M[l, mm, d] += m[k, d] * Jr[k, i, l, d] * Jr[k, i, mm, d] + Jw[k, i, l, d] * IJ[k, i, mm, d]
+                mk = m[k]
+                r0, r1, r2, s0, s1, s2 = Jr[k, 0, l], Jr[k, 1, l], Jr[k, 2, l], Jr[k, 0, mm], Jr[k, 1, mm], Jr[k, 2, mm]
+                w0, w1, w2, v0, v1, v2 = Jw[k, 0, l], Jw[k, 1, l], Jw[k, 2, l], IJ[k, 0, mm], IJ[k, 1, mm], IJ[k, 2, mm]
+                for d in range(La):
+                    acc = 0.0 if k == 0 else Mr[d]
+                    acc += mk[d] * r0[d] * s0[d] + w0[d] * v0[d]
+                    acc += mk[d] * r1[d] * s1[d] + w1[d] * v1[d]
+                    acc += mk[d] * r2[d] * s2[d] + w2[d] * v2[d]
+                    Mr[d] = acc
     for l in range(n):
         for mm in range(l):
             for d in range(La):
@@ -378,11 +383,18 @@ def _rhs(gamma, X, e, tree, des, free, W, out, La):
             qd[free[i], d] = X[nf + i, d]
     _kin(q, tree, des, W, La)
     _frc(gamma, q, qd, e, tree, des, W, La)
-    # M_ff y = F_f by Gaussian elimination without pivoting (M is SPD), lane by lane in step
+    # M_ff y = F_f by Gaussian elimination without pivoting (M is SPD), lane by lane in step; in M itself
+    # when every coordinate is free (M is computed afresh in each call)
+    whole = nf == M.shape[0]
     for i in range(nf):
-        for j in range(nf):
-            for d in range(La):
-                A[i, j, d] = M[free[i], free[j], d]
+        whole = whole and free[i] == i
+    if whole:
+        A = M
+    for i in range(nf):
+        if not whole:
+            for j in range(nf):
+                for d in range(La):
+                    A[i, j, d] = M[free[i], free[j], d]
         for d in range(La):
             out[nf + i, d] = F[free[i], d]
         for d in range(La):
