@@ -80,6 +80,7 @@ def _kin(q, tree, des, W, La):
     parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
     m, cen, Ib, hinge = des[:4]
     R, o, u, x, Iw, Jx, Jw, Jr, cc, M, Rc, T, sn, cs, mt, IJ = W[:16]
+    onp = W[31]
     n3 = hinge.shape[1]  # 3, as a run-time value: the compiler keeps these loops rolled
     B = parent.shape[0]
     n = q.shape[0]
@@ -102,11 +103,14 @@ def _kin(q, tree, des, W, La):
                 for d in range(La):
                     o[k, i, d] = o[pk, i, d] + (Rc[i, 0, d] * hinge[k, 0, d] + Rc[i, 1, d] * hinge[k, 1, d]
                                                 + Rc[i, 2, d] * hinge[k, 2, d])
+        cur, nxt = Rc, T  # two buffers in turn; the last rotation writes R[k]
         for r in range(r0[k], r1[k]):
+            if r == r1[k] - 1:
+                nxt = R[k]
             a0, a1, a2 = axis[r, 0], axis[r, 1], axis[r, 2]
             for i in range(n3):
                 for d in range(La):
-                    u[r, i, d] = Rc[i, 0, d] * a0 + Rc[i, 1, d] * a1 + Rc[i, 2, d] * a2
+                    u[r, i, d] = cur[i, 0, d] * a0 + cur[i, 1, d] * a1 + cur[i, 2, d] * a2
             jq = rcoord[r]
             _sincos_n(q[jq], sn, cs, La)
             for d in range(La):
@@ -121,16 +125,14 @@ def _kin(q, tree, des, W, La):
                 B2 = a2 * aj - (1.0 if j == 2 else 0.0)
                 for i in range(n3):
                     for d in range(La):
-                        T[i, j, d] = (Rc[i, j, d] + sn[d] * (Rc[i, 0, d] * A0 + Rc[i, 1, d] * A1 + Rc[i, 2, d] * A2)
-                                      + cs[d] * (Rc[i, 0, d] * B0 + Rc[i, 1, d] * B1 + Rc[i, 2, d] * B2))
+                        nxt[i, j, d] = (cur[i, j, d] + sn[d] * (cur[i, 0, d] * A0 + cur[i, 1, d] * A1 + cur[i, 2, d] * A2)
+                                        + cs[d] * (cur[i, 0, d] * B0 + cur[i, 1, d] * B1 + cur[i, 2, d] * B2))
+            cur, nxt = nxt, cur
+        if r1[k] == r0[k]:
             for i in range(n3):
                 for j in range(n3):
                     for d in range(La):
-                        Rc[i, j, d] = T[i, j, d]
-        for i in range(n3):
-            for j in range(n3):
-                for d in range(La):
-                    R[k, i, j, d] = Rc[i, j, d]
+                        R[k, i, j, d] = Rc[i, j, d]
     for d in range(La):
         mt[d] = 0.0
         cc[0, d] = 0.0
@@ -178,8 +180,9 @@ def _kin(q, tree, des, W, La):
             for d in range(La):
                 s[d] = 0.0
             for k in range(B):
-                for d in range(La):
-                    s[d] += m[k, d] * Jx[k, i, j, d]
+                if onp[k, j]:  # else Jx[k, :, j] is zero
+                    for d in range(La):
+                        s[d] += m[k, d] * Jx[k, i, j, d]
             for d in range(La):
                 s[d] /= mt[d]
             for k in range(B):
@@ -189,6 +192,8 @@ def _kin(q, tree, des, W, La):
     for k in range(B):
         for i in range(n3):
             for mm in range(n):
+                if not onp[k, mm]:  # Jw[k, :, mm] and IJ[k, :, mm] stay zero
+                    continue
                 for d in range(La):
                     IJ[k, i, mm, d] = Iw[k, i, 0, d] * Jw[k, 0, mm, d] + Iw[k, i, 1, d] * Jw[k, 1, mm, d] + Iw[k, i, 2, d] * Jw[k, 2, mm, d]
     for l in range(n):  # one pass per body: the three components' terms in the order of the sum
@@ -219,7 +224,7 @@ def _frc(gamma, q, qd, e, tree, des, W, La):
     m, cen, Ib, hinge, cdm, ksm = des[:6]
     R, o, u, x, Iw, Jx, Jw, Jr, cc, M, Rc, T, sn, cs, mt, IJ = W[:16]
     w, v, qdt, qdr, uq, du, vo, F, sc = W[16:25]
-    bw, bx, ln = W[28], W[29], W[30]
+    bw, bx, ln, onp = W[28], W[29], W[30], W[31]
     n3 = hinge.shape[1]  # 3, as a run-time value: the compiler keeps these loops rolled
     B = parent.shape[0]
     nr = axis.shape[0]
@@ -240,6 +245,8 @@ def _frc(gamma, q, qd, e, tree, des, W, La):
                 w[k, i, d] = 0.0
                 v[k, i, d] = 0.0
             for j in range(n):
+                if not onp[k, j]:  # Jw[k, :, j] and Jx[k, :, j] are zero
+                    continue
                 for d in range(La):
                     w[k, i, d] += Jw[k, i, j, d] * qdt[j, d]
                     v[k, i, d] += Jx[k, i, j, d] * qdt[j, d]
@@ -420,17 +427,21 @@ def _rhs(gamma, X, e, tree, des, free, W, out, La):
 
 
 def _work(tree, free, L):
-    """The work arrays of :func:`_kin`, :func:`_frc` and :func:`_rhs` for L lanes (zeros)."""
+    """The work arrays of :func:`_kin`, :func:`_frc` and :func:`_rhs` for L lanes (zeros; W[31] the coordinates on each body's path)."""
     parent, axis = tree[0], tree[1]
     B, nr = parent.shape[0], axis.shape[0]
     n = int(np.max(tree[2])) + 1 if nr else 0
     nf = free.shape[0]
+    onp = np.zeros((B, n))  # 1 where body k's path has coordinate j (Jx[k, :, j], Jw[k, :, j] not zero)
+    for k in range(B):
+        for r in tree[6][k, :tree[7][k]]:
+            onp[k, tree[2][r]] = 1.0
     z = np.zeros
     return (z((B, 3, 3, L)), z((B, 3, L)), z((nr, 3, L)), z((B, 3, L)), z((B, 3, 3, L)), z((B, 3, n, L)),
             z((B, 3, n, L)), z((B, 3, n, L)), z((3, L)), z((n, n, L)), z((3, 3, L)), z((3, 3, L)), z(L), z(L), z(L),
             z((B, 3, n, L)),
             z((B, 3, L)), z((B, 3, L)), z((n, L)), z((nr, L)), z((nr, 3, L)), z((nr, 3, L)), z((B, 3, L)), z((n, L)),
-            z((5, L)), z((n, L)), z((n, L)), z((nf, nf, L)), z((3, L)), z((3, L)), z((6, L)))
+            z((5, L)), z((n, L)), z((n, L)), z((nf, nf, L)), z((3, L)), z((3, L)), z((6, L)), onp)
 
 
 @jitable
