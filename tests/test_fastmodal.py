@@ -139,6 +139,38 @@ def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
                 assert np.array_equal(one.eigenvalues(g), batch.eigenvalues(g)[i])
 
 
+def test_a_design_evaluated_again_takes_its_kept_outputs_and_roots(designs, monkeypatch):
+    """DesignSpace.evaluate of one row keeps the design's outputs and roots (RECENT_ONES): asked again (a
+    Pareto level's final task walks its first restart's designs again), it runs no generated code and gives
+    the first evaluation's bits; a consumer changing the first one's arrays changes nothing kept."""
+    space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
+    runs = []
+    outputs_one = space.program.outputs_one
+    monkeypatch.setattr(space.program, "outputs_one", lambda values: runs.append(1) or outputs_one(values))
+    first = [space.evaluate(designs[i:i + 1]) for i in range(len(designs))]
+    n = len(runs)
+    assert n == len(designs)
+    for ev in first:
+        ev.eigenvalues()[...] = 0.0  # a consumer's own copy, or the kept roots' array
+        for b in ev.groups[0].blocks:
+            b.eigenvalues[...] = np.nan
+    again = [space.evaluate(designs[i:i + 1]) for i in range(len(designs))]
+    assert len(runs) == n  # none ran again
+    fresh = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
+    for i in range(len(designs)):
+        ref = fresh.evaluate(designs[i:i + 1])
+        assert np.array_equal(again[i].eigenvalues(), ref.eigenvalues())
+        assert all(np.array_equal(a.eigenvalues, b.eigenvalues) for a, b in zip(again[i].groups[0].blocks,
+                                                                                 ref.groups[0].blocks))
+        for what in ("t_half", "max_real", "stable", "forced_pitch"):
+            assert np.asarray(getattr(again[i], what)()).tobytes() == np.asarray(getattr(ref, what)()).tobytes()
+    monkeypatch.setattr(fastmodal, "RECENT_ONES", 4)  # the oldest dropped first
+    space._ones.clear()
+    for i in range(6):
+        space.evaluate(designs[i:i + 1])
+    assert len(space._ones) == 4
+
+
 def test_forced_response_of_one_design_is_the_systems_to_the_last_bit(designs):
     """ModalProgram.forced_one (the forced system's matrices solved without building the system) against
     forced_response of that system (system_one) and of the batch: the same bits, amplitude and phase; a

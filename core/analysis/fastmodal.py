@@ -53,6 +53,12 @@ SMALL_BATCH = 12
 #: Designs whose outputs a DesignSpace keeps for its next small batches (the same design, the same outputs).
 RECENT = 64
 
+#: Designs of one-design evaluations (:meth:`DesignSpace.evaluate` of one row) whose outputs and roots a
+#: DesignSpace keeps, the oldest dropped first. A Pareto level's final task polishes again from the end of
+#: its first restart and evaluates the designs that restart did, about 2,900 evaluations later (1,661 of
+#: a three-axis level's 4,899 one-design evaluations, measured).
+RECENT_ONES = 4096
+
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
 
@@ -472,6 +478,7 @@ class DesignSpace:
         # eigenvalue and constraint gradients share about 40 % of their designs (x + h w and from_unit(u + h)
         # round alike), measured on a three-axis level solve
         self._recent: dict = {}
+        self._ones: dict = {}  # the row's bits -> (outputs, blocks' roots, screened) (RECENT_ONES)
 
     def _ranges(self, p) -> None:
         """The free keys' valid ranges (arrays and lists), for the per-call range check."""
@@ -530,16 +537,39 @@ class DesignSpace:
         n_out = self.program.n_out
         return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
 
-    def _evaluate_one(self, row: list, scalar: bool):
-        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
+    def _evaluate_one(self, row: list, scalar: bool, key: bytes | None = None):
+        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path.
+
+        ``key`` (the row's bits): the outputs and roots of the last RECENT_ONES designs so given are kept,
+        as numbers (tuples of floats and arrays, which the garbage collector does not traverse; keeping
+        the Evaluations themselves made its passes cost more than the evaluations saved)."""
         values = self._values(row)
-        out = self.program.outputs_one(values)
-        if out is None:
-            return None
-        try:
-            blocks, roots, screened = self.program.roots_one(out)
-        except FloatingPointError:
-            return None
+        kept = None if key is None else self._ones.get(key)
+        if kept is not None:
+            out_t, kept_blocks, screened = kept
+            out, blocks, roots = list(out_t), [], []
+            for s, r in kept_blocks:
+                if s is None:
+                    r = list(r)
+                else:
+                    s = s.copy()
+                    r = s[0].tolist()
+                roots += r
+                blocks.append((s, r))
+        else:
+            out = self.program.outputs_one(values)
+            if out is None:
+                return None
+            try:
+                blocks, roots, screened = self.program.roots_one(out)
+            except FloatingPointError:
+                return None
+            if key is not None:
+                ones = self._ones
+                if len(ones) >= RECENT_ONES:
+                    del ones[next(iter(ones))]
+                ones[key] = (tuple(out), tuple((s.copy(), None) if s is not None else (None, tuple(r)) for s, r in blocks),
+                             screened)
         ev = _OneEvaluation(self, values, out, blocks, roots, scalar)
         if screened:  # roots of very different sizes: the accuracy check, which needs the matrices
             raise_if_inaccurate(self.group, ev.params, ev.systems, ev.groups, 1, 0, self.spacecraft)
@@ -592,8 +622,8 @@ class DesignSpace:
         if prog is None or not ENABLED or self._coupled or not self._in_range(X):
             return evaluate(self.group, self.params(X), spacecraft=self.spacecraft, scalar=scalar)
         N = X.shape[0]
-        if N == 1:
-            ev = self._evaluate_one(X[0].tolist(), scalar)
+        if N == 1:  # an optimizer's step: a design evaluated before takes its outputs and roots kept
+            ev = self._evaluate_one(X[0].tolist(), scalar, X.tobytes())
             if ev is not None:
                 return ev
         params = self.params(X)
