@@ -140,9 +140,10 @@ def test_library_call_in_a_loop_is_the_batch_to_the_last_bit(group, designs):
 
 
 def test_a_design_evaluated_again_takes_its_kept_outputs_and_roots(designs, monkeypatch):
-    """DesignSpace.evaluate of one row keeps the design's outputs and roots (RECENT_ONES): asked again (a
-    Pareto level's final task walks its first restart's designs again), it runs no generated code and gives
-    the first evaluation's bits; a consumer changing the first one's arrays changes nothing kept."""
+    """DesignSpace.evaluate of one row keeps the design's outputs, roots and forced response (RECENT_ONES):
+    asked again (a Pareto level's final task walks its first restart's designs again), it runs no generated
+    code and gives the first evaluation's bits; a consumer changing the first one's arrays changes nothing
+    kept."""
     space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
     runs = []
     outputs_one = space.program.outputs_one
@@ -152,6 +153,7 @@ def test_a_design_evaluated_again_takes_its_kept_outputs_and_roots(designs, monk
     assert n == len(designs)
     for ev in first:
         ev.eigenvalues()[...] = 0.0  # a consumer's own copy, or the kept roots' array
+        ev.forced.amplitude[...] = 0.0  # computed (and kept), then changed by its consumer
         for b in ev.groups[0].blocks:
             b.eigenvalues[...] = np.nan
     again = [space.evaluate(designs[i:i + 1]) for i in range(len(designs))]
@@ -164,6 +166,7 @@ def test_a_design_evaluated_again_takes_its_kept_outputs_and_roots(designs, monk
                                                                                  ref.groups[0].blocks))
         for what in ("t_half", "max_real", "stable", "forced_pitch"):
             assert np.asarray(getattr(again[i], what)()).tobytes() == np.asarray(getattr(ref, what)()).tobytes()
+        assert again[i].forced.phase_deg.tobytes() == ref.forced.phase_deg.tobytes()
     monkeypatch.setattr(fastmodal, "RECENT_ONES", 4)  # the oldest dropped first
     space._ones.clear()
     for i in range(6):

@@ -478,7 +478,7 @@ class DesignSpace:
         # eigenvalue and constraint gradients share about 40 % of their designs (x + h w and from_unit(u + h)
         # round alike), measured on a three-axis level solve
         self._recent: dict = {}
-        self._ones: dict = {}  # the row's bits -> (outputs, blocks' roots, screened) (RECENT_ONES)
+        self._ones: dict = {}  # the row's bits -> (outputs, blocks' roots, screened, [forced]) (RECENT_ONES)
 
     def _ranges(self, p) -> None:
         """The free keys' valid ranges (arrays and lists), for the per-call range check."""
@@ -540,13 +540,14 @@ class DesignSpace:
     def _evaluate_one(self, row: list, scalar: bool, key: bytes | None = None):
         """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path.
 
-        ``key`` (the row's bits): the outputs and roots of the last RECENT_ONES designs so given are kept,
-        as numbers (tuples of floats and arrays, which the garbage collector does not traverse; keeping
-        the Evaluations themselves made its passes cost more than the evaluations saved)."""
+        ``key`` (the row's bits): the outputs, roots and forced response of the last RECENT_ONES designs
+        so given are kept, as numbers (tuples of floats and arrays, which the garbage collector does not
+        traverse; keeping the Evaluations themselves made its passes cost more than the evaluations saved)."""
         values = self._values(row)
         kept = None if key is None else self._ones.get(key)
+        forced = None
         if kept is not None:
-            out_t, kept_blocks, screened = kept
+            out_t, kept_blocks, screened, forced = kept
             out, blocks, roots = list(out_t), [], []
             for s, r in kept_blocks:
                 if s is None:
@@ -568,9 +569,11 @@ class DesignSpace:
                 ones = self._ones
                 if len(ones) >= RECENT_ONES:
                     del ones[next(iter(ones))]
+                forced = [None]  # its forced response, once computed (_OneEvaluation.forced)
                 ones[key] = (tuple(out), tuple((s.copy(), None) if s is not None else (None, tuple(r)) for s, r in blocks),
-                             screened)
+                             screened, forced)
         ev = _OneEvaluation(self, values, out, blocks, roots, scalar)
+        ev._kept_forced = forced
         if screened:  # roots of very different sizes: the accuracy check, which needs the matrices
             raise_if_inaccurate(self.group, ev.params, ev.systems, ev.groups, 1, 0, self.spacecraft)
         return ev
@@ -704,12 +707,23 @@ class _OneEvaluation(Evaluation):
         value = float(self.forced.amplitude[0, 0]) if self._stable(self.pitch_group, None)[0] else math.inf
         return value if self.scalar else np.array([value])
 
+    #: The slot of its DesignSpace's kept forced response (DesignSpace._evaluate_one), or None.
+    _kept_forced = None
+
     @cached_property
     def forced(self):
-        """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
+        """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built); of a
+        design evaluated before, its amplitude and phase kept (copies)."""
         if "systems" not in self.__dict__:
             prog = self._space.program
+            slot = self._kept_forced
+            if slot is not None and slot[0] is not None:
+                coords, amp, phase = slot[0]
+                return ForcedResponse(coords, amp.copy(), phase.copy())
             for i, info in enumerate(prog.systems):
                 if not info["unforced"]:
-                    return prog.forced_one(self._outputs, i) or forced_response(prog.system_one(self._outputs, i))
+                    fr = prog.forced_one(self._outputs, i) or forced_response(prog.system_one(self._outputs, i))
+                    if slot is not None:
+                        slot[0] = (fr.coords, fr.amplitude.copy(), fr.phase_deg.copy())
+                    return fr
         return Evaluation.forced.func(self)
