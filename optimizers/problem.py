@@ -745,7 +745,23 @@ class Problem:
         -------
         Evaluated
         """
-        return self._evaluate(_clip(np.atleast_2d(np.asarray(x, dtype=float)), self.lower, self.upper))
+        x = np.asarray(x, dtype=float)
+        if x.shape == (1, len(self.lower)):  # one design (an optimizer's step): the clip on Python floats
+            return self._evaluate(np.array([self._clip_row(x[0].tolist())]))
+        return self._evaluate(_clip(np.atleast_2d(x), self.lower, self.upper))
+
+    def _clip_row(self, row: list) -> list:
+        """One design's free values clipped to the bounds as numpy's clip does it (the bound where a value
+        equals it, so 0.0 for -0.0 at a bound of 0.0; nan stays nan), on Python floats."""
+        lower, upper = self.lower, self.upper
+        cached = self.__dict__.get("_bounds_lists")
+        if cached is None or cached[0] is not lower or cached[1] is not upper:
+            cached = self._bounds_lists = (lower, upper, list(zip(lower.tolist(), upper.tolist())))
+        out = []
+        for v, (lo, hi) in zip(row, cached[2]):
+            v = v if v > lo or v != v else lo
+            out.append(v if v < hi or v != v else hi)
+        return out
 
     def perturb(self, x: np.ndarray) -> np.ndarray:
         """The designs evaluated for an (N, n) batch ``x`` of free values, shape (N, 1, n): each design itself (no box)."""

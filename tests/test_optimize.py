@@ -208,6 +208,24 @@ def test_one_design_is_its_batch_row_to_the_last_bit():
             assert {k: v.tobytes() for k, v in one.design.items()} == {k: v.tobytes() for k, v in row.design.items()}
 
 
+def test_clip_of_one_design_is_numpys_to_the_last_bit():
+    """Invariant: Problem.evaluate clips one design (Python floats) as numpy's clip clips a batch row: inside,
+    at and beyond each bound, at signed zeros on a bound of 0 or -0, nan and +-inf."""
+    from ggopt.optimizers.problem import _clip
+
+    p = Problem("lateral", start="A")
+    for lower, upper in ((p.lower, p.upper), (np.zeros(p.n), np.ones(p.n)), (np.full(p.n, -0.0), np.full(p.n, 0.5)),
+                         (np.full(p.n, -1.0), np.zeros(p.n)), (np.full(p.n, -1.0), np.full(p.n, -0.0))):
+        p.lower, p.upper = lower, upper
+        vals = sorted({*lower.tolist(), *upper.tolist(), 0.0, -0.0, 0.25, -2.0, 7.0, np.nan, np.inf, -np.inf},
+                      key=str)
+        rng = np.random.default_rng(7)
+        X = np.array([rng.choice(vals, size=p.n) for _ in range(300)], dtype=float)
+        batch = _clip(X, lower, upper)
+        for x, row in zip(X, batch):
+            assert np.array(p._clip_row(x.tolist())).tobytes() == row.tobytes(), (x, row)
+
+
 def test_from_unit_of_one_point_is_the_batch_formula_to_the_last_bit():
     """Invariant: one point (an optimizer's step, Python floats) maps as a batch row does (numpy's clip,
     the start's own values where a coordinate sits on the start), also outside [0, 1], at nan and inf."""
