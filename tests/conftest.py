@@ -68,6 +68,125 @@ def pytest_runtest_teardown(item, nextitem):
         _CLUSTER.pop("ex").__exit__(None, None, None)
 
 
+#: The lanes kernel (core/analysis/lanes.py), compiled in a process of its own while the tests start: on a cold
+#: numba cache (a fresh clone, as CI's) it costs about 40 s of CPU, and the "compiled" group's worker would
+#: compile it after the one-design kernel (about 70 s), one after the other. It runs the library's own call
+#: (compiled.integrate with lanes=True, the arrays as the tests pass them), so numba's cache then holds the
+#: kernel the tests load, the users' code; a test that needs it before it is written waits (:func:`_await`).
+_WARM_LANES = """
+import numpy as np
+from ggopt.configs.spacecraft import load_spacecraft
+from ggopt.core.analysis import compiled
+from ggopt.core.spacecraft.multibody import nonlinear_equations
+sc = load_spacecraft("etkin-tip-masses")
+eqs = nonlinear_equations(sc)
+p = {k: np.full(2, float(v)) for k, v in sc.defaults.items()}
+x0 = np.zeros((2, 2 * eqs.n))
+x0[:, 1] = 0.1
+compiled.integrate(eqs, p, x0, np.zeros(2), np.linspace(0.0, 0.1, 2), rtol=1e-6, atol=1e-9,
+                   lim=np.full(eqs.n, 1.5), lanes=True)
+"""
+
+#: The kernels that :data:`_WARM_LANES` compiles (numba dispatchers, by module and name).
+_WARMED = {("ggopt.core.analysis.lanes", "_dop853_lanes")}
+
+_WARMUP: dict = {}
+
+
+def _warm_lock() -> Path:
+    """This run's lock file: held (flock) by the warm-up process until it exits."""
+    import tempfile
+
+    return Path(tempfile.gettempdir()) / f"ggopt-tests-{os.environ.get('GGOPT_TEST_RUN', os.getppid())}-lanes.lock"
+
+
+def _runs_compiled(items) -> bool:
+    return any(m.args[:1] == ("compiled",) for it in items for m in it.iter_markers("xdist_group"))
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Start the lanes kernel's compile (:data:`_WARM_LANES`) when this run has compiled tests: in one process
+    (the only one, or xdist's first worker), so it compiles beside the tests, not after the other kernel.
+
+    GGOPT_TEST_WARMUP=0 turns it off. Every process that runs tests waits for it before it would compile a
+    kernel of :data:`_WARMED` itself (:func:`_await`)."""
+    if os.environ.get("GGOPT_TEST_WARMUP", "1") == "0" or not _runs_compiled(items):
+        return
+    from ggopt.core.analysis import compiled
+
+    if not compiled.AVAILABLE:
+        return
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no warm-up; the tests compile the kernel themselves
+        return
+    _await()
+    worker = getattr(config, "workerinput", {}).get("workerid", "gw0")
+    if worker != "gw0" or _cached_lanes():
+        return
+    import subprocess
+    import sys
+
+    lock = _warm_lock()
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)  # the child inherits the lock; it is released when the child exits
+        _WARMUP["proc"] = subprocess.Popen([sys.executable, "-c", _WARM_LANES], pass_fds=(fd,),
+                                           stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                           stderr=subprocess.DEVNULL)
+        _WARMUP["lock"] = lock
+    finally:
+        os.close(fd)
+
+
+def _cached_lanes() -> bool:
+    """True when numba's cache already holds a lanes kernel for today's source (then there is nothing to warm:
+    loading it costs the warm-up process about 2 s of CPU). Unsure (numba's internals moved): False."""
+    try:
+        from ggopt.core.analysis import lanes
+
+        return bool(lanes._dop853_lanes._cache._cache_file._load_index())
+    except Exception:
+        return False
+
+
+def _await() -> None:
+    """Before numba compiles a kernel of :data:`_WARMED` in this process, wait until the warm-up has exited
+    (then numba finds it in its cache). Without a warm-up in this run (no lock file) nothing waits."""
+    import fcntl
+    import functools
+
+    from numba.core.dispatcher import Dispatcher
+
+    if getattr(Dispatcher.compile, "_ggopt_waits", False):
+        return
+    original = Dispatcher.compile
+
+    @functools.wraps(original)
+    def compile(self, sig):
+        f = self.py_func
+        if (getattr(f, "__module__", None), getattr(f, "__name__", None)) in _WARMED:
+            try:
+                with open(_warm_lock()) as fh:
+                    fcntl.flock(fh, fcntl.LOCK_SH)
+            except OSError:
+                pass
+        return original(self, sig)
+
+    compile._ggopt_waits = True
+    Dispatcher.compile = compile
+
+
+def pytest_unconfigure(config):
+    """Stop a warm-up still running (a run cut short) and remove its lock file."""
+    proc = _WARMUP.pop("proc", None)
+    if proc is not None:
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait()
+        _WARMUP.pop("lock").unlink(missing_ok=True)
+
+
 def pytest_configure(config):
     """Refuse to test any copy of ggopt but this checkout's (an installed wheel can be stale)."""
     found = Path(ggopt.__file__).resolve().parent
@@ -77,6 +196,7 @@ def pytest_configure(config):
             f"install the checkout in editable mode: pip install -e \".[test]\"")
     if not hasattr(config, "workerinput"):  # once per run: in the xdist controller, or the only process
         _byte_compile()
+        os.environ["GGOPT_TEST_RUN"] = str(os.getpid())  # the workers inherit it (_warm_lock)
     _interruptible()
 
 

@@ -83,3 +83,22 @@ def test_sincos_within_two_ulp_of_libm():
     lanes._sincos(big, sb, cb)
     np.testing.assert_array_equal(sb, np.sin(big))
     np.testing.assert_array_equal(cb, np.cos(big))
+
+
+def test_the_suites_warm_up_compiles_the_kernel_the_library_loads(three):
+    """tests/conftest.py compiles the lanes kernel in a process of its own while the tests start (a cold cache
+    costs about 40 s of CPU); that pays only if its call reaches the kernel with the types the library's calls
+    pass, and if the tests wait for that kernel by its name: after the warm-up's code and a call on these
+    designs (no tumbling limit, three designs), the kernel has one signature."""
+    from ggopt.core.analysis import lanes
+
+    from .conftest import _WARM_LANES, _WARMED
+
+    exec(compile(_WARM_LANES, "_WARM_LANES", "exec"), {})
+    eqs, p, x0 = three
+    out = compiled.integrate(eqs, p, x0, np.array([0.1, 0.0, 0.2]), np.linspace(0.0, 0.1, 3), rtol=1e-9,
+                             atol=1e-12, lanes=True)
+    assert list(out[1]) == [0, 0, 0]
+    f = lanes._dop853_lanes.py_func
+    assert (f.__module__, f.__name__) in _WARMED
+    assert len(lanes._dop853_lanes.signatures) == 1
