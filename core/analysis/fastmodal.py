@@ -41,7 +41,7 @@ import numpy as np
 from numpy.linalg import _umath_linalg
 
 from .evaluate import Evaluation, raise_if_inaccurate, t_half_of_roots
-from .forced import forced_response
+from .forced import ForcedResponse, forced_response
 from .modal import SPREAD_SCREEN, BlockModes, GroupModes, _quadratic_roots
 
 __all__ = ["ModalProgram", "modal_program", "DesignSpace", "SMALL_BATCH", "eigvals"]
@@ -52,6 +52,12 @@ SMALL_BATCH = 12
 
 #: Designs whose outputs a DesignSpace keeps for its next small batches (the same design, the same outputs).
 RECENT = 64
+
+#: Designs of one-design evaluations (:meth:`DesignSpace.evaluate` of one row) whose outputs and roots a
+#: DesignSpace keeps, the oldest dropped first. A Pareto level's final task polishes again from the end of
+#: its first restart and evaluates the designs that restart did, about 2,900 evaluations later (1,661 of
+#: a three-axis level's 4,899 one-design evaluations, measured).
+RECENT_ONES = 4096
 
 #: Set False to evaluate every batch through the general path (the benchmarks' baseline).
 ENABLED = True
@@ -265,6 +271,43 @@ class ModalProgram:
         return _system(lm, lm.symmetry_candidate(), info["name"], info["idx"], mats[0], mats[1], mats[2], F,
                        verified=True)
 
+    def forced_one(self, out: list, i: int):
+        """:func:`~ggopt.core.analysis.forced.forced_response` of system ``i`` (a forced one) of one design's
+        outputs, without building its SecondOrderSystem: the same bits.
+
+        ``Z = K - M + iD`` and ``F = 2 fy - i Qg`` from the outputs as numpy computes them from
+        :meth:`system_one`'s arrays (a float array and ``1j *`` a float array are complex numbers whose
+        parts are these sums and products, each product exact), in Python floats; then the same LAPACK
+        solve (zgesv, its gufunc called directly) and the same amplitude and phase operations. None where
+        that path might not give a finite answer the same way (a forcing near zero to rounding, which
+        :func:`~ggopt.core.spacecraft.linear._system` drops; a singular ``Z``, which
+        :func:`forced_response` solves design by design): the caller takes :func:`forced_response`."""
+        info = self.systems[i]
+        m, at, f = info["m"], info["mats"], info["forcing"]
+        mm = m * m
+        rows, k = [], at
+        for r in range(m):
+            row = []
+            for c in range(m):
+                M, D, K = out[k], out[k + mm], out[k + 2 * mm]
+                row.append(complex((K - M) + (0.0 * D - 0.0), 0.0 + (0.0 + D)))
+                k += 1
+            rows.append(row)
+        F = [complex(2.0 * out[f + j] - (0.0 * out[f + m + j] - 0.0), 0.0 - (0.0 + out[f + m + j])) for j in range(m)]
+        # _system keeps F where some |F_j| > 1e-12 |trace M| (einsum's trace, rounded): surely so here
+        if not max(abs(z) for z in F) > 1.0000001e-12 * sum(abs(out[at + j * (m + 1)]) for j in range(m)):
+            return None
+        with np.errstate(all="ignore"):
+            Q = _umath_linalg.solve(np.array([rows]), np.array([[[z] for z in F]]), signature="DD->D")[..., 0]
+        if not cmath.isfinite(np.add.reduce(Q, axis=None)):
+            return None
+        amp = np.abs(Q)
+        phase = np.where(np.isfinite(amp), np.degrees(np.angle(Q)), np.nan)
+        coords = info.get("coords")
+        if coords is None:
+            coords = info["coords"] = tuple(self.lm.coordinates[j] for j in info["idx"])
+        return ForcedResponse(coords, amp, phase)
+
     def solve(self, buf: np.ndarray, small: bool = False):
         """(systems, modes) of the designs whose outputs are ``buf`` (n_out, N); raises FloatingPointError
         where a matrix or root is not finite (the caller re-evaluates through the general path)."""
@@ -435,6 +478,7 @@ class DesignSpace:
         # eigenvalue and constraint gradients share about 40 % of their designs (x + h w and from_unit(u + h)
         # round alike), measured on a three-axis level solve
         self._recent: dict = {}
+        self._ones: dict = {}  # the row's bits -> (outputs, blocks' roots, screened) (RECENT_ONES)
 
     def _ranges(self, p) -> None:
         """The free keys' valid ranges (arrays and lists), for the per-call range check."""
@@ -493,16 +537,39 @@ class DesignSpace:
         n_out = self.program.n_out
         return np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * n_out).reshape(-1, n_out).T
 
-    def _evaluate_one(self, row: list, scalar: bool):
-        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path."""
+    def _evaluate_one(self, row: list, scalar: bool, key: bytes | None = None):
+        """One design on Python floats (:meth:`ModalProgram.roots_one`), or None to take the array path.
+
+        ``key`` (the row's bits): the outputs and roots of the last RECENT_ONES designs so given are kept,
+        as numbers (tuples of floats and arrays, which the garbage collector does not traverse; keeping
+        the Evaluations themselves made its passes cost more than the evaluations saved)."""
         values = self._values(row)
-        out = self.program.outputs_one(values)
-        if out is None:
-            return None
-        try:
-            blocks, roots, screened = self.program.roots_one(out)
-        except FloatingPointError:
-            return None
+        kept = None if key is None else self._ones.get(key)
+        if kept is not None:
+            out_t, kept_blocks, screened = kept
+            out, blocks, roots = list(out_t), [], []
+            for s, r in kept_blocks:
+                if s is None:
+                    r = list(r)
+                else:
+                    s = s.copy()
+                    r = s[0].tolist()
+                roots += r
+                blocks.append((s, r))
+        else:
+            out = self.program.outputs_one(values)
+            if out is None:
+                return None
+            try:
+                blocks, roots, screened = self.program.roots_one(out)
+            except FloatingPointError:
+                return None
+            if key is not None:
+                ones = self._ones
+                if len(ones) >= RECENT_ONES:
+                    del ones[next(iter(ones))]
+                ones[key] = (tuple(out), tuple((s.copy(), None) if s is not None else (None, tuple(r)) for s, r in blocks),
+                             screened)
         ev = _OneEvaluation(self, values, out, blocks, roots, scalar)
         if screened:  # roots of very different sizes: the accuracy check, which needs the matrices
             raise_if_inaccurate(self.group, ev.params, ev.systems, ev.groups, 1, 0, self.spacecraft)
@@ -533,6 +600,14 @@ class DesignSpace:
             return None
         return prog.state_matrices(buf)
 
+    def state_matrices_of(self, ev, row: list) -> list | None:
+        """:meth:`state_matrices` of ``[row]`` (free values, Python floats) from ``ev``, when ``ev`` is this
+        space's one-design evaluation of ``row`` (:meth:`evaluate` of one row): the outputs it computed,
+        the same numbers without running the program again. None for any other evaluation."""
+        if type(ev) is not _OneEvaluation or ev._space is not self or [ev._values[k] for k in self.free] != row:
+            return None
+        return self.program.state_matrices(np.array(ev._outputs, dtype=float)[:, None])
+
     def evaluate(self, X: np.ndarray, *, scalar: bool = False):
         """The :class:`~ggopt.core.analysis.evaluate.Evaluation` of free values X (N, n).
 
@@ -547,8 +622,8 @@ class DesignSpace:
         if prog is None or not ENABLED or self._coupled or not self._in_range(X):
             return evaluate(self.group, self.params(X), spacecraft=self.spacecraft, scalar=scalar)
         N = X.shape[0]
-        if N == 1:
-            ev = self._evaluate_one(X[0].tolist(), scalar)
+        if N == 1:  # an optimizer's step: a design evaluated before takes its outputs and roots kept
+            ev = self._evaluate_one(X[0].tolist(), scalar, X.tobytes())
             if ev is not None:
                 return ev
         params = self.params(X)
@@ -624,6 +699,11 @@ class _OneEvaluation(Evaluation):
                 self._derived[key] = roots
         return roots if roots else super()._one(group, symmetry)
 
+    def forced_pitch(self):
+        """:meth:`Evaluation.forced_pitch` on Python numbers: the amplitude where pitch is stable, else inf."""
+        value = float(self.forced.amplitude[0, 0]) if self._stable(self.pitch_group, None)[0] else math.inf
+        return value if self.scalar else np.array([value])
+
     @cached_property
     def forced(self):
         """:attr:`Evaluation.forced` of the forced system alone (the other systems are not built)."""
@@ -631,5 +711,5 @@ class _OneEvaluation(Evaluation):
             prog = self._space.program
             for i, info in enumerate(prog.systems):
                 if not info["unforced"]:
-                    return forced_response(prog.system_one(self._outputs, i))
+                    return prog.forced_one(self._outputs, i) or forced_response(prog.system_one(self._outputs, i))
         return Evaluation.forced.func(self)
