@@ -101,3 +101,22 @@ def test_threads_give_the_same_numbers(three):
     assert one[1][2] == 1  # the third tumbles, in its group as in the whole batch
     with pytest.raises(SimulationError, match="threads=0"):
         simulate(eqs, p, x0, 0.1, 0.1, threads=0)
+
+
+def test_the_suites_warm_up_compiles_the_kernel_the_library_loads(three):
+    """tests/conftest.py compiles the lanes kernel in a process of its own while the tests start (a cold cache
+    costs about 40 s of CPU); that pays only if its call reaches the kernel with the types the library's calls
+    pass, and if the tests wait for that kernel by its name: after the warm-up's code and a call on these
+    designs (no tumbling limit, three designs), the kernel has one signature."""
+    from ggopt.core.analysis import lanes
+
+    from .conftest import _WARM_LANES, _WARMED
+
+    exec(compile(_WARM_LANES, "_WARM_LANES", "exec"), {})
+    eqs, p, x0 = three
+    out = compiled.integrate(eqs, p, x0, np.array([0.1, 0.0, 0.2]), np.linspace(0.0, 0.1, 3), rtol=1e-9,
+                             atol=1e-12, lanes=True)
+    assert list(out[1]) == [0, 0, 0]
+    f = lanes._dop853_lanes.py_func
+    assert (f.__module__, f.__name__) in _WARMED
+    assert len(lanes._dop853_lanes.signatures) == 1
