@@ -73,6 +73,10 @@ def pytest_runtest_teardown(item, nextitem):
 #: compile it after the one-design kernel (about 70 s), one after the other. It runs the library's own call
 #: (compiled.integrate with lanes=True, the arrays as the tests pass them), so numba's cache then holds the
 #: kernel the tests load, the users' code; a test that needs it before it is written waits (:func:`_await`).
+#: Not done: a lower LLVM level for the test run (NUMBA_OPT). numba's cache key (the signature, the CPU and the
+#: bytecode's hash) does not hold the level, so the run would need a cache of its own, and it pays little: the two
+#: kernel test files compiled cold in 97 s of CPU at level 3 (the default), 94 s at 1, 77 s at 0, where the
+#: files then ran 1.3x slower (warm, the files took 7.3, 6.2 and 9.7 s; one process each, load 1.6-2.7).
 _WARM_LANES = """
 import numpy as np
 from ggopt.configs.spacecraft import load_spacecraft
