@@ -391,7 +391,8 @@ def _memo_task(key: tuple, task: LocalTask) -> tuple:
     and a level solved again from a final neighbour that has not changed since the level's first solve
     (from the same point, at the same share of the budget) runs the first solve's restart task again: its
     result is taken instead, the same bits. An interrupted task raises and is not kept. The memo is per
-    process, as the spacecraft descriptions are (:func:`_spacecraft`)."""
+    process, as the spacecraft descriptions are (:func:`_spacecraft`), and emptied when a front starts
+    (:func:`pareto_front`): a description file edited between two fronts is not answered from the first."""
     k = (key, np.asarray(task.u0, dtype=float).tobytes(), task.budget, task.seed, task.kind, task.index,
          repr(sorted(task.options.items())), fastmodal.ENABLED)  # (the general path rounds otherwise)
     hit = _MEMO.get(k)
@@ -610,6 +611,7 @@ def pareto_front(group: str, *, objectives: Sequence[str] = ("t_half", "forced_p
                 "seed": int(seed), "budgets": budgets, "batch": int(batch),
                 "reference": None if reference is None else [float(x) for x in reference]}
     journal = None if checkpoint is None else TaskJournal(checkpoint, identity, resume=resume)
+    _MEMO.clear()  # a front's tasks repeat its own (a description edited since the last front is read afresh)
     with get_executor(scheduler, workers) as ex:
         front = _Front(spec, ex, journal, int(seed), budgets, on_task).run(int(points), float(resolution),
                                                                            int(batch), reference)

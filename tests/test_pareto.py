@@ -217,8 +217,11 @@ def _accounted(f) -> None:
 def test_a_lateral_front_on_a_tiny_budget_accounts_for_every_level():
     # lateral (roll-yaw, docs/model.md section 2) has no forced pitch: damping against the least-damped
     # mode's period; budgets far below convergence, where levels go slack and anchors stop short
+    from ggopt.optimizers import pareto as P
+
+    P._MEMO["a task of an earlier front"] = (0, None, 0)  # emptied when a front starts (its description afresh)
     f = pareto_front("lateral", objectives=("t_half", "period"), points=4, anchor_evals=100, evals_per_point=60)
-    assert len(f.points) >= 2
+    assert len(f.points) >= 2 and "a task of an earlier front" not in P._MEMO
     _accounted(f)
 
 
