@@ -710,16 +710,6 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
                     K[0, i, d] = fcur[i, d]
             s = 1
             continue
-        elif s < ns:
-            _stage(K, A, s, s, y, h, tmp, La)
-            for d in range(La):
-                tl[d] = t[d] + C[s] * h[d]
-            yin, kout = tmp, K[s]
-        elif s == ns:
-            _stage(K, B2, 0, ns, y, h, ynew, La)
-            for d in range(La):
-                tl[d] = t_new[d]
-            yin, kout = ynew, K[ns]
         else:
             if s == ns + 1:
                 # the step's error, acceptance and the lanes that need the dense output
@@ -750,18 +740,23 @@ def _dop853_lanes(y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
                     else:
                         h_abs[d] *= max(0.2, 0.9 * er ** (-1.0 / 8.0))
                         rejected[d] = True
-            if s < nse and any_need:
-                _stage(K, A, s, s, y, h, tmp, La)
-                for d in range(La):
-                    tl[d] = t[d] + C[s] * h[d]
-                yin, kout = tmp, K[s]
-            else:
+            if s > ns and not (s < nse and any_need):
                 if any_need:
                     _interpolant(K, D, y, ynew, h, ns, Fd, La)
                 _accept(t, t_new, t_end, y, ynew, K, ns, nse, Fd, fcur, run, acc_, need, hit, fresh, ke, g_old,
                         gnew, use_event, t_eval, lim, nf, row, Y, EV, stl, nfl, perm, La)
                 s = 0
                 continue
+            # stage s (s < ns: the Runge-Kutta stages; ns: the new state; beyond: the dense output's), one call site
+            last = s == ns
+            _stage(K, B2 if last else A, 0 if last else s, s, y, h, ynew if last else tmp, La)
+            if last:
+                for d in range(La):
+                    tl[d] = t_new[d]
+            else:
+                for d in range(La):
+                    tl[d] = t[d] + C[s] * h[d]
+            yin, kout = (ynew if last else tmp), K[s]
         _rhs(tl, yin, e, tree, des, free, W, kout, La)
         s += 1
     for d in range(L):
