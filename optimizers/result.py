@@ -42,7 +42,9 @@ class OptimizeResult(_ScipyResult):
         A key of :data:`STATUS`.
     message : str
     nfev, evaluations : int
-        Designs evaluated (every row of the history).
+        Designs evaluated (every row of the history): every design a method asked for, counted
+        again when a method asks again for a batch it has just had, which is then not recomputed
+        (:meth:`~ggopt.optimizers.base.Run.evaluate_again`). So budgets do not depend on that reuse.
     nit, iterations : int
         Iterations (steepest descent: steps; NLopt: objective calls; global: local iterations).
     njev : int
