@@ -162,10 +162,7 @@ class Run:
             b = self.problem.evaluate(self.problem.from_unit(u))
         finally:
             self.evaluating = False
-        bare = b.without_evaluation()  # recorded without its core evaluation: a run's history holds no
-        self.history.add(phase or self.phase, self.nit, bare)  # modal objects (memory; the collector's passes)
-        self.nfev += len(b)
-        self._track(bare)
+        self._record(b, phase)
         if truncated:
             self._out_of_evals()
         return b
@@ -177,11 +174,16 @@ class Run:
         self.check()
         if len(b) != len(u) or len(b) > self.remaining():
             return self.evaluate(u, phase=phase)
-        bare = b.without_evaluation()  # as evaluate records it
+        self._record(b, phase)
+        return b
+
+    def _record(self, b: Evaluated, phase: str | None) -> None:
+        """Count, record and track the evaluated batch ``b``. The history keeps it without its core
+        evaluation, so a run holds no modal objects (memory; the garbage collector's passes)."""
+        bare = b.without_evaluation()
         self.history.add(phase or self.phase, self.nit, bare)
         self.nfev += len(b)
         self._track(bare)
-        return b
 
     def _out_of_evals(self):
         if self.max_evals is not None and self.nfev >= self.max_evals:

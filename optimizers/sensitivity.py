@@ -98,19 +98,14 @@ def mode_values(problem, u: np.ndarray, group: str | None = None, symmetry: str 
     running the generated code again (otherwise ``b`` is not used).
     """
     space = problem._design_space()
-    if problem.points == 1 and b is not None:
-        row = problem.from_unit(np.asarray(u, dtype=float)[None, :])[0].tolist()
-        generated = space.state_matrices_of(b.evaluation, row)  # None unless b is the evaluation of this row
-        if generated is not None:
-            step = (h * (problem.upper - problem.lower)).tolist()
-            if (space._row_in_range([v + s for v, s in zip(row, step)])
-                    and space._row_in_range([v - s for v, s in zip(row, step)])):  # x itself was evaluated
-                return _mode_gradients(generated, 1, 1, None, group, symmetry, values_only=True)
     if problem.points == 1:  # the stencil's entries are x and x_j +- h width_j: its range checked on those
         x = problem.from_unit(u)
         step = h * (problem.upper - problem.lower)
         if space._in_range(np.stack([x, x + step, x - step])):
-            generated = space.state_matrices(x[None, :])
+            # None unless b is the evaluation of this very design
+            generated = None if b is None else space.state_matrices_of(b.evaluation, x.tolist())
+            if generated is None:
+                generated = space.state_matrices(x[None, :])
             if generated is not None:
                 return _mode_gradients(generated, 1, 1, None, group, symmetry, values_only=True)
         return mode_gradients(problem, u, group, symmetry, h)[0]
