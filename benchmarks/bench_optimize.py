@@ -15,7 +15,11 @@ Cases (``--cases``, comma-separated; default all but ``pareto``):
 - ``evaluate``: one design through ``ggopt.evaluate("lateral", b_a=...)`` and its ``t_half()``.
 - ``problem``: one design through ``Problem.evaluate`` (what every optimizer step calls).
 - ``global``: ``ggopt.optimize("lateral", start="A", method="global", seed=0)``, and one batch of
-  as many designs as it evaluated.
+  as many designs as it evaluated. Besides the same search on the general path (the ratio per
+  evaluation), the search of the code before its convergence tests (:data:`OLD`: no restart hands
+  over, every minimax polish runs all its restarts; the same evaluations as that code, bit for bit),
+  on the general path (today's code before issue 19: the total ratio) and on the small-batch path
+  (what the fewer evaluations alone gain).
 - ``three-axis``: the same for the three-axis group (and ``--constrained``: forced_pitch<=2.5).
 - ``pareto``: the default Pareto front of three-axis (minutes on the general path).
 
@@ -39,6 +43,10 @@ from ggopt.optimizers import Problem
 #: Issue 19's figures (seconds; the library before it, measured in one process on this 2-core machine,
 #: the global searches "14.1 s (9.0 s at low load)", "about 20 s" three-axis): the goals' reference.
 ISSUE = {"evaluate": 743e-6, "global lateral": 14.1, "global three-axis": 20.0}
+
+#: The global search's options before its restarts and polishes stopped on their own convergence tests
+#: (docs/optimize-global.md, "Convergence"): the same search as that code, evaluation for evaluation.
+OLD = {"patience": None, "handover": False}
 
 
 def _load() -> str:
@@ -105,11 +113,13 @@ def case_global(group: str, seed: int, constraints=None) -> None:
     kw = {"constraints": constraints} if constraints else {}
     label = f"global {group} from A, seed {seed}" + (" (forced_pitch<=2.5)" if constraints else "")
 
-    def run():
-        return ggopt.optimize(group, start="A", method="global", seed=seed, **kw)
+    def run(options=None):
+        return lambda: ggopt.optimize(group, start="A", method="global", seed=seed, options=options or {}, **kw)
 
-    cf, wf, rf = timed(run, True)
-    cs, ws, rs = timed(run, False)
+    cf, wf, rf = timed(run(), True)
+    cs, ws, rs = timed(run(), False)
+    co, wo, ro = timed(run(OLD), False)
+    cfo, wfo, rfo = timed(run(OLD), True)
     p = Problem(group, start="A", **kw)
     X = p.from_unit(np.random.default_rng(seed).random((rf.nfev, p.n)))
     cb, wb, _ = timed(lambda: p.evaluate(X), True)
@@ -119,6 +129,10 @@ def case_global(group: str, seed: int, constraints=None) -> None:
            f"; {rf.nfev} evaluations (general path {rs.nfev}), one batch of as many {cb:.3f} s CPU "
            f"({cf / cb:.1f}x of it); t_half {rf.t_half!r} / {rs.t_half!r}, status {rf.status} / {rs.status}"
            + versus)
+    print(f"  before the convergence tests (options {OLD}), general path: {co:.3f} s CPU ({wo:.3f} s wall), "
+          f"{ro.nfev} evaluations, t_half {ro.t_half!r}, status {ro.status}: total ratio {co / cf:.1f}x CPU, "
+          f"{wo / wf:.1f}x wall; small-batch path: {cfo:.3f} s CPU ({wfo:.3f} s wall), {rfo.nfev} evaluations "
+          f"(ratio {cfo / cf:.2f}x CPU, {rfo.nfev / rf.nfev:.2f}x evaluations)  [{_load()}]", flush=True)
 
 
 def case_pareto(seed: int) -> None:

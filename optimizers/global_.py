@@ -67,9 +67,18 @@ class GlobalStrategy(Algorithm):
        ``restart_share`` (0.9) of what is left after ``final_share`` of it is kept for step 5
        (default 0.25 with user constraints, whose polish converges more slowly, else 0.1: the
        valley walks would otherwise take the budget the convergence test needs).
+       A restart ends on its own convergence test (task status 0) when a
+       walk finds no lower point, or, with ``handover`` (True), when its
+       polish ends within ``basin`` of the start of an earlier restart: that
+       basin is the earlier restart's, which walks from it. Their minimax
+       polishes, and the final's, stop once ``patience`` (2) restarts in a
+       row improve by no more than 1e-9 (relative;
+       :class:`~ggopt.optimizers.minimax.MinimaxPolish`). ``patience=None,
+       handover=False`` is the search before these tests, evaluation for
+       evaluation.
     5. A ``final`` task polishes the best point with what is left: the
        epigraph form (without user constraints), then rounds of the coalescence polish
-       (:mod:`~ggopt.optimizers.coalesce`) and four minimax restarts, until
+       (:mod:`~ggopt.optimizers.coalesce`) and at most four minimax restarts, until
        a whole round improves it by no more than 1e-9 (relative). That is
        the convergence test: when it passes within the budget the run ends
        with status 0 (success), otherwise as a budget stop (status 1).
@@ -89,7 +98,7 @@ class GlobalStrategy(Algorithm):
                                 tasks=True)
     defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
                 "keep": 1, "basin": 0.03, "restart_share": 0.9, "final_share": None, "hops": 6, "halvings": 1,
-                "local": None}
+                "local": None, "patience": 2, "handover": True}
     default_budget = (40000, None)
 
     def check(self, problem) -> None:
@@ -161,8 +170,12 @@ class GlobalStrategy(Algorithm):
         if not points or (budget is not None and budget < 2):
             return []
         left_time = None if run.max_time is None else max(1e-3, run.max_time - run.elapsed())
+        # a restart hands over to an earlier one whose basin its polish reaches (global_tasks.LocalTask.others)
         tasks = [LocalTask(run.problem, np.asarray(u, dtype=float), budget, int(run.seed or 0), kind, k,
-                           self.options, left_time) for k, u in enumerate(points)]
+                           self.options, left_time,
+                           tuple(tuple(float(x) for x in v) for v in points[:k])
+                           if kind == "restart" and self.options["handover"] else ())
+                 for k, u in enumerate(points)]
         keys = [task_key(kind, k, t.u0.tolist(), budget) for k, t in enumerate(tasks)]
         executor = run.executor or InProcess()
         done: dict = {}

@@ -14,9 +14,12 @@ Kinds of task:
 - ``polish``: one start fully polished: steepest descent (at most
   ``polish_iter`` steps), then the epigraph form, then the minimax polish
   (for a max Re s objective; otherwise the ``local`` NLopt methods).
-- ``restart``: from a polished end, walk the valley of coalesced roots
+- ``restart``: from a polished end, polish again (epigraph, coalescence,
+  minimax), walk the valley of coalesced roots
   (:func:`~ggopt.optimizers.valley.valley_walk`) and polish where it leads
-  lower (epigraph, then minimax), at most ``hops`` times.
+  lower, at most ``hops`` times. Its own convergence tests: a walk finds no
+  lower point, or its polish ends within ``basin`` of the start of an earlier
+  restart of the stage (``others``: that basin is the earlier restart's).
 - ``final``: the minimax polish of the best point, restarted until a whole
   round of restarts no longer improves it (the run's convergence test).
 """
@@ -62,6 +65,10 @@ class LocalTask:
         The global strategy's options.
     max_time : float or None
         Seconds the task may run (only with the run's ``max_time``).
+    others : tuple of tuple of float
+        A restart's hand-over points: the starts (scaled coordinates) of the
+        stage's earlier restarts. Its polish ending within ``basin`` of one of
+        them ends it (status 0): the earlier restart walks from that basin.
     """
 
     problem: Problem
@@ -72,6 +79,7 @@ class LocalTask:
     index: int
     options: dict = field(default_factory=dict)
     max_time: float | None = None
+    others: tuple = ()
 
     @property
     def label(self) -> str:
@@ -93,7 +101,8 @@ class TaskResult:
     path : list of dict
         Iteration records (steepest descent).
     status : int
-        0: the task ended on its own test; 1: its budget was used up.
+        0: the task ended on its own convergence test (``message`` says which); 1: its budget
+        was used up.
     message : str
     """
 
@@ -144,7 +153,7 @@ def run_task(task: LocalTask) -> TaskResult:
               seed=task_seed(task))
     run.rng = np.random.default_rng(_sequence(task))
     restore = _install_signals(run)  # in-process only (the main thread); a no-op on a worker
-    status, message = 0, f"{task.label}: ended on its own test"
+    status, message = 0, f"{task.label}: converged"
     try:
         u = np.clip(np.asarray(task.u0, dtype=float), 0.0, 1.0)
         b = run.evaluate(u[None, :], phase=task.label)
@@ -153,6 +162,8 @@ def run_task(task: LocalTask) -> TaskResult:
         status, message = stop.status, stop.message
     except LocalStop:
         status, message = 1, f"{task.label}: budget used up"
+    except _Converged as done:
+        message = str(done)
     except KeyboardInterrupt:
         status, message = 4, "interrupted (Ctrl-C): best point so far"
     finally:
@@ -180,8 +191,15 @@ def _result(run: Run, status: int, message: str) -> TaskResult:
                       status=status, message=message)
 
 
+class _Converged(Exception):
+    """A task's own convergence test passed inside a chain (the message says which)."""
+
+
 def _chain(run: Run, task: LocalTask, u, b, methods, phase: str):
-    """Run ``methods`` one after the other from ``u``, each from the best point so far."""
+    """Run ``methods`` one after the other from ``u``, each from the best point so far.
+
+    Raises _Converged when, after a method, the best point is within ``basin`` of one of the
+    task's hand-over points (``task.others``)."""
     for algo in methods:
         try:
             if isinstance(algo, SteepestDescent):
@@ -198,18 +216,29 @@ def _chain(run: Run, task: LocalTask, u, b, methods, phase: str):
                 raise
         b = run.best
         u = run.problem.to_unit(b.x[0])
+        _handover(task, u, str(getattr(algo, "name", type(algo).__name__)))
     return u, b
 
 
-def local_methods(problem: Problem, local) -> tuple[list, list]:
-    """(polish methods, re-polish methods): ``local`` names NLopt or other local methods to use instead."""
+def _handover(task: LocalTask, u, after: str) -> None:
+    """End a restart whose polish reached the basin of an earlier restart's start (``task.others``)."""
+    basin = float(task.options.get("basin", 0.03))
+    for j, v in enumerate(task.others):
+        if np.linalg.norm(np.asarray(u) - np.asarray(v)) < basin:
+            raise _Converged(f"{task.label}: converged into the basin of restart-{j + 1} (after {after}, within "
+                             f"basin {basin:g} of its start, from where restart-{j + 1} walks)")
+
+
+def local_methods(problem: Problem, local, patience=None) -> tuple[list, list]:
+    """(polish methods, re-polish methods): ``local`` names NLopt or other local methods to use instead;
+    ``patience``: the re-polish's minimax convergence test (:class:`~ggopt.optimizers.minimax.MinimaxPolish`)."""
     if local is not None:
         names = [local] if isinstance(local, str) else list(local)
         out = [get_method(str(name)).factory() for name in names]
         return out, out
     if problem.eigen_objective:
         return ([SteepestDescent(), Epigraph(), CoalescePolish(), MinimaxPolish()],
-                [Epigraph(), CoalescePolish(), MinimaxPolish()])
+                [Epigraph(), CoalescePolish(), MinimaxPolish(patience=patience)])
     from .nlopt_methods import NLoptAlgorithm
 
     return [NLoptAlgorithm("LN_COBYLA")], [NLoptAlgorithm("LN_COBYLA")]
@@ -223,25 +252,28 @@ def _polish(run: Run, task: LocalTask, u, b):
 def _restart(run: Run, task: LocalTask, u, b):
     """Valley walks out of a shallow optimum, each followed by a polish where it leads lower."""
     problem = run.problem
-    _, again = local_methods(problem, task.options.get("local"))
+    _, again = local_methods(problem, task.options.get("local"), task.options.get("patience"))
     if not problem.eigen_objective or task.options.get("local") is not None:
         _chain(run, task, u, b, again, task.label)
         return
     u, b = _chain(run, task, u, b, again, task.label)
-    for _ in range(int(task.options.get("hops", 6))):
+    hops = int(task.options.get("hops", 6))
+    for hop in range(hops):
         leads = valley_walk(run, u, b, phase=f"{task.label}:valley", halvings=int(task.options.get("halvings", 1)))
         if not leads:
-            break
+            raise _Converged(f"{task.label}: converged (the valley walk from its polished end, hop {hop + 1}, "
+                             "finds no lower point)")
         u, b = _chain(run, task, leads[0], run.evaluate(leads[0][None, :], phase=task.label), again, task.label)
+    raise _Converged(f"{task.label}: {hops} valley walks (the hop limit), each led lower")
 
 
 def _final(run: Run, task: LocalTask, u, b):
-    """Minimax restarts from the best point until a whole round no longer improves it."""
+    """Minimax restarts (``patience``: :class:`MinimaxPolish`) from the best point until a whole round no longer improves it."""
     if run.problem.eigen_objective and task.options.get("local") is None and not run.problem.constraints:
         # (with user constraints the restarts' epigraph polish has been run; the final keeps its budget
         # for the convergence test)
         _chain(run, task, u, b, [Epigraph()], task.label)
-    polish = MinimaxPolish(restarts=4)
+    polish = MinimaxPolish(restarts=4, patience=task.options.get("patience"))
     tol = float(polish.options["ftol_rel"])
     while True:
         before = _key(run.best)

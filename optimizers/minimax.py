@@ -40,7 +40,10 @@ class MinimaxPolish(Algorithm):
     0.02) shrunk by ``shrink`` (0.25) after each restart that does not
     improve the objective by more than ``ftol_rel`` (1e-9, relative); it stops
     after ``restarts`` (8) restarts or when the step falls below ``min_step``
-    (1e-7). Constraints: exact penalty of weight ``rho`` (10, in units of
+    (1e-7), or, with ``patience`` = k (default None: off), as converged once k
+    restarts in a row have improved it by no more than ``ftol_rel`` (each of
+    them from a simplex ``shrink`` times smaller than the one before; the
+    global search's tasks use k = 2: docs/optimize-global.md). Constraints: exact penalty of weight ``rho`` (10, in units of
     the objective's continuous form per unit of constraint form). An
     iteration is one objective call.
     """
@@ -48,7 +51,7 @@ class MinimaxPolish(Algorithm):
     name = "minimax"
     capabilities = Capabilities(bounds=True, constraints=True, gradient=False, scope="local", stochastic=False)
     defaults = {"step": 0.02, "shrink": 0.25, "restarts": 8, "min_step": 1e-7, "ftol_rel": 1e-9, "rho": 10.0,
-                "xtol_rel": 1e-10}
+                "xtol_rel": 1e-10, "patience": None}
     default_budget = (3000, None)
 
     def solve(self, run: Run, u0, b0, phase: str | None = None):
@@ -69,11 +72,13 @@ class MinimaxPolish(Algorithm):
         o = self.options
         best_u, best = np.clip(np.asarray(u0, dtype=float), 0.0, 1.0), b0
         step = float(o["step"])
-        k = 0
-        for k in range(int(o["restarts"])):
+        patience = None if o["patience"] is None else int(o["patience"])
+        done = idle = 0  # restarts run; consecutive ones that did not improve by more than ftol_rel
+        for _ in range(int(o["restarts"])):
             if step < float(o["min_step"]):
                 break
             u, b = self._simplex(run, best_u, step, phase)
+            done += 1
             improved = b is not None and _key(b) < _key(best)
             gain = 0.0
             if improved:
@@ -84,7 +89,13 @@ class MinimaxPolish(Algorithm):
                 best_u, best = u, b
             if not improved or gain <= float(o["ftol_rel"]):
                 step *= float(o["shrink"])
-        return 0, f"minimax: {k + 1} Nelder-Mead restarts, last simplex size {step:.3g}"
+                idle += 1
+            else:
+                idle = 0
+            if patience is not None and idle >= patience:
+                return 0, (f"minimax: converged ({idle} restarts in a row improved by no more than "
+                           f"ftol_rel {float(o['ftol_rel']):g}; {done} Nelder-Mead restarts)")
+        return 0, f"minimax: {done} Nelder-Mead restarts, last simplex size {step:.3g}"
 
     def _simplex(self, run: Run, u0, step, phase):
         """One Nelder-Mead search; returns (u, batch row) of its best point, or (u0, None)."""
