@@ -43,6 +43,9 @@ class Epigraph(Algorithm):
                                 stochastic=False, objectives="eigen")
     defaults = {"radius": 0.1, "xtol_rel": 1e-10, "ftol_abs": 1e-14, "max_moves": 200}
     default_budget = (10000, None)
+    #: Called with the new centre (scaled coordinates) after each move of the trust region; it may
+    #: raise to end the polish there (the global search's restarts hand over: global_tasks._handover).
+    after_move = None
 
     def solve(self, run: Run, u0, b0, phase: str | None = None):
         phase = phase or self.name
@@ -54,6 +57,8 @@ class Epigraph(Algorithm):
                 break
             improved = _key(best)[0] != _key(b)[0] or abs(_key(b)[1] - _key(best)[1]) > 1e-13 * max(1.0, abs(_key(best)[1]))
             best, u = b, run.problem.to_unit(b.x[0])
+            if self.after_move is not None:
+                self.after_move(u)
             if not improved:
                 break
         return status, message

@@ -69,8 +69,9 @@ class GlobalStrategy(Algorithm):
        valley walks would otherwise take the budget the convergence test needs).
        A restart ends on its own convergence test (task status 0) when a
        walk finds no lower point, or, with ``handover`` (True), when its
-       polish ends within ``basin`` of the start of an earlier restart: that
-       basin is the earlier restart's, which walks from it. Their minimax
+       best point (after a method of its polish or a move of the epigraph's
+       trust region) comes within ``basin`` of the start of an earlier
+       restart: that basin is the earlier restart's, which walks from it. Their minimax
        polishes, and the final's, stop once ``patience`` (2) restarts in a
        row improve by no more than 1e-9 (relative;
        :class:`~ggopt.optimizers.minimax.MinimaxPolish`). ``patience=None,

@@ -18,8 +18,8 @@ Kinds of task:
   minimax), walk the valley of coalesced roots
   (:func:`~ggopt.optimizers.valley.valley_walk`) and polish where it leads
   lower, at most ``hops`` times. Its own convergence tests: a walk finds no
-  lower point, or its polish ends within ``basin`` of the start of an earlier
-  restart of the stage (``others``: that basin is the earlier restart's).
+  lower point, or its best point comes within ``basin`` of the start of an
+  earlier restart of the stage (``others``: that basin is the earlier restart's).
 - ``final``: the minimax polish of the best point, restarted until a whole
   round of restarts no longer improves it (the run's convergence test).
 """
@@ -67,8 +67,9 @@ class LocalTask:
         Seconds the task may run (only with the run's ``max_time``).
     others : tuple of tuple of float
         A restart's hand-over points: the starts (scaled coordinates) of the
-        stage's earlier restarts. Its polish ending within ``basin`` of one of
-        them ends it (status 0): the earlier restart walks from that basin.
+        stage's earlier restarts. Its best point coming within ``basin`` of one
+        of them (after a method of its polish or a move of the epigraph's trust
+        region) ends it (status 0): the earlier restart walks from that basin.
     """
 
     problem: Problem
@@ -198,9 +199,11 @@ class _Converged(Exception):
 def _chain(run: Run, task: LocalTask, u, b, methods, phase: str):
     """Run ``methods`` one after the other from ``u``, each from the best point so far.
 
-    Raises _Converged when, after a method, the best point is within ``basin`` of one of the
-    task's hand-over points (``task.others``)."""
+    Raises _Converged when, after a method or a move of the epigraph's trust region, the best point
+    is within ``basin`` of one of the task's hand-over points (``task.others``)."""
     for algo in methods:
+        if isinstance(algo, Epigraph) and task.others:
+            algo.after_move = lambda v: _handover(task, v, "a move of the epigraph's trust region")
         try:
             if isinstance(algo, SteepestDescent):
                 saved = run.max_iter

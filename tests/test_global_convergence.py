@@ -47,14 +47,16 @@ def test_a_restart_in_an_earlier_restarts_basin_hands_over_before_its_budget():
     options = dict(GlobalStrategy.defaults)
     # the earlier restart's start: the shallow optimum itself; this restart starts 0.01 away (scaled units)
     start = np.clip(u + 0.01 / np.sqrt(p.n), 0.0, 1.0)
-    handed = run_task(LocalTask(p, start, 4000, 0, "restart", 1, options, others=(tuple(u),)))
+    budget = 1200  # (NLopt's SLSQP takes its budget as maxeval, and its path depends on it: the same for both)
+    handed = run_task(LocalTask(p, start, budget, 0, "restart", 1, options, others=(tuple(u),)))
     assert handed.status == 0, handed.message
-    assert "converged into the basin of restart-1 (after epigraph" in handed.message, handed.message
-    assert handed.nfev < 4000
+    assert "converged into the basin of restart-1 (after a move of the epigraph's trust region" in handed.message, \
+        handed.message
+    assert handed.nfev < budget
     assert np.linalg.norm(p.to_unit(handed.best.x[0]) - u) < options["basin"]
-    # without the hand-over point the same restart runs on (it walks the valley): the same evaluations first
-    on = run_task(LocalTask(p, start, handed.nfev + 40, 0, "restart", 1, options))
-    assert on.status == 1 and on.nfev == handed.nfev + 40
+    # without the hand-over point the same restart runs on to its budget: the same evaluations first
+    on = run_task(LocalTask(p, start, budget, 0, "restart", 1, options))
+    assert on.status == 1 and on.nfev == budget
     pa = [(ph, len(b)) for ph, _, b in handed.chunks]
     pb = [(ph, len(b)) for ph, _, b in on.chunks]
     assert pa == pb[: len(pa)]
