@@ -11,8 +11,9 @@ equations driven by scipy.integrate.solve_ivp):
       path (the lanes kernel, ggopt.core.analysis.lanes: the designs side by side,
       each with its own steps; one process, one core) against the numpy equations
       stacked in one solve_ivp (run over --numpy-orbits and scaled); then the same
-      batch in --threads groups at once (simulate(threads=...), one thread each:
-      wall time on as many cores, CPU summed over them);
+      batch with simulate's default threads (automatic: the CPUs this process may
+      use, one per 32 designs at most) or --threads N groups at once, one thread
+      each: wall time on as many cores, CPU summed over them;
   (c) one Floquet evaluation, t_half_elliptic at e = 0.1 (periodic solution,
       monodromy, multipliers): compiled (Newton from the linear forced motion)
       against the numpy path as it was (continuation in e from 0);
@@ -46,7 +47,7 @@ from scipy.integrate import solve_ivp
 from ggopt.configs import load_preset, spacecraft_of
 from ggopt.core.analysis import compiled
 from ggopt.core.analysis.floquet import floquet
-from ggopt.core.analysis.simulate import design_params, group_equations, mode_state, simulate
+from ggopt.core.analysis.simulate import batch_threads, design_params, group_equations, mode_state, simulate
 
 
 def evaluate(group, design, **kw):
@@ -86,7 +87,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--numpy-orbits", type=float, default=0.1)
-    ap.add_argument("--threads", type=int, default=2, help="(b) also in this many threads (1: not)")
+    ap.add_argument("--threads", type=int, default=None,
+                    help="(b) also in this many threads (default: simulate's automatic count; 1: not)")
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--no-floquet", action="store_true")
     ap.add_argument("--no-solar", action="store_true")
@@ -120,7 +122,7 @@ def main() -> None:
     eqb, pb = group_equations("three-axis", many, spacecraft=spacecraft_of())
     xb = mode_state(eqb.linearize(pb), 0, np.radians(1.0))
     simulate(eqb, pb, xb, 0.01, E, rtol=RTOL)  # the lanes kernel loaded (numba's cache: 0.1-0.2 s once)
-    runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL)) for _ in range(3)]
+    runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=1)) for _ in range(3)]
     wb, cb = min(r[0] for r in runs), min(r[1] for r in runs)
     on(False)
     wbn, cbn, _ = timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL))
@@ -130,11 +132,12 @@ def main() -> None:
     print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU (best of 3) = {rc:.0f} / {rcc:.0f} "
           f"design-orbits/s; numpy path stacked ({a.numpy_orbits:g} orbit) {wbn:.2f} s wall / {cbn:.2f} s CPU = "
           f"{rn:.2f} / {rnc:.2f} design-orbits/s: {rc / rn:.0f}x wall, {rcc / rnc:.0f}x CPU")
-    if a.threads > 1:
+    nt = batch_threads(a.threads, a.n)
+    if nt > 1:
         runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=a.threads)) for _ in range(3)]
         wt, ct = min(r[0] for r in runs), min(r[1] for r in runs)
-        same = np.array_equal(runs[0][2].x, simulate(eqb, pb, xb, 1.0, E, rtol=RTOL).x, equal_nan=True)
-        print(f"(b) {a.threads} threads: {wt:.3f} s wall / {ct:.3f} s CPU (best of 3) = {a.n / wt:.0f} design-orbits/s "
+        same = np.array_equal(runs[0][2].x, simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=1).x, equal_nan=True)
+        print(f"(b) {nt} threads{'' if a.threads else ' (the default)'}: {wt:.3f} s wall / {ct:.3f} s CPU (best of 3) = {a.n / wt:.0f} design-orbits/s "
               f"wall: {a.n / wt / rn:.0f}x wall against the numpy path (one core); "
               f"{'the same series' if same else 'THE SERIES DIFFER'} as one thread")
 

@@ -99,8 +99,27 @@ def test_threads_give_the_same_numbers(three):
     for a, b in zip(one, two):
         assert np.array_equal(a, b, equal_nan=True)
     assert one[1][2] == 1  # the third tumbles, in its group as in the whole batch
-    with pytest.raises(SimulationError, match="threads=0"):
-        simulate(eqs, p, x0, 0.1, 0.1, threads=0)
+    for bad in (0, True, 1.5, "2"):
+        with pytest.raises(SimulationError, match=f"threads={bad!r}: valid: an integer >= 1, or None"):
+            simulate(eqs, p, x0, 0.1, 0.1, threads=bad)
+
+
+def test_automatic_threads_follow_the_documented_rule():
+    """simulate's default (docs/simulate.md): the CPUs this process may use, one per 32 designs at most, and
+    one thread outside the main thread (a pool or a Dask worker already runs tasks side by side)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ggopt.core.analysis.modal import default_threads
+    from ggopt.core.analysis.simulate import THREAD_MIN_DESIGNS, batch_threads
+
+    cpus = default_threads()
+    assert THREAD_MIN_DESIGNS == 32
+    assert batch_threads(None, 63) == 1
+    assert batch_threads(None, 100) == min(cpus, 3)
+    assert batch_threads(None, 10_000) == cpus
+    assert batch_threads(3, 10) == 3  # a count given is kept
+    with ThreadPoolExecutor(1) as pool:
+        assert pool.submit(batch_threads, None, 10_000).result() == 1
 
 
 def test_the_suites_warm_up_compiles_the_kernel_the_library_loads(three):

@@ -848,7 +848,7 @@ def _tumbled_at_event(sol, n2: int, hub, lim):
     return ge, ye, over
 
 
-def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress, threads=1):
+def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress, threads=None):
     """The sampled motions of N designs, each stopped at its tumble (NaN after).
 
     The designs are integrated as one stacked state; at a tumble the run
@@ -919,7 +919,30 @@ def _integrate(eqs, params, x0, e, gamma, *, lim, method, rtol, atol, progress, 
     return X, tumbled, t_orbit, nfev
 
 
-def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress, threads=1):
+#: Designs per thread at least: the lanes kernel's cost per design side by side is about 1.3x at 34
+#: designs and 2.6x at 8 what it is at 100 (docs/performance.md), so a second thread pays from about 2 x 32.
+THREAD_MIN_DESIGNS = 32
+
+
+def batch_threads(threads, n_designs: int) -> int:
+    """The threads a batch of ``n_designs`` is integrated in: ``threads`` if given, else automatic.
+
+    Automatic (None): the CPUs this process may use (``os.sched_getaffinity``), at most one per
+    :data:`THREAD_MIN_DESIGNS` designs; 1 outside the main thread, where a pool or a Dask worker
+    already runs tasks side by side. The numbers do not depend on it (each design is integrated alone).
+    """
+    if threads is not None:
+        return int(threads)
+    import threading
+
+    from .modal import default_threads
+
+    if threading.current_thread() is not threading.main_thread():
+        return 1
+    return max(1, min(default_threads(), n_designs // THREAD_MIN_DESIGNS))
+
+
+def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress, threads=None):
     """:func:`_integrate` by the compiled DOP853 (:func:`ggopt.core.analysis.compiled.integrate`).
 
     Each design has its own step control at ``rtol`` and ``atol`` (as if
@@ -946,7 +969,7 @@ def _integrate_compiled(eqs, params, x0, e, gamma, *, lim, rtol, atol, progress,
             continue
         sub = {k: np.atleast_1d(np.asarray(v))[idx] for k, v in params.items()}
         r = compiled.integrate(eqs, sub, x0[idx], e[idx], gamma, rtol=rtol, atol=atol, lim=limv, lanes=True,
-                               threads=threads)
+                               threads=batch_threads(threads, idx.size))
         if r is None:
             return None
         Y, status, _, ev, nf = r
@@ -1012,7 +1035,7 @@ def simulate(
     tumble_deg: float = 85.0,
     gamma0: float = 0.0,
     progress=None,
-    threads: int = 1,
+    threads: int | None = None,
 ) -> Simulation:
     """Integrate N motions at once: one stacked state, one vectorized right-hand side.
 
@@ -1048,17 +1071,20 @@ def simulate(
         True anomaly at the start, rad.
     progress : callable, optional
         Called now and then with the fraction of the run done (0 to 1).
-    threads : int
-        Compiled path: the designs of a batch in this many groups, integrated at once in as many threads
-        (the same numbers; 1, the default, keeps to one core of a shared machine).
+    threads : int, optional
+        Compiled path, designs without radiation: the designs of a batch in this many groups, integrated
+        at once in as many threads (the same numbers bit for bit; 1: one core). Default: the CPUs this
+        process may use, one per 32 designs at most, and 1 when called outside the main thread (a
+        thread pool or a Dask worker, which already runs tasks side by side); :func:`batch_threads`.
 
     Returns
     -------
     Simulation
     """
     _check_run(orbits, method, rtol)
-    if not (isinstance(threads, (int, np.integer)) and threads >= 1):
-        raise SimulationError(f"threads={threads!r}: valid: an integer >= 1")
+    if threads is not None and not (isinstance(threads, (int, np.integer)) and not isinstance(threads, bool)
+                                    and threads >= 1):
+        raise SimulationError(f"threads={threads!r}: valid: an integer >= 1, or None (automatic)")
     N = _n_of(params)
     x0 = _initial_state(x0, N, eqs.n)
     e = _e_batch(e, N)
@@ -1066,7 +1092,8 @@ def simulate(
     T = max(2, int(np.ceil(orbits * samples_per_orbit)) + 1)
     gamma = gamma0 + np.linspace(0.0, orbits * TWO_PI, T)
     X, tumbled, t_orbit, nfev = _integrate(eqs, params, x0, e, gamma, lim=np.radians(tumble_deg), method=method,
-                                           rtol=rtol, atol=atol, progress=progress, threads=int(threads))
+                                           rtol=rtol, atol=atol, progress=progress,
+                                           threads=None if threads is None else int(threads))
     jac, drift = _jacobi_record(eqs, params, X) if np.all(e == 0.0) else (None, None)
     return Simulation(tuple(eqs.coordinates), gamma, X, e, tumbled, t_orbit, jac, drift, nfev, method, rtol, atol,
                       tumble_deg)
