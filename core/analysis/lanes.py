@@ -27,9 +27,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compiled import _arg, _tables, jitable, njit
+from .compiled import AVAILABLE, _arg, _tables, jitable, njit
 
 __all__ = ["supported", "integrate_lanes"]
+
+
+def _jitable_noalias():
+    """``jitable`` whose array arguments LLVM may take as not overlapping (numba's ``noalias`` flag).
+
+    Every statement of the equations is a loop over the lanes that reads some arrays and writes others;
+    without the flag LLVM checks at run time, before each of the ~1000 loops of a right-hand side, that
+    the arrays do not overlap, and gives up vectorizing a loop that writes several. Only for functions
+    whose arguments, where one is written, are distinct arrays or non-overlapping rows (checked at each
+    call site below; views of one array that are only read are allowed).
+    """
+    if not AVAILABLE:  # pragma: no cover - numba missing: the plain functions
+        return jitable
+    from numba.core.compiler import CompilerBase, DefaultPassBuilder, Flags
+
+    if not hasattr(Flags, "noalias"):  # pragma: no cover - a numba without the flag: the same numbers, slower
+        return jitable
+
+    class NoAlias(CompilerBase):
+        def define_pipelines(self):
+            self.state.flags.noalias = True
+            return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
+
+    return jitable(pipeline_class=NoAlias)
+
+
+jitable_na = _jitable_noalias()
 
 
 #: fdlibm's __kernel_sin and __kernel_cos (|r| <= pi/4) and its two-part pi/2 (Cody and Waite)
@@ -46,7 +73,7 @@ def _sincos(x, s, c):
     _sincos_n(x, s, c, x.shape[0])
 
 
-@jitable
+@jitable_na
 def _sincos_n(x, s, c, La):
     """s, c = sin x, cos x of the first La lanes, in loops the compiler vectorizes (libm's sin is a call per lane).
 
@@ -74,7 +101,7 @@ def _sincos_n(x, s, c, La):
             c[d] = np.cos(x[d])
 
 
-@jitable
+@jitable_na
 def _kin(q, tree, des, W, La):
     """R, o, u, x, Iw, Jx, Jw, Jr, the mass centre cc and M(q) of the first La lanes, in the work arrays ``W``."""
     parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
@@ -217,7 +244,7 @@ def _kin(q, tree, des, W, La):
 
 
 
-@jitable
+@jitable_na
 def _frc(gamma, q, qd, e, tree, des, W, La):
     """The forces of M q'' = forces (in gamma) of the first La lanes into W's F, from :func:`_kin`'s arrays."""
     parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
@@ -377,7 +404,7 @@ def _frc(gamma, q, qd, e, tree, des, W, La):
 
 
 
-@jitable
+@jitable_na
 def _rhs(gamma, X, e, tree, des, free, W, out, La):
     """x' of the free coordinates of the first La lanes: X (2 nf, L) -> out (2 nf, L)."""
     M, F = W[9], W[23]
@@ -444,7 +471,7 @@ def _work(tree, free, L):
             z((5, L)), z((n, L)), z((n, L)), z((nf, nf, L)), z((3, L)), z((3, L)), z((6, L)), onp)
 
 
-@jitable
+@jitable_na
 def _stage(K, A, s, ns, y, h, out, La):
     """out = y + h sum_{j < ns} K[j] A[s, j] (the sums in compiled._dop853's order), the sums over all lanes
     in one pass per term (K's stages are contiguous), the update in the first La."""
@@ -487,7 +514,7 @@ def _event_lane(y, d, lim, nf):
     return g
 
 
-@jitable
+@jitable_na
 def _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3, La):
     """e5, e3 of the first La lanes: the two error sums of compiled._dop853's norm (the same operations).
 
@@ -511,7 +538,7 @@ def _errors(K, E5, E3, ns, y, ynew, rtol, atol, a5, a3, e5, e3, La):
             e3[d] = (0.0 if i == 0 else e3[d]) + (a3[i, d] / sc) ** 2
 
 
-@jitable
+@jitable_na
 def _interpolant(K, D, y, ynew, h, ns, Fd, La):
     """Fd: the dense output's coefficients of the first La lanes (compiled._dop853's, the same operations)."""
     size, L = y.shape
