@@ -39,7 +39,17 @@ __all__ = ["AVAILABLE", "REASON", "enabled", "use", "Tree", "tree_of", "pack_des
 
 try:  # pragma: no cover - which branch runs depends on the machine
     from numba import njit
-    from numba.extending import register_jitable as jitable
+    from numba.extending import register_jitable
+
+    def jitable(*args, **options):
+        """numba's ``register_jitable`` without a Python or C entry of the part's own (see the note below).
+
+        Used bare (``@jitable``) or with numba's jit options (``@jitable(pipeline_class=...)``).
+        """
+        options.setdefault("no_cpython_wrapper", True)
+        options.setdefault("no_cfunc_wrapper", True)
+        wrap = register_jitable(**options)
+        return wrap(*args) if args else wrap
 
     AVAILABLE = True
     REASON = ""
@@ -53,6 +63,9 @@ except Exception as exc:  # ImportError, or a numba that does not match numpy  #
         return lambda f: f
 
     jitable = njit
+
+#: Inlined into the caller by numba before typing (no compiled unit of its own), see the note below.
+_inline = njit(inline="always")
 
 _STATE = {"on": AVAILABLE}
 
@@ -75,9 +88,20 @@ def use(on: bool) -> bool:
     return prev
 
 
-# The kernels' parts are ``jitable`` (numba's register_jitable): compiled into the entry that calls them
-# (:func:`_kernel`), not each as an entry of its own with its own machine code (on a cold cache numba
-# optimizes and emits an entry together with everything it calls, so every extra entry repeats that).
+# How the kernels' parts are compiled (what a cold numba cache costs; the machine code of the equations and of
+# the step loop is the same either way, and so are the numbers, bit for bit):
+# - A ``jitable`` part (numba's register_jitable) is compiled as a unit of its own, and LLVM optimizes and
+#   emits every unit together with all the units it calls: a part n calls below the entry is optimized and
+#   emitted n times. So the glue between the entry and the equations (:func:`_mass_forces`, :func:`_rhs1`,
+#   :func:`_jac1`, :func:`_dop853`) is ``_inline``: numba copies it into its one caller before typing.
+#   Three levels remain: the equations' parts, :func:`_aug_rhs`, :func:`_kernel`.
+# - numba compiles a part again for each caller's compile flags, and the entry's flags are not a part's:
+#   :func:`_kernel`'s right-hand side and Jacobian go through :func:`_aug_rhs` as the integrator's do,
+#   so that each is compiled once, not once for the entry and once for the integrator.
+# - A part gets no Python or C entry of its own (``jitable``'s no_cpython_wrapper, no_cfunc_wrapper):
+#   nothing calls it from Python, and unboxing its tuples of arrays is a large function to compile.
+# - The one entry, :func:`_kernel`, not one per operation: each entry repeats all of this.
+# Cold compile of _kernel, CPU, interleaved with the previous layout: see the commit that made it.
 
 
 def _arg(a, dtype=float):
@@ -105,7 +129,7 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@jitable
+@_inline
 def _mass_forces(gamma, q, qd, e, tree, design, M, F):
     """M(q) and the forces of M q'' = forces (NonlinearEquations.forces), full coordinates, one design.
 
@@ -481,7 +505,7 @@ def _radiation(gamma, q, srp, rod_body, rod_c, hub, rodA, rodB, R, o, u, Jx, Jr,
                          + u2 * (Jx[0, 2, l] - Jr[0, 2, l]))
 
 
-@jitable
+@_inline
 def _rhs1(gamma, X, e, tree, design, free, nfull, out):
     """x' of the free coordinates, one design; X = (q_f, q_f')."""
     nf = free.shape[0]
@@ -560,7 +584,7 @@ _H = 1e-30
 _HQ = 1.0
 
 
-@jitable
+@_inline
 def _jac1(gamma, x, e, tree, design, free, nfull, f, J):
     """f(x) and J = df/dx, one design: the complex step in the angles, exact central differences in the rates.
 
@@ -633,12 +657,15 @@ def _tables():
 
 @jitable
 def _aug_rhs(mode, g, y, e, tree, design, free, nfull, out, f, J):
-    """mode 0: the state equations; mode 1: with the variational equations Phi' = J Phi and tr J."""
+    """mode 0: the state equations into ``out``; mode 1: with the variational equations Phi' = J Phi and tr J;
+    mode 2: f and J (:func:`_jac1`) only, ``out`` untouched."""
     m = free.shape[0] * 2
     if mode == 0:
         _rhs1(g, y, e, tree, design, free, nfull, out)
         return
     _jac1(g, y[:m], e, tree, design, free, nfull, f, J)
+    if mode == 2:
+        return
     for i in range(m):
         out[i] = f[i]
     tr = 0.0
@@ -688,7 +715,7 @@ def _event(y, lim, nf):
     return g
 
 
-@jitable
+@_inline
 def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free, nfull, tabs,
             Y, ev, max_nfev):
     """Integrate one design from t0 to t_end; Y[k] = the state at t_eval[k] (t0 <= t_eval <= t_end).
@@ -870,19 +897,22 @@ def _dop853(mode, y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, de
 def _kernel(op, gamma, X, f, J, mode, Y0, t0, t_end, t_eval, rtol, atol, lim, use_event, e, tree, design, free,
             nfull, tabs, Y, EV, status, nwritten, nfev, max_nfev):
     """The one compiled entry of the kernels, per design i: op 0 f[i] = x'(gamma, X[i]); op 1 also J[i]
-    (:func:`_jac1`); op 2 :func:`_dop853` from Y0[i] (``mode`` 0 the state, 1 with the
+    (:func:`_jac1`; both through :func:`_aug_rhs`, as the integrator's); op 2 :func:`_dop853` from Y0[i] (``mode`` 0 the state, 1 with the
     variational equations) into Y[i], EV[i], status[i], nwritten[i], nfev[i].
 
     One entry, not one per operation: numba compiles an entry with everything it calls and optimizes and
     emits that whole again for each entry, so three entries cost about twice one on a cold cache. The
     arguments an operation does not use are empty arrays of the same types (:func:`_call`).
     """
-    if op == 0:
+    if op < 2:
+        m = 2 * free.shape[0]
+        fw = np.zeros(m)
+        Jw = np.zeros((m, m))
         for i in range(X.shape[0]):
-            _rhs1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i])
-    elif op == 1:
-        for i in range(X.shape[0]):
-            _jac1(gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i], J[i])
+            if op == 0:
+                _aug_rhs(0, gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, f[i], fw, Jw)
+            else:
+                _aug_rhs(2, gamma, X[i], e[i], tree, _design_i(design, i), free, nfull, fw, f[i], J[i])
     else:
         for i in range(Y0.shape[0]):
             st, k, nf_ = _dop853(mode, Y0[i], t0, t_end, t_eval, rtol, atol, lim, use_event, e[i], tree,
