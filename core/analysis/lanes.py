@@ -102,6 +102,72 @@ def _sincos_n(x, s, c, La):
 
 
 @jitable_na
+def _joint(Rp, op, hk, Rc, ok, La):
+    """Rc = Rp (the parent's rotation) and ok = op + Rp hk (the joint's place), one pass (rows of one array
+    as separate arguments: no overlap to check)."""
+    for d in range(La):
+        p00, p01, p02 = Rp[0, 0, d], Rp[0, 1, d], Rp[0, 2, d]
+        p10, p11, p12 = Rp[1, 0, d], Rp[1, 1, d], Rp[1, 2, d]
+        p20, p21, p22 = Rp[2, 0, d], Rp[2, 1, d], Rp[2, 2, d]
+        Rc[0, 0, d], Rc[0, 1, d], Rc[0, 2, d] = p00, p01, p02
+        Rc[1, 0, d], Rc[1, 1, d], Rc[1, 2, d] = p10, p11, p12
+        Rc[2, 0, d], Rc[2, 1, d], Rc[2, 2, d] = p20, p21, p22
+        h0, h1, h2 = hk[0, d], hk[1, d], hk[2, d]
+        ok[0, d] = op[0, d] + (p00 * h0 + p01 * h1 + p02 * h2)
+        ok[1, d] = op[1, d] + (p10 * h0 + p11 * h1 + p12 * h2)
+        ok[2, d] = op[2, d] + (p20 * h0 + p21 * h1 + p22 * h2)
+
+
+@jitable_na
+def _rotate(cur, nxt, ur, sn, cs, a0, a1, a2, La):
+    """ur = cur a and nxt = cur Rt, Rt = I + s A + (1 - c) A A (Rodrigues, A = [a]x; (A A)[:, j] = a a_j - delta_j,
+    a unit), one pass: compiled._kinematics' operations, in its order."""
+    B00, B10, B20 = a0 * a0 - 1.0, a1 * a0 - 0.0, a2 * a0 - 0.0
+    B01, B11, B21 = a0 * a1 - 0.0, a1 * a1 - 1.0, a2 * a1 - 0.0
+    B02, B12, B22 = a0 * a2 - 0.0, a1 * a2 - 0.0, a2 * a2 - 1.0
+    m0, m1, m2 = -a0, -a1, -a2
+    for d in range(La):
+        sd = sn[d]
+        cd = 1.0 - cs[d]
+        for i in range(3):
+            c0, c1, c2 = cur[i, 0, d], cur[i, 1, d], cur[i, 2, d]
+            ur[i, d] = c0 * a0 + c1 * a1 + c2 * a2
+            nxt[i, 0, d] = c0 + sd * (c0 * 0.0 + c1 * a2 + c2 * m1) + cd * (c0 * B00 + c1 * B10 + c2 * B20)
+            nxt[i, 1, d] = c1 + sd * (c0 * m2 + c1 * 0.0 + c2 * a0) + cd * (c0 * B01 + c1 * B11 + c2 * B21)
+            nxt[i, 2, d] = c2 + sd * (c0 * a1 + c1 * m0 + c2 * 0.0) + cd * (c0 * B02 + c1 * B12 + c2 * B22)
+
+
+@jitable_na
+def _inertia(Rk, Ibk, Iwk, La):
+    """Iwk = Rk Ibk Rk^T in one pass (T = Rk Ibk in registers), the sums in compiled._kinematics' order."""
+    for d in range(La):
+        r00, r01, r02 = Rk[0, 0, d], Rk[0, 1, d], Rk[0, 2, d]
+        r10, r11, r12 = Rk[1, 0, d], Rk[1, 1, d], Rk[1, 2, d]
+        r20, r21, r22 = Rk[2, 0, d], Rk[2, 1, d], Rk[2, 2, d]
+        b00, b01, b02 = Ibk[0, 0, d], Ibk[0, 1, d], Ibk[0, 2, d]
+        b10, b11, b12 = Ibk[1, 0, d], Ibk[1, 1, d], Ibk[1, 2, d]
+        b20, b21, b22 = Ibk[2, 0, d], Ibk[2, 1, d], Ibk[2, 2, d]
+        t00 = r00 * b00 + r01 * b10 + r02 * b20
+        t01 = r00 * b01 + r01 * b11 + r02 * b21
+        t02 = r00 * b02 + r01 * b12 + r02 * b22
+        t10 = r10 * b00 + r11 * b10 + r12 * b20
+        t11 = r10 * b01 + r11 * b11 + r12 * b21
+        t12 = r10 * b02 + r11 * b12 + r12 * b22
+        t20 = r20 * b00 + r21 * b10 + r22 * b20
+        t21 = r20 * b01 + r21 * b11 + r22 * b21
+        t22 = r20 * b02 + r21 * b12 + r22 * b22
+        Iwk[0, 0, d] = t00 * r00 + t01 * r01 + t02 * r02
+        Iwk[0, 1, d] = t00 * r10 + t01 * r11 + t02 * r12
+        Iwk[0, 2, d] = t00 * r20 + t01 * r21 + t02 * r22
+        Iwk[1, 0, d] = t10 * r00 + t11 * r01 + t12 * r02
+        Iwk[1, 1, d] = t10 * r10 + t11 * r11 + t12 * r12
+        Iwk[1, 2, d] = t10 * r20 + t11 * r21 + t12 * r22
+        Iwk[2, 0, d] = t20 * r00 + t21 * r01 + t22 * r02
+        Iwk[2, 1, d] = t20 * r10 + t21 * r11 + t22 * r12
+        Iwk[2, 2, d] = t20 * r20 + t21 * r21 + t22 * r22
+
+
+@jitable_na
 def _kin(q, tree, des, W, La):
     """R, o, u, x, Iw, Jx, Jw, Jr, the mass centre cc and M(q) of the first La lanes, in the work arrays ``W``."""
     parent, axis, rcoord, rbody, r0, r1, path, plen = tree[:8]
@@ -122,38 +188,13 @@ def _kin(q, tree, des, W, La):
                 for d in range(La):
                     o[k, i, d] = 0.0
         else:
-            for i in range(n3):
-                for j in range(n3):
-                    for d in range(La):
-                        Rc[i, j, d] = R[pk, i, j, d]
-            for i in range(n3):
-                for d in range(La):
-                    o[k, i, d] = o[pk, i, d] + (Rc[i, 0, d] * hinge[k, 0, d] + Rc[i, 1, d] * hinge[k, 1, d]
-                                                + Rc[i, 2, d] * hinge[k, 2, d])
+            _joint(R[pk], o[pk], hinge[k], Rc, o[k], La)
         cur, nxt = Rc, T  # two buffers in turn; the last rotation writes R[k]
         for r in range(r0[k], r1[k]):
             if r == r1[k] - 1:
                 nxt = R[k]
-            a0, a1, a2 = axis[r, 0], axis[r, 1], axis[r, 2]
-            for i in range(n3):
-                for d in range(La):
-                    u[r, i, d] = cur[i, 0, d] * a0 + cur[i, 1, d] * a1 + cur[i, 2, d] * a2
-            jq = rcoord[r]
-            _sincos_n(q[jq], sn, cs, La)
-            for d in range(La):
-                cs[d] = 1.0 - cs[d]
-            # Rt = I + s A + (1 - c) A A (Rodrigues, A = [a]x); T = Rc Rt
-            for j in range(n3):
-                A0, A1, A2 = (0.0, a2, -a1) if j == 0 else ((-a2, 0.0, a0) if j == 1 else (a1, -a0, 0.0))
-                # (A A)[:, j] = a a_j - delta_j (a unit)
-                aj = a0 if j == 0 else (a1 if j == 1 else a2)
-                B0 = a0 * aj - (1.0 if j == 0 else 0.0)
-                B1 = a1 * aj - (1.0 if j == 1 else 0.0)
-                B2 = a2 * aj - (1.0 if j == 2 else 0.0)
-                for i in range(n3):
-                    for d in range(La):
-                        nxt[i, j, d] = (cur[i, j, d] + sn[d] * (cur[i, 0, d] * A0 + cur[i, 1, d] * A1 + cur[i, 2, d] * A2)
-                                        + cs[d] * (cur[i, 0, d] * B0 + cur[i, 1, d] * B1 + cur[i, 2, d] * B2))
+            _sincos_n(q[rcoord[r]], sn, cs, La)
+            _rotate(cur, nxt, u[r], sn, cs, axis[r, 0], axis[r, 1], axis[r, 2], La)
             cur, nxt = nxt, cur
         if r1[k] == r0[k]:
             for i in range(n3):
@@ -166,23 +207,20 @@ def _kin(q, tree, des, W, La):
         cc[1, d] = 0.0
         cc[2, d] = 0.0
     for k in range(B):
-        for i in range(n3):
-            for d in range(La):
-                x[k, i, d] = o[k, i, d] + (R[k, i, 0, d] * cen[k, 0, d] + R[k, i, 1, d] * cen[k, 1, d]
-                                           + R[k, i, 2, d] * cen[k, 2, d])
+        Rk, ok, ck, xk, mk = R[k], o[k], cen[k], x[k], m[k]
         for d in range(La):
-            mt[d] += m[k, d]
-        for i in range(n3):
-            for d in range(La):
-                cc[i, d] += m[k, d] * x[k, i, d]
-        for i in range(n3):  # Iw = R Ib R^T
-            for j in range(n3):
-                for d in range(La):
-                    T[i, j, d] = R[k, i, 0, d] * Ib[k, 0, j, d] + R[k, i, 1, d] * Ib[k, 1, j, d] + R[k, i, 2, d] * Ib[k, 2, j, d]
-        for i in range(n3):
-            for j in range(n3):
-                for d in range(La):
-                    Iw[k, i, j, d] = T[i, 0, d] * R[k, j, 0, d] + T[i, 1, d] * R[k, j, 1, d] + T[i, 2, d] * R[k, j, 2, d]
+            x0 = ok[0, d] + (Rk[0, 0, d] * ck[0, d] + Rk[0, 1, d] * ck[1, d] + Rk[0, 2, d] * ck[2, d])
+            x1 = ok[1, d] + (Rk[1, 0, d] * ck[0, d] + Rk[1, 1, d] * ck[1, d] + Rk[1, 2, d] * ck[2, d])
+            x2 = ok[2, d] + (Rk[2, 0, d] * ck[0, d] + Rk[2, 1, d] * ck[1, d] + Rk[2, 2, d] * ck[2, d])
+            xk[0, d] = x0
+            xk[1, d] = x1
+            xk[2, d] = x2
+            md = mk[d]
+            mt[d] += md
+            cc[0, d] += md * x0
+            cc[1, d] += md * x1
+            cc[2, d] += md * x2
+        _inertia(Rk, Ib[k], Iw[k], La)  # Iw = R Ib R^T
     for i in range(n3):
         for d in range(La):
             cc[i, d] /= mt[d]
@@ -201,28 +239,39 @@ def _kin(q, tree, des, W, La):
                 Jx[k, 0, j, d] = u1 * e2 - u2 * e1
                 Jx[k, 1, j, d] = u2 * e0 - u0 * e2
                 Jx[k, 2, j, d] = u0 * e1 - u1 * e0
-    s = sn  # reused as a scratch lane vector
-    for i in range(n3):
-        for j in range(n):
-            for d in range(La):
-                s[d] = 0.0
-            for k in range(B):
-                if onp[k, j]:  # else Jx[k, :, j] is zero
-                    for d in range(La):
-                        s[d] += m[k, d] * Jx[k, i, j, d]
-            for d in range(La):
-                s[d] /= mt[d]
-            for k in range(B):
+    # Jr = Jx - (sum_k m_k Jx_k) / mt, the three components in one pass (sv: the sums)
+    sv = W[28]
+    for j in range(n):
+        first = True
+        for k in range(B):
+            if onp[k, j]:  # else Jx[k, :, j] is zero
+                mk = m[k]
                 for d in range(La):
-                    Jr[k, i, j, d] = Jx[k, i, j, d] - s[d]
+                    md = mk[d]
+                    sv[0, d] = (0.0 if first else sv[0, d]) + md * Jx[k, 0, j, d]
+                    sv[1, d] = (0.0 if first else sv[1, d]) + md * Jx[k, 1, j, d]
+                    sv[2, d] = (0.0 if first else sv[2, d]) + md * Jx[k, 2, j, d]
+                first = False
+        if first:
+            for i in range(n3):
+                for d in range(La):
+                    sv[i, d] = 0.0
+        for k in range(B):
+            for d in range(La):
+                mtd = mt[d]
+                Jr[k, 0, j, d] = Jx[k, 0, j, d] - sv[0, d] / mtd
+                Jr[k, 1, j, d] = Jx[k, 1, j, d] - sv[1, d] / mtd
+                Jr[k, 2, j, d] = Jx[k, 2, j, d] - sv[2, d] / mtd
     # the mass matrix: M = sum_k m_k Jr_k^T Jr_k + Jw_k^T (Iw_k Jw_k)
     for k in range(B):
-        for i in range(n3):
-            for mm in range(n):
-                if not onp[k, mm]:  # Jw[k, :, mm] and IJ[k, :, mm] stay zero
-                    continue
-                for d in range(La):
-                    IJ[k, i, mm, d] = Iw[k, i, 0, d] * Jw[k, 0, mm, d] + Iw[k, i, 1, d] * Jw[k, 1, mm, d] + Iw[k, i, 2, d] * Jw[k, 2, mm, d]
+        for mm in range(n):
+            if not onp[k, mm]:  # Jw[k, :, mm] and IJ[k, :, mm] stay zero
+                continue
+            for d in range(La):
+                j0, j1, j2 = Jw[k, 0, mm, d], Jw[k, 1, mm, d], Jw[k, 2, mm, d]
+                IJ[k, 0, mm, d] = Iw[k, 0, 0, d] * j0 + Iw[k, 0, 1, d] * j1 + Iw[k, 0, 2, d] * j2
+                IJ[k, 1, mm, d] = Iw[k, 1, 0, d] * j0 + Iw[k, 1, 1, d] * j1 + Iw[k, 1, 2, d] * j2
+                IJ[k, 2, mm, d] = Iw[k, 2, 0, d] * j0 + Iw[k, 2, 1, d] * j1 + Iw[k, 2, 2, d] * j2
     for l in range(n):  # one pass per body: the three components' terms in the order of the sum
         for mm in range(l, n):
             Mr = M[l, mm]
