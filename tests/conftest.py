@@ -70,8 +70,9 @@ def pytest_runtest_teardown(item, nextitem):
 
 #: The lanes kernel (core/analysis/lanes.py), compiled in a process of its own while the tests start: on a cold
 #: numba cache (a fresh clone, as CI's) it costs about 40 s of CPU, and the "compiled" group's worker would
-#: compile it after the one-design kernel (about 70 s), one after the other. It runs the library's own call
-#: (compiled.integrate with lanes=True, the arrays as the tests pass them), so numba's cache then holds the
+#: compile it after the one-design kernel (about 25-45 s of CPU since session 6, 40-65 s before), one after
+#: the other. It runs the library's own call (compiled.integrate with lanes=True, the arrays as the tests
+#: pass them), so numba's cache then holds the
 #: kernel the tests load, the users' code; a test that needs it before it is written waits (:func:`_await`).
 #: Not done: a lower LLVM level for the test run (NUMBA_OPT). numba's cache key (the signature, the CPU and the
 #: bytecode's hash) does not hold the level, so the run would need a cache of its own, and it pays little: the two
