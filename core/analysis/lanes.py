@@ -15,9 +15,11 @@ The integrator is the same DOP853 (:func:`ggopt.core.analysis.compiled._dop853`,
 scipy's algorithm, coefficients, error norm and step control), every lane
 with its own anomaly, step size, error norm, accepted and rejected steps,
 samples and tumble: each design is integrated as if alone. A lane that is done
-waits (its arithmetic still runs, its results are dropped) until the
-others are: the designs of a batch should need similar numbers of steps
-(simulate's batches of one description do).
+moves behind the running ones (:func:`_compact`), and the right-hand side's
+loops stop at the last running lane, so a batch costs about the sum of its
+designs' steps. The hot functions are compiled with numba's ``noalias`` flag
+(:func:`_jitable_noalias`): LLVM then vectorizes their loops without run-time
+overlap checks, also loops that write several arrays or rows at once.
 
 Only the state equations without radiation (the solar equations and the
 variational equations stay on the design-by-design kernels).
