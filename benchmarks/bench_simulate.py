@@ -13,7 +13,8 @@ equations driven by scipy.integrate.solve_ivp):
       stacked in one solve_ivp (run over --numpy-orbits and scaled); then the same
       batch with simulate's default threads (automatic: the CPUs this process may
       use, one per 32 designs at most) or --threads N groups at once, one thread
-      each: wall time on as many cores, CPU summed over them;
+      each: wall time on as many cores, CPU summed over them; --rounds rounds
+      alternate the three, each timed by its best round;
   (c) one Floquet evaluation, t_half_elliptic at e = 0.1 (periodic solution,
       monodromy, multipliers): compiled (Newton from the linear forced motion)
       against the numpy path as it was (continuation in e from 0);
@@ -31,7 +32,7 @@ e = 0.1 for (a), (b) and (d); scattered designs around it for the batch.
 Times are wall clock (time.perf_counter) and CPU (time.process_time) of this
 process; report them with the machine's load (uptime).
 
-    python benchmarks/bench_simulate.py [--n 100] [--numpy-orbits 0.1] [--no-peer] [--no-floquet] [--no-solar] [--numpy-ceiling]
+    python benchmarks/bench_simulate.py [--n 100] [--numpy-orbits 0.1] [--rounds 3] [--threads N] [--no-peer] [--no-floquet] [--no-solar] [--numpy-ceiling]
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--numpy-orbits", type=float, default=0.1)
+    ap.add_argument("--rounds", type=int, default=3, help="(b) rounds alternating the compiled and numpy runs")
     ap.add_argument("--threads", type=int, default=None,
                     help="(b) also in this many threads (default: simulate's automatic count; 1: not)")
     ap.add_argument("--no-peer", action="store_true")
@@ -122,23 +124,30 @@ def main() -> None:
     eqb, pb = group_equations("three-axis", many, spacecraft=spacecraft_of())
     xb = mode_state(eqb.linearize(pb), 0, np.radians(1.0))
     simulate(eqb, pb, xb, 0.01, E, rtol=RTOL)  # the lanes kernel loaded (numba's cache: 0.1-0.2 s once)
-    runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=1)) for _ in range(3)]
-    wb, cb = min(r[0] for r in runs), min(r[1] for r in runs)
-    on(False)
-    wbn, cbn, _ = timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL))
-    on(True)
+    nt = batch_threads(a.threads, a.n)
+    # rounds alternating one thread, the threads and the numpy path, each timed by its best round (the
+    # others' load on a shared machine swings a single run's time by 2x)
+    one, many_t, ref = [], [], []
+    for _ in range(a.rounds):
+        one.append(timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=1)))
+        if nt > 1:
+            many_t.append(timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=a.threads)))
+        on(False)
+        ref.append(timed(lambda: simulate(eqb, pb, xb, a.numpy_orbits, E, rtol=RTOL)))
+        on(True)
+    wb, cb = min(r[0] for r in one), min(r[1] for r in one)
+    wbn, cbn = min(r[0] for r in ref), min(r[1] for r in ref)
     rc, rn = a.n / wb, a.n * a.numpy_orbits / wbn
     rcc, rnc = a.n / cb, a.n * a.numpy_orbits / cbn
-    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU (best of 3) = {rc:.0f} / {rcc:.0f} "
+    print(f"(b) {a.n} designs, one orbit each: compiled {wb:.3f} s wall / {cb:.3f} s CPU = {rc:.0f} / {rcc:.0f} "
           f"design-orbits/s; numpy path stacked ({a.numpy_orbits:g} orbit) {wbn:.2f} s wall / {cbn:.2f} s CPU = "
-          f"{rn:.2f} / {rnc:.2f} design-orbits/s: {rc / rn:.0f}x wall, {rcc / rnc:.0f}x CPU")
-    nt = batch_threads(a.threads, a.n)
+          f"{rn:.2f} / {rnc:.2f} design-orbits/s: {rc / rn:.0f}x wall, {rcc / rnc:.0f}x CPU "
+          f"(best of {a.rounds} alternating rounds)")
     if nt > 1:
-        runs = [timed(lambda: simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=a.threads)) for _ in range(3)]
-        wt, ct = min(r[0] for r in runs), min(r[1] for r in runs)
-        same = np.array_equal(runs[0][2].x, simulate(eqb, pb, xb, 1.0, E, rtol=RTOL, threads=1).x, equal_nan=True)
-        print(f"(b) {nt} threads{'' if a.threads else ' (the default)'}: {wt:.3f} s wall / {ct:.3f} s CPU (best of 3) = {a.n / wt:.0f} design-orbits/s "
-              f"wall: {a.n / wt / rn:.0f}x wall against the numpy path (one core); "
+        wt, ct = min(r[0] for r in many_t), min(r[1] for r in many_t)
+        same = np.array_equal(many_t[0][2].x, one[0][2].x, equal_nan=True)
+        print(f"(b) {nt} threads{'' if a.threads else ' (the default)'}: {wt:.3f} s wall / {ct:.3f} s CPU = "
+              f"{a.n / wt:.0f} design-orbits/s wall: {a.n / wt / rn:.0f}x wall against the numpy path (one core); "
               f"{'the same series' if same else 'THE SERIES DIFFER'} as one thread")
 
     # (c) Floquet at e = 0.1
