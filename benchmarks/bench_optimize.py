@@ -46,7 +46,7 @@ ISSUE = {"evaluate": 743e-6, "global lateral": 14.1, "global three-axis": 20.0}
 
 #: The global search's options before its restarts and polishes stopped on their own convergence tests
 #: (docs/optimize-global.md, "Convergence"): the same search as that code, evaluation for evaluation.
-OLD = {"patience": None, "handover": False}
+OLD = {"patience": None, "handover": False, "stall": None}
 
 
 def _load() -> str:

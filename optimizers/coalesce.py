@@ -47,12 +47,18 @@ class CoalescePolish:
         Central-difference step, scaled units.
     max_iter : int
         SLSQP iterations per cluster size.
+    stall : int or None
+        With k: a cluster's solve stops once k SLSQP iterations in a row have not improved the run's
+        best point by more than 1e-9 (relative): the cluster is not the optimum's, or the solve has
+        reached it (the global search's tasks use 10: docs/optimize-global.md). None: every solve
+        runs to SLSQP's own test or ``max_iter``.
     """
 
     name = "coalesce"
 
-    def __init__(self, h: float = 1e-6, max_iter: int = 40):
+    def __init__(self, h: float = 1e-6, max_iter: int = 40, stall: int | None = None):
         self.h, self.max_iter = float(h), int(max_iter)
+        self.stall = None if stall is None else int(stall)
 
     def solve(self, run: Run, u0, b0, phase: str | None = None):
         """Polish from ``u0`` (evaluated as ``b0``); the run keeps the best point. Returns (status, message).
@@ -94,9 +100,37 @@ class CoalescePolish:
         try:
             _scipy_minimize(lambda u: funcs.at(u)[0], u0, jac=lambda u: funcs.jac(u)[0], method="SLSQP",
                             bounds=[(0.0, 1.0)] * problem.n, constraints=cons,
-                            options={"maxiter": self.max_iter, "ftol": 1e-14})
-        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+                            options={"maxiter": self.max_iter, "ftol": 1e-14},
+                            callback=None if self.stall is None else _StallTest(run, self.stall))
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError, _Stalled):
             pass
+
+
+class _Stalled(Exception):
+    """A cluster's solve stopped by :class:`_StallTest`."""
+
+
+class _StallTest:
+    """SLSQP's callback: raise _Stalled once ``k`` iterations in a row have not improved the run's best
+    point by more than 1e-9 (relative; feasible first)."""
+
+    def __init__(self, run: Run, k: int):
+        self.run, self.k, self.idle = run, int(k), 0
+        self.best = _merit(run.best)
+
+    def __call__(self, *args) -> None:
+        now = _merit(self.run.best)
+        if now[0] < self.best[0] or (now[0] == self.best[0]
+                                     and self.best[1] - now[1] > 1e-9 * max(1e-300, abs(self.best[1]))):
+            self.best, self.idle = now, 0
+            return
+        self.idle += 1
+        if self.idle >= self.k:
+            raise _Stalled()
+
+
+def _merit(b) -> tuple:
+    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
 def _roots(problem, b) -> np.ndarray:

@@ -99,7 +99,7 @@ class GlobalStrategy(Algorithm):
                                 tasks=True)
     defaults = {"samples": None, "starts": 10, "spacing": 0.15, "polish_iter": 40, "polish_share": 0.25,
                 "keep": 1, "basin": 0.03, "restart_share": 0.9, "final_share": None, "hops": 6, "halvings": 1,
-                "local": None, "patience": 2, "handover": True}
+                "local": None, "patience": 2, "handover": True, "stall": 10}
     default_budget = (40000, None)
 
     def check(self, problem) -> None:

@@ -232,16 +232,17 @@ def _handover(task: LocalTask, u, after: str) -> None:
                              f"basin {basin:g} of its start, from where restart-{j + 1} walks)")
 
 
-def local_methods(problem: Problem, local, patience=None) -> tuple[list, list]:
+def local_methods(problem: Problem, local, patience=None, stall=None) -> tuple[list, list]:
     """(polish methods, re-polish methods): ``local`` names NLopt or other local methods to use instead;
-    ``patience``: the re-polish's minimax convergence test (:class:`~ggopt.optimizers.minimax.MinimaxPolish`)."""
+    ``patience`` and ``stall``: the re-polish's minimax and coalescence convergence tests
+    (:class:`~ggopt.optimizers.minimax.MinimaxPolish`, :class:`~ggopt.optimizers.coalesce.CoalescePolish`)."""
     if local is not None:
         names = [local] if isinstance(local, str) else list(local)
         out = [get_method(str(name)).factory() for name in names]
         return out, out
     if problem.eigen_objective:
         return ([SteepestDescent(), Epigraph(), CoalescePolish(), MinimaxPolish()],
-                [Epigraph(), CoalescePolish(), MinimaxPolish(patience=patience)])
+                [Epigraph(), CoalescePolish(stall=stall), MinimaxPolish(patience=patience)])
     from .nlopt_methods import NLoptAlgorithm
 
     return [NLoptAlgorithm("LN_COBYLA")], [NLoptAlgorithm("LN_COBYLA")]
@@ -255,7 +256,8 @@ def _polish(run: Run, task: LocalTask, u, b):
 def _restart(run: Run, task: LocalTask, u, b):
     """Valley walks out of a shallow optimum, each followed by a polish where it leads lower."""
     problem = run.problem
-    _, again = local_methods(problem, task.options.get("local"), task.options.get("patience"))
+    _, again = local_methods(problem, task.options.get("local"), task.options.get("patience"),
+                             task.options.get("stall"))
     if not problem.eigen_objective or task.options.get("local") is not None:
         _chain(run, task, u, b, again, task.label)
         return
@@ -281,7 +283,8 @@ def _final(run: Run, task: LocalTask, u, b):
     while True:
         before = _key(run.best)
         if run.problem.eigen_objective and task.options.get("local") is None:
-            CoalescePolish().solve(run, run.problem.to_unit(run.best.x[0]), run.best, phase=task.label)
+            CoalescePolish(stall=task.options.get("stall")).solve(run, run.problem.to_unit(run.best.x[0]),
+                                                                  run.best, phase=task.label)
         polish.solve(run, run.problem.to_unit(run.best.x[0]), run.best, phase=task.label)
         after = _key(run.best)
         if after[0] == before[0] and before[1] - after[1] <= tol * max(1e-300, abs(before[1])):
