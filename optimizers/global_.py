@@ -74,9 +74,12 @@ class GlobalStrategy(Algorithm):
        restart: that basin is the earlier restart's, which walks from it. Their minimax
        polishes, and the final's, stop once ``patience`` (2) restarts in a
        row improve by no more than 1e-9 (relative;
-       :class:`~ggopt.optimizers.minimax.MinimaxPolish`). ``patience=None,
-       handover=False`` is the search before these tests, evaluation for
-       evaluation.
+       :class:`~ggopt.optimizers.minimax.MinimaxPolish`), and their
+       coalescence polishes' cluster solves once ``stall`` (10) SLSQP
+       iterations in a row do
+       (:class:`~ggopt.optimizers.coalesce.CoalescePolish`). ``patience=None,
+       handover=False, stall=None`` is the search before these tests,
+       evaluation for evaluation.
     5. A ``final`` task polishes the best point with what is left: the
        epigraph form (without user constraints), then rounds of the coalescence polish
        (:mod:`~ggopt.optimizers.coalesce`) and at most four minimax restarts, until

@@ -63,3 +63,32 @@ def test_a_restart_in_an_earlier_restarts_basin_hands_over_before_its_budget():
     for (_, _, x), (_, _, y) in zip(handed.chunks, on.chunks):
         assert np.array_equal(x.x, y.x)
 
+
+
+def test_a_coalescence_solve_that_stalls_stops_inside_the_full_solve():
+    from ggopt.optimizers.base import Run
+    from ggopt.optimizers.coalesce import CoalescePolish
+
+    class Labelled(CoalescePolish):  # each cluster's evaluations under a phase of their own
+        def _solve_cluster(self, run, u0, cluster, phase):
+            return super()._solve_cluster(run, u0, cluster, f"m={len(cluster)}")
+
+    p = _shallow()
+    u = p.to_unit(p.x0)
+
+    def polish(stall):
+        run = Run(p, "global", max_evals=5000)
+        b = run.evaluate(u[None, :], phase="start")
+        Labelled(stall=stall).solve(run, u, b)
+        return run, {ph: [tuple(r[3:3 + len(run.history.keys)]) for r in run.history.rows() if r[1] == ph]
+                     for ph in ("m=2", "m=3")}
+
+    (full, f), (stop, s) = polish(None), polish(10)
+    # at the shallow optimum neither cluster (m = 2, 3) improves it; without the test the pair's solve (m = 2)
+    # runs to its 40-iteration limit, with it it stops after 10 iterations; the triple's (m = 3) ends on
+    # SLSQP's own test within 10 either way: each solve's first designs, fewer in all
+    assert stop.nfev < full.nfev < 5000
+    assert 0 < len(s["m=2"]) < len(f["m=2"]) and len(s["m=3"]) <= len(f["m=3"])
+    for ph in ("m=2", "m=3"):
+        assert s[ph] == f[ph][: len(s[ph])], ph
+    assert float(stop.best.surrogate[0]) == float(full.best.surrogate[0])
