@@ -14,7 +14,6 @@ from typing import Sequence
 
 import numpy as np
 import scipy
-from scipy.stats import qmc
 
 from ggopt.configs import parse_finite
 from ggopt.core.spacecraft.params import suggest
@@ -444,6 +443,8 @@ class LatinHypercube:
     @cached_property
     def _sample(self) -> np.ndarray:
         """The whole sample in the unit cube, (n, d), drawn once (scipy.stats.qmc)."""
+        from scipy.stats import qmc  # here: importing scipy.stats costs ~0.7 s of CPU; a grid sweep needs none
+
         return qmc.LatinHypercube(len(self.bounds), rng=np.random.default_rng(self.seed)).random(self.n)
 
     def unit(self, lo: int, hi: int) -> np.ndarray:
