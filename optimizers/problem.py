@@ -35,7 +35,7 @@ except ImportError:  # numpy < 2
     from numpy.core.umath import clip as _clip
 
 from ggopt.configs import ResolvedDesign, resolve_design
-from ggopt.core.errors import GGoptError
+from ggopt.core.errors import GGoptError, ObjectiveError
 from ggopt.core.analysis.evaluate import Evaluation, evaluate
 from ggopt.core.objectives import STABILITY_MARGIN, Objective, get_objective
 from ggopt.core.spacecraft.linear import linear_model
@@ -201,16 +201,34 @@ class Evaluated:
     def __len__(self) -> int:
         return len(self.objective)
 
+    def __getattr__(self, name):
+        # ``design`` of a batch built by :meth:`of` from one design's ``design_of`` (keys, values): its
+        # arrays built the first time it is asked for (what a search's step rarely asks for)
+        if name == "design":
+            src = self.__dict__.get("_design_of")
+            if src is not None:
+                from ggopt.core.analysis.fastmodal import one_params
+
+                design = self.__dict__["design"] = one_params(*src)
+                return design
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
     @classmethod
     def of(cls, x, design, objective, surrogate, t_half, max_real, constraint_values, g, violation, feasible,
-           evaluation, nominal_objective, worst_t_half) -> "Evaluated":
+           evaluation, nominal_objective, worst_t_half, design_of=None) -> "Evaluated":
         """The batch of these fields, all given (``nominal_objective`` and ``worst_t_half`` too), without the
-        dataclass's ``__init__`` and ``__post_init__``: what :meth:`Problem._evaluate` builds per step."""
+        dataclass's ``__init__`` and ``__post_init__``: what :meth:`Problem._evaluate` builds per step.
+        ``design`` None and ``design_of`` ``(keys, values)`` of one design: :attr:`design` is built from
+        them when first asked for (:func:`ggopt.core.analysis.fastmodal.one_params`)."""
         out = object.__new__(cls)
-        out.__dict__.update(x=x, design=design, objective=objective, surrogate=surrogate, t_half=t_half,
+        out.__dict__.update(x=x, objective=objective, surrogate=surrogate, t_half=t_half,
                             max_real=max_real, constraint_values=constraint_values, g=g, violation=violation,
                             feasible=feasible, evaluation=evaluation, nominal_objective=nominal_objective,
                             worst_t_half=worst_t_half)
+        if design is None and design_of is not None:
+            out.__dict__["_design_of"] = design_of
+        else:
+            out.__dict__["design"] = design
         return out
 
     def without_evaluation(self) -> "Evaluated":
@@ -779,18 +797,23 @@ class Problem:
     def _evaluate(self, x: np.ndarray) -> Evaluated:
         """Evaluate an (N, n) batch of free values as given (no clipping, no tolerance)."""
         ev = self._design_space().evaluate(x)
-        d = ev.params
+        # one design on Python floats (fastmodal's _OneEvaluation): its design's arrays built when asked for
+        source = None if "params" in ev.__dict__ else getattr(ev, "params_source", None)
+        d = ev.params if source is None else None
         n = len(x)
         with np.errstate(all="ignore"):
             value = self.objective(ev)
             surrogate = self.objective.surrogate(ev)
-            cvals = np.empty((n, len(self.constraints)))
-            g = np.empty((n, self.n_constraints))
-            for j, c in enumerate(self.constraints):
-                obj = get_objective(c.name, self.group)
-                cvals[:, j] = obj(ev)
-                g[:, j] = obj.constraint(ev, c.op, c.limit)
-            for j, imp in enumerate(self.implicit, start=len(self.constraints)):
+            forms = self._constraint_forms()
+            cvals = np.empty((n, len(forms)))
+            g = np.empty((n, len(forms) + len(self.implicit)))
+            for j, (obj, op, limit, why) in enumerate(forms):
+                # Objective.__call__ and .constraint, their group and limit checked once (_constraint_forms)
+                cvals[:, j] = np.asarray(obj.func(ev), dtype=float)
+                if why:
+                    raise ObjectiveError(why)
+                g[:, j] = np.asarray(obj.constraint_form(ev, op, limit), dtype=float)
+            for j, imp in enumerate(self.implicit, start=len(forms)):
                 g[:, j] = imp.form(ev)
             if g.shape[1]:
                 g = _finite(g)
@@ -799,4 +822,18 @@ class Problem:
                 violation = np.zeros(n)
         t_half = ev.t_half()
         return Evaluated.of(x, d, value, _finite(surrogate), t_half, ev.max_real(), cvals, g, violation,
-                            violation <= FEASIBILITY_TOL, ev, value, t_half)
+                            violation <= FEASIBILITY_TOL, ev, value, t_half, source)
+
+    def _constraint_forms(self) -> list:
+        """Per user constraint ``(objective, op, limit, why)``: its registry objective (of this group, looked
+        up once), and why its limit is refused (None: it is not; checked once, as ``Objective.constraint``
+        checks it per call). Rebuilt when :attr:`constraints` is replaced."""
+        cons = self.constraints
+        cached = self.__dict__.get("_forms")
+        if cached is None or cached[0] is not cons:
+            forms = []
+            for c in cons:
+                obj = get_objective(c.name, self.group)
+                forms.append((obj, c.op, float(c.limit), obj.limit_error(c.op, c.limit)))
+            cached = self._forms = (cons, forms)
+        return cached[1]

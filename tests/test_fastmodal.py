@@ -146,8 +146,8 @@ def test_a_design_evaluated_again_takes_its_kept_outputs_and_roots(designs, monk
     kept."""
     space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, FREE)
     runs = []
-    outputs_one = space.program.outputs_one
-    monkeypatch.setattr(space.program, "outputs_one", lambda values: runs.append(1) or outputs_one(values))
+    outputs_row = space._outputs_row
+    monkeypatch.setattr(space, "_outputs_row", lambda row: runs.append(1) or outputs_row(row))
     first = [space.evaluate(designs[i:i + 1]) for i in range(len(designs))]
     n = len(runs)
     assert n == len(designs)
@@ -172,6 +172,26 @@ def test_a_design_evaluated_again_takes_its_kept_outputs_and_roots(designs, monk
     for i in range(6):
         space.evaluate(designs[i:i + 1])
     assert len(space._ones) == 4
+
+
+@pytest.mark.parametrize("free,ties", [(("b_a",), {}), (FREE, {}), (("b_a", "bp_a", "gamma2"), {"gamma1": "gamma2"})])
+def test_program_specialized_to_a_design_space_gives_the_same_outputs(designs, free, ties):
+    """Invariant: the program specialized to a design space (ModalProgram.row_program: the operations on
+    fixed keys done once) gives ModalProgram.outputs_one's outputs of the full design bit for bit, and None
+    where it gives None (a division by zero at gamma = 0 outside the ranges, nan, inf), with fewer operations
+    where keys are fixed."""
+    import struct
+
+    space = fastmodal.DesignSpace(ETKIN, "three-axis", ETKIN.defaults, free, ties)
+    cols = [FREE.index(k) for k in free]
+    rows = designs[:, cols].tolist() + [[v] + designs[1, cols[1:]].tolist() for v in (0.0, -0.0, np.nan, np.inf)]
+    rows += [designs[2, cols].tolist()[:-1] + [v] for v in (0.0, -1e-300, np.nan)]
+    for row in rows:
+        a, b = space.program.outputs_one(space._values(row)), space._outputs_row(row)
+        assert (a is None) == (b is None), row
+        if a is not None:
+            assert len(a) == len(b) and struct.pack(f"{len(a)}d", *a) == struct.pack(f"{len(b)}d", *b), row
+    assert space._row_run.n_ops < space.program.n_ops if len(free) < len(FREE) else True
 
 
 def test_forced_response_of_one_design_is_the_systems_to_the_last_bit(designs):

@@ -208,6 +208,29 @@ def test_one_design_is_its_batch_row_to_the_last_bit():
             assert {k: v.tobytes() for k, v in one.design.items()} == {k: v.tobytes() for k, v in row.design.items()}
 
 
+def test_one_designs_design_is_built_when_asked_the_batch_rows_bits():
+    """Invariant: a one-design Evaluated builds its ``design`` arrays only when asked for (a search's step
+    rarely asks), and then they are its batch row's, bit for bit: from the step itself, from the copy kept
+    without its evaluation (the history's), after pickling (to a worker) and through dataclasses.replace."""
+    import dataclasses
+    import pickle
+
+    from ggopt.core.analysis import fastmodal
+
+    p = Problem("three-axis", start="A", constraints=[("forced_pitch", "<=", 2.5)])
+    X = p.from_unit(np.random.default_rng(5).uniform(size=(fastmodal.SMALL_BATCH + 2, p.n)))
+    batch = p.evaluate(X)
+    for i in (0, 3):
+        row = {k: v.tobytes() for k, v in batch.take(slice(i, i + 1)).design.items()}
+        one = p.evaluate(X[i:i + 1])
+        assert isinstance(one.evaluation, fastmodal._OneEvaluation) and "design" not in vars(one)
+        for b in (one.without_evaluation(), pickle.loads(pickle.dumps(one.without_evaluation())), one,
+                  dataclasses.replace(one, evaluation=None)):
+            assert {k: v.tobytes() for k, v in b.design.items()} == row
+    with pytest.raises(AttributeError):
+        one.no_such_field
+
+
 def test_clip_of_one_design_is_numpys_to_the_last_bit():
     """Invariant: Problem.evaluate clips one design (Python floats) as numpy's clip clips a batch row: inside,
     at and beyond each bound, at signed zeros on a bound of 0 or -0, nan and +-inf."""

@@ -34,6 +34,7 @@ from __future__ import annotations
 import cmath
 import itertools
 import math
+import operator
 from functools import cached_property
 from typing import Mapping, Sequence
 
@@ -171,6 +172,24 @@ class ModalProgram:
         for i, v in enumerate(out):
             buf[i] = v
         return buf
+
+    def row_program(self, inputs: Mapping[str, tuple]):
+        """The program on Python floats specialized to a design space: ``run(row) -> outputs``.
+
+        ``inputs`` maps each design key to ``("row", j)`` (the free value ``row[j]``) or ``("c", value)``
+        (a fixed value). Every operation whose operands are all fixed is done here, once, on the same
+        Python floats as :meth:`outputs_one` would do it per call (the same IEEE operations in the same
+        order: the same bits); the rest are generated as code. An operation that would raise or turn
+        complex on its fixed operands is left in the code, so that it does so per call, as before.
+        Cached per ``inputs`` (designs of one space, the Pareto levels' problems of one base)."""
+        key = tuple(sorted(inputs.items()))
+        cache = self.__dict__.setdefault("_row_programs", {})
+        run = cache.get(key)
+        if run is None:
+            if len(cache) >= 64:
+                cache.clear()
+            run = cache[key] = _row_program(self._run_arrays.ops, self._run_arrays.outs, inputs)
+        return run
 
     def outputs_one(self, values: Mapping[str, float]) -> list | None:
         """The outputs of one design from Python floats; None where numpy's semantics would differ."""
@@ -387,6 +406,67 @@ def _quadratic_roots_one(m: float, d: float, k: float) -> tuple:
     return (complex(r1), complex(r2))
 
 
+_FOLD = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv, "**": operator.pow}
+
+
+def _row_program(ops: list, outs: list, inputs: Mapping[str, tuple]):
+    """:meth:`ModalProgram.row_program`: generated code ``run(row)`` of the operations ``ops`` (a traced
+    program, :meth:`ggopt.core.spacecraft.tape.Tape.compile`) that depend on a free value, the others done
+    here on Python floats (an operation that raises or turns complex stays in the code)."""
+    known: dict = {}  # register -> its value, where every operand is fixed
+    consts: dict = {}  # names of the values a literal would not spell (inf, nan, -0.0)
+
+    def lit(v: float) -> str:
+        if math.isfinite(v) and v != 0.0:
+            return repr(v) if v > 0.0 else f"({v!r})"
+        if v == 0.0 and math.copysign(1.0, v) > 0.0:
+            return "0.0"
+        name = f"k{len(consts)}"
+        consts[name] = v
+        return name
+
+    def operand(x):  # (value or None, its source text or None)
+        if x[0] == "c":
+            return float(x[1]), None
+        if x[1] in known:
+            return known[x[1]], None
+        return None, f"r{x[1]}"
+
+    lines = ["def run(row):"]
+    for i, (op, a, b) in ops:
+        if op == "in":
+            src = inputs[a]
+            if src[0] == "row":
+                lines.append(f"    r{i} = row[{src[1]}]")
+            else:
+                known[i] = float(src[1])
+            continue
+        (va, ta), (vb, tb) = operand(a), (operand(b) if b is not None else (None, None))
+        if ta is None and tb is None:  # fixed operands: the operation done once, here
+            try:
+                v = math.sqrt(va) if op == "sqrt" else _FOLD[op](va, vb)
+            except (ZeroDivisionError, OverflowError, ValueError):
+                v = None
+            if type(v) is float:
+                known[i] = v
+                continue
+        ta = lit(va) if ta is None else ta
+        if op == "sqrt":
+            lines.append(f"    r{i} = sqrt({ta})")
+        else:
+            lines.append(f"    r{i} = {ta} {op} {lit(vb) if tb is None else tb}")
+    items = []
+    for o in outs:
+        v, t = operand(o)
+        items.append(lit(v) if t is None else t)
+    lines.append(f"    return [{', '.join(items)}]")
+    namespace = {"sqrt": math.sqrt, **consts}
+    exec(compile("\n".join(lines), "<ggopt generated modal code, one design space>", "exec"), namespace)  # noqa: S102
+    run = namespace["run"]
+    run.n_ops = sum(1 for line in lines[1:-1] if "row[" not in line)
+    return run
+
+
 def _project(X, T) -> list:
     """T^T X T of a traced m x m matrix, summed in a fixed order (the entries of T are constants)."""
     m, nb = T.shape
@@ -509,6 +589,28 @@ class DesignSpace:
             P[a] = P[b]
         return dict(zip(self.keys, P))
 
+    def _outputs_row(self, row: list) -> list | None:
+        """:meth:`ModalProgram.outputs_one` of the design of free values ``row`` (Python floats), through the
+        program specialized to this space (:meth:`ModalProgram.row_program`: the operations on fixed
+        values done once): the same outputs, the same None."""
+        if len(row) != len(self.free):  # as _values does it (zip), through the general program
+            return self.program.outputs_one(self._values(row))
+        run = self.__dict__.get("_row_run")
+        if run is None:
+            inputs = {k: ("c", v) for k, v in self.base.items()}
+            for j, k in enumerate(self.free):
+                inputs[k] = ("row", j)
+            for a, b in self.ties.items():
+                inputs[a] = inputs[b]
+            run = self._row_run = self.program.row_program(inputs)
+        try:
+            out = run(row)
+        except (ZeroDivisionError, OverflowError, ValueError):
+            return None
+        if self.program._powers and any(type(v) is complex for v in out):
+            return None
+        return out
+
     def _values(self, row) -> dict:
         """Every design key of one design as Python floats, for its free values ``row`` (ties applied)."""
         values = dict(self.base)
@@ -527,7 +629,7 @@ class DesignSpace:
             key = raw[i * width:(i + 1) * width]  # the bits: 0.0 and -0.0 apart
             out = recent.get(key)
             if out is None:
-                out = self.program.outputs_one(self._values(row))
+                out = self._outputs_row(row)
                 if out is None:
                     return None
                 if len(recent) >= RECENT:
@@ -558,7 +660,7 @@ class DesignSpace:
                 roots += r
                 blocks.append((s, r))
         else:
-            out = self.program.outputs_one(values)
+            out = self._outputs_row(row)
             if out is None:
                 return None
             try:
@@ -642,6 +744,11 @@ class DesignSpace:
         return Evaluation(self.group, params, syss, modes, scalar=scalar, spacecraft=self.spacecraft)
 
 
+def one_params(keys: tuple, values: Mapping[str, float]) -> dict:
+    """One design's :attr:`Evaluation.params`: each key's (1,) array (the rows of one array), from its values."""
+    return dict(zip(keys, np.array([[values[k]] for k in keys])))
+
+
 class _OneEvaluation(Evaluation):
     """The :class:`~ggopt.core.analysis.evaluate.Evaluation` of one design computed on Python floats.
 
@@ -671,8 +778,13 @@ class _OneEvaluation(Evaluation):
 
     @cached_property
     def params(self) -> dict:
-        keys = self._space.keys
-        return dict(zip(keys, np.array([[self._values[k]] for k in keys])))  # one array, a row per key
+        return one_params(*self.params_source)
+
+    @property
+    def params_source(self) -> tuple:
+        """``(keys, values)``: every design key and its value (Python floats), from which :attr:`params` is
+        built (:func:`one_params`); what a consumer keeps to build it later, without this evaluation."""
+        return self._space.keys, self._values
 
     @cached_property
     def systems(self) -> tuple:

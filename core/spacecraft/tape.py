@@ -211,4 +211,5 @@ class Tape:
         run = namespace["run"]
         run.source = "\n".join(lines)
         run.n_ops = len(ops)
+        run.ops, run.outs = ops, outs  # the program itself: (i, (op, a, b)) and the outputs' operands
         return run
