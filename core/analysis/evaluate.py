@@ -67,17 +67,18 @@ class Mode:
                 f"t_half {self.t_half_orbits:.6g} orbits, {period})")
 
 
-def t_half_of_roots(roots: list) -> float:
+def t_half_of_roots(roots: list, _rtol=MARGINAL_RTOL, _atol=MARGINAL_ATOL, _two_pi=2.0 * math.pi) -> float:
     """t_half (orbits) of one design from its roots as Python complex numbers: the largest real part
     (:meth:`Evaluation._least_damped`, the same number as ``max(roots, key=real).real``) and every root
-    strictly left of the marginal band (:meth:`Evaluation._stable`), in the same operations."""
+    strictly left of the marginal band (:meth:`Evaluation._stable`), in the same operations (the module's
+    constants bound once: an optimizer's every step)."""
     top = max([z.real for z in roots])
     if not top < 0.0:  # sigma = -top > 0 fails (nan too): not stable
         return math.inf
     for z in roots:
-        if not z.real < -(MARGINAL_RTOL * abs(z) + MARGINAL_ATOL):
+        if not z.real < -(_rtol * abs(z) + _atol):
             return math.inf
-    return LN2 / (2.0 * math.pi * -top)
+    return LN2 / (_two_pi * -top)
 
 
 class Evaluation:

@@ -248,9 +248,14 @@ class ModalProgram:
                 s = eigvals(S.reshape(b["shape"]))
                 r = s[0].tolist()
                 if not screened:  # _screen's test of one design, on these Python numbers
-                    mag = [abs(z) for z in r]
-                    lo = min(mag)
-                    screened = not (lo > 0 and max(mag) <= SPREAD_SCREEN * lo)
+                    lo = hi = abs(r[0])
+                    for z in r:  # min() and max() of the magnitudes: the same comparisons, one pass
+                        m = abs(z)
+                        if m < lo:
+                            lo = m
+                        if m > hi:
+                            hi = m
+                    screened = not (lo > 0 and hi <= SPREAD_SCREEN * lo)
             if not cmath.isfinite(sum(r)):
                 raise FloatingPointError("non-finite roots")
             roots += r
