@@ -205,13 +205,15 @@ def test_cli_scheduler_local_is_byte_identical(tmp_path):
 
 
 def test_an_in_process_sweep_never_imports_dask(tmp_path):
-    """Nor scipy.stats, which only a Latin-hypercube sample needs (studies/sampling.py imports it there):
-    importing it costs every grid sweep's process about 0.5 s of CPU."""
+    """Nor scipy.stats, which only a Latin-hypercube sample needs (studies/sampling.py imports it there), nor
+    scipy.integrate, which only simulations and Floquet shots need: importing them cost every grid sweep's
+    process about 0.9 s of CPU."""
     code = ("import sys; from ggopt.studies import Grid, SweepSpec, run_sweep; "
             f"run_sweep(SweepSpec('lateral', Grid.parse(['b_a=2:4:3'])), {str(tmp_path / 'n.csv')!r}); "
-            "print('distributed' in sys.modules, 'dask' in sys.modules, 'scipy.stats' in sys.modules)")
+            "print('distributed' in sys.modules, 'dask' in sys.modules, 'scipy.stats' in sys.modules, "
+            "'scipy.integrate' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert r.stdout.strip() == "False False False"
+    assert r.stdout.strip() == "False False False False"
 
 
 def test_a_chunk_given_up_by_dask_keeps_the_state_for_resume(tmp_path):

@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..errors import GGoptError
 from .simulate import (METHODS, TWO_PI, RigidBodyEquations, _e_batch, _n_of, rhs_and_jacobian, rigid_params,
@@ -198,6 +197,8 @@ def shoot(eqs, params, x0, e, *, rtol: float = 1e-10, method: str = "DOP853", ja
     y0 = np.concatenate([np.asarray(x0, float), np.broadcast_to(np.eye(m).ravel(), (N, m * m)), np.zeros((N, 1))], 1)
     t_eval = gamma0 + np.linspace(0.0, TWO_PI, samples) if samples else None
     scale = 1.0 / np.sqrt(N)
+    from scipy.integrate import solve_ivp  # here: scipy.integrate costs every ggopt process ~0.3 s to import
+
     sol = solve_ivp(rhs, (gamma0, gamma0 + TWO_PI), y0.ravel(), method=method, rtol=rtol * scale,
                     atol=rtol * 1e-3 * scale, t_eval=t_eval, dense_output=False)
     if sol.status != 0:

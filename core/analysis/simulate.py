@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from typing import Mapping, Protocol, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..errors import GGoptError
 from ..spacecraft.multibody import Linearization
@@ -809,6 +808,8 @@ def _solve_segment(eqs, params, e, alive, x_start, g_start, t_eval, *, hub, lim,
 
     event.terminal = True
     event.direction = -1
+    from scipy.integrate import solve_ivp  # here: scipy.integrate costs every ggopt process ~0.3 s to import
+
     sol = solve_ivp(rhs, (g_start, g_end), x_start.ravel(), method=method, t_eval=t_eval,
                     rtol=rtol * scale, atol=atol * scale, events=event if hub else None)
     if sol.status == -1:
