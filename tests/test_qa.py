@@ -266,7 +266,9 @@ def test_stdout_closed_by_its_reader_exits_141_without_a_traceback():
 
 def test_ctrl_c_during_a_sweep_is_clean_and_resumable(tmp_path):
     out = tmp_path / "big.csv"
-    args = ("sweep", "lateral", "--grid", "b_a=1:10:200", "--grid", "gamma2=0.05:2:500", "--chunk-size", "2000",
+    # 50,000 designs in 25 chunks: the run is still going when the first chunk's journal line is seen (24 chunks,
+    # about 0.6 s of CPU, are left against the 20 ms poll), at half the CPU of the 100,000 it had
+    args = ("sweep", "lateral", "--grid", "b_a=1:10:200", "--grid", "gamma2=0.05:2:250", "--chunk-size", "2000",
             "-o", out)
     part, state = state_paths(out)
     p = subprocess.Popen(_ggopt(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
