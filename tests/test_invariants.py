@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from ggopt.core import inertias, lateral_system, longitudinal_system
 from .paper import KEYS, as_batch, evaluate, systems
 from ggopt.core.analysis.modal import solve_modes
+from ggopt.core.errors import DesignError
 
 from .conftest import design
 
@@ -195,10 +196,22 @@ finite = dict(allow_nan=False, allow_infinity=False)
 )
 def test_properties_over_the_valid_domain(b_a, bp_a, gamma1, gamma2, i_hat, mu):
     """Hypothesis: over the valid domain every root is finite, pairs are conjugate, the
-    split equals the full spectrum, and stable <=> finite positive t_half."""
+    split equals the full spectrum, and stable <=> finite positive t_half; or the design is refused
+    because float64 cannot put its least-damped root on either side of the axis, split or in the
+    full 8x8 spectrum (tests/test_accuracy.py: refused, not given a verdict), and then that root is
+    on the axis to within 1e-9 of the spectrum's size, by the general linearizer's full spectrum
+    without the accuracy check (an independent path)."""
     d = design("three-axis", b_a=b_a, bp_a=bp_a, gamma1=gamma1, gamma2=gamma2, i_hat=i_hat, mu=mu)
-    ev = evaluate("three-axis", d)
-    full = evaluate("three-axis", d, split=False)
+    try:
+        ev = evaluate("three-axis", d)
+        full = evaluate("three-axis", d, split=False)
+    except DesignError as exc:  # e.g. b_a 0.2, gamma1 0, i_hat 0, mu 1e-4: Re s 2.95e-11 +- 1.5e-11
+        assert "cannot be evaluated accurately: its least-damped root" in str(exc)
+        p, _ = as_batch(d)
+        s = np.concatenate([b.eigenvalues[0] for sys in systems("three-axis", p)
+                            for b in solve_modes(sys, split=False).blocks])
+        assert np.abs(s.real).min() <= 1e-9 * np.abs(s).max()
+        return
     s, sf = ev.eigenvalues()[0], full.eigenvalues()[0]
     assert np.all(np.isfinite(s))
     scale = np.abs(sf).max()
