@@ -73,6 +73,12 @@ class LocalStop(Exception):
     """A sub-budget of a run (one local polish) is used up."""
 
 
+def row_merit(b: Evaluated) -> tuple:
+    """Merit of a one-row batch: feasible first by the continuous objective, then by violation
+    (the order every local method and task compares points in; :meth:`Run.merit` is its batch form)."""
+    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
+
+
 class Run:
     """The state of one optimization run, shared by nested algorithms.
 

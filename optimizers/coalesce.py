@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize as _scipy_minimize
 
-from .base import Run
+from .base import Run, row_merit as _merit
 
 __all__ = ["CoalescePolish"]
 
@@ -127,10 +127,6 @@ class _StallTest:
         self.idle += 1
         if self.idle >= self.k:
             raise _Stalled()
-
-
-def _merit(b) -> tuple:
-    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
 def _roots(problem, b) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Algorithm, Capabilities, Run, Stop, get_method, register
+from .base import Algorithm, Capabilities, Run, Stop, get_method, register, row_merit as _merit
 from ggopt.execution import InProcess, TaskJournal, task_key
 from .global_tasks import LocalTask, TaskStopped, absorb, run_task
 from .problem import OptimizeError
@@ -257,10 +257,6 @@ class _Absorber:
 def _notify(run: Run) -> None:
     """Call the run's callback with the best point so far (progress; True stops the run)."""
     run.notify()
-
-
-def _merit(e) -> tuple:
-    return (0, float(e.surrogate[0])) if e.feasible[0] else (1, float(e.violation[0]))
 
 
 def _distinct(problem, ends, k: int, distance: float) -> list[np.ndarray]:

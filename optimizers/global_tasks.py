@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .coalesce import CoalescePolish
-from .base import LocalStop, Run, Stop, _install_signals, get_method
+from .base import LocalStop, Run, Stop, _install_signals, get_method, row_merit as _key
 from .epigraph import Epigraph
 from .minimax import MinimaxPolish
 from .problem import Evaluated, Problem
@@ -289,10 +289,6 @@ def _final(run: Run, task: LocalTask, u, b):
         after = _key(run.best)
         if after[0] == before[0] and before[1] - after[1] <= tol * max(1e-300, abs(before[1])):
             return
-
-
-def _key(b) -> tuple:
-    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
 _KINDS = {"polish": _polish, "restart": _restart, "final": _final}

@@ -21,14 +21,9 @@ from __future__ import annotations
 import nlopt
 import numpy as np
 
-from .base import Algorithm, Capabilities, LocalStop, Run, Stop, register
+from .base import Algorithm, Capabilities, LocalStop, Run, Stop, register, row_merit as _key
 
 __all__ = ["MinimaxPolish"]
-
-
-def _key(b):
-    """Merit of a one-row batch: feasible first by the continuous objective, then by violation."""
-    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
 @register

@@ -78,7 +78,7 @@ from ggopt.core import evaluate
 from ggopt.core.analysis import fastmodal
 from ggopt.core.objectives import compute, get_objective
 
-from .base import minimize
+from .base import minimize, row_merit as _merit
 from ggopt.execution import TaskJournal, get_executor, task_key
 from .global_ import GlobalStrategy
 from .global_tasks import LocalTask, TaskStopped, run_task
@@ -403,10 +403,6 @@ def _memo_task(key: tuple, task: LocalTask) -> tuple:
             del _MEMO[next(iter(_MEMO))]
         _MEMO[k] = hit
     return hit
-
-
-def _merit(b) -> tuple:
-    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
 def _polish_at(problem: Problem, starts: list, seed: int, budget: int, key: tuple) -> tuple[dict | None, bool, int]:

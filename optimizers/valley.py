@@ -33,13 +33,9 @@ from __future__ import annotations
 import nlopt
 import numpy as np
 
-from .base import LocalStop, Run, Stop
+from .base import LocalStop, Run, Stop, row_merit as _merit
 
 __all__ = ["valley_walk"]
-
-
-def _merit(b) -> tuple:
-    return (0, float(b.surrogate[0])) if b.feasible[0] else (1, float(b.violation[0]))
 
 
 def _penalized(b, rho: float) -> np.ndarray:
